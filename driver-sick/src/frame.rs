@@ -1,0 +1,785 @@
+//! The incremental frame decoder: bytes in, CoLa A / CoLa B / compact frames out.
+//!
+//! ```text
+//! CoLa A   02 | 's' ... (any bytes but 03) ... | 03
+//! CoLa B   02 02 02 02 | LEN u32 BE | PAYLOAD (LEN bytes) | XOR of PAYLOAD (u8)
+//! compact  02 02 02 02 | CMD u32 LE (1 or 2) | ... header (32 bytes) | modules | CRC-32 u32 LE
+//! ```
+//!
+//! The decoder is sans-IO: [`FrameDecoder::push`] appends whatever the transport delivered (one byte, a
+//! TCP segment, a whole file) and [`FrameDecoder::next_frame`] hands out complete frames and damage
+//! reports in stream order. Partial input is a normal state (`None`), not an error.
+//!
+//! Damage costs only the damaged frame. A bad checksum, an impossible length or a frame start that is
+//! followed by another frame start before its end drops **one byte** and resyncs from the next: frames
+//! already buffered behind the damage are still found. A resync scan runs only when out of sync, never
+//! inside a frame whose length is known, since binary payloads may contain `02 02 02 02`.
+
+use std::fmt;
+
+/// The default cap on one frame's length (payload for CoLa B, whole telegram otherwise): 1 MiB.
+///
+/// Every real LMDscandata frame seen is 1.2–3.6 KB and a 5-echo LMS5xx frame reaches about 20 KB, so a
+/// larger length is garbage that must not make the decoder wait for a megabyte that never comes.
+pub const DEFAULT_MAX_FRAME_LEN: usize = 1 << 20;
+
+const STX: u8 = 0x02;
+const ETX: u8 = 0x03;
+const MAGIC: [u8; 4] = [STX; 4];
+/// Compact telegrams are walked module by module; more than this many is not a real telegram.
+const MAX_COMPACT_MODULES: usize = 256;
+const MAX_COMPACT_LAYERS: u64 = 64;
+
+/// How a frame was framed on the wire.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Framing {
+    /// CoLa A: `STX … ETX`, ASCII arguments.
+    ColaA,
+    /// CoLa B: magic, big-endian length, binary payload, XOR checksum.
+    ColaB,
+    /// picoScan/multiScan compact: magic, little-endian header and modules, CRC-32.
+    Compact,
+}
+
+impl Framing {
+    /// "A", "B" or "compact", the names the dump tool prints.
+    pub fn label(self) -> &'static str {
+        match self {
+            Framing::ColaA => "A",
+            Framing::ColaB => "B",
+            Framing::Compact => "compact",
+        }
+    }
+}
+
+/// One complete, checksum-verified frame.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Frame {
+    /// How it was framed.
+    pub framing: Framing,
+    /// Stream byte offset of its first byte (the first STX).
+    pub offset: u64,
+    /// Its length on the wire, framing included.
+    pub wire_len: usize,
+    /// CoLa A: the bytes between STX and ETX. CoLa B: the payload between length and checksum.
+    /// Compact: the whole telegram, magic and CRC included (its field offsets are defined that way).
+    pub payload: Vec<u8>,
+}
+
+/// What went wrong in the stream at some byte offset. Each costs only the bytes it names.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum FrameIssue {
+    /// A CoLa B frame whose XOR checksum does not match its payload.
+    BadChecksum {
+        /// Stream byte offset of the frame start.
+        offset: u64,
+        /// Payload length the frame claimed.
+        length: usize,
+        /// The checksum byte on the wire.
+        found: u8,
+        /// The XOR of the payload.
+        computed: u8,
+    },
+    /// A compact telegram whose CRC-32 does not match.
+    BadCrc {
+        /// Stream byte offset of the telegram start.
+        offset: u64,
+        /// Telegram length the header and modules claimed.
+        length: usize,
+        /// The CRC on the wire.
+        found: u32,
+        /// The CRC computed over the bytes before it.
+        computed: u32,
+    },
+    /// A frame header whose length is zero, larger than the cap, or otherwise impossible.
+    ImpossibleLength {
+        /// Stream byte offset of the frame start.
+        offset: u64,
+        /// The length it claimed (for CoLa A: how far it ran without an ETX).
+        length: u64,
+    },
+    /// A frame start whose end never came: another frame started first, or the input ended.
+    Truncated {
+        /// Stream byte offset of the frame start.
+        offset: u64,
+        /// How many bytes of it were there.
+        length: usize,
+    },
+    /// Bytes outside any frame (reported once per run, not after another issue).
+    Garbage {
+        /// Stream byte offset of the first skipped byte.
+        offset: u64,
+        /// How many bytes were skipped.
+        length: usize,
+    },
+}
+
+impl FrameIssue {
+    /// Stream byte offset where the damage starts.
+    pub fn offset(&self) -> u64 {
+        match *self {
+            FrameIssue::BadChecksum { offset, .. }
+            | FrameIssue::BadCrc { offset, .. }
+            | FrameIssue::ImpossibleLength { offset, .. }
+            | FrameIssue::Truncated { offset, .. }
+            | FrameIssue::Garbage { offset, .. } => offset,
+        }
+    }
+}
+
+impl fmt::Display for FrameIssue {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            FrameIssue::BadChecksum {
+                offset,
+                length,
+                found,
+                computed,
+            } => write!(
+                f,
+                "CoLa B frame at byte offset {offset} (payload {length} bytes): checksum {found:#04x} on the wire, \
+                 {computed:#04x} computed; frame dropped"
+            ),
+            FrameIssue::BadCrc {
+                offset,
+                length,
+                found,
+                computed,
+            } => write!(
+                f,
+                "compact telegram at byte offset {offset} ({length} bytes): CRC-32 {found:#010x} on the wire, \
+                 {computed:#010x} computed; telegram dropped"
+            ),
+            FrameIssue::ImpossibleLength { offset, length } => write!(
+                f,
+                "frame start at byte offset {offset} claims an impossible length ({length}); resynchronising"
+            ),
+            FrameIssue::Truncated { offset, length } => write!(
+                f,
+                "frame at byte offset {offset} is truncated after {length} bytes; dropped"
+            ),
+            FrameIssue::Garbage { offset, length } => write!(
+                f,
+                "{length} bytes outside any frame at byte offset {offset}; skipped"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for FrameIssue {}
+
+/// Counters a decoder keeps for its whole life.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct FrameStats {
+    /// Complete frames handed out.
+    pub frames: u64,
+    /// Bytes consumed by those frames.
+    pub frame_bytes: u64,
+    /// CoLa B checksum and compact CRC failures.
+    pub checksum_errors: u64,
+    /// Impossible lengths.
+    pub length_errors: u64,
+    /// Truncated frames.
+    pub truncated: u64,
+    /// Times the decoder lost sync and searched for the next frame start.
+    pub resyncs: u64,
+    /// Bytes that ended up in no frame.
+    pub dropped_bytes: u64,
+}
+
+/// The incremental decoder for all three framings. See the [module docs](self).
+#[derive(Debug, Clone)]
+pub struct FrameDecoder {
+    buf: Vec<u8>,
+    /// Bytes before `pos` are consumed.
+    pos: usize,
+    /// Stream offset of `buf[0]`.
+    base: u64,
+    max_len: usize,
+    eof: bool,
+    /// For a CoLa A candidate at `pos`: where the ETX search resumes (no rescans on byte-wise input).
+    etx_scan_from: usize,
+    /// A run of skipped bytes not yet reported.
+    garbage: Option<(u64, usize)>,
+    /// Garbage right after an issue is part of that resync and not reported again.
+    quiet_garbage: bool,
+    stats: FrameStats,
+}
+
+impl Default for FrameDecoder {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl FrameDecoder {
+    /// A decoder with the default 1 MiB frame cap.
+    pub fn new() -> Self {
+        Self::with_max_len(DEFAULT_MAX_FRAME_LEN)
+    }
+
+    /// A decoder with a custom frame cap (at least 16 bytes).
+    pub fn with_max_len(max_len: usize) -> Self {
+        FrameDecoder {
+            buf: Vec::with_capacity(64 * 1024),
+            pos: 0,
+            base: 0,
+            max_len: max_len.max(16),
+            eof: false,
+            etx_scan_from: 0,
+            garbage: None,
+            quiet_garbage: false,
+            stats: FrameStats::default(),
+        }
+    }
+
+    /// Appends bytes as they came from the transport.
+    pub fn push(&mut self, bytes: &[u8]) {
+        if self.pos > 0 && (self.pos == self.buf.len() || self.pos >= 64 * 1024) {
+            self.buf.drain(..self.pos);
+            self.base += self.pos as u64;
+            self.etx_scan_from = self.etx_scan_from.saturating_sub(self.pos);
+            self.pos = 0;
+        }
+        self.buf.extend_from_slice(bytes);
+        self.eof = false;
+    }
+
+    /// Marks the end of input: what is left is judged now (a partial frame becomes [`FrameIssue::Truncated`]).
+    pub fn finish(&mut self) {
+        self.eof = true;
+    }
+
+    /// Forgets buffered bytes, e.g. after a TCP gap or a reconnect, so no frame is glued across it.
+    /// Returns the number of bytes dropped.
+    pub fn reset(&mut self, skip_to_offset: Option<u64>) -> usize {
+        let dropped = self.buf.len() - self.pos;
+        self.base += self.buf.len() as u64;
+        if let Some(offset) = skip_to_offset {
+            self.base = offset;
+        }
+        self.buf.clear();
+        self.pos = 0;
+        self.etx_scan_from = 0;
+        self.garbage = None;
+        if dropped > 0 {
+            self.stats.dropped_bytes += dropped as u64;
+            self.stats.resyncs += 1;
+        }
+        dropped
+    }
+
+    /// Bytes buffered but not yet part of a frame.
+    pub fn pending(&self) -> usize {
+        self.buf.len() - self.pos
+    }
+
+    /// Stream offset of the next unconsumed byte.
+    pub fn stream_offset(&self) -> u64 {
+        self.base + self.pos as u64
+    }
+
+    /// The counters so far.
+    pub fn stats(&self) -> FrameStats {
+        self.stats
+    }
+
+    /// The next frame or damage report, or `None` when more input is needed (or, after
+    /// [`finish`](Self::finish), when everything is used up).
+    pub fn next_frame(&mut self) -> Option<Result<Frame, FrameIssue>> {
+        loop {
+            let avail = &self.buf[self.pos..];
+            if avail.is_empty() {
+                return self.take_garbage().map(Err);
+            }
+            if avail[0] != STX {
+                let run = avail.iter().position(|&b| b == STX).unwrap_or(avail.len());
+                self.skip_garbage(run);
+                continue;
+            }
+            // At an STX: report a pending garbage run first so issues come out in stream order.
+            if let Some(issue) = self.take_garbage() {
+                return Some(Err(issue));
+            }
+            match self.try_frame() {
+                Step::NeedMore => return None,
+                Step::NotAStart => self.skip_garbage(1),
+                Step::Frame(frame) => {
+                    self.quiet_garbage = false;
+                    self.stats.frames += 1;
+                    self.stats.frame_bytes += frame.wire_len as u64;
+                    return Some(Ok(frame));
+                }
+                Step::Issue(issue, drop) => {
+                    match issue {
+                        FrameIssue::BadChecksum { .. } | FrameIssue::BadCrc { .. } => {
+                            self.stats.checksum_errors += 1
+                        }
+                        FrameIssue::ImpossibleLength { .. } => self.stats.length_errors += 1,
+                        FrameIssue::Truncated { .. } => self.stats.truncated += 1,
+                        FrameIssue::Garbage { .. } => {}
+                    }
+                    self.stats.resyncs += 1;
+                    self.stats.dropped_bytes += drop as u64;
+                    self.pos += drop;
+                    self.etx_scan_from = 0;
+                    self.quiet_garbage = true;
+                    return Some(Err(issue));
+                }
+            }
+        }
+    }
+
+    fn skip_garbage(&mut self, n: usize) {
+        let offset = self.stream_offset();
+        self.pos += n;
+        self.etx_scan_from = 0;
+        self.stats.dropped_bytes += n as u64;
+        if self.quiet_garbage {
+            return;
+        }
+        match &mut self.garbage {
+            Some((_, len)) => *len += n,
+            None => {
+                self.stats.resyncs += 1;
+                self.garbage = Some((offset, n));
+            }
+        }
+    }
+
+    fn take_garbage(&mut self) -> Option<FrameIssue> {
+        self.garbage
+            .take()
+            .map(|(offset, length)| FrameIssue::Garbage { offset, length })
+    }
+
+    fn try_frame(&mut self) -> Step {
+        let avail = &self.buf[self.pos..];
+        let offset = self.stream_offset();
+        let Some(&second) = avail.get(1) else {
+            return self.need_more_or_truncated(offset, avail.len());
+        };
+        if second == b's' {
+            return self.try_cola_a(offset);
+        }
+        if second != STX {
+            return Step::NotAStart;
+        }
+        if avail.len() < 8 {
+            // Could still be a magic; judge once the header is complete.
+            if avail.len() >= 4 && avail[..4] != MAGIC {
+                return Step::NotAStart;
+            }
+            if avail.len() < 4 && avail.iter().any(|&b| b != STX) {
+                return Step::NotAStart;
+            }
+            return self.need_more_or_truncated(offset, avail.len());
+        }
+        if avail[..4] != MAGIC {
+            return Step::NotAStart;
+        }
+        let le_cmd = u32::from_le_bytes([avail[4], avail[5], avail[6], avail[7]]);
+        if le_cmd == 1 || le_cmd == 2 {
+            // As CoLa B this would be a length of 16 or 32 MiB: it is a compact telegram.
+            return self.try_compact(offset);
+        }
+        self.try_cola_b(offset)
+    }
+
+    fn need_more_or_truncated(&self, offset: u64, have: usize) -> Step {
+        if self.eof {
+            // Drop one byte only: the rest may hold whole frames (a cut header claims any length).
+            Step::Issue(
+                FrameIssue::Truncated {
+                    offset,
+                    length: have,
+                },
+                1,
+            )
+        } else {
+            Step::NeedMore
+        }
+    }
+
+    fn try_cola_b(&mut self, offset: u64) -> Step {
+        let avail = &self.buf[self.pos..];
+        let len = u32::from_be_bytes([avail[4], avail[5], avail[6], avail[7]]) as usize;
+        if len < 3 || len > self.max_len {
+            return Step::Issue(
+                FrameIssue::ImpossibleLength {
+                    offset,
+                    length: len as u64,
+                },
+                1,
+            );
+        }
+        // Every payload starts with a command type such as "sSN"; anything else is not a frame, and
+        // saying so now beats waiting for `len` bytes that belong to the frames behind it.
+        if let Some(head) = avail.get(8..11)
+            && !is_command_type(head)
+        {
+            return Step::NotAStart;
+        }
+        let total = 8 + len + 1;
+        if avail.len() < total {
+            return self.need_more_or_truncated(offset, avail.len());
+        }
+        let payload = &avail[8..8 + len];
+        let found = avail[8 + len];
+        let computed = payload.iter().fold(0u8, |acc, &b| acc ^ b);
+        if found != computed {
+            return Step::Issue(
+                FrameIssue::BadChecksum {
+                    offset,
+                    length: len,
+                    found,
+                    computed,
+                },
+                1,
+            );
+        }
+        let frame = Frame {
+            framing: Framing::ColaB,
+            offset,
+            wire_len: total,
+            payload: payload.to_vec(),
+        };
+        self.pos += total;
+        Step::Frame(frame)
+    }
+
+    fn try_cola_a(&mut self, offset: u64) -> Step {
+        let start = self.pos;
+        let from = self.etx_scan_from.max(start + 1);
+        let mut i = from;
+        while i < self.buf.len() {
+            let b = self.buf[i];
+            if b == ETX {
+                let payload = &self.buf[start + 1..i];
+                if payload.len() < 3 || !is_command_type(&payload[..3]) {
+                    return Step::NotAStart;
+                }
+                let frame = Frame {
+                    framing: Framing::ColaA,
+                    offset,
+                    wire_len: i + 1 - start,
+                    payload: payload.to_vec(),
+                };
+                self.pos = i + 1;
+                self.etx_scan_from = 0;
+                return Step::Frame(frame);
+            }
+            if b == STX {
+                match looks_like_frame_start(&self.buf[i..], self.eof) {
+                    Some(true) => {
+                        // A new frame begins before this one ended: this one is truncated.
+                        if !is_command_type(self.buf.get(start + 1..start + 4).unwrap_or(&[])) {
+                            return Step::NotAStart;
+                        }
+                        return Step::Issue(
+                            FrameIssue::Truncated {
+                                offset,
+                                length: i - start,
+                            },
+                            i - start,
+                        );
+                    }
+                    Some(false) => {}
+                    None => {
+                        self.etx_scan_from = i;
+                        return Step::NeedMore;
+                    }
+                }
+            }
+            if i - start > self.max_len + 1 {
+                return Step::Issue(
+                    FrameIssue::ImpossibleLength {
+                        offset,
+                        length: (i - start) as u64,
+                    },
+                    1,
+                );
+            }
+            i += 1;
+        }
+        if self.buf.len() - start >= 4 && !is_command_type(&self.buf[start + 1..start + 4]) {
+            return Step::NotAStart;
+        }
+        self.etx_scan_from = self.buf.len();
+        let have = self.buf.len() - start;
+        if self.eof {
+            return Step::Issue(
+                FrameIssue::Truncated {
+                    offset,
+                    length: have,
+                },
+                have,
+            );
+        }
+        Step::NeedMore
+    }
+
+    fn try_compact(&mut self, offset: u64) -> Step {
+        let avail = &self.buf[self.pos..];
+        let impossible =
+            |length: u64| Step::Issue(FrameIssue::ImpossibleLength { offset, length }, 1);
+        let Some(first) = read_u32_le(avail, 28) else {
+            return self.need_more_or_truncated(offset, avail.len());
+        };
+        // Walk the module chain: each module's metadata names the size of the next one.
+        let mut module_at: usize = 32;
+        let mut size = first as usize;
+        let mut modules = 0;
+        while size > 0 {
+            modules += 1;
+            if modules > MAX_COMPACT_MODULES || module_at + size + 4 > self.max_len {
+                return impossible((module_at + size + 4) as u64);
+            }
+            let Some(layers) = read_u32_le(avail, module_at + 20) else {
+                return self.need_more_or_truncated(offset, avail.len());
+            };
+            if u64::from(layers) > MAX_COMPACT_LAYERS {
+                return impossible(u64::from(layers));
+            }
+            let meta_len = 32 + 28 * layers as usize + 4 + 8;
+            if size < meta_len {
+                return impossible(size as u64);
+            }
+            let Some(next) = read_u32_le(avail, module_at + 32 + 28 * layers as usize + 4) else {
+                return self.need_more_or_truncated(offset, avail.len());
+            };
+            module_at += size;
+            size = next as usize;
+        }
+        let total = module_at + 4;
+        if avail.len() < total {
+            return self.need_more_or_truncated(offset, avail.len());
+        }
+        let computed = crc32fast::hash(&avail[..total - 4]);
+        let found = read_u32_le(avail, total - 4).unwrap_or(0);
+        if found != computed {
+            return Step::Issue(
+                FrameIssue::BadCrc {
+                    offset,
+                    length: total,
+                    found,
+                    computed,
+                },
+                1,
+            );
+        }
+        let frame = Frame {
+            framing: Framing::Compact,
+            offset,
+            wire_len: total,
+            payload: avail[..total].to_vec(),
+        };
+        self.pos += total;
+        Step::Frame(frame)
+    }
+}
+
+enum Step {
+    NeedMore,
+    NotAStart,
+    Frame(Frame),
+    /// An issue, and how many bytes to drop for it.
+    Issue(FrameIssue, usize),
+}
+
+fn read_u32_le(b: &[u8], at: usize) -> Option<u32> {
+    let s = b.get(at..at.checked_add(4)?)?;
+    Some(u32::from_le_bytes([s[0], s[1], s[2], s[3]]))
+}
+
+/// `sRN`, `sAN`, `sSN`, `sFA`…: 's' and two upper-case letters.
+fn is_command_type(head: &[u8]) -> bool {
+    matches!(head, [b's', a, b] if a.is_ascii_uppercase() && b.is_ascii_uppercase())
+}
+
+/// Whether the bytes at an STX inside a CoLa A frame begin a new frame (`None`: can't tell yet).
+fn looks_like_frame_start(at: &[u8], eof: bool) -> Option<bool> {
+    if at.len() < 5 {
+        return if eof { Some(false) } else { None };
+    }
+    let cola_a = at[1] == b's' && is_command_type(&at[1..4]) && (at[4] == b' ' || at[4] == ETX);
+    Some(cola_a || at[..4] == MAGIC)
+}
+
+/// Frames a CoLa B payload: magic, length, payload, XOR.
+pub fn encode_cola_b(payload: &[u8]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(payload.len() + 9);
+    out.extend_from_slice(&MAGIC);
+    out.extend_from_slice(&(payload.len() as u32).to_be_bytes());
+    out.extend_from_slice(payload);
+    out.push(payload.iter().fold(0u8, |acc, &b| acc ^ b));
+    out
+}
+
+/// Frames a CoLa A payload: STX, payload, ETX.
+pub fn encode_cola_a(payload: &[u8]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(payload.len() + 2);
+    out.push(STX);
+    out.extend_from_slice(payload);
+    out.push(ETX);
+    out
+}
+
+/// Decodes a complete byte string, end of input included: every frame and every issue, in order.
+pub fn decode_all(bytes: &[u8]) -> Vec<Result<Frame, FrameIssue>> {
+    let mut decoder = FrameDecoder::new();
+    decoder.push(bytes);
+    decoder.finish();
+    std::iter::from_fn(|| decoder.next_frame()).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn frames(items: &[Result<Frame, FrameIssue>]) -> Vec<Vec<u8>> {
+        items
+            .iter()
+            .filter_map(|r| r.as_ref().ok())
+            .map(|f| f.payload.clone())
+            .collect()
+    }
+
+    #[test]
+    fn cola_b_frame_decodes_byte_by_byte() {
+        let wire = encode_cola_b(b"sEN LMDscandata \x01");
+        assert_eq!(
+            wire,
+            [
+                2, 2, 2, 2, 0, 0, 0, 0x11, 0x73, 0x45, 0x4E, 0x20, 0x4C, 0x4D, 0x44, 0x73, 0x63,
+                0x61, 0x6E, 0x64, 0x61, 0x74, 0x61, 0x20, 0x01, 0x33
+            ]
+        );
+        let mut sut = FrameDecoder::new();
+        let mut got = Vec::new();
+        for b in &wire {
+            sut.push(std::slice::from_ref(b));
+            while let Some(item) = sut.next_frame() {
+                got.push(item);
+            }
+        }
+        assert_eq!(frames(&got), vec![b"sEN LMDscandata \x01".to_vec()]);
+        assert_eq!(sut.stats().frames, 1);
+        assert_eq!(sut.stats().dropped_bytes, 0);
+    }
+
+    #[test]
+    fn bad_checksum_drops_only_that_frame() {
+        let mut wire = encode_cola_b(b"sRA A \x01");
+        let mut bad = encode_cola_b(b"sRA B \x02");
+        let last = bad.len() - 1;
+        bad[last] ^= 0xFF;
+        wire.extend_from_slice(&bad);
+        wire.extend_from_slice(&encode_cola_b(b"sRA C \x03"));
+        let got = decode_all(&wire);
+        assert_eq!(
+            frames(&got),
+            vec![b"sRA A \x01".to_vec(), b"sRA C \x03".to_vec()]
+        );
+        let issues: Vec<_> = got.iter().filter_map(|r| r.as_ref().err()).collect();
+        assert_eq!(issues.len(), 1, "{issues:?}");
+        assert!(matches!(
+            issues[0],
+            FrameIssue::BadChecksum { offset: 16, .. }
+        ));
+    }
+
+    #[test]
+    fn truncated_cola_b_frame_does_not_swallow_the_frames_behind_it() {
+        let good = encode_cola_b(b"sSN LMDscandata \x00\x01\x02");
+        let mut wire = good[..12].to_vec();
+        wire.extend_from_slice(&good);
+        wire.extend_from_slice(&good);
+        let got = decode_all(&wire);
+        assert_eq!(frames(&got).len(), 2);
+    }
+
+    #[test]
+    fn impossible_length_resyncs() {
+        let mut wire = vec![2, 2, 2, 2, 0xFF, 0xFF, 0xFF, 0xF0];
+        wire.extend_from_slice(&encode_cola_b(b"sAN Run \x01"));
+        let got = decode_all(&wire);
+        assert_eq!(frames(&got), vec![b"sAN Run \x01".to_vec()]);
+        assert!(matches!(
+            got[0],
+            Err(FrameIssue::ImpossibleLength {
+                offset: 0,
+                length: 0xFFFF_FFF0
+            })
+        ));
+    }
+
+    #[test]
+    fn cola_a_frames_and_garbage() {
+        let mut wire = b"xx\x02sRA SCdevicestate 1\x03junk".to_vec();
+        wire.extend_from_slice(b"\x02sAN Run 1\x03");
+        let got = decode_all(&wire);
+        assert_eq!(
+            frames(&got),
+            vec![b"sRA SCdevicestate 1".to_vec(), b"sAN Run 1".to_vec()]
+        );
+        assert_eq!(
+            got[0],
+            Err(FrameIssue::Garbage {
+                offset: 0,
+                length: 2
+            })
+        );
+        assert!(matches!(
+            got[2],
+            Err(FrameIssue::Garbage {
+                offset: 23,
+                length: 4
+            })
+        ));
+    }
+
+    #[test]
+    fn truncated_cola_a_frame_before_a_new_start_is_dropped() {
+        let wire = b"\x02sSN LMDscan\x02sAN Run 1\x03".to_vec();
+        let got = decode_all(&wire);
+        assert_eq!(frames(&got), vec![b"sAN Run 1".to_vec()]);
+        assert_eq!(
+            got[0],
+            Err(FrameIssue::Truncated {
+                offset: 0,
+                length: 12
+            })
+        );
+    }
+
+    #[test]
+    fn cola_a_may_carry_binary_bytes() {
+        let wire = b"\x02sMN mLMPsetscancfg \x00\x00\x13\x88\xff\x02\x01\x03".to_vec();
+        let got = decode_all(&wire);
+        assert_eq!(
+            frames(&got),
+            vec![b"sMN mLMPsetscancfg \x00\x00\x13\x88\xff\x02\x01".to_vec()]
+        );
+    }
+
+    #[test]
+    fn end_of_input_reports_the_partial_frame() {
+        let good = encode_cola_b(b"sAN Run \x01");
+        let got = decode_all(&good[..7]);
+        assert_eq!(
+            got,
+            vec![Err(FrameIssue::Truncated {
+                offset: 0,
+                length: 7
+            })]
+        );
+    }
+
+    #[test]
+    fn payload_containing_magic_is_not_resynced_inside() {
+        let payload = b"sSN LMDscandata \x02\x02\x02\x02\x00\x00\x00\x05".to_vec();
+        let wire = encode_cola_b(&payload);
+        assert_eq!(frames(&decode_all(&wire)), vec![payload]);
+    }
+}

@@ -1,0 +1,1 @@
+//! The TCP session (the live part).

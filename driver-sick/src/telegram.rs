@@ -1,0 +1,550 @@
+//! Telegrams: a frame's payload split into command type, name and typed arguments, in either dialect.
+
+use crate::answer::Answer;
+use crate::frame::{Frame, Framing, encode_cola_a, encode_cola_b};
+use crate::request::Request;
+use crate::scan::{ScanData, latin1};
+use crate::wire::{
+    ArgError, ArgReader, ArgWriter, AsciiReader, AsciiWriter, BinReader, BinWriter, SignedStyle,
+};
+use std::fmt;
+
+/// The CoLa dialect of a telegram.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Dialect {
+    /// CoLa A (ASCII).
+    A,
+    /// CoLa B (binary).
+    B,
+}
+
+impl Dialect {
+    /// "A" or "B".
+    pub fn label(self) -> &'static str {
+        match self {
+            Dialect::A => "A",
+            Dialect::B => "B",
+        }
+    }
+}
+
+/// The 3-character command type at the start of every payload.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum CommandType {
+    /// `sRN`: read variable.
+    Srn,
+    /// `sWN`: write variable.
+    Swn,
+    /// `sMN`: call method.
+    Smn,
+    /// `sEN`: (un)subscribe event.
+    Sen,
+    /// `sRI`: legacy read by index.
+    Sri,
+    /// `sRA`: read answer.
+    Sra,
+    /// `sWA`: write answer.
+    Swa,
+    /// `sAN`: method answer.
+    San,
+    /// `sMA`: method answer (alternative form).
+    Sma,
+    /// `sEA`: event subscription answer.
+    Sea,
+    /// `sSN`: event telegram.
+    Ssn,
+    /// `sFA`: error.
+    Sfa,
+    /// Anything else of the form `sXX`.
+    Other([u8; 3]),
+}
+
+/// Which way a telegram goes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Direction {
+    /// Host to device.
+    Request,
+    /// Device to host, answering a request.
+    Answer,
+    /// Device to host, unsolicited (`sSN`).
+    Event,
+}
+
+impl Direction {
+    /// "request", "answer" or "event".
+    pub fn label(self) -> &'static str {
+        match self {
+            Direction::Request => "request",
+            Direction::Answer => "answer",
+            Direction::Event => "event",
+        }
+    }
+}
+
+impl CommandType {
+    /// From the 3 bytes on the wire.
+    pub fn from_bytes(b: [u8; 3]) -> Self {
+        match &b {
+            b"sRN" => CommandType::Srn,
+            b"sWN" => CommandType::Swn,
+            b"sMN" => CommandType::Smn,
+            b"sEN" => CommandType::Sen,
+            b"sRI" => CommandType::Sri,
+            b"sRA" => CommandType::Sra,
+            b"sWA" => CommandType::Swa,
+            b"sAN" => CommandType::San,
+            b"sMA" => CommandType::Sma,
+            b"sEA" => CommandType::Sea,
+            b"sSN" => CommandType::Ssn,
+            b"sFA" => CommandType::Sfa,
+            _ => CommandType::Other(b),
+        }
+    }
+
+    /// The 3 bytes on the wire.
+    pub fn as_bytes(self) -> [u8; 3] {
+        match self {
+            CommandType::Srn => *b"sRN",
+            CommandType::Swn => *b"sWN",
+            CommandType::Smn => *b"sMN",
+            CommandType::Sen => *b"sEN",
+            CommandType::Sri => *b"sRI",
+            CommandType::Sra => *b"sRA",
+            CommandType::Swa => *b"sWA",
+            CommandType::San => *b"sAN",
+            CommandType::Sma => *b"sMA",
+            CommandType::Sea => *b"sEA",
+            CommandType::Ssn => *b"sSN",
+            CommandType::Sfa => *b"sFA",
+            CommandType::Other(b) => b,
+        }
+    }
+
+    /// Which way it goes: `sRN/sWN/sMN/sEN/sRI` are requests, `sSN` events, the rest answers.
+    pub fn direction(self) -> Direction {
+        match self {
+            CommandType::Srn
+            | CommandType::Swn
+            | CommandType::Smn
+            | CommandType::Sen
+            | CommandType::Sri => Direction::Request,
+            CommandType::Ssn => Direction::Event,
+            CommandType::Other([_, b'R' | b'W' | b'M' | b'E', b'N' | b'I']) => Direction::Request,
+            _ => Direction::Answer,
+        }
+    }
+}
+
+impl fmt::Display for CommandType {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&latin1(&self.as_bytes()))
+    }
+}
+
+/// What a telegram carries.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Body {
+    /// `sSN LMDscandata` / `sRA LMDscandata`.
+    Scan(Box<ScanData>),
+    /// A request.
+    Request(Request),
+    /// An answer or another event.
+    Answer(Answer),
+}
+
+/// One decoded telegram.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Telegram {
+    /// Its dialect.
+    pub dialect: Dialect,
+    /// Its command type.
+    pub kind: CommandType,
+    /// Its command name (empty for `sFA`).
+    pub name: String,
+    /// Its contents.
+    pub body: Body,
+}
+
+/// Why a frame's payload is not a telegram the driver can read.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum TelegramError {
+    /// The frame is a compact telegram, not CoLa.
+    #[error("frame at byte offset {offset} is a compact telegram, not CoLa")]
+    NotCola {
+        /// Stream offset of the frame.
+        offset: u64,
+    },
+    /// The payload does not start with `sXX` and a blank.
+    #[error("telegram at byte offset {offset} has no valid command header")]
+    BadHeader {
+        /// Stream offset of the frame.
+        offset: u64,
+    },
+    /// A known telegram with an argument that cannot be read.
+    #[error("{kind} {name} at byte offset {frame_offset}: {source} (byte offset {offset})")]
+    BadArgument {
+        /// Its command type.
+        kind: CommandType,
+        /// Its name.
+        name: String,
+        /// Stream offset of the frame.
+        frame_offset: u64,
+        /// Stream offset of the bad field.
+        offset: u64,
+        /// The field and what was wrong.
+        source: ArgError,
+    },
+}
+
+/// The parts of a payload.
+struct Parts<'a> {
+    kind: CommandType,
+    name: &'a [u8],
+    args: &'a [u8],
+    args_at: usize,
+}
+
+fn split(payload: &[u8], dialect: Dialect) -> Option<Parts<'_>> {
+    let head: [u8; 3] = payload.get(..3)?.try_into().ok()?;
+    let kind = CommandType::from_bytes(head);
+    if kind == CommandType::Sfa {
+        // `sFA <hex>` in CoLa A; `sFA` + u16 (no blank) in CoLa B, but some firmware puts a blank.
+        let skip = match dialect {
+            Dialect::A => 3,
+            Dialect::B if payload.len() == 6 && payload[3] == b' ' => 4,
+            Dialect::B => 3,
+        };
+        return Some(Parts {
+            kind,
+            name: b"",
+            args: &payload[skip.min(payload.len())..],
+            args_at: skip,
+        });
+    }
+    if payload.len() == 3 {
+        return Some(Parts {
+            kind,
+            name: b"",
+            args: b"",
+            args_at: 3,
+        });
+    }
+    if payload[3] != b' ' {
+        return None;
+    }
+    let rest = &payload[4..];
+    let name_len = rest.iter().position(|&b| b == b' ').unwrap_or(rest.len());
+    let name = &rest[..name_len];
+    if name.is_empty() || !name.iter().all(|b| b.is_ascii_graphic()) {
+        return None;
+    }
+    let args_at = (4 + name_len + 1).min(payload.len());
+    Some(Parts {
+        kind,
+        name,
+        args: &payload[args_at..],
+        args_at,
+    })
+}
+
+impl Telegram {
+    /// Decodes a CoLa A or CoLa B frame.
+    pub fn decode(frame: &Frame) -> Result<Self, TelegramError> {
+        let (dialect, header_len) = match frame.framing {
+            Framing::ColaA => (Dialect::A, 1),
+            Framing::ColaB => (Dialect::B, 8),
+            Framing::Compact => {
+                return Err(TelegramError::NotCola {
+                    offset: frame.offset,
+                });
+            }
+        };
+        Self::decode_payload(&frame.payload, dialect).map_err(|e| match e {
+            PayloadError::BadHeader => TelegramError::BadHeader {
+                offset: frame.offset,
+            },
+            PayloadError::Arg {
+                kind,
+                name,
+                args_at,
+                source,
+            } => TelegramError::BadArgument {
+                kind,
+                name,
+                frame_offset: frame.offset,
+                offset: frame.offset + header_len + (args_at + source.offset) as u64,
+                source,
+            },
+        })
+    }
+
+    fn decode_payload(payload: &[u8], dialect: Dialect) -> Result<Self, PayloadError> {
+        let parts = split(payload, dialect).ok_or(PayloadError::BadHeader)?;
+        let name = latin1(parts.name);
+        let mut bin;
+        let mut ascii;
+        let reader: &mut dyn ArgReader = match dialect {
+            Dialect::A => {
+                ascii = AsciiReader::new(parts.args);
+                &mut ascii
+            }
+            Dialect::B => {
+                bin = BinReader::new(parts.args);
+                &mut bin
+            }
+        };
+        let body = if name == "LMDscandata"
+            && matches!(parts.kind, CommandType::Ssn | CommandType::Sra)
+            && !reader.at_end()
+        {
+            ScanData::read(reader).map(|s| Body::Scan(Box::new(s)))
+        } else if parts.kind.direction() == Direction::Request {
+            Request::read(parts.kind, &name, reader).map(Body::Request)
+        } else {
+            Answer::read(parts.kind, &name, reader).map(Body::Answer)
+        };
+        let body = body.map_err(|source| PayloadError::Arg {
+            kind: parts.kind,
+            name: name.clone(),
+            args_at: parts.args_at,
+            source,
+        })?;
+        Ok(Telegram {
+            dialect,
+            kind: parts.kind,
+            name,
+            body,
+        })
+    }
+
+    /// Wraps a request.
+    pub fn request(dialect: Dialect, request: Request) -> Self {
+        let (kind, name) = request.header();
+        Telegram {
+            dialect,
+            kind,
+            name: name.to_owned(),
+            body: Body::Request(request),
+        }
+    }
+
+    /// Wraps an answer.
+    pub fn answer(dialect: Dialect, answer: Answer) -> Self {
+        let (kind, name) = answer.header();
+        Telegram {
+            dialect,
+            kind,
+            name: name.to_owned(),
+            body: Body::Answer(answer),
+        }
+    }
+
+    /// Wraps a scan as `sSN LMDscandata`.
+    pub fn scan_event(dialect: Dialect, scan: ScanData) -> Self {
+        Telegram {
+            dialect,
+            kind: CommandType::Ssn,
+            name: "LMDscandata".to_owned(),
+            body: Body::Scan(Box::new(scan)),
+        }
+    }
+
+    /// Which way it goes.
+    pub fn direction(&self) -> Direction {
+        self.kind.direction()
+    }
+
+    /// The scan, if this is one.
+    pub fn scan(&self) -> Option<&ScanData> {
+        match &self.body {
+            Body::Scan(s) => Some(s),
+            _ => None,
+        }
+    }
+
+    /// The payload as it goes between the framing bytes.
+    pub fn encode_payload(&self) -> Vec<u8> {
+        let mut out = self.kind.as_bytes().to_vec();
+        let is_request = self.direction() == Direction::Request;
+        let args = match self.dialect {
+            Dialect::B => {
+                let mut w = BinWriter::default();
+                self.write_args(&mut w);
+                w.out
+            }
+            Dialect::A => {
+                // Drivers send signed values as `+`/`-` decimal; devices answer in two's complement hex.
+                let style = if is_request {
+                    SignedStyle::Decimal
+                } else {
+                    SignedStyle::Hex
+                };
+                let mut w = AsciiWriter::new(style);
+                self.write_args(&mut w);
+                w.out
+            }
+        };
+        if self.kind == CommandType::Sfa {
+            out.extend_from_slice(&args);
+            return out;
+        }
+        if !self.name.is_empty() {
+            out.push(b' ');
+            out.extend_from_slice(self.name.as_bytes());
+        }
+        match self.dialect {
+            Dialect::A => out.extend_from_slice(&args),
+            Dialect::B => {
+                // CoLa B answers always carry the blank after the name; requests only before arguments.
+                if !is_request || !args.is_empty() {
+                    out.push(b' ');
+                }
+                out.extend_from_slice(&args);
+            }
+        }
+        out
+    }
+
+    /// The telegram framed for the wire.
+    pub fn encode(&self) -> Vec<u8> {
+        let payload = self.encode_payload();
+        match self.dialect {
+            Dialect::A => encode_cola_a(&payload),
+            Dialect::B => encode_cola_b(&payload),
+        }
+    }
+
+    fn write_args(&self, w: &mut dyn ArgWriter) {
+        match &self.body {
+            Body::Scan(s) => s.write(w),
+            Body::Request(r) => r.write_args(w),
+            Body::Answer(a) => a.write_args(w),
+        }
+    }
+}
+
+enum PayloadError {
+    BadHeader,
+    Arg {
+        kind: CommandType,
+        name: String,
+        args_at: usize,
+        source: ArgError,
+    },
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::frame::decode_all;
+
+    fn decode_wire(wire: &[u8]) -> Telegram {
+        let frames = decode_all(wire);
+        let frame = frames[0].as_ref().unwrap();
+        Telegram::decode(frame).unwrap()
+    }
+
+    #[test]
+    fn login_request_matches_the_documented_bytes() {
+        let t = Telegram::request(
+            Dialect::B,
+            Request::SetAccessMode {
+                level: 3,
+                password_hash: 0xF472_4744,
+            },
+        );
+        let wire = t.encode();
+        assert_eq!(
+            wire,
+            [
+                0x02, 0x02, 0x02, 0x02, 0x00, 0x00, 0x00, 0x17, 0x73, 0x4D, 0x4E, 0x20, 0x53, 0x65,
+                0x74, 0x41, 0x63, 0x63, 0x65, 0x73, 0x73, 0x4D, 0x6F, 0x64, 0x65, 0x20, 0x03, 0xF4,
+                0x72, 0x47, 0x44, 0xB3
+            ]
+        );
+        assert_eq!(decode_wire(&wire), t);
+        let a = Telegram::request(
+            Dialect::A,
+            Request::SetAccessMode {
+                level: 3,
+                password_hash: 0xF472_4744,
+            },
+        );
+        assert_eq!(a.encode(), b"\x02sMN SetAccessMode 3 F4724744\x03");
+    }
+
+    #[test]
+    fn requests_without_arguments_have_no_trailing_blank() {
+        let t = Telegram::request(Dialect::B, Request::Read("FirmwareVersion".into()));
+        assert_eq!(t.encode_payload(), b"sRN FirmwareVersion");
+        let ack = Telegram::answer(Dialect::B, Answer::WriteAck("EIHstCola".into()));
+        assert_eq!(ack.encode_payload(), b"sWA EIHstCola ");
+        assert_eq!(decode_wire(&ack.encode()), ack);
+    }
+
+    #[test]
+    fn sfa_in_both_forms() {
+        let b = decode_wire(&encode_cola_b(b"sFA\x00\x03"));
+        assert_eq!(b.body, Body::Answer(Answer::Error { code: 3 }));
+        let a = decode_wire(b"\x02sFA 0F\x03");
+        assert_eq!(a.body, Body::Answer(Answer::Error { code: 0x0F }));
+        assert_eq!(
+            Telegram::answer(Dialect::B, Answer::Error { code: 3 }).encode_payload(),
+            b"sFA\x00\x03"
+        );
+    }
+
+    #[test]
+    fn cola_a_strings_may_contain_blanks() {
+        let t = decode_wire(b"\x02sRA DeviceIdent 6 TiM561 E V2.51-21.08.15\x03");
+        assert_eq!(
+            t.body,
+            Body::Answer(Answer::DeviceIdent {
+                name: b"TiM561".to_vec(),
+                version: b"V2.51-21.08.15".to_vec()
+            })
+        );
+        let loc = decode_wire(b"\x02sRA LocationName B not defined\x03");
+        assert_eq!(
+            loc.body,
+            Body::Answer(Answer::LocationName(b"not defined".to_vec()))
+        );
+    }
+
+    #[test]
+    fn set_scan_config_answer_reads_status_and_config() {
+        let t = decode_wire(b"\x02sAN mLMPsetscancfg 0 9C4 1 9C4 FFFF3CB0 1C3A90\x03");
+        let Body::Answer(Answer::SetScanConfig { status, config }) = t.body else {
+            panic!("{t:?}")
+        };
+        assert_eq!(status, 0);
+        assert_eq!(config.frequency, 2500);
+        assert_eq!(config.sectors[0].start, -50_000);
+        assert_eq!(config.sectors[0].stop, 1_850_000);
+    }
+
+    #[test]
+    fn unknown_telegrams_are_kept_raw() {
+        let t = decode_wire(&encode_cola_b(b"sRA field023 \x00\x33"));
+        assert_eq!(
+            t.body,
+            Body::Answer(Answer::Other {
+                kind: CommandType::Sra,
+                name: "field023".into(),
+                args: vec![0, 0x33]
+            })
+        );
+        assert_eq!(decode_wire(&t.encode()), t);
+    }
+
+    #[test]
+    fn bad_argument_names_field_and_stream_offset() {
+        let frames = decode_all(b"\x02sRA SCdevicestate XYZ\x03");
+        let err = Telegram::decode(frames[0].as_ref().unwrap()).unwrap_err();
+        let TelegramError::BadArgument { offset, source, .. } = err else {
+            panic!("{err:?}")
+        };
+        assert_eq!(source.field, "device state");
+        assert_eq!(offset, 19);
+    }
+}

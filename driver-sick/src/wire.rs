@@ -1,0 +1,530 @@
+//! Typed argument readers and writers for both dialects, so that every telegram has one parser.
+//!
+//! CoLa B arguments are big-endian and fixed width by type, strings are `u16 length + bytes`.
+//! CoLa A arguments are space-separated tokens: upper-case hex numbers without leading zeros (or
+//! decimal with a `+`/`-` sign), signed values in two's complement of their width, floats as 8 hex
+//! digits of their IEEE bits, strings as `<hex length> <bytes>` where the bytes may contain spaces.
+//! A CoLa A telegram must therefore never be tokenised up front: the reader walks it field by field.
+
+use std::fmt;
+
+/// Why an argument could not be read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ArgErrorKind {
+    /// The telegram ended before this field.
+    UnexpectedEnd,
+    /// A CoLa A token that is not a number.
+    NotANumber,
+    /// A number too large for the field's type.
+    OutOfRange,
+    /// A count larger than the bytes left could hold.
+    CountTooLarge(u32),
+    /// A value the field does not allow.
+    InvalidValue,
+}
+
+impl fmt::Display for ArgErrorKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ArgErrorKind::UnexpectedEnd => f.write_str("telegram ends before it"),
+            ArgErrorKind::NotANumber => f.write_str("not a number"),
+            ArgErrorKind::OutOfRange => f.write_str("number out of range for its type"),
+            ArgErrorKind::CountTooLarge(n) => {
+                write!(f, "count {n} is more than the rest of the telegram holds")
+            }
+            ArgErrorKind::InvalidValue => f.write_str("value not allowed here"),
+        }
+    }
+}
+
+/// A field that could not be read, with its byte offset in the argument bytes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("field `{field}` at argument byte {offset}: {kind}")]
+pub struct ArgError {
+    /// The field being read, as the telegram listing names it.
+    pub field: &'static str,
+    /// Byte offset into the arguments (after the command name).
+    pub offset: usize,
+    /// What was wrong.
+    pub kind: ArgErrorKind,
+}
+
+/// Reads typed arguments, in either dialect.
+pub trait ArgReader {
+    /// Current byte offset into the arguments.
+    fn offset(&self) -> usize;
+    /// Bytes not yet read.
+    fn remaining(&self) -> usize;
+    /// Whether nothing but whitespace is left.
+    fn at_end(&self) -> bool;
+    /// An unsigned number of at most `bits` bits.
+    fn unsigned(&mut self, field: &'static str, bits: u32) -> Result<u64, ArgError>;
+    /// A signed number of `bits` bits (two's complement in both dialects, or CoLa A `+`/`-` decimal).
+    fn signed(&mut self, field: &'static str, bits: u32) -> Result<i64, ArgError>;
+    /// An IEEE-754 single.
+    fn f32(&mut self, field: &'static str) -> Result<f32, ArgError>;
+    /// A string with a length prefix of `len_bits` bits (16 for variables, 8 in scan blocks).
+    fn string(&mut self, field: &'static str, len_bits: u32) -> Result<Vec<u8>, ArgError>;
+    /// A fixed-width name such as a channel's `DIST1` (CoLa B: `n` raw bytes; CoLa A: one token).
+    fn fixed(&mut self, field: &'static str, n: usize) -> Result<Vec<u8>, ArgError>;
+    /// The rest of the arguments, raw.
+    fn rest(&mut self) -> Vec<u8>;
+    /// Smallest wire size of one item of `bits` bits, used to bound counts before allocating.
+    fn min_item_len(&self, bits: u32) -> usize;
+
+    /// `u8`.
+    fn u8(&mut self, field: &'static str) -> Result<u8, ArgError> {
+        self.unsigned(field, 8).map(|v| v as u8)
+    }
+    /// `u16`.
+    fn u16(&mut self, field: &'static str) -> Result<u16, ArgError> {
+        self.unsigned(field, 16).map(|v| v as u16)
+    }
+    /// `u32`.
+    fn u32(&mut self, field: &'static str) -> Result<u32, ArgError> {
+        self.unsigned(field, 32).map(|v| v as u32)
+    }
+    /// `i16`.
+    fn i16(&mut self, field: &'static str) -> Result<i16, ArgError> {
+        self.signed(field, 16).map(|v| v as i16)
+    }
+    /// `i32`.
+    fn i32(&mut self, field: &'static str) -> Result<i32, ArgError> {
+        self.signed(field, 32).map(|v| v as i32)
+    }
+    /// A count of items that each take at least `item_bits` on the wire, checked against what is left.
+    fn count(&mut self, field: &'static str, item_bits: u32) -> Result<usize, ArgError> {
+        let offset = self.offset();
+        let n = self.u16(field)? as usize;
+        let min = self.min_item_len(item_bits).max(1);
+        if n.saturating_mul(min) > self.remaining() {
+            return Err(ArgError {
+                field,
+                offset,
+                kind: ArgErrorKind::CountTooLarge(n as u32),
+            });
+        }
+        Ok(n)
+    }
+}
+
+/// CoLa B argument reader.
+#[derive(Debug, Clone)]
+pub struct BinReader<'a> {
+    data: &'a [u8],
+    pos: usize,
+}
+
+impl<'a> BinReader<'a> {
+    /// Reads `data` from its first byte.
+    pub fn new(data: &'a [u8]) -> Self {
+        BinReader { data, pos: 0 }
+    }
+
+    fn take(&mut self, field: &'static str, n: usize) -> Result<&'a [u8], ArgError> {
+        let end = self.pos.checked_add(n).filter(|&e| e <= self.data.len());
+        match end {
+            Some(end) => {
+                let s = &self.data[self.pos..end];
+                self.pos = end;
+                Ok(s)
+            }
+            None => Err(ArgError {
+                field,
+                offset: self.pos,
+                kind: ArgErrorKind::UnexpectedEnd,
+            }),
+        }
+    }
+}
+
+fn be(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0u64, |acc, &b| (acc << 8) | u64::from(b))
+}
+
+impl ArgReader for BinReader<'_> {
+    fn offset(&self) -> usize {
+        self.pos
+    }
+    fn remaining(&self) -> usize {
+        self.data.len() - self.pos
+    }
+    fn at_end(&self) -> bool {
+        self.pos >= self.data.len()
+    }
+    fn unsigned(&mut self, field: &'static str, bits: u32) -> Result<u64, ArgError> {
+        Ok(be(self.take(field, (bits / 8) as usize)?))
+    }
+    fn signed(&mut self, field: &'static str, bits: u32) -> Result<i64, ArgError> {
+        let raw = self.unsigned(field, bits)?;
+        Ok(sign_extend(raw, bits))
+    }
+    fn f32(&mut self, field: &'static str) -> Result<f32, ArgError> {
+        Ok(f32::from_bits(self.unsigned(field, 32)? as u32))
+    }
+    fn string(&mut self, field: &'static str, len_bits: u32) -> Result<Vec<u8>, ArgError> {
+        let n = self.unsigned(field, len_bits)? as usize;
+        Ok(self.take(field, n)?.to_vec())
+    }
+    fn fixed(&mut self, field: &'static str, n: usize) -> Result<Vec<u8>, ArgError> {
+        Ok(self.take(field, n)?.to_vec())
+    }
+    fn rest(&mut self) -> Vec<u8> {
+        let r = self.data[self.pos..].to_vec();
+        self.pos = self.data.len();
+        r
+    }
+    fn min_item_len(&self, bits: u32) -> usize {
+        (bits / 8) as usize
+    }
+}
+
+/// CoLa A argument reader.
+#[derive(Debug, Clone)]
+pub struct AsciiReader<'a> {
+    data: &'a [u8],
+    pos: usize,
+}
+
+impl<'a> AsciiReader<'a> {
+    /// Reads `data` from its first byte.
+    pub fn new(data: &'a [u8]) -> Self {
+        AsciiReader { data, pos: 0 }
+    }
+
+    fn token(&mut self, field: &'static str) -> Result<(usize, &'a [u8]), ArgError> {
+        while self.pos < self.data.len() && self.data[self.pos] == b' ' {
+            self.pos += 1;
+        }
+        let start = self.pos;
+        while self.pos < self.data.len() && self.data[self.pos] != b' ' {
+            self.pos += 1;
+        }
+        if start == self.pos {
+            return Err(ArgError {
+                field,
+                offset: start,
+                kind: ArgErrorKind::UnexpectedEnd,
+            });
+        }
+        Ok((start, &self.data[start..self.pos]))
+    }
+
+    /// A number token: `(value as i128, was it decimal-signed)`.
+    fn number(&mut self, field: &'static str) -> Result<(usize, i128, bool), ArgError> {
+        let (offset, tok) = self.token(field)?;
+        let bad = ArgError {
+            field,
+            offset,
+            kind: ArgErrorKind::NotANumber,
+        };
+        let (digits, radix, neg, signed) = match tok[0] {
+            b'+' => (&tok[1..], 10, false, true),
+            b'-' => (&tok[1..], 10, true, true),
+            _ => (tok, 16, false, false),
+        };
+        if digits.is_empty() || digits.len() > 20 {
+            return Err(bad);
+        }
+        let mut v: i128 = 0;
+        for &c in digits {
+            let d = (c as char).to_digit(radix).ok_or(bad)?;
+            v = v * i128::from(radix) + i128::from(d);
+        }
+        Ok((offset, if neg { -v } else { v }, signed))
+    }
+}
+
+fn sign_extend(raw: u64, bits: u32) -> i64 {
+    let shift = 64 - bits;
+    ((raw << shift) as i64) >> shift
+}
+
+impl ArgReader for AsciiReader<'_> {
+    fn offset(&self) -> usize {
+        self.pos
+    }
+    fn remaining(&self) -> usize {
+        self.data.len() - self.pos
+    }
+    fn at_end(&self) -> bool {
+        self.data[self.pos..].iter().all(|&b| b == b' ')
+    }
+    fn unsigned(&mut self, field: &'static str, bits: u32) -> Result<u64, ArgError> {
+        let (offset, v, _) = self.number(field)?;
+        if v < 0 || v >= (1i128 << bits) {
+            return Err(ArgError {
+                field,
+                offset,
+                kind: ArgErrorKind::OutOfRange,
+            });
+        }
+        Ok(v as u64)
+    }
+    fn signed(&mut self, field: &'static str, bits: u32) -> Result<i64, ArgError> {
+        let (offset, v, decimal) = self.number(field)?;
+        let out_of_range = ArgError {
+            field,
+            offset,
+            kind: ArgErrorKind::OutOfRange,
+        };
+        if decimal {
+            let limit = 1i128 << (bits - 1);
+            if v < -limit || v >= limit {
+                return Err(out_of_range);
+            }
+            Ok(v as i64)
+        } else {
+            if v >= (1i128 << bits) {
+                return Err(out_of_range);
+            }
+            Ok(sign_extend(v as u64, bits))
+        }
+    }
+    fn f32(&mut self, field: &'static str) -> Result<f32, ArgError> {
+        let (offset, tok) = self.token(field)?;
+        let bits = std::str::from_utf8(tok)
+            .ok()
+            .filter(|t| t.len() <= 8)
+            .and_then(|t| u32::from_str_radix(t, 16).ok())
+            .ok_or(ArgError {
+                field,
+                offset,
+                kind: ArgErrorKind::NotANumber,
+            })?;
+        Ok(f32::from_bits(bits))
+    }
+    fn string(&mut self, field: &'static str, len_bits: u32) -> Result<Vec<u8>, ArgError> {
+        let n = self.unsigned(field, len_bits)? as usize;
+        if n == 0 {
+            return Ok(Vec::new());
+        }
+        // Exactly one blank separates the length from the bytes, which may themselves hold blanks.
+        if self.data.get(self.pos) == Some(&b' ') {
+            self.pos += 1;
+        }
+        let end = self.pos.checked_add(n).filter(|&e| e <= self.data.len());
+        let Some(end) = end else {
+            return Err(ArgError {
+                field,
+                offset: self.pos,
+                kind: ArgErrorKind::UnexpectedEnd,
+            });
+        };
+        let s = self.data[self.pos..end].to_vec();
+        self.pos = end;
+        Ok(s)
+    }
+    fn fixed(&mut self, field: &'static str, _n: usize) -> Result<Vec<u8>, ArgError> {
+        Ok(self.token(field)?.1.to_vec())
+    }
+    fn rest(&mut self) -> Vec<u8> {
+        while self.pos < self.data.len() && self.data[self.pos] == b' ' {
+            self.pos += 1;
+        }
+        let r = self.data[self.pos..].to_vec();
+        self.pos = self.data.len();
+        r
+    }
+    fn min_item_len(&self, _bits: u32) -> usize {
+        // The shortest token is one digit and its blank.
+        2
+    }
+}
+
+/// How a CoLa A writer renders signed numbers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SignedStyle {
+    /// Two's complement hex of the field width, as devices answer (`FFF92230`).
+    Hex,
+    /// `+`/`-` decimal, as drivers send requests (`-450000`).
+    Decimal,
+}
+
+/// Writes typed arguments, in either dialect.
+pub trait ArgWriter {
+    /// An unsigned number of `bits` bits.
+    fn unsigned(&mut self, v: u64, bits: u32);
+    /// A signed number of `bits` bits.
+    fn signed(&mut self, v: i64, bits: u32);
+    /// An IEEE-754 single.
+    fn f32(&mut self, v: f32);
+    /// A length-prefixed string (`len_bits` 16 or 8).
+    fn string(&mut self, s: &[u8], len_bits: u32);
+    /// A fixed-width name (`DIST1`).
+    fn fixed(&mut self, s: &[u8]);
+    /// Raw bytes (already encoded for this dialect).
+    fn raw(&mut self, bytes: &[u8]);
+
+    /// `u8`.
+    fn u8(&mut self, v: u8) {
+        self.unsigned(u64::from(v), 8)
+    }
+    /// `u16`.
+    fn u16(&mut self, v: u16) {
+        self.unsigned(u64::from(v), 16)
+    }
+    /// `u32`.
+    fn u32(&mut self, v: u32) {
+        self.unsigned(u64::from(v), 32)
+    }
+    /// `i16`.
+    fn i16(&mut self, v: i16) {
+        self.signed(i64::from(v), 16)
+    }
+    /// `i32`.
+    fn i32(&mut self, v: i32) {
+        self.signed(i64::from(v), 32)
+    }
+}
+
+/// CoLa B argument writer.
+#[derive(Debug, Default, Clone)]
+pub struct BinWriter {
+    /// The bytes written so far.
+    pub out: Vec<u8>,
+}
+
+impl ArgWriter for BinWriter {
+    fn unsigned(&mut self, v: u64, bits: u32) {
+        let n = (bits / 8) as usize;
+        self.out.extend_from_slice(&v.to_be_bytes()[8 - n..]);
+    }
+    fn signed(&mut self, v: i64, bits: u32) {
+        self.unsigned(v as u64, bits)
+    }
+    fn f32(&mut self, v: f32) {
+        self.out.extend_from_slice(&v.to_bits().to_be_bytes());
+    }
+    fn string(&mut self, s: &[u8], len_bits: u32) {
+        self.unsigned(s.len() as u64, len_bits);
+        self.out.extend_from_slice(s);
+    }
+    fn fixed(&mut self, s: &[u8]) {
+        self.out.extend_from_slice(s);
+    }
+    fn raw(&mut self, bytes: &[u8]) {
+        self.out.extend_from_slice(bytes);
+    }
+}
+
+/// CoLa A argument writer: every argument is preceded by one blank.
+#[derive(Debug, Clone)]
+pub struct AsciiWriter {
+    /// The bytes written so far.
+    pub out: Vec<u8>,
+    /// How signed numbers are rendered.
+    pub signed_style: SignedStyle,
+}
+
+impl AsciiWriter {
+    /// A writer rendering signed numbers as `style` says.
+    pub fn new(signed_style: SignedStyle) -> Self {
+        AsciiWriter {
+            out: Vec::new(),
+            signed_style,
+        }
+    }
+    fn hex(&mut self, v: u64) {
+        use std::io::Write;
+        let _ = write!(self.out, " {v:X}");
+    }
+}
+
+impl ArgWriter for AsciiWriter {
+    fn unsigned(&mut self, v: u64, _bits: u32) {
+        self.hex(v)
+    }
+    fn signed(&mut self, v: i64, bits: u32) {
+        match self.signed_style {
+            SignedStyle::Hex => {
+                let mask = if bits == 64 {
+                    u64::MAX
+                } else {
+                    (1u64 << bits) - 1
+                };
+                self.hex(v as u64 & mask)
+            }
+            SignedStyle::Decimal => {
+                use std::io::Write;
+                let _ = write!(self.out, " {v:+}");
+            }
+        }
+    }
+    fn f32(&mut self, v: f32) {
+        use std::io::Write;
+        let _ = write!(self.out, " {:08X}", v.to_bits());
+    }
+    fn string(&mut self, s: &[u8], _len_bits: u32) {
+        self.hex(s.len() as u64);
+        if !s.is_empty() {
+            self.out.push(b' ');
+            self.out.extend_from_slice(s);
+        }
+    }
+    fn fixed(&mut self, s: &[u8]) {
+        self.out.push(b' ');
+        self.out.extend_from_slice(s);
+    }
+    fn raw(&mut self, bytes: &[u8]) {
+        self.out.push(b' ');
+        self.out.extend_from_slice(bytes);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ascii_reads_hex_twos_complement_and_signed_decimal() {
+        let mut sut = AsciiReader::new(b"FFF92230 -450000 FE0C 3F800000 B not defined 0 7");
+        assert_eq!(sut.i32("start").unwrap(), -450_000);
+        assert_eq!(sut.i32("start").unwrap(), -450_000);
+        assert_eq!(sut.i16("layer").unwrap(), -500);
+        assert_eq!(sut.f32("scale").unwrap(), 1.0);
+        assert_eq!(sut.string("name", 16).unwrap(), b"not defined");
+        assert_eq!(sut.string("empty", 16).unwrap(), b"");
+        assert_eq!(sut.u8("last").unwrap(), 7);
+        assert!(sut.at_end());
+        let err = sut.u8("more").unwrap_err();
+        assert_eq!(err.kind, ArgErrorKind::UnexpectedEnd);
+    }
+
+    #[test]
+    fn ascii_rejects_out_of_range_and_non_numbers() {
+        assert_eq!(
+            AsciiReader::new(b"100").u8("x").unwrap_err().kind,
+            ArgErrorKind::OutOfRange
+        );
+        let err = AsciiReader::new(b"  XYZ").u16("y").unwrap_err();
+        assert_eq!((err.offset, err.kind), (2, ArgErrorKind::NotANumber));
+    }
+
+    #[test]
+    fn writers_round_trip_through_readers() {
+        for style in [SignedStyle::Hex, SignedStyle::Decimal] {
+            let mut a = AsciiWriter::new(style);
+            let mut b = BinWriter::default();
+            for w in [&mut a as &mut dyn ArgWriter, &mut b] {
+                w.u8(3);
+                w.i32(-50_000);
+                w.i16(-500);
+                w.f32(0.1);
+                w.string(b"a b", 16);
+                w.u32(0xF472_4744);
+            }
+            let mut ra = AsciiReader::new(&a.out);
+            let mut rb = BinReader::new(&b.out);
+            for r in [&mut ra as &mut dyn ArgReader, &mut rb] {
+                assert_eq!(r.u8("a").unwrap(), 3);
+                assert_eq!(r.i32("b").unwrap(), -50_000);
+                assert_eq!(r.i16("c").unwrap(), -500);
+                assert_eq!(r.f32("d").unwrap(), 0.1);
+                assert_eq!(r.string("e", 16).unwrap(), b"a b");
+                assert_eq!(r.u32("f").unwrap(), 0xF472_4744);
+                assert!(r.at_end());
+            }
+        }
+    }
+}
