@@ -85,6 +85,12 @@ pub struct Capture {
     pub retransmissions: u64,
     /// Problems in the container itself (the frames inside are judged later), with where.
     pub problems: Vec<String>,
+    /// Per flow: the capture began inside the TCP stream (no SYN seen), so the bytes before the
+    /// first frame start are the tail of a frame sent before capturing began, not damage.
+    pub mid_stream: Vec<bool>,
+    /// Per flow: UDP, so every segment is one datagram framed on its own, and a datagram that holds
+    /// no SICK telegram (mDNS, DHCP…) is someone else's traffic, not damage.
+    pub datagrams: Vec<bool>,
 }
 
 /// Detects the format of a file from its first bytes.
@@ -537,6 +543,8 @@ fn read_packets(data: &[u8], format: Format) -> Capture {
         let Some(seg) = l4(p) else { continue };
         let flow = *flow_ids.entry(seg.key.clone()).or_insert_with(|| {
             cap.flows.push(seg.key.clone());
+            cap.mid_stream.push(seg.tcp && !seg.syn);
+            cap.datagrams.push(!seg.tcp);
             tcp.push(TcpFlow::default());
             cap.flows.len() - 1
         });

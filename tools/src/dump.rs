@@ -260,7 +260,11 @@ impl<'w> Dumper<'w> {
                 ));
             }
             times[seg.flow] = seg.time_s.or(times[seg.flow]);
+            let datagram = cap.datagrams.get(seg.flow).copied().unwrap_or(false);
             decoder.push(&seg.bytes);
+            if datagram {
+                decoder.finish();
+            }
             while let Some(item) = decoder.next_frame() {
                 let meta = Meta {
                     offset: item
@@ -270,6 +274,24 @@ impl<'w> Dumper<'w> {
                     time_s: times[seg.flow],
                     flow: many.then(|| cap.flows[seg.flow].clone()),
                 };
+                if datagram && matches!(item, Err(FrameIssue::Garbage { .. })) {
+                    let _ = writeln!(
+                        self.err,
+                        "{}: [{}] {}: datagram holds no SICK telegram; skipped",
+                        self.source, cap.flows[seg.flow], seg.origin
+                    );
+                    continue;
+                }
+                if let Err(FrameIssue::Garbage { offset: 0, length }) = &item
+                    && cap.mid_stream.get(seg.flow).copied().unwrap_or(false)
+                {
+                    let _ = writeln!(
+                        self.err,
+                        "{}: [{}] capture starts mid-stream: the first {length} bytes finish a frame sent before it began",
+                        self.source, cap.flows[seg.flow]
+                    );
+                    continue;
+                }
                 self.item(item, meta, &mut trackers[seg.flow]);
             }
         }
