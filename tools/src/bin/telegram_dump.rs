@@ -203,6 +203,9 @@ fn live_tcp(dumper: &mut Dumper<'_>, addr: &str, args: &Args, stop: &AtomicBool)
         });
         session.run(&local_stop, &mut |event, _counters| match event {
             SessionEvent::Received(t, frame) => {
+                if args.count.is_some_and(|n| scans >= n) {
+                    return; // --count reached: what arrives while the session winds down is not printed
+                }
                 let meta = Meta {
                     offset: frame.offset,
                     time_s: Some(started.elapsed().as_secs_f64()),
