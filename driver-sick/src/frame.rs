@@ -438,6 +438,17 @@ impl FrameDecoder {
                 1,
             );
         }
+        // A checksum that matches by chance (1 in 256) over a truncated frame glued to the next one
+        // would swallow that next frame. A real frame never holds a frame start that runs past its end.
+        if let Some(inner) = straddling_start(&avail[8..total]) {
+            return Step::Issue(
+                FrameIssue::Truncated {
+                    offset,
+                    length: 8 + inner,
+                },
+                1,
+            );
+        }
         let frame = Frame {
             framing: Framing::ColaB,
             offset,
@@ -604,6 +615,37 @@ fn looks_like_frame_start(at: &[u8], eof: bool) -> Option<bool> {
     }
     let cola_a = at[1] == b's' && is_command_type(&at[1..4]) && (at[4] == b' ' || at[4] == ETX);
     Some(cola_a || at[..4] == MAGIC)
+}
+
+/// The position of a frame start inside `body` (payload + checksum) whose frame would end beyond it.
+fn straddling_start(body: &[u8]) -> Option<usize> {
+    let mut from = 0;
+    while let Some(i) = body[from..]
+        .iter()
+        .position(|&b| b == STX)
+        .map(|i| i + from)
+    {
+        from = i + 1;
+        let rest = &body[i..];
+        if rest.len() >= 12
+            && rest[..4] == MAGIC
+            && is_command_type(&rest[8..11])
+            && rest[11] == b' '
+        {
+            let len = u32::from_be_bytes([rest[4], rest[5], rest[6], rest[7]]) as usize;
+            if 8 + len + 1 > rest.len() {
+                return Some(i);
+            }
+        } else if rest.len() >= 5
+            && rest[1] == b's'
+            && is_command_type(&rest[1..4])
+            && rest[4] == b' '
+            && !rest.contains(&ETX)
+        {
+            return Some(i);
+        }
+    }
+    None
 }
 
 /// Frames a CoLa B payload: magic, length, payload, XOR.

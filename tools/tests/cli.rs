@@ -6,11 +6,17 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn dump(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_telegram-dump")).args(args).output().expect("run telegram-dump")
+    Command::new(env!("CARGO_BIN_EXE_telegram-dump"))
+        .args(args)
+        .output()
+        .expect("run telegram-dump")
 }
 
 fn json_lines(out: &Output) -> Vec<Value> {
-    String::from_utf8_lossy(&out.stdout).lines().map(|l| serde_json::from_str(l).expect("one JSON object per line")).collect()
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("one JSON object per line"))
+        .collect()
 }
 
 fn scratch(name: &str) -> PathBuf {
@@ -25,12 +31,26 @@ fn path(p: &Path) -> &str {
 
 #[test]
 fn json_contract_for_an_lms111_scan() {
-    let Some(f) = recording("sick_scan_xd__20210302_lms111.pcapng.json") else { return };
+    let Some(f) = recording("sick_scan_xd__20210302_lms111.pcapng.json") else {
+        return;
+    };
     let out = dump(&["--json", path(&f)]);
-    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let lines = json_lines(&out);
-    let scans: Vec<&Value> = lines.iter().filter(|o| o["command"] == "LMDscandata" && o["type"] == "sSN").collect();
-    assert_eq!(scans.len(), 172, "175 scans less 3 retransmitted duplicates");
+    let scans: Vec<&Value> = lines
+        .iter()
+        .filter(|o| o["command"] == "LMDscandata" && o["type"] == "sSN")
+        .collect();
+    assert_eq!(
+        scans.len(),
+        172,
+        "175 scans less 3 retransmitted duplicates"
+    );
     let s = scans[0];
     assert_eq!(s["dialect"], "B");
     assert_eq!(s["type"], "sSN");
@@ -42,22 +62,35 @@ fn json_contract_for_an_lms111_scan() {
     assert_eq!(s["channels_16bit"][0]["content"], "DIST1");
     assert_eq!(s["channels_16bit"][0]["start_angle_deg"], -45.0);
     assert_eq!(s["channels_16bit"][0]["step_deg"], 0.5);
-    assert_eq!(s["channels_16bit"][0]["values"].as_array().map(Vec::len), Some(541));
+    assert_eq!(
+        s["channels_16bit"][0]["values"].as_array().map(Vec::len),
+        Some(541)
+    );
     assert_eq!(s["timestamp"]["year"], 1970);
     let login = &lines[0];
-    assert_eq!((login["type"].as_str(), login["command"].as_str()), (Some("sMN"), Some("SetAccessMode")));
+    assert_eq!(
+        (login["type"].as_str(), login["command"].as_str()),
+        (Some("sMN"), Some("SetAccessMode"))
+    );
     assert_eq!(login["direction"], "request");
     assert_eq!(login["password_hash"], "F4724744");
 }
 
 #[test]
 fn sfa_errors_carry_code_and_name() {
-    let Some(f) = recording("sick_scan_xd__20210722_mrs1104.pcapng.json") else { return };
+    let Some(f) = recording("sick_scan_xd__20210722_mrs1104.pcapng.json") else {
+        return;
+    };
     let out = dump(&["--json", path(&f)]);
     let errors: Vec<(u64, String)> = json_lines(&out)
         .iter()
         .filter(|o| o["type"] == "sFA")
-        .map(|o| (o["error_code"].as_u64().unwrap_or(99), o["error_name"].as_str().unwrap_or("").to_owned()))
+        .map(|o| {
+            (
+                o["error_code"].as_u64().unwrap_or(99),
+                o["error_name"].as_str().unwrap_or("").to_owned(),
+            )
+        })
         .collect();
     assert_eq!(
         errors,
@@ -70,7 +103,9 @@ fn sfa_errors_carry_code_and_name() {
 
 #[test]
 fn summary_counts_commands_and_duplicates() {
-    let Some(f) = recording("sick_scan_xd__20210302_lms111.pcapng.json") else { return };
+    let Some(f) = recording("sick_scan_xd__20210302_lms111.pcapng.json") else {
+        return;
+    };
     let out = dump(&["--json", "--summary", path(&f)]);
     let lines = json_lines(&out);
     assert_eq!(lines.len(), 1, "only the summary");
@@ -83,13 +118,21 @@ fn summary_counts_commands_and_duplicates() {
 
 #[test]
 fn compact_udp_json_decodes_with_counters() {
-    let Some(f) = recording("sick_scan_xd__picoscan_compact_udp.json") else { return };
+    let Some(f) = recording("sick_scan_xd__picoscan_compact_udp.json") else {
+        return;
+    };
     let out = dump(&["--json", path(&f)]);
     assert_eq!(out.status.code(), Some(0));
     let lines = json_lines(&out);
     assert_eq!(lines.len(), 96);
-    let counters: Vec<u64> = lines.iter().map(|o| o["telegram_counter"].as_u64().unwrap_or(0)).collect();
-    assert!(counters.windows(2).all(|w| w[1] == w[0] + 1), "consecutive telegram counters");
+    let counters: Vec<u64> = lines
+        .iter()
+        .map(|o| o["telegram_counter"].as_u64().unwrap_or(0))
+        .collect();
+    assert!(
+        counters.windows(2).all(|w| w[1] == w[0] + 1),
+        "consecutive telegram counters"
+    );
     let m = &lines[0]["modules"][0];
     assert_eq!(m["beam_count"], 240);
     assert_eq!(m["echo_count"], 3);
@@ -97,11 +140,16 @@ fn compact_udp_json_decodes_with_counters() {
 
 #[test]
 fn damage_costs_only_the_damaged_frames_and_names_the_offset() {
-    let Some(f) = recording("SYNTHETIC_lms111_encoder_colab.stream") else { return };
+    let Some(f) = recording("SYNTHETIC_lms111_encoder_colab.stream") else {
+        return;
+    };
     let good = std::fs::read(f).expect("read");
     // Frames are laid back to back; damage the checksum of the second frame and put garbage after the third.
     let frames = driver_sick::frame::decode_all(&good);
-    let lens: Vec<usize> = frames.iter().map(|f| f.as_ref().expect("clean input").wire_len).collect();
+    let lens: Vec<usize> = frames
+        .iter()
+        .map(|f| f.as_ref().expect("clean input").wire_len)
+        .collect();
     let mut bad = good.clone();
     let second_end = lens[0] + lens[1];
     bad[second_end - 1] ^= 0x55;
@@ -113,11 +161,25 @@ fn damage_costs_only_the_damaged_frames_and_names_the_offset() {
     std::fs::write(&file, &bad).expect("write");
     let out = dump(&["--json", path(&file)]);
     assert_eq!(out.status.code(), Some(1));
-    let positions: Vec<u64> = json_lines(&out).iter().map(|o| o["encoders"][0]["position"].as_u64().unwrap_or(0)).collect();
-    assert_eq!(positions, [0x12340, 0x12340 + 74, 0x12340 + 111, 0x12340 + 148]);
+    let positions: Vec<u64> = json_lines(&out)
+        .iter()
+        .map(|o| o["encoders"][0]["position"].as_u64().unwrap_or(0))
+        .collect();
+    assert_eq!(
+        positions,
+        [0x12340, 0x12340 + 74, 0x12340 + 111, 0x12340 + 148]
+    );
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains(&format!("CoLa B frame at byte offset {}", lens[0])), "{err}");
-    assert!(err.contains(&format!("8 bytes outside any frame at byte offset {third_end}")), "{err}");
+    assert!(
+        err.contains(&format!("CoLa B frame at byte offset {}", lens[0])),
+        "{err}"
+    );
+    assert!(
+        err.contains(&format!(
+            "8 bytes outside any frame at byte offset {third_end}"
+        )),
+        "{err}"
+    );
     assert!(err.contains(&format!("truncated after 100 bytes")), "{err}");
     assert!(err.contains(path(&file)), "names the file: {err}");
     let _ = std::fs::remove_dir_all(dir);
@@ -127,7 +189,9 @@ fn damage_costs_only_the_damaged_frames_and_names_the_offset() {
 fn missing_file_and_bad_usage_exit_2() {
     let out = dump(&["/nonexistent/capture.pcapng"]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/capture.pcapng: cannot read"));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("/nonexistent/capture.pcapng: cannot read")
+    );
     assert_eq!(dump(&[]).status.code(), Some(2));
     assert_eq!(dump(&["--dialect", "C", "x"]).status.code(), Some(2));
 }
@@ -142,11 +206,16 @@ fn help_has_examples() {
 
 #[test]
 fn text_output_has_a_line_per_telegram_and_a_block_per_scan() {
-    let Some(f) = recording("martinteuchler_LMS1xx__mrs1000_colaa_3echo.txt") else { return };
+    let Some(f) = recording("martinteuchler_LMS1xx__mrs1000_colaa_3echo.txt") else {
+        return;
+    };
     let out = dump(&[path(&f)]);
     let text = String::from_utf8_lossy(&out.stdout);
     let first = text.lines().next().unwrap_or("");
-    assert!(first.contains("A sSN LMDscandata") && first.contains("1101 beams 3 echo(es)"), "{first}");
+    assert!(
+        first.contains("A sSN LMDscandata") && first.contains("1101 beams 3 echo(es)"),
+        "{first}"
+    );
     assert!(text.contains("DIST2") && text.contains("RSSI3"), "{text}");
 }
 
@@ -159,9 +228,21 @@ fn live_tcp_streams_from_a_device_until_count() {
     );
     let url = format!("tcp://{}", dev.addr);
     let out = dump(&["--json", "--count", "12", "--timeout", "20", &url]);
-    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let lines = json_lines(&out);
-    let scans: Vec<&Value> = lines.iter().filter(|o| o["command"] == "LMDscandata" && o["type"] == "sSN").collect();
+    let scans: Vec<&Value> = lines
+        .iter()
+        .filter(|o| o["command"] == "LMDscandata" && o["type"] == "sSN")
+        .collect();
     assert_eq!(scans.len(), 12);
-    assert!(lines.iter().any(|o| o["command"] == "SetAccessMode" && o["granted"] == true));
+    assert!(
+        lines
+            .iter()
+            .any(|o| o["command"] == "SetAccessMode" && o["granted"] == true)
+    );
 }

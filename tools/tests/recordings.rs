@@ -1,7 +1,7 @@
 //! Every frame of every shared recording decodes, with the counts INDEX.md gives.
 
-use driver_sick::{Body, FrameDecoder, FrameIssue, Framing, ScanData, ScanTracker, Telegram};
 use driver_sick::tracker::fingerprint;
+use driver_sick::{Body, FrameDecoder, FrameIssue, Framing, ScanData, ScanTracker, Telegram};
 use pilepose_tests::recording;
 use pilepose_tools::capture;
 
@@ -17,7 +17,13 @@ fn decode(name: &str) -> Option<Decoded> {
     let data = std::fs::read(recording(name)?).expect("read recording");
     let (_, cap) = capture::read(&data);
     assert!(cap.problems.is_empty(), "{name}: {:?}", cap.problems);
-    let mut out = Decoded { scans: vec![], duplicates: 0, telegrams: 0, compact: 0, issues: vec![] };
+    let mut out = Decoded {
+        scans: vec![],
+        duplicates: 0,
+        telegrams: 0,
+        compact: 0,
+        issues: vec![],
+    };
     let mut decoders: Vec<FrameDecoder> = cap.flows.iter().map(|_| FrameDecoder::new()).collect();
     let mut tracker = ScanTracker::new();
     for seg in &cap.segments {
@@ -35,7 +41,9 @@ fn decode(name: &str) -> Option<Decoded> {
                     let t = Telegram::decode(&f).unwrap_or_else(|e| panic!("{name}: {e}"));
                     out.telegrams += 1;
                     if let Body::Scan(s) = t.body {
-                        if tracker.observe(s.scan_counter, fingerprint(&f.payload)) == driver_sick::ScanOrder::Duplicate {
+                        if tracker.observe(s.scan_counter, fingerprint(&f.payload))
+                            == driver_sick::ScanOrder::Duplicate
+                        {
                             out.duplicates += 1;
                         }
                         out.scans.push(*s);
@@ -55,18 +63,27 @@ fn decode(name: &str) -> Option<Decoded> {
             }
         }
     }
-    assert!(out.issues.is_empty(), "{name}: every checksum valid, no damage: {:?}", out.issues);
+    assert!(
+        out.issues.is_empty(),
+        "{name}: every checksum valid, no damage: {:?}",
+        out.issues
+    );
     Some(out)
 }
 
 #[test]
 fn lms111_has_175_scans_three_of_them_duplicates() {
-    let Some(d) = decode("sick_scan_xd__20210302_lms111.pcapng.json") else { return };
+    let Some(d) = decode("sick_scan_xd__20210302_lms111.pcapng.json") else {
+        return;
+    };
     assert_eq!(d.telegrams, 277);
     assert_eq!(d.scans.len(), 175);
     assert_eq!(d.duplicates, 3);
     let s = &d.scans[0];
-    assert_eq!((s.version, s.serial, s.device_status), (1, 18_090_362, [1, 0]));
+    assert_eq!(
+        (s.version, s.serial, s.device_status),
+        (1, 18_090_362, [1, 0])
+    );
     assert_eq!((s.scan_frequency, s.measurement_frequency), (5000, 360));
     assert_eq!(s.channels_16bit.len(), 1);
     assert_eq!(s.channels_16bit[0].values.len(), 541);
@@ -76,10 +93,15 @@ fn lms111_has_175_scans_three_of_them_duplicates() {
 
 #[test]
 fn lms511_is_version_0_with_8_bit_rssi() {
-    let Some(d) = decode("sick_scan_xd__20210302_lms511.pcapng.json") else { return };
+    let Some(d) = decode("sick_scan_xd__20210302_lms511.pcapng.json") else {
+        return;
+    };
     assert_eq!(d.scans.len(), 174);
     let s = &d.scans[0];
-    assert_eq!((s.version, s.serial, s.scan_frequency), (0, 18_110_550, 2500));
+    assert_eq!(
+        (s.version, s.serial, s.scan_frequency),
+        (0, 18_110_550, 2500)
+    );
     assert_eq!(s.channels_16bit[0].values.len(), 1141);
     assert_eq!(s.channels_8bit.len(), 1);
     assert_eq!(s.channels_8bit[0].content.label(), "RSSI1");
@@ -87,7 +109,9 @@ fn lms511_is_version_0_with_8_bit_rssi() {
 
 #[test]
 fn tim781s_has_16_bit_rssi() {
-    let Some(d) = decode("sick_scan_xd__20210125-tim781s-scandata.pcapng.json") else { return };
+    let Some(d) = decode("sick_scan_xd__20210125-tim781s-scandata.pcapng.json") else {
+        return;
+    };
     assert_eq!(d.scans.len(), 140);
     let s = &d.scans[0];
     assert_eq!(s.channels_16bit.len(), 2);
@@ -97,7 +121,9 @@ fn tim781s_has_16_bit_rssi() {
 
 #[test]
 fn mrs1104_layers_carry_their_angle() {
-    let Some(d) = decode("sick_scan_xd__20210722_mrs1104.pcapng.json") else { return };
+    let Some(d) = decode("sick_scan_xd__20210722_mrs1104.pcapng.json") else {
+        return;
+    };
     assert_eq!(d.scans.len(), 96);
     let mut layers: Vec<i16> = d.scans.iter().map(|s| s.layer_angle).collect();
     layers.sort();
@@ -107,16 +133,26 @@ fn mrs1104_layers_carry_their_angle() {
 
 #[test]
 fn tim7xx_pcapng_reassembles_766_scans() {
-    let Some(d) = decode("sick_scan_xd__example_tim7xx.pcapng") else { return };
+    let Some(d) = decode("sick_scan_xd__example_tim7xx.pcapng") else {
+        return;
+    };
     assert_eq!(d.scans.len(), 766);
-    assert!(d.scans.iter().all(|s| s.channels_16bit[0].values.len() == 811));
-    let Some(small) = decode("sick_scan_xd__test_tim7xx.pcapng") else { return };
+    assert!(
+        d.scans
+            .iter()
+            .all(|s| s.channels_16bit[0].values.len() == 811)
+    );
+    let Some(small) = decode("sick_scan_xd__test_tim7xx.pcapng") else {
+        return;
+    };
     assert_eq!(small.scans.len(), 16);
 }
 
 #[test]
 fn mrs1000_cola_a_matches_the_upstream_test() {
-    let Some(d) = decode("martinteuchler_LMS1xx__mrs1000_colaa_3echo.txt") else { return };
+    let Some(d) = decode("martinteuchler_LMS1xx__mrs1000_colaa_3echo.txt") else {
+        return;
+    };
     assert_eq!(d.scans.len(), 1);
     let s = &d.scans[0];
     assert_eq!(s.serial, 17_300_004);
@@ -140,7 +176,11 @@ fn synthetic_encoder_files_carry_the_encoder_positions() {
         assert_eq!(d.scans.len(), 5, "{name}");
         for (i, s) in d.scans.iter().enumerate() {
             assert_eq!(s.encoders.len(), 1);
-            assert_eq!(s.encoders[0].position, 0x12340 + 37 * i as u32, "{name} scan {i}");
+            assert_eq!(
+                s.encoders[0].position,
+                0x12340 + 37 * i as u32,
+                "{name} scan {i}"
+            );
             assert_eq!(s.encoders[0].speed, 1000);
             assert_eq!(s.channels_16bit[0].values.len(), 541);
         }
@@ -160,6 +200,8 @@ fn cola_a_and_cola_b_synthetic_files_decode_to_the_same_scans() {
 
 #[test]
 fn picoscan_compact_udp_rebuilds_96_telegrams() {
-    let Some(d) = decode("sick_scan_xd__picoscan_compact_udp.json") else { return };
+    let Some(d) = decode("sick_scan_xd__picoscan_compact_udp.json") else {
+        return;
+    };
     assert_eq!(d.compact, 96);
 }
