@@ -18,7 +18,7 @@ pub struct Sector {
 
 fn read_sectors(r: &mut dyn ArgReader) -> Result<Vec<Sector>, ArgError> {
     let offset = r.offset();
-    let n = r.count("number of sectors", 96)? as usize;
+    let n = r.count("number of sectors", 96)?;
     if n > MAX_SECTORS {
         return Err(ArgError {
             field: "number of sectors",

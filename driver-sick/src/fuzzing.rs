@@ -1,6 +1,8 @@
 //! Entry points shared by the fuzz targets (`driver-sick/fuzz/`) and the corpus replay in `cargo test`.
 //!
-//! Each checks an invariant, not only "no panic".
+//! Each checks an invariant, not only "no panic": these functions panic on purpose when an invariant
+//! breaks, which is how a fuzzer or a test learns of it. Nothing else calls them.
+#![allow(clippy::panic)]
 
 use crate::compact::CompactTelegram;
 use crate::frame::{Frame, FrameDecoder, Framing};

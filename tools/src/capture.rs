@@ -161,7 +161,7 @@ fn parse_hex(s: &str) -> Option<Vec<u8>> {
         .bytes()
         .filter(|b| *b != b':' && !b.is_ascii_whitespace())
         .collect();
-    if digits.len() % 2 != 0 {
+    if !digits.len().is_multiple_of(2) {
         return None;
     }
     digits
@@ -372,7 +372,7 @@ fn pcapng_packets<'a>(data: &'a [u8], problems: &mut Vec<String>) -> Vec<Packet<
             break;
         };
         let len = len as usize;
-        if len < 12 || len % 4 != 0 || at + len > data.len() {
+        if len < 12 || !len.is_multiple_of(4) || at + len > data.len() {
             problems.push(format!(
                 "pcapng block at byte offset {at} has an impossible length {len}"
             ));
@@ -447,7 +447,7 @@ fn if_tsresol(body: &[u8], le: bool) -> f64 {
                 2f64.powi(-exp)
             };
         }
-        at += 4 + (usize::from(len) + 3) / 4 * 4;
+        at += 4 + usize::from(len).div_ceil(4) * 4;
     }
     1e-6
 }
@@ -519,13 +519,16 @@ fn l4<'a>(p: &Packet<'a>) -> Option<L4<'a>> {
     }
 }
 
+/// A segment held until the bytes before it arrive: payload, capture time, origin.
+type HeldSegment = (Vec<u8>, f64, Origin);
+
 /// Per-flow TCP reassembly state.
 #[derive(Default)]
 struct TcpFlow {
     /// Next expected sequence number, once known.
     next: Option<u32>,
     /// Segments that came early, by sequence number (relative to `next`).
-    early: BTreeMap<u32, (Vec<u8>, f64, Origin)>,
+    early: BTreeMap<u32, HeldSegment>,
 }
 
 /// Early segments held before the flow is declared to have a gap.
@@ -620,7 +623,7 @@ fn read_packets(data: &[u8], format: Format) -> Capture {
     cap
 }
 
-fn nearest_early(state: &TcpFlow) -> Option<(u32, (Vec<u8>, f64, Origin))> {
+fn nearest_early(state: &TcpFlow) -> Option<(u32, HeldSegment)> {
     let next = state.next.unwrap_or(0);
     state
         .early

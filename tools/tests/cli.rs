@@ -180,7 +180,7 @@ fn damage_costs_only_the_damaged_frames_and_names_the_offset() {
         )),
         "{err}"
     );
-    assert!(err.contains(&format!("truncated after 100 bytes")), "{err}");
+    assert!(err.contains("truncated after 100 bytes"), "{err}");
     assert!(err.contains(path(&file)), "names the file: {err}");
     let _ = std::fs::remove_dir_all(dir);
 }

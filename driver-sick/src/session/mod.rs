@@ -452,11 +452,10 @@ impl Session {
                             });
                         }
                         Body::Answer(a)
-                            if Some(answer.kind) == want.0 || Some(answer.kind) == want.1 =>
+                            if (Some(answer.kind) == want.0 || Some(answer.kind) == want.1)
+                                && answer.name == t.name =>
                         {
-                            if answer.name == t.name {
-                                return Ok(Some(a));
-                            }
+                            return Ok(Some(a));
                         }
                         _ => {}
                     }

@@ -243,7 +243,7 @@ fn live_udp(
     let mut seen = 0u64;
     let mut offset = 0u64;
     let mut tracker = ScanTracker::new();
-    while !stop.load(Ordering::Relaxed) && !args.timeout.is_some_and(|t| started.elapsed() >= t) {
+    while !stop.load(Ordering::Relaxed) && args.timeout.is_none_or(|t| started.elapsed() < t) {
         let (n, _from) = match socket.recv_from(&mut buf) {
             Ok(r) => r,
             Err(e)
