@@ -701,6 +701,91 @@ mod tests {
         assert_eq!(detect(b"\x02sRN SCdevicestate\x03"), Format::Raw);
     }
 
+    /// A classic pcap of Ethernet/IPv4/TCP packets carrying `(seq, payload)` from 10.0.0.1:2112.
+    fn pcap(segments: &[(u32, &[u8])]) -> Vec<u8> {
+        let mut out = vec![
+            0xD4, 0xC3, 0xB2, 0xA1, 2, 0, 4, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0xFF, 0xFF, 0, 0, 1, 0, 0,
+            0,
+        ];
+        for (i, (seq, payload)) in segments.iter().enumerate() {
+            let mut pkt = vec![0u8; 12];
+            pkt.extend_from_slice(&[0x08, 0x00]);
+            let total = (20 + 20 + payload.len()) as u16;
+            pkt.extend_from_slice(&[
+                0x45,
+                0,
+                (total >> 8) as u8,
+                total as u8,
+                0,
+                0,
+                0,
+                0,
+                64,
+                6,
+                0,
+                0,
+                10,
+                0,
+                0,
+                1,
+                10,
+                0,
+                0,
+                2,
+            ]);
+            pkt.extend_from_slice(&2112u16.to_be_bytes());
+            pkt.extend_from_slice(&50000u16.to_be_bytes());
+            pkt.extend_from_slice(&seq.to_be_bytes());
+            pkt.extend_from_slice(&[0, 0, 0, 0, 0x50, 0x18, 0xFF, 0xFF, 0, 0, 0, 0]);
+            pkt.extend_from_slice(payload);
+            out.extend_from_slice(&(i as u32).to_le_bytes());
+            out.extend_from_slice(&0u32.to_le_bytes());
+            out.extend_from_slice(&(pkt.len() as u32).to_le_bytes());
+            out.extend_from_slice(&(pkt.len() as u32).to_le_bytes());
+            out.extend_from_slice(&pkt);
+        }
+        out
+    }
+
+    #[test]
+    fn tcp_reassembly_orders_segments_and_drops_retransmissions() {
+        let data: Vec<u8> = (0u8..40).collect();
+        // Near the u32 wrap, out of order, one exact retransmission and one partial overlap.
+        let base = u32::MAX - 15;
+        let file = pcap(&[
+            (base, &data[0..10]),
+            (base.wrapping_add(20), &data[20..30]),
+            (base.wrapping_add(10), &data[10..20]),
+            (base.wrapping_add(10), &data[10..20]),
+            (base.wrapping_add(25), &data[25..40]),
+        ]);
+        let (format, cap) = read(&file);
+        assert_eq!(format, Format::Pcap);
+        assert!(cap.problems.is_empty(), "{:?}", cap.problems);
+        let stream: Vec<u8> = cap.segments.iter().flat_map(|s| s.bytes.clone()).collect();
+        assert_eq!(stream, data);
+        assert!(cap.segments.iter().all(|s| !s.gap_before));
+        assert_eq!(cap.retransmissions, 1);
+        assert_eq!(cap.flows, ["tcp 10.0.0.1:2112 → 10.0.0.2:50000"]);
+        assert_eq!(cap.mid_stream, [true]);
+    }
+
+    #[test]
+    fn a_missing_tcp_segment_is_a_gap() {
+        let data: Vec<u8> = (0u8..30).collect();
+        let mut segs: Vec<(u32, &[u8])> = vec![(100, &data[0..10])];
+        // 70 segments after a hole: more than are held waiting for it.
+        let tail: Vec<Vec<u8>> = (0..70).map(|i| vec![i as u8; 4]).collect();
+        for (i, t) in tail.iter().enumerate() {
+            segs.push((120 + 4 * i as u32, t));
+        }
+        let (_, cap) = read(&pcap(&segs));
+        let gaps = cap.segments.iter().filter(|s| s.gap_before).count();
+        assert_eq!(gaps, 1);
+        let total: usize = cap.segments.iter().map(|s| s.bytes.len()).sum();
+        assert_eq!(total, 10 + 70 * 4);
+    }
+
     #[test]
     fn bad_json_names_line_and_column() {
         let (_, cap) = read(b"[\n {\"a\": }\n]");
