@@ -240,7 +240,6 @@ impl<'w> Dumper<'w> {
             self.problem(p);
         }
         self.summary.retransmissions += cap.retransmissions;
-        let many = cap.flows.len() > 1;
         let mut decoders: Vec<FrameDecoder> =
             cap.flows.iter().map(|_| FrameDecoder::new()).collect();
         let mut trackers: Vec<ScanTracker> = cap.flows.iter().map(|_| ScanTracker::new()).collect();
@@ -260,55 +259,76 @@ impl<'w> Dumper<'w> {
                 ));
             }
             times[seg.flow] = seg.time_s.or(times[seg.flow]);
-            let datagram = cap.datagrams.get(seg.flow).copied().unwrap_or(false);
             decoder.push(&seg.bytes);
-            if datagram {
+            if cap.datagrams.get(seg.flow).copied().unwrap_or(false) {
                 decoder.finish();
             }
-            while let Some(item) = decoder.next_frame() {
-                let meta = Meta {
-                    offset: item
-                        .as_ref()
-                        .map(|f| f.offset)
-                        .unwrap_or_else(|i| i.offset()),
-                    time_s: times[seg.flow],
-                    flow: many.then(|| cap.flows[seg.flow].clone()),
-                };
-                if datagram && matches!(item, Err(FrameIssue::Garbage { .. })) {
-                    let _ = writeln!(
-                        self.err,
-                        "{}: [{}] {}: datagram holds no SICK telegram; skipped",
-                        self.source, cap.flows[seg.flow], seg.origin
-                    );
-                    continue;
-                }
-                if let Err(FrameIssue::Garbage { offset: 0, length }) = &item
-                    && cap.mid_stream.get(seg.flow).copied().unwrap_or(false)
-                {
-                    let _ = writeln!(
-                        self.err,
-                        "{}: [{}] capture starts mid-stream: the first {length} bytes finish a frame sent before it began",
-                        self.source, cap.flows[seg.flow]
-                    );
-                    continue;
-                }
-                self.item(item, meta, &mut trackers[seg.flow]);
-            }
+            self.drain(
+                decoder,
+                cap,
+                seg.flow,
+                times[seg.flow],
+                &mut trackers[seg.flow],
+                &seg.origin.to_string(),
+            );
         }
         for (flow, decoder) in decoders.iter_mut().enumerate() {
             decoder.finish();
-            while let Some(item) = decoder.next_frame() {
-                let meta = Meta {
-                    offset: item
-                        .as_ref()
-                        .map(|f| f.offset)
-                        .unwrap_or_else(|i| i.offset()),
-                    time_s: times[flow],
-                    flow: many.then(|| cap.flows[flow].clone()),
-                };
-                self.item(item, meta, &mut trackers[flow]);
-            }
+            self.drain(
+                decoder,
+                cap,
+                flow,
+                times[flow],
+                &mut trackers[flow],
+                "the end of the capture",
+            );
             self.summary.add_stats(decoder.stats());
+        }
+    }
+
+    /// Prints everything a flow's decoder has ready. Bytes that are not damage (a capture that began
+    /// mid-stream, other traffic in a datagram flow) are noted on stderr without counting as problems.
+    fn drain(
+        &mut self,
+        decoder: &mut FrameDecoder,
+        cap: &Capture,
+        flow: usize,
+        time_s: Option<f64>,
+        tracker: &mut ScanTracker,
+        origin: &str,
+    ) {
+        let datagram = cap.datagrams.get(flow).copied().unwrap_or(false);
+        let mid_stream = cap.mid_stream.get(flow).copied().unwrap_or(false);
+        let name = &cap.flows[flow];
+        while let Some(item) = decoder.next_frame() {
+            match &item {
+                Err(FrameIssue::Garbage { .. }) if datagram => {
+                    let _ = writeln!(
+                        self.err,
+                        "{}: [{name}] {origin}: datagram holds no SICK telegram; skipped",
+                        self.source
+                    );
+                    continue;
+                }
+                Err(FrameIssue::Garbage { offset: 0, length }) if mid_stream => {
+                    let _ = writeln!(
+                        self.err,
+                        "{}: [{name}] capture starts mid-stream: the first {length} bytes finish a frame sent before it began",
+                        self.source
+                    );
+                    continue;
+                }
+                _ => {}
+            }
+            let meta = Meta {
+                offset: item
+                    .as_ref()
+                    .map(|f| f.offset)
+                    .unwrap_or_else(|i| i.offset()),
+                time_s,
+                flow: (cap.flows.len() > 1).then(|| name.clone()),
+            };
+            self.item(item, meta, tracker);
         }
     }
 
