@@ -64,9 +64,8 @@ fn decode(data: &[u8]) -> usize {
     n
 }
 
-#[divan::bench(sample_count = 20)]
-fn cola_b(bencher: divan::Bencher) {
-    let (data, telegrams) = stream("SYNTHETIC_lms111_encoder_colab.stream", Dialect::B);
+fn bench_decode(bencher: divan::Bencher, file: &str, dialect: Dialect) {
+    let (data, telegrams) = stream(file, dialect);
     assert_eq!(decode(&data), telegrams);
     bencher
         .counter(BytesCount::new(data.len()))
@@ -75,13 +74,13 @@ fn cola_b(bencher: divan::Bencher) {
 }
 
 #[divan::bench(sample_count = 20)]
+fn cola_b(bencher: divan::Bencher) {
+    bench_decode(bencher, "SYNTHETIC_lms111_encoder_colab.stream", Dialect::B);
+}
+
+#[divan::bench(sample_count = 20)]
 fn cola_a(bencher: divan::Bencher) {
-    let (data, telegrams) = stream("SYNTHETIC_lms111_encoder_colaa.stream", Dialect::A);
-    assert_eq!(decode(&data), telegrams);
-    bencher
-        .counter(BytesCount::new(data.len()))
-        .counter(ItemsCount::new(telegrams))
-        .bench(|| decode(divan::black_box(&data)));
+    bench_decode(bencher, "SYNTHETIC_lms111_encoder_colaa.stream", Dialect::A);
 }
 
 #[divan::bench(sample_count = 20)]

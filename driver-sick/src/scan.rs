@@ -249,37 +249,17 @@ impl ScanData {
         }
         let n = r.count("number of 16-bit channels", 21 * 8)?;
         for _ in 0..n {
-            let (content, scale, offset, start_angle, step) = read_channel_header(r)?;
-            let count = r.count("number of data (16-bit)", 16)?;
-            let mut values = Vec::with_capacity(count);
-            for _ in 0..count {
-                values.push(r.u16("16-bit data")?);
-            }
-            s.channels_16bit.push(Channel {
-                content,
-                scale,
-                offset,
-                start_angle,
-                step,
-                values,
-            });
+            s.channels_16bit
+                .push(read_channel(r, "number of data (16-bit)", 16, |r| {
+                    r.u16("16-bit data")
+                })?);
         }
         let n = r.count("number of 8-bit channels", 21 * 8)?;
         for _ in 0..n {
-            let (content, scale, offset, start_angle, step) = read_channel_header(r)?;
-            let count = r.count("number of data (8-bit)", 8)?;
-            let mut values = Vec::with_capacity(count);
-            for _ in 0..count {
-                values.push(r.u8("8-bit data")?);
-            }
-            s.channels_8bit.push(Channel {
-                content,
-                scale,
-                offset,
-                start_angle,
-                step,
-                values,
-            });
+            s.channels_8bit
+                .push(read_channel(r, "number of data (8-bit)", 8, |r| {
+                    r.u8("8-bit data")
+                })?);
         }
         if flag(r, "position flag")? {
             s.position = Some(PositionBlock {
@@ -354,19 +334,11 @@ impl ScanData {
         }
         w.u16(self.channels_16bit.len() as u16);
         for c in &self.channels_16bit {
-            write_channel_header(w, c);
-            w.u16(c.values.len() as u16);
-            for &v in &c.values {
-                w.u16(v);
-            }
+            write_channel(w, c, |w, v| w.u16(v));
         }
         w.u16(self.channels_8bit.len() as u16);
         for c in &self.channels_8bit {
-            write_channel_header(w, c);
-            w.u16(c.values.len() as u16);
-            for &v in &c.values {
-                w.u8(v);
-            }
+            write_channel(w, c, |w, v| w.u8(v));
         }
         w.u16(u16::from(self.position.is_some()));
         if let Some(p) = &self.position {
@@ -406,24 +378,47 @@ impl ScanData {
     }
 }
 
-type ChannelHeader = (ChannelContent, f32, f32, i32, u16);
-
-fn read_channel_header(r: &mut dyn ArgReader) -> Result<ChannelHeader, ArgError> {
-    Ok((
-        ChannelContent::from_name(&r.fixed("channel content", 5)?),
-        r.f32("scale factor")?,
-        r.f32("scale offset")?,
-        r.i32("start angle")?,
-        r.u16("angular step")?,
-    ))
+/// One channel: the 21-byte header, the count, then `count` values read by `value`.
+fn read_channel<T>(
+    r: &mut dyn ArgReader,
+    count_field: &'static str,
+    value_bits: u32,
+    value: impl Fn(&mut dyn ArgReader) -> Result<T, ArgError>,
+) -> Result<Channel<T>, ArgError> {
+    let content = ChannelContent::from_name(&r.fixed("channel content", 5)?);
+    let scale = r.f32("scale factor")?;
+    let offset = r.f32("scale offset")?;
+    let start_angle = r.i32("start angle")?;
+    let step = r.u16("angular step")?;
+    let count = r.count(count_field, value_bits)?;
+    let mut values = Vec::with_capacity(count);
+    for _ in 0..count {
+        values.push(value(r)?);
+    }
+    Ok(Channel {
+        content,
+        scale,
+        offset,
+        start_angle,
+        step,
+        values,
+    })
 }
 
-fn write_channel_header<T>(w: &mut dyn ArgWriter, c: &Channel<T>) {
+fn write_channel<T: Copy>(
+    w: &mut dyn ArgWriter,
+    c: &Channel<T>,
+    value: impl Fn(&mut dyn ArgWriter, T),
+) {
     w.fixed(&c.content.name());
     w.f32(c.scale);
     w.f32(c.offset);
     w.i32(c.start_angle);
     w.u16(c.step);
+    w.u16(c.values.len() as u16);
+    for &v in &c.values {
+        value(w, v);
+    }
 }
 
 fn flag(r: &mut dyn ArgReader, field: &'static str) -> Result<bool, ArgError> {
