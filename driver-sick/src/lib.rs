@@ -38,6 +38,7 @@ pub mod answer;
 pub mod clock;
 pub mod compact;
 pub mod config_types;
+pub mod encoder_datagram;
 pub mod frame;
 pub mod fuzzing;
 pub mod request;
@@ -54,9 +55,10 @@ pub use compact::{CompactError, CompactTelegram};
 pub use config_types::{
     OutputRange, ScanConfig, ScanDataConfig, Sector, set_scan_config_status_name,
 };
+pub use encoder_datagram::{EncoderDatagram, EncoderDatagramError};
 pub use frame::{Frame, FrameDecoder, FrameIssue, FrameStats, Framing};
 pub use request::Request;
-pub use scan::{Channel, ChannelContent, Encoder, ScanData};
+pub use scan::{Channel, ChannelContent, DeviceTime, Encoder, ScanData};
 pub use sopas_error::sopas_error_name;
 pub use telegram::{Body, CommandType, Dialect, Direction, Telegram, TelegramError};
 pub use tracker::{ScanCounts, ScanOrder, ScanTracker};

@@ -1,0 +1,2 @@
+//! Simulator speed.
+fn main() {}

@@ -1,0 +1,20 @@
+//! `sick-sim`'s engine: a simulated SICK device on the wire, with a tilt unit, looking at a scene.
+//!
+//! - [`scene`]: the world (ground, cones, piles, ramps, boxes) and exact ray casting;
+//! - [`scanner`]: the tilting lidar, the encoder, noise, dropouts, and the scan telegram;
+//! - [`device`]: the device models (LMS111, LMS511, TiM781) and their limits;
+//! - [`protocol`]: the SOPAS behaviour, sans-IO;
+//! - [`server`]: TCP, the device clock, streaming, encoder datagrams and fault injection;
+//! - [`truth`]: the scene's ground truth as JSON.
+//!
+//! It shares the codec with the driver: one encoder and one decoder for the whole project.
+
+pub mod device;
+pub mod protocol;
+pub mod recorded;
+pub mod replay;
+pub mod rng;
+pub mod scanner;
+pub mod scene;
+pub mod server;
+pub mod truth;

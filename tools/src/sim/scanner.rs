@@ -1,0 +1,546 @@
+//! The tilting scanner: where the lidar is at every beam, what each beam hits, and the scan telegram.
+//!
+//! Frames: the tilt unit stands at `position` with heading `yaw-deg` (its x axis forward, z up). The
+//! tilt axis is the unit's y axis; tilt φ > 0 pitches the lidar's nose **down**. The lidar's optical
+//! centre sits at `mount-offset` from the tilt axis, in the tilting frame. Beam angle θ is the device
+//! angle minus 90° (device 90° is straight ahead), measured in the lidar's xy plane from x towards y:
+//!
+//! `origin = position + Rz(yaw)·Ry(φ)·mount_offset`, `direction = Rz(yaw)·Ry(φ)·(cos θ, sin θ, 0)`.
+//!
+//! Beam i of a scan fires at `start + i / shot rate`, and the tilt keeps moving while the mirror
+//! turns, so each beam gets its own φ: the geometry is per beam, not per scan.
+
+use crate::sim::device::DeviceModel;
+use crate::sim::rng::Rng;
+use crate::sim::scene::{Ground, Raycaster, Scene};
+use driver_sick::{Channel, ChannelContent, DeviceTime, Encoder, ScanData, ScanDataConfig};
+use glam::{DMat3, DVec3};
+use serde::{Deserialize, Serialize};
+
+/// How the tilt moves between its limits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum TiltProfile {
+    /// Constant speed, reversing at the limits.
+    #[default]
+    Triangular,
+    /// A sine between the limits with the same period.
+    Sinusoidal,
+}
+
+/// The tilt unit, the lidar on it, the encoder and the sensor's imperfections.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+pub struct ScannerConfig {
+    /// Tilt-axis centre in the world, m.
+    pub position: [f64; 3],
+    /// Heading of the unit, degrees from +x towards +y.
+    pub yaw_deg: f64,
+    /// Optical centre relative to the tilt axis, in the tilting frame, m.
+    pub mount_offset: [f64; 3],
+    /// Lowest tilt (nose up is negative), degrees.
+    pub tilt_min_deg: f64,
+    /// Highest tilt, degrees.
+    pub tilt_max_deg: f64,
+    /// Sweep speed, degrees per second.
+    pub sweep_speed_deg_s: f64,
+    /// Triangular or sinusoidal nodding.
+    pub profile: TiltProfile,
+    /// Gaussian range noise, 1 σ, m.
+    pub noise_m: f64,
+    /// No echo beyond this range, m.
+    pub max_range_m: f64,
+    /// No echo when the beam meets the surface more than this far from its normal, degrees.
+    pub grazing_limit_deg: f64,
+    /// Probability that a beam at a depth edge returns a mixed pixel (between both surfaces).
+    pub mixed_pixel_probability: f64,
+    /// Encoder ticks per radian of tilt.
+    pub ticks_per_rad: f64,
+    /// Encoder reading at tilt 0.
+    pub encoder_offset_ticks: i64,
+    /// +1 if ticks grow with tilt, −1 if they fall.
+    pub encoder_direction: i8,
+}
+
+impl Default for ScannerConfig {
+    fn default() -> Self {
+        ScannerConfig {
+            position: [0.0, 0.0, 3.0],
+            yaw_deg: 0.0,
+            mount_offset: [0.05, 0.0, 0.1],
+            tilt_min_deg: -10.0,
+            tilt_max_deg: 30.0,
+            sweep_speed_deg_s: 20.0,
+            profile: TiltProfile::Triangular,
+            noise_m: 0.01,
+            max_range_m: 40.0,
+            grazing_limit_deg: 86.0,
+            mixed_pixel_probability: 0.0,
+            // 2^16 ticks per turn.
+            ticks_per_rad: 65536.0 / std::f64::consts::TAU,
+            encoder_offset_ticks: 0x12340,
+            encoder_direction: 1,
+        }
+    }
+}
+
+impl ScannerConfig {
+    /// Checks the values; `Err((key, why))`.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let bad = |k: &str, w: &str| Err((k.to_owned(), w.to_owned()));
+        if !(self.tilt_max_deg > self.tilt_min_deg) {
+            return bad("tilt-max-deg", "must be above tilt-min-deg");
+        }
+        if self.tilt_min_deg < -90.0 || self.tilt_max_deg > 90.0 {
+            return bad("tilt-min-deg", "tilt limits must be within ±90°");
+        }
+        if !(self.sweep_speed_deg_s >= 0.0) {
+            return bad("sweep-speed-deg-s", "must not be negative");
+        }
+        if !(self.noise_m >= 0.0) {
+            return bad("noise-m", "must not be negative");
+        }
+        if !(self.max_range_m > 0.0 && self.max_range_m <= 65.0) {
+            return bad("max-range-m", "must be in (0, 65] (ranges are u16 mm)");
+        }
+        if !(0.0..=1.0).contains(&self.mixed_pixel_probability) {
+            return bad("mixed-pixel-probability", "must be between 0 and 1");
+        }
+        if !(self.ticks_per_rad > 0.0) {
+            return bad("ticks-per-rad", "must be positive");
+        }
+        if self.encoder_direction != 1 && self.encoder_direction != -1 {
+            return bad("encoder-direction", "must be 1 or -1");
+        }
+        Ok(())
+    }
+
+    fn rmin(&self) -> f64 {
+        self.tilt_min_deg.to_radians()
+    }
+    fn rmax(&self) -> f64 {
+        self.tilt_max_deg.to_radians()
+    }
+
+    /// Seconds for one sweep from one limit to the other.
+    pub fn half_period_s(&self) -> f64 {
+        if self.sweep_speed_deg_s <= 0.0 {
+            return f64::INFINITY;
+        }
+        (self.tilt_max_deg - self.tilt_min_deg) / self.sweep_speed_deg_s
+    }
+
+    /// Tilt (rad) at time `t` s after the start, starting at the lower limit and rising.
+    pub fn tilt_at(&self, t: f64) -> f64 {
+        let (lo, hi) = (self.rmin(), self.rmax());
+        let half = self.half_period_s();
+        if !half.is_finite() {
+            return lo;
+        }
+        let phase = (t / half).rem_euclid(2.0);
+        match self.profile {
+            TiltProfile::Triangular => {
+                let f = if phase < 1.0 { phase } else { 2.0 - phase };
+                lo + (hi - lo) * f
+            }
+            TiltProfile::Sinusoidal => {
+                let mid = (lo + hi) / 2.0;
+                let amp = (hi - lo) / 2.0;
+                mid - amp * (std::f64::consts::PI * phase).cos()
+            }
+        }
+    }
+
+    /// Tilt rate (rad/s) at time `t`.
+    pub fn tilt_rate_at(&self, t: f64) -> f64 {
+        let dt = 1e-4;
+        (self.tilt_at(t + dt) - self.tilt_at(t - dt)) / (2.0 * dt)
+    }
+
+    /// The encoder reading (wrapping u32) for a tilt.
+    pub fn ticks_for(&self, tilt: f64) -> u32 {
+        let t = (tilt * self.ticks_per_rad).round() as i64 * i64::from(self.encoder_direction)
+            + self.encoder_offset_ticks;
+        t as u32
+    }
+
+    /// The tilt a (wrapping) encoder reading stands for, the inverse of [`ticks_for`](Self::ticks_for)
+    /// for tilts within ±π.
+    pub fn tilt_for(&self, ticks: u32) -> f64 {
+        let rel = ticks.wrapping_sub(self.encoder_offset_ticks as u32) as i32;
+        f64::from(rel) * f64::from(self.encoder_direction) / self.ticks_per_rad
+    }
+
+    /// Origin and direction of a beam at device angle θ (rad, 0 = straight ahead) and tilt φ.
+    pub fn beam(&self, theta: f64, tilt: f64) -> (DVec3, DVec3) {
+        let r = DMat3::from_rotation_z(self.yaw_deg.to_radians()) * DMat3::from_rotation_y(tilt);
+        let o = DVec3::from(self.position) + r * DVec3::from(self.mount_offset);
+        let d = r * DVec3::new(theta.cos(), theta.sin(), 0.0);
+        (o, d)
+    }
+
+    /// The world point of a range measurement.
+    pub fn point(&self, theta: f64, tilt: f64, range_m: f64) -> DVec3 {
+        let (o, d) = self.beam(theta, tilt);
+        o + d * range_m
+    }
+}
+
+/// The scan settings the device currently uses.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScanSettings {
+    /// Scan frequency, 1/100 Hz.
+    pub frequency: u32,
+    /// Angular resolution, 1/10000°.
+    pub resolution: u32,
+    /// Output window start, 1/10000°.
+    pub start: i32,
+    /// Output window stop, 1/10000°.
+    pub stop: i32,
+    /// What each scan carries.
+    pub content: ScanDataConfig,
+}
+
+impl ScanSettings {
+    /// The device's power-on settings.
+    pub fn defaults(model: &DeviceModel) -> Self {
+        ScanSettings {
+            frequency: model.default_mode.0,
+            resolution: model.default_mode.1,
+            start: model.output_range.0,
+            stop: model.output_range.1,
+            content: ScanDataConfig {
+                remission: model.rssi_default,
+                resolution: u8::from(model.rssi_16bit_only),
+                ..ScanDataConfig::default()
+            },
+        }
+    }
+
+    /// Beams per scan.
+    pub fn beam_count(&self) -> usize {
+        ((f64::from(self.stop - self.start) / f64::from(self.resolution)).round() as usize) + 1
+    }
+
+    /// The exact step in degrees (1667 means 1/6°).
+    pub fn step_deg(&self) -> f64 {
+        let n = self.beam_count();
+        if n < 2 {
+            return f64::from(self.resolution) / 1e4;
+        }
+        f64::from(self.stop - self.start) / 1e4 / (n - 1) as f64
+    }
+
+    /// Shots per second over a full turn.
+    pub fn shot_rate_hz(&self) -> f64 {
+        360.0 / (f64::from(self.resolution) / 1e4) * f64::from(self.frequency) / 100.0
+    }
+
+    /// Seconds per scan.
+    pub fn period_s(&self) -> f64 {
+        100.0 / f64::from(self.frequency)
+    }
+}
+
+/// Per-beam truth, for tests and evaluation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BeamTruth {
+    /// Tilt when the beam fired, rad.
+    pub tilt: f64,
+    /// Beam angle, rad (0 = straight ahead).
+    pub theta: f64,
+    /// True range to the first surface, m (None: no surface within range).
+    pub range: Option<f64>,
+}
+
+/// Everything that changes from scan to scan.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ScanStamp {
+    /// Scan counter.
+    pub scan_counter: u16,
+    /// Telegram counter.
+    pub telegram_counter: u16,
+    /// Device µs at the zero index.
+    pub start_us: u32,
+    /// Device µs at transmission.
+    pub transmit_us: u32,
+}
+
+/// Generates scans of a scene.
+#[derive(Debug, Clone)]
+pub struct ScanGenerator {
+    /// The device.
+    pub model: DeviceModel,
+    /// The scanner.
+    pub scanner: ScannerConfig,
+    ground: Ground,
+    raycaster: Raycaster,
+    rng: Rng,
+}
+
+impl ScanGenerator {
+    /// A generator for a scene, deterministic for a seed.
+    pub fn new(model: DeviceModel, scene: &Scene, scanner: ScannerConfig, seed: u64) -> Self {
+        ScanGenerator {
+            model,
+            scanner,
+            ground: scene.ground,
+            raycaster: Raycaster::new(scene),
+            rng: Rng::new(seed),
+        }
+    }
+
+    /// The scan whose first beam fires at sim time `t_start` s, and each beam's truth.
+    pub fn scan(
+        &mut self,
+        t_start: f64,
+        settings: &ScanSettings,
+        stamp: ScanStamp,
+    ) -> (ScanData, Vec<BeamTruth>) {
+        let n = settings.beam_count();
+        let step = settings.step_deg();
+        let dt = 1.0 / settings.shot_rate_hz();
+        let cos_limit = self.scanner.grazing_limit_deg.to_radians().cos();
+        let mut truth = Vec::with_capacity(n);
+        let mut ranges = Vec::with_capacity(n);
+        let mut rssi = Vec::with_capacity(n);
+        for i in 0..n {
+            let tilt = self.scanner.tilt_at(t_start + i as f64 * dt);
+            let theta = (f64::from(settings.start) / 1e4 + i as f64 * step - 90.0).to_radians();
+            let (o, d) = self.scanner.beam(theta, tilt);
+            let hit = self
+                .raycaster
+                .cast(o, d, self.scanner.max_range_m, &self.ground);
+            truth.push(BeamTruth {
+                tilt,
+                theta,
+                range: hit.map(|h| h.t),
+            });
+            let measured = hit.and_then(|h| {
+                let cos_inc = h.normal.dot(-d).abs();
+                if cos_inc < cos_limit {
+                    return None; // grazing incidence: no echo comes back
+                }
+                let r = h.t + self.rng.gaussian() * self.scanner.noise_m;
+                Some((r, cos_inc))
+            });
+            match measured {
+                Some((r, cos_inc)) if r > 0.05 => {
+                    ranges.push(r);
+                    rssi.push(
+                        (cos_inc * (1.0 - r / (self.scanner.max_range_m * 1.5))).clamp(0.0, 1.0),
+                    );
+                }
+                _ => {
+                    ranges.push(0.0);
+                    rssi.push(0.0);
+                }
+            }
+        }
+        if self.scanner.mixed_pixel_probability > 0.0 {
+            for i in 0..n.saturating_sub(1) {
+                let (a, b) = (ranges[i], ranges[i + 1]);
+                if a > 0.0
+                    && b > 0.0
+                    && (a - b).abs() > 0.3
+                    && self.rng.uniform() < self.scanner.mixed_pixel_probability
+                {
+                    ranges[i] = (a + b) / 2.0;
+                }
+            }
+        }
+        (
+            self.telegram(settings, stamp, t_start, &ranges, &rssi),
+            truth,
+        )
+    }
+
+    fn telegram(
+        &self,
+        settings: &ScanSettings,
+        stamp: ScanStamp,
+        t_start: f64,
+        ranges: &[f64],
+        rssi: &[f64],
+    ) -> ScanData {
+        let m = &self.model;
+        let c = &settings.content;
+        let to_mm = |r: f64| {
+            if r <= 0.0 {
+                0
+            } else {
+                (r * 1000.0).round().clamp(1.0, 65535.0) as u16
+            }
+        };
+        let echoes: Vec<u8> = (0..m.max_echoes)
+            .filter(|e| c.data_channel[0] & (1 << e) != 0)
+            .map(|e| e + 1)
+            .collect();
+        let echoes = if echoes.is_empty() { vec![1] } else { echoes };
+        let header = |content: ChannelContent| {
+            (
+                content,
+                1.0f32,
+                0.0f32,
+                settings.start,
+                settings.resolution as u16,
+            )
+        };
+        let mut channels_16bit = Vec::new();
+        let mut channels_8bit = Vec::new();
+        for &e in &echoes {
+            let (content, scale, offset, start_angle, step) = header(ChannelContent::Dist(e));
+            // Only the first echo sees the surface; later echoes have nothing behind it.
+            let values = if e == 1 {
+                ranges.iter().map(|&r| to_mm(r)).collect()
+            } else {
+                vec![0; ranges.len()]
+            };
+            channels_16bit.push(Channel {
+                content,
+                scale,
+                offset,
+                start_angle,
+                step,
+                values,
+            });
+        }
+        if c.remission {
+            let sixteen = m.rssi_16bit_only || (!m.rssi_8bit_only && c.resolution == 1);
+            for &e in &echoes {
+                let (content, scale, offset, start_angle, step) = header(ChannelContent::Rssi(e));
+                if sixteen {
+                    let values = rssi
+                        .iter()
+                        .map(|&v| if e == 1 { (v * 60000.0) as u16 } else { 0 })
+                        .collect();
+                    channels_16bit.push(Channel {
+                        content,
+                        scale,
+                        offset,
+                        start_angle,
+                        step,
+                        values,
+                    });
+                } else {
+                    let values = rssi
+                        .iter()
+                        .map(|&v| if e == 1 { (v * 254.0) as u8 } else { 0 })
+                        .collect();
+                    channels_8bit.push(Channel {
+                        content,
+                        scale,
+                        offset,
+                        start_angle,
+                        step,
+                        values,
+                    });
+                }
+            }
+        }
+        let encoders = if c.encoder_enabled() && m.has_encoder {
+            let tilt = self.scanner.tilt_at(t_start);
+            let speed = (self.scanner.tilt_rate_at(t_start).abs() * self.scanner.ticks_per_rad)
+                .min(65535.0) as u16;
+            vec![Encoder {
+                position: self.scanner.ticks_for(tilt),
+                speed,
+            }]
+        } else {
+            Vec::new()
+        };
+        let timestamp = c.time.then(|| {
+            // The device RTC was never set: 1970-01-01 plus the time since power-up.
+            let s = u64::from(stamp.start_us) / 1_000_000;
+            DeviceTime {
+                year: 1970,
+                month: 1,
+                day: 1,
+                hour: (s / 3600 % 24) as u8,
+                minute: (s / 60 % 60) as u8,
+                second: (s % 60) as u8,
+                microsecond: stamp.start_us % 1_000_000,
+            }
+        });
+        ScanData {
+            version: m.telegram_version,
+            device_number: 1,
+            serial: m.serial,
+            device_status: m.device_status,
+            telegram_counter: stamp.telegram_counter,
+            scan_counter: stamp.scan_counter,
+            time_since_startup_us: stamp.start_us,
+            time_of_transmission_us: stamp.transmit_us,
+            input_status: [0, 0],
+            output_status: [0, 0],
+            layer_angle: 0,
+            scan_frequency: settings.frequency,
+            measurement_frequency: (settings.shot_rate_hz() / 100.0).round() as u32,
+            encoders,
+            channels_16bit,
+            channels_8bit,
+            position: None,
+            device_name: c.device_name.then(|| m.ident.0.as_bytes().to_vec()),
+            comment: c.comment.then(|| b"pilepose sick-sim".to_vec()),
+            timestamp,
+            event: None,
+            event_flag_present: true,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::device::{DeviceKind, DeviceModel};
+
+    #[test]
+    fn triangular_tilt_reverses_at_the_limits() {
+        let s = ScannerConfig::default();
+        assert!((s.tilt_at(0.0) - (-10f64).to_radians()).abs() < 1e-12);
+        assert!((s.tilt_at(s.half_period_s()) - 30f64.to_radians()).abs() < 1e-12);
+        assert!((s.tilt_at(2.0 * s.half_period_s()) - (-10f64).to_radians()).abs() < 1e-12);
+        assert!((s.tilt_rate_at(0.5) - 20f64.to_radians()).abs() < 1e-6);
+    }
+
+    #[test]
+    fn encoder_ticks_round_trip_to_one_tick() {
+        let s = ScannerConfig {
+            encoder_direction: -1,
+            encoder_offset_ticks: 5,
+            ..ScannerConfig::default()
+        };
+        for deg in [-10.0f64, -0.01, 0.0, 12.345, 30.0] {
+            let t = deg.to_radians();
+            let back = s.tilt_for(s.ticks_for(t));
+            assert!((back - t).abs() <= 0.5 / s.ticks_per_rad + 1e-12, "{deg}");
+        }
+        // Counting backwards past zero wraps the u32.
+        assert_eq!(
+            s.ticks_for(10f64.to_radians()),
+            (5i64 - (10f64.to_radians() * s.ticks_per_rad).round() as i64) as u32
+        );
+    }
+
+    #[test]
+    fn lms111_scan_has_the_real_shape() {
+        let model = DeviceModel::new(DeviceKind::Lms111);
+        let scene = Scene::builtin("twin-cones").unwrap();
+        let settings = ScanSettings::defaults(&model);
+        let scanner = ScannerConfig::default();
+        // A quarter of the way up the sweep: tilt 10°, nose down, beams ahead meet the ground.
+        let t = scanner.half_period_s() / 2.0;
+        let mut g = ScanGenerator::new(model, &scene, scanner, 1);
+        let (scan, truth) = g.scan(t, &settings, ScanStamp::default());
+        assert_eq!(scan.beam_count(), 541);
+        assert_eq!(scan.measurement_frequency, 360);
+        assert_eq!(truth.len(), 541);
+        let d = scan.dist1().unwrap();
+        assert_eq!(d.start_angle, -449_997);
+        assert!(d.values.iter().filter(|&&v| v > 0).count() > 200);
+        // Straight ahead (beam 270): ground at 3 m / sin(10°) ≈ 17.3 m, or the pile in front of it.
+        let ahead = truth[270].range.unwrap();
+        assert!(ahead > 5.0 && ahead < 17.5, "{ahead}");
+        assert!((f64::from(d.values[270]) / 1000.0 - ahead).abs() < 0.06);
+    }
+}

@@ -1,0 +1,683 @@
+//! Scenes: ground plane, cones, truncated cones, planar ramps, boxes and piles of overlapping cones,
+//! ray-cast exactly (quadrics and convex polyhedra, no meshes).
+//!
+//! A scene file is TOML, kebab-case, unknown keys rejected; lengths in metres, angles in degrees, the
+//! world frame has z up:
+//!
+//! ```toml
+//! [ground]
+//! point = [0.0, 0.0, 0.0]
+//! normal = [0.0, 0.0, 1.0]     # any orientation
+//!
+//! [[pile]]                     # overlapping cones; their union is the pile
+//! name = "main"
+//! cones = [ { apex = [12.0, -1.5], height = 3.0, radius = 5.0 },
+//!           { apex = [12.0, 1.5], height = 3.0, radius = 5.0 } ]
+//!
+//! [[cone]]                     # a lone cone; `top-height` makes it a truncated cone
+//! apex = [20.0, 8.0]
+//! height = 2.0
+//! radius = 3.0
+//! top-height = 1.2
+//!
+//! [[ramp]]                     # rises from its foot edge along `yaw-deg`
+//! foot = [5.0, -9.0]
+//! yaw-deg = 0.0
+//! length = 6.0
+//! width = 4.0
+//! height = 1.0
+//!
+//! [[box]]
+//! center = [10.0, 9.0]
+//! size = [2.0, 3.0, 2.5]
+//! yaw-deg = 30.0
+//! ```
+//!
+//! Cones, ramps and boxes stand on the ground: their base is at the ground's height below their
+//! reference point.
+
+use glam::{DVec2, DVec3};
+use serde::{Deserialize, Serialize};
+
+/// The ground plane.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct Ground {
+    /// A point on it.
+    pub point: [f64; 3],
+    /// Its normal (normalised on use; must point up, z > 0.1, for things to stand on it).
+    pub normal: [f64; 3],
+}
+
+impl Default for Ground {
+    fn default() -> Self {
+        Ground {
+            point: [0.0; 3],
+            normal: [0.0, 0.0, 1.0],
+        }
+    }
+}
+
+impl Ground {
+    fn n(&self) -> DVec3 {
+        DVec3::from(self.normal).normalize_or(DVec3::Z)
+    }
+
+    /// Ground height at (x, y).
+    pub fn height_at(&self, xy: DVec2) -> f64 {
+        let n = self.n();
+        let p = DVec3::from(self.point);
+        if n.z.abs() < 1e-9 {
+            return p.z;
+        }
+        p.z - (n.x * (xy.x - p.x) + n.y * (xy.y - p.y)) / n.z
+    }
+}
+
+/// A cone standing on the ground with a vertical axis.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct Cone {
+    /// Apex (x, y).
+    pub apex: [f64; 2],
+    /// Apex height above the ground below it.
+    pub height: f64,
+    /// Base radius.
+    pub radius: f64,
+    /// Cut flat at this height above the ground (a truncated cone).
+    #[serde(default)]
+    pub top_height: Option<f64>,
+}
+
+/// A pile: the union of overlapping cones.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct Pile {
+    /// Its name, for the truth file.
+    #[serde(default)]
+    pub name: String,
+    /// Its cones.
+    pub cones: Vec<Cone>,
+}
+
+/// A planar ramp: a wedge rising from its foot edge.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct Ramp {
+    /// Centre of the low edge (x, y).
+    pub foot: [f64; 2],
+    /// Direction it rises, degrees from +x towards +y.
+    #[serde(default)]
+    pub yaw_deg: f64,
+    /// Horizontal length.
+    pub length: f64,
+    /// Width.
+    pub width: f64,
+    /// Height at the high end.
+    pub height: f64,
+}
+
+/// A box standing on the ground.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct BoxShape {
+    /// Centre of the footprint (x, y).
+    pub center: [f64; 2],
+    /// Length (along yaw), width, height.
+    pub size: [f64; 3],
+    /// Rotation about z, degrees.
+    #[serde(default)]
+    pub yaw_deg: f64,
+}
+
+/// A whole scene.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct Scene {
+    /// The ground.
+    #[serde(default)]
+    pub ground: Ground,
+    /// Piles (unions of cones).
+    #[serde(default, rename = "pile")]
+    pub piles: Vec<Pile>,
+    /// Lone cones.
+    #[serde(default, rename = "cone")]
+    pub cones: Vec<Cone>,
+    /// Ramps.
+    #[serde(default, rename = "ramp")]
+    pub ramps: Vec<Ramp>,
+    /// Boxes.
+    #[serde(default, rename = "box")]
+    pub boxes: Vec<BoxShape>,
+    /// The scanner, if the file sets it (command-line flags override it).
+    #[serde(default)]
+    pub scanner: Option<crate::sim::scanner::ScannerConfig>,
+}
+
+/// Why a scene cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    /// The file could not be read.
+    #[error("cannot read scene {path}: {source}")]
+    Read {
+        /// The path.
+        path: String,
+        /// The error.
+        source: std::io::Error,
+    },
+    /// TOML syntax or an unknown/mistyped key.
+    #[error("scene {path}: {message}")]
+    Parse {
+        /// The path.
+        path: String,
+        /// toml's message, with line and column.
+        message: String,
+    },
+    /// A value that makes no sense.
+    #[error("scene {path}: {key}: {why}")]
+    Invalid {
+        /// The path.
+        path: String,
+        /// Key path, e.g. `pile[0].cones[1].radius`.
+        key: String,
+        /// What is wrong.
+        why: String,
+    },
+    /// `builtin:NAME` with an unknown name.
+    #[error("no built-in scene {0:?} (known: {known})", known = BUILTIN_NAMES.join(", "))]
+    UnknownBuiltin(String),
+}
+
+/// Names accepted by `builtin:NAME`.
+pub const BUILTIN_NAMES: &[&str] = &["twin-cones", "cone", "flat"];
+
+/// A ray hit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Hit {
+    /// Distance along the (unit) ray.
+    pub t: f64,
+    /// Surface normal, unit, facing the ray.
+    pub normal: DVec3,
+    /// What was hit.
+    pub what: Surface,
+}
+
+/// Which kind of surface a hit is on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Surface {
+    /// The ground plane.
+    Ground,
+    /// A pile's cone (pile index).
+    Pile(usize),
+    /// A lone cone.
+    Cone,
+    /// A ramp.
+    Ramp,
+    /// A box.
+    Box,
+}
+
+/// A convex polyhedron as half-spaces `n·x ≤ d`.
+#[derive(Debug, Clone)]
+struct Polyhedron {
+    planes: Vec<(DVec3, f64)>,
+}
+
+impl Polyhedron {
+    /// Cyrus–Beck clipping: the entry point of the ray, if any.
+    fn intersect(&self, o: DVec3, d: DVec3) -> Option<(f64, DVec3)> {
+        let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
+        let mut n0 = DVec3::ZERO;
+        for &(n, dist) in &self.planes {
+            let denom = n.dot(d);
+            let num = dist - n.dot(o);
+            if denom.abs() < 1e-12 {
+                if num < 0.0 {
+                    return None;
+                }
+                continue;
+            }
+            let t = num / denom;
+            if denom < 0.0 {
+                if t > t0 {
+                    t0 = t;
+                    n0 = n;
+                }
+            } else if t < t1 {
+                t1 = t;
+            }
+            if t0 > t1 {
+                return None;
+            }
+        }
+        (t0 > 0.0 && n0 != DVec3::ZERO).then_some((t0, n0))
+    }
+}
+
+/// A scene prepared for ray casting.
+#[derive(Debug, Clone)]
+pub struct Raycaster {
+    ground_n: DVec3,
+    ground_d: f64,
+    cones: Vec<(ConeGeom, Surface)>,
+    solids: Vec<(Polyhedron, Surface)>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct ConeGeom {
+    apex: DVec3,
+    /// radius / height.
+    k: f64,
+    top_z: Option<f64>,
+}
+
+impl ConeGeom {
+    fn new(c: &Cone, ground: &Ground) -> Self {
+        let xy = DVec2::from(c.apex);
+        let gz = ground.height_at(xy);
+        ConeGeom {
+            apex: DVec3::new(xy.x, xy.y, gz + c.height),
+            k: c.radius / c.height,
+            top_z: c.top_height.map(|t| gz + t),
+        }
+    }
+
+    fn intersect(&self, o: DVec3, d: DVec3, ground: &Ground) -> Option<(f64, DVec3)> {
+        let k2 = self.k * self.k;
+        let (x, y, z) = (o.x - self.apex.x, o.y - self.apex.y, self.apex.z - o.z);
+        // (x + t dx)² + (y + t dy)² − k²(z − t dz)² = 0
+        let a = d.x * d.x + d.y * d.y - k2 * d.z * d.z;
+        let b = 2.0 * (x * d.x + y * d.y + k2 * z * d.z);
+        let c = x * x + y * y - k2 * z * z;
+        let mut best: Option<(f64, DVec3)> = None;
+        let mut consider = |t: f64, n: DVec3| {
+            if t > 1e-9 && best.is_none_or(|(bt, _)| t < bt) {
+                best = Some((t, n));
+            }
+        };
+        let roots: [Option<f64>; 2] = if a.abs() < 1e-12 {
+            [(b.abs() > 1e-12).then(|| -c / b), None]
+        } else {
+            let disc = b * b - 4.0 * a * c;
+            if disc < 0.0 {
+                [None, None]
+            } else {
+                let s = disc.sqrt();
+                [Some((-b - s) / (2.0 * a)), Some((-b + s) / (2.0 * a))]
+            }
+        };
+        for t in roots.into_iter().flatten() {
+            let p = o + d * t;
+            let below_apex = p.z <= self.apex.z + 1e-9;
+            let above_ground = p.z >= ground.height_at(p.truncate()) - 1e-9;
+            let below_top = self.top_z.is_none_or(|tz| p.z <= tz);
+            if below_apex && above_ground && below_top {
+                let q = p - self.apex;
+                let n = DVec3::new(q.x, q.y, k2 * (self.apex.z - p.z)).normalize_or(DVec3::Z);
+                consider(t, n);
+            }
+        }
+        if let Some(tz) = self.top_z
+            && d.z.abs() > 1e-12
+        {
+            let t = (tz - o.z) / d.z;
+            let p = o + d * t;
+            let r = self.k * (self.apex.z - tz);
+            if (p.truncate() - self.apex.truncate()).length() <= r {
+                consider(t, DVec3::Z);
+            }
+        }
+        best.map(|(t, n)| (t, if n.dot(d) > 0.0 { -n } else { n }))
+    }
+}
+
+fn yaw_axes(yaw_deg: f64) -> (DVec3, DVec3) {
+    let (s, c) = yaw_deg.to_radians().sin_cos();
+    (DVec3::new(c, s, 0.0), DVec3::new(-s, c, 0.0))
+}
+
+fn box_polyhedron(b: &BoxShape, ground: &Ground) -> Polyhedron {
+    let (u, v) = yaw_axes(b.yaw_deg);
+    let c = DVec2::from(b.center);
+    let base = DVec3::new(c.x, c.y, ground.height_at(c));
+    let [l, w, h] = b.size;
+    Polyhedron {
+        planes: vec![
+            (u, u.dot(base) + l / 2.0),
+            (-u, -u.dot(base) + l / 2.0),
+            (v, v.dot(base) + w / 2.0),
+            (-v, -v.dot(base) + w / 2.0),
+            (DVec3::Z, base.z + h),
+            // A little below the ground so the box meets a sloped ground without a gap.
+            (-DVec3::Z, -(base.z - l.max(w))),
+        ],
+    }
+}
+
+fn ramp_polyhedron(r: &Ramp, ground: &Ground) -> Polyhedron {
+    let (u, v) = yaw_axes(r.yaw_deg);
+    let f = DVec2::from(r.foot);
+    let foot = DVec3::new(f.x, f.y, ground.height_at(f));
+    // The sloped face rises by `height` over `length` along u.
+    let slope_n = (DVec3::Z - u * (r.height / r.length)).normalize();
+    Polyhedron {
+        planes: vec![
+            (slope_n, slope_n.dot(foot)),
+            (-u, -u.dot(foot)),
+            (u, u.dot(foot) + r.length),
+            (v, v.dot(foot) + r.width / 2.0),
+            (-v, -v.dot(foot) + r.width / 2.0),
+            (-DVec3::Z, -(foot.z - r.length)),
+        ],
+    }
+}
+
+impl Raycaster {
+    /// Prepares a scene.
+    pub fn new(scene: &Scene) -> Self {
+        let g = &scene.ground;
+        let n = g.n();
+        let mut cones = Vec::new();
+        for (i, p) in scene.piles.iter().enumerate() {
+            for c in &p.cones {
+                cones.push((ConeGeom::new(c, g), Surface::Pile(i)));
+            }
+        }
+        for c in &scene.cones {
+            cones.push((ConeGeom::new(c, g), Surface::Cone));
+        }
+        let mut solids = Vec::new();
+        for r in &scene.ramps {
+            solids.push((ramp_polyhedron(r, g), Surface::Ramp));
+        }
+        for b in &scene.boxes {
+            solids.push((box_polyhedron(b, g), Surface::Box));
+        }
+        Raycaster {
+            ground_n: n,
+            ground_d: n.dot(DVec3::from(g.point)),
+            cones,
+            solids,
+        }
+    }
+
+    /// The nearest hit along a ray from `o` in unit direction `d`, within `max_t`.
+    pub fn cast(&self, o: DVec3, d: DVec3, max_t: f64, ground: &Ground) -> Option<Hit> {
+        let mut best: Option<Hit> = None;
+        let mut take = |t: f64, normal: DVec3, what: Surface| {
+            if t > 1e-9 && t <= max_t && best.is_none_or(|b| t < b.t) {
+                best = Some(Hit { t, normal, what });
+            }
+        };
+        let denom = self.ground_n.dot(d);
+        if denom.abs() > 1e-12 {
+            let t = (self.ground_d - self.ground_n.dot(o)) / denom;
+            let n = if denom > 0.0 {
+                -self.ground_n
+            } else {
+                self.ground_n
+            };
+            take(t, n, Surface::Ground);
+        }
+        for (c, what) in &self.cones {
+            if let Some((t, n)) = c.intersect(o, d, ground) {
+                take(t, n, *what);
+            }
+        }
+        for (p, what) in &self.solids {
+            if let Some((t, n)) = p.intersect(o, d) {
+                take(t, n, *what);
+            }
+        }
+        best
+    }
+}
+
+impl Scene {
+    /// A built-in scene by name.
+    pub fn builtin(name: &str) -> Result<Self, SceneError> {
+        let cone = |x: f64, y: f64, h: f64, r: f64| Cone {
+            apex: [x, y],
+            height: h,
+            radius: r,
+            top_height: None,
+        };
+        Ok(match name {
+            // The paper's simulated pile (Fig. 4): two cones whose union leaves a hollow down the
+            // centre, with a drivable slope and a box beside it.
+            "twin-cones" => Scene {
+                piles: vec![Pile {
+                    name: "twin-cones".into(),
+                    cones: vec![cone(14.0, -2.2, 3.0, 6.0), cone(14.0, 2.2, 3.0, 6.0)],
+                }],
+                ramps: vec![Ramp {
+                    foot: [4.0, -12.0],
+                    yaw_deg: 0.0,
+                    length: 8.0,
+                    width: 4.0,
+                    height: 1.0,
+                }],
+                boxes: vec![BoxShape {
+                    center: [10.0, 11.0],
+                    size: [2.0, 2.0, 2.0],
+                    yaw_deg: 20.0,
+                }],
+                ..Scene::default()
+            },
+            "cone" => Scene {
+                piles: vec![Pile {
+                    name: "cone".into(),
+                    cones: vec![cone(12.0, 0.0, 3.0, 5.0)],
+                }],
+                ..Scene::default()
+            },
+            "flat" => Scene::default(),
+            other => return Err(SceneError::UnknownBuiltin(other.to_owned())),
+        })
+    }
+
+    /// `builtin:NAME` or a TOML file.
+    pub fn load(spec: &str) -> Result<Self, SceneError> {
+        if let Some(name) = spec.strip_prefix("builtin:") {
+            return Self::builtin(name);
+        }
+        let text = std::fs::read_to_string(spec).map_err(|source| SceneError::Read {
+            path: spec.to_owned(),
+            source,
+        })?;
+        Self::parse(&text, spec)
+    }
+
+    /// Parses and validates TOML text (`path` names it in errors).
+    pub fn parse(text: &str, path: &str) -> Result<Self, SceneError> {
+        let scene: Scene = toml::from_str(text).map_err(|e| SceneError::Parse {
+            path: path.to_owned(),
+            message: e.to_string().trim_end().to_owned(),
+        })?;
+        scene.validate(path)?;
+        Ok(scene)
+    }
+
+    fn validate(&self, path: &str) -> Result<(), SceneError> {
+        let bad = |key: String, why: &str| {
+            Err(SceneError::Invalid {
+                path: path.to_owned(),
+                key,
+                why: why.to_owned(),
+            })
+        };
+        let n = DVec3::from(self.ground.normal);
+        if n.length() < 1e-9 {
+            return bad("ground.normal".into(), "must not be zero");
+        }
+        let needs_up = !(self.piles.is_empty()
+            && self.cones.is_empty()
+            && self.ramps.is_empty()
+            && self.boxes.is_empty());
+        if needs_up && n.normalize().z < 0.1 {
+            return bad(
+                "ground.normal".into(),
+                "must point up (z > 0.1) for cones, ramps and boxes to stand on it",
+            );
+        }
+        let check_cone = |key: String, c: &Cone| {
+            if !(c.height > 0.0 && c.radius > 0.0) {
+                return bad(format!("{key}.height/radius"), "must be positive");
+            }
+            if let Some(t) = c.top_height
+                && !(t > 0.0 && t < c.height)
+            {
+                return bad(format!("{key}.top-height"), "must be between 0 and height");
+            }
+            Ok(())
+        };
+        for (i, p) in self.piles.iter().enumerate() {
+            if p.cones.is_empty() {
+                return bad(format!("pile[{i}].cones"), "a pile needs at least one cone");
+            }
+            for (j, c) in p.cones.iter().enumerate() {
+                check_cone(format!("pile[{i}].cones[{j}]"), c)?;
+            }
+        }
+        for (i, c) in self.cones.iter().enumerate() {
+            check_cone(format!("cone[{i}]"), c)?;
+        }
+        for (i, r) in self.ramps.iter().enumerate() {
+            if !(r.length > 0.0 && r.width > 0.0 && r.height > 0.0) {
+                return bad(
+                    format!("ramp[{i}]"),
+                    "length, width and height must be positive",
+                );
+            }
+        }
+        for (i, b) in self.boxes.iter().enumerate() {
+            if b.size.iter().any(|&s| s <= 0.0) {
+                return bad(format!("box[{i}].size"), "all three sizes must be positive");
+            }
+        }
+        if let Some(s) = &self.scanner {
+            s.validate().map_err(|(key, why)| SceneError::Invalid {
+                path: path.to_owned(),
+                key: format!("scanner.{key}"),
+                why,
+            })?;
+        }
+        Ok(())
+    }
+
+    /// Height of the scene's surface at (x, y): the ground plus the highest cone there (piles and lone
+    /// cones; ramps and boxes are not counted).
+    pub fn pile_height_at(&self, xy: DVec2) -> f64 {
+        let g = self.ground.height_at(xy);
+        let mut h: f64 = 0.0;
+        for c in self.piles.iter().flat_map(|p| &p.cones).chain(&self.cones) {
+            let d = (xy - DVec2::from(c.apex)).length();
+            let mut ch = c.height * (1.0 - d / c.radius);
+            if let Some(t) = c.top_height {
+                ch = ch.min(t);
+            }
+            h = h.max(ch);
+        }
+        g + h
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rays_hit_ground_cone_top_ramp_and_box() {
+        let scene = Scene::parse(
+            r#"
+            [[cone]]
+            apex = [10.0, 0.0]
+            height = 2.0
+            radius = 2.0
+            top-height = 1.0
+            [[ramp]]
+            foot = [0.0, 10.0]
+            length = 4.0
+            width = 2.0
+            height = 2.0
+            [[box]]
+            center = [0.0, -10.0]
+            size = [2.0, 2.0, 2.0]
+            "#,
+            "test.toml",
+        )
+        .unwrap();
+        let rc = Raycaster::new(&scene);
+        let g = &scene.ground;
+        // Straight down onto the ground.
+        let h = rc
+            .cast(DVec3::new(0.0, 0.0, 3.0), -DVec3::Z, 50.0, g)
+            .unwrap();
+        assert!((h.t - 3.0).abs() < 1e-9 && h.what == Surface::Ground);
+        // Down onto the truncated top at z = 1.
+        let h = rc
+            .cast(DVec3::new(10.0, 0.3, 3.0), -DVec3::Z, 50.0, g)
+            .unwrap();
+        assert!((h.t - 2.0).abs() < 1e-9 && h.what == Surface::Cone && h.normal == DVec3::Z);
+        // Horizontally at z = 0.5 into the cone side: radius there is 1.5.
+        let h = rc
+            .cast(DVec3::new(0.0, 0.0, 0.5), DVec3::X, 50.0, g)
+            .unwrap();
+        assert!((h.t - 8.5).abs() < 1e-9, "{h:?}");
+        // Down onto the ramp halfway: height 1.
+        let h = rc
+            .cast(DVec3::new(2.0, 10.0, 5.0), -DVec3::Z, 50.0, g)
+            .unwrap();
+        assert!((h.t - 4.0).abs() < 1e-9 && h.what == Surface::Ramp, "{h:?}");
+        // Sideways into the box face at x = -1.
+        let h = rc
+            .cast(DVec3::new(-5.0, -10.0, 1.0), DVec3::X, 50.0, g)
+            .unwrap();
+        assert!(
+            (h.t - 4.0).abs() < 1e-9 && h.what == Surface::Box && h.normal == -DVec3::X,
+            "{h:?}"
+        );
+        // Up into the sky: nothing.
+        assert!(
+            rc.cast(DVec3::new(0.0, 0.0, 3.0), DVec3::Z, 50.0, g)
+                .is_none()
+        );
+    }
+
+    #[test]
+    fn tilted_ground_carries_the_cone() {
+        let scene = Scene::parse(
+            "[ground]\npoint = [0.0, 0.0, 0.0]\nnormal = [-0.1, 0.0, 1.0]\n[[cone]]\napex = [10.0, 0.0]\nheight = 2.0\nradius = 2.0\n",
+            "t.toml",
+        )
+        .unwrap();
+        let rc = Raycaster::new(&scene);
+        // Ground height at x = 10 is 1.0; apex at 3.0.
+        let h = rc
+            .cast(DVec3::new(10.0, 0.0, 5.0), -DVec3::Z, 50.0, &scene.ground)
+            .unwrap();
+        assert!((h.t - 2.0).abs() < 1e-9, "{h:?}");
+    }
+
+    #[test]
+    fn errors_name_the_key() {
+        let e = Scene::parse(
+            "[[cone]]\napex = [1.0, 2.0]\nheight = -1.0\nradius = 2.0\n",
+            "s.toml",
+        )
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "scene s.toml: cone[0].height/radius: must be positive"
+        );
+        let e = Scene::parse("[ground]\npont = [0.0, 0.0, 0.0]\n", "s.toml").unwrap_err();
+        assert!(
+            e.to_string().contains("unknown field `pont`") && e.to_string().contains("line 2"),
+            "{e}"
+        );
+        assert!(matches!(
+            Scene::load("builtin:nope"),
+            Err(SceneError::UnknownBuiltin(_))
+        ));
+    }
+}

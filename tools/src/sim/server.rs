@@ -1,0 +1,706 @@
+//! The simulator on the wire: a TCP listener speaking CoLa A and B, a device clock, the scan stream,
+//! encoder datagrams and fault injection. The protocol itself is [`crate::sim::protocol`].
+//!
+//! Several clients: each connection has its own login state and subscriptions and they share one
+//! device (one configuration, one scan counter), as on a real LMS: a second client while one streams
+//! is served too, and if both subscribe both get every scan. A client too slow to read loses scans
+//! (counted in [`SimStats::scans_dropped`]); the device never waits for it, except with the virtual
+//! clock, which is meant for one client and streams exactly as fast as that client reads.
+
+use crate::sim::device::DeviceModel;
+use crate::sim::protocol::{DeviceState, Reply, Responder, raw_answer, recorded_events};
+use crate::sim::rng::Rng;
+use crate::sim::scanner::{ScanGenerator, ScanStamp, ScannerConfig};
+use crate::sim::scene::Scene;
+use driver_sick::{CommandType, Dialect, EncoderDatagram, FrameDecoder, ScanData, Telegram};
+use std::io::{self, Read, Write};
+use std::net::{SocketAddr, TcpListener, TcpStream, UdpSocket};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+/// Faults to inject. Each fires as described; the one-shot ones fire once per process.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Faults {
+    /// Close the connection once after this many scans in total.
+    pub close_after: Option<u64>,
+    /// Once, after this many scans, send nothing and answer nothing for this long.
+    pub silent: Option<(u64, Duration)>,
+    /// Once, after this many scans, power-cycle: drop every connection, refuse connections for this
+    /// long, then come back with a fresh clock, counters and configuration.
+    pub power_cycle: Option<(u64, Duration)>,
+    /// Write each telegram in random fragments.
+    pub fragment: bool,
+    /// Every n-th scan telegram gets a bad checksum (CoLa B) or a bad character (CoLa A).
+    pub bad_checksum_every: Option<u64>,
+    /// Every n-th scan telegram is followed by random garbage bytes.
+    pub garbage_every: Option<u64>,
+    /// Write at most this many bytes per write, with a pause between writes.
+    pub trickle: Option<usize>,
+}
+
+/// Everything the simulator needs.
+#[derive(Debug, Clone)]
+pub struct SimConfig {
+    /// The device.
+    pub model: DeviceModel,
+    /// The scene.
+    pub scene: Scene,
+    /// The scanner.
+    pub scanner: ScannerConfig,
+    /// Seed for noise and faults.
+    pub seed: u64,
+    /// Where to listen (127.0.0.1:2112 by default).
+    pub listen: SocketAddr,
+    /// Stream as fast as the client reads, with consistent timestamps, instead of in real time.
+    pub virtual_clock: bool,
+    /// Device µs counter at power-on.
+    pub clock_start_us: u32,
+    /// Device clock drift against the host, ppm (positive: the device clock runs fast).
+    pub clock_drift_ppm: f64,
+    /// Faults.
+    pub faults: Faults,
+    /// Send encoder datagrams here.
+    pub encoder_udp: Option<SocketAddr>,
+    /// Encoder datagrams per second (real-time clock) or per scan period × this / scan rate (virtual).
+    pub encoder_rate_hz: f64,
+    /// Stream these recorded scans (with their capture times, s) instead of the scene's.
+    pub replay: Option<Vec<(Option<f64>, ScanData)>>,
+}
+
+impl SimConfig {
+    /// Defaults for a device and scene, listening on 127.0.0.1:2112.
+    pub fn new(model: DeviceModel, scene: Scene) -> Self {
+        let scanner = scene.scanner.clone().unwrap_or_default();
+        SimConfig {
+            model,
+            scene,
+            scanner,
+            seed: 1,
+            listen: SocketAddr::from(([127, 0, 0, 1], 2112)),
+            virtual_clock: false,
+            clock_start_us: 0,
+            clock_drift_ppm: 0.0,
+            faults: Faults::default(),
+            encoder_udp: None,
+            encoder_rate_hz: 200.0,
+            replay: None,
+        }
+    }
+}
+
+/// Counters, readable while the simulator runs.
+#[derive(Debug, Default)]
+pub struct SimStats {
+    /// Connections accepted.
+    pub connections: AtomicU64,
+    /// Scans made by the device.
+    pub scans_made: AtomicU64,
+    /// Scan telegrams written to clients.
+    pub scans_sent: AtomicU64,
+    /// Scans a slow client did not get.
+    pub scans_dropped: AtomicU64,
+    /// Telegrams corrupted on purpose.
+    pub corrupted: AtomicU64,
+    /// One-shot faults that fired (close, silence, power cycle).
+    pub faults_fired: AtomicU64,
+    /// Encoder datagrams sent.
+    pub encoder_datagrams: AtomicU64,
+}
+
+/// A running simulator. Dropping it stops it.
+pub struct SimHandle {
+    /// Where it listens.
+    pub addr: SocketAddr,
+    /// Its counters.
+    pub stats: Arc<SimStats>,
+    stop: Arc<AtomicBool>,
+    threads: Vec<JoinHandle<()>>,
+}
+
+impl SimHandle {
+    /// Stops every thread and waits for them.
+    pub fn stop(mut self) {
+        self.shutdown();
+    }
+
+    fn shutdown(&mut self) {
+        self.stop.store(true, Ordering::SeqCst);
+        for t in self.threads.drain(..) {
+            let _ = t.join();
+        }
+    }
+
+    /// Blocks until the stop flag is raised (for the binary).
+    pub fn wait(&self, stop: &AtomicBool) {
+        while !stop.load(Ordering::SeqCst) && !self.stop.load(Ordering::SeqCst) {
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+}
+
+impl Drop for SimHandle {
+    fn drop(&mut self) {
+        self.shutdown();
+    }
+}
+
+/// The device: state, generator, clock and the clients listening for scans.
+struct Device {
+    state: DeviceState,
+    generator: ScanGenerator,
+    /// Sim seconds of the next scan's zero index.
+    next_scan_s: f64,
+    scan_counter: u16,
+    telegram_counter: u16,
+    /// Host instant of sim time 0 (real-time clock).
+    origin: Instant,
+    subscribers: Vec<SyncSender<Arc<ScanData>>>,
+    replay_at: usize,
+    /// Set while powered off.
+    power_off_until: Option<Instant>,
+    /// Bumped on every power cycle; connections of an older generation close.
+    generation: u64,
+}
+
+struct Shared {
+    cfg: SimConfig,
+    device: Mutex<Device>,
+    stats: Arc<SimStats>,
+    stop: Arc<AtomicBool>,
+    fired_close: AtomicBool,
+    fired_silent: AtomicBool,
+    fired_power: AtomicBool,
+}
+
+impl Shared {
+    fn device(&self) -> MutexGuard<'_, Device> {
+        self.device.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    fn device_us(&self, sim_s: f64) -> u32 {
+        let us = sim_s * 1e6 * (1.0 + self.cfg.clock_drift_ppm * 1e-6);
+        self.cfg
+            .clock_start_us
+            .wrapping_add(us.round() as i64 as u32)
+    }
+}
+
+impl Device {
+    fn new(cfg: &SimConfig) -> Self {
+        Device {
+            state: DeviceState::new(cfg.model.clone()),
+            generator: ScanGenerator::new(
+                cfg.model.clone(),
+                &cfg.scene,
+                cfg.scanner.clone(),
+                cfg.seed,
+            ),
+            next_scan_s: 0.0,
+            scan_counter: 0,
+            telegram_counter: 0,
+            origin: Instant::now(),
+            subscribers: Vec::new(),
+            replay_at: 0,
+            power_off_until: None,
+            generation: 0,
+        }
+    }
+}
+
+/// Makes the next scan (advancing the device's scan time), or `None` at the end of a replay.
+fn make_scan(shared: &Shared, dev: &mut Device) -> Option<(f64, Arc<ScanData>)> {
+    let settings = dev.state.active;
+    let t = dev.next_scan_s;
+    let start_us = shared.device_us(t);
+    let stamp = ScanStamp {
+        scan_counter: dev.scan_counter,
+        telegram_counter: dev.telegram_counter,
+        start_us,
+        transmit_us: start_us.wrapping_add(shared.cfg.model.transmit_lead_us),
+    };
+    let scan = match &shared.cfg.replay {
+        Some(recorded) => {
+            let (time, rec) = recorded.get(dev.replay_at)?;
+            let next_time = recorded.get(dev.replay_at + 1).and_then(|r| r.0);
+            dev.replay_at += 1;
+            let gap = match (time, next_time) {
+                (Some(a), Some(b)) if b > *a => b - a,
+                _ => 100.0 / f64::from(rec.scan_frequency.max(1)),
+            };
+            dev.next_scan_s += gap;
+            rec.clone()
+        }
+        None => {
+            dev.next_scan_s += settings.period_s();
+            dev.generator.scan(t, &settings, stamp).0
+        }
+    };
+    dev.scan_counter = dev.scan_counter.wrapping_add(1);
+    dev.telegram_counter = dev.telegram_counter.wrapping_add(1);
+    shared.stats.scans_made.fetch_add(1, Ordering::Relaxed);
+    Some((t, Arc::new(scan)))
+}
+
+/// Starts the simulator.
+pub fn start(cfg: SimConfig) -> io::Result<SimHandle> {
+    let listener = TcpListener::bind(cfg.listen)?;
+    let addr = listener.local_addr()?;
+    listener.set_nonblocking(true)?;
+    let stats = Arc::new(SimStats::default());
+    let stop = Arc::new(AtomicBool::new(false));
+    let shared = Arc::new(Shared {
+        device: Mutex::new(Device::new(&cfg)),
+        cfg,
+        stats: Arc::clone(&stats),
+        stop: Arc::clone(&stop),
+        fired_close: AtomicBool::new(false),
+        fired_silent: AtomicBool::new(false),
+        fired_power: AtomicBool::new(false),
+    });
+    let mut threads = Vec::new();
+    {
+        let shared = Arc::clone(&shared);
+        threads.push(std::thread::spawn(move || {
+            accept_loop(listener, addr, &shared)
+        }));
+    }
+    if !shared.cfg.virtual_clock {
+        let s = Arc::clone(&shared);
+        threads.push(std::thread::spawn(move || device_loop(&s)));
+        if let Some(target) = shared.cfg.encoder_udp {
+            let s = Arc::clone(&shared);
+            threads.push(std::thread::spawn(move || encoder_loop(&s, target)));
+        }
+    }
+    Ok(SimHandle {
+        addr,
+        stats,
+        stop,
+        threads,
+    })
+}
+
+fn accept_loop(mut listener: TcpListener, addr: SocketAddr, shared: &Arc<Shared>) {
+    let mut clients: Vec<JoinHandle<()>> = Vec::new();
+    let mut listening = true;
+    while !shared.stop.load(Ordering::SeqCst) {
+        let off = shared.device().power_off_until;
+        match (off, listening) {
+            (Some(until), true) if Instant::now() < until => {
+                // Powered off: nobody listens, so connects are refused.
+                listening = false;
+                drop(std::mem::replace(&mut listener, placeholder_listener()));
+            }
+            (Some(until), true) if Instant::now() >= until => {
+                // The off window passed before this loop saw it: power on without rebinding.
+                let mut dev = shared.device();
+                let generation = dev.generation;
+                *dev = Device::new(&shared.cfg);
+                dev.generation = generation;
+            }
+            (Some(until), false) if Instant::now() >= until => {
+                if let Ok(l) = TcpListener::bind(addr)
+                    && l.set_nonblocking(true).is_ok()
+                {
+                    listener = l;
+                    listening = true;
+                    let mut dev = shared.device();
+                    let generation = dev.generation;
+                    *dev = Device::new(&shared.cfg);
+                    dev.generation = generation;
+                    log::info!("sick-sim: powered on again");
+                }
+            }
+            _ => {}
+        }
+        if !listening {
+            std::thread::sleep(Duration::from_millis(10));
+            continue;
+        }
+        match listener.accept() {
+            Ok((stream, peer)) => {
+                shared.stats.connections.fetch_add(1, Ordering::Relaxed);
+                log::info!("sick-sim: client {peer} connected");
+                let s = Arc::clone(shared);
+                clients.push(std::thread::spawn(move || {
+                    if let Err(e) = serve(stream, &s) {
+                        log::info!("sick-sim: client {peer}: {e}");
+                    }
+                }));
+                clients.retain(|c| !c.is_finished());
+            }
+            Err(e) if e.kind() == io::ErrorKind::WouldBlock => {
+                std::thread::sleep(Duration::from_millis(2))
+            }
+            Err(e) => {
+                log::warn!("sick-sim: accept: {e}");
+                std::thread::sleep(Duration::from_millis(50));
+            }
+        }
+    }
+    for c in clients {
+        let _ = c.join();
+    }
+}
+
+/// A listener on an ephemeral loopback port, held while the real one is closed.
+fn placeholder_listener() -> TcpListener {
+    TcpListener::bind("127.0.0.1:0").unwrap_or_else(|_| {
+        // Binding port 0 on loopback does not fail in practice; retry rather than panic.
+        std::thread::sleep(Duration::from_millis(10));
+        placeholder_listener()
+    })
+}
+
+/// Real-time clock: makes a scan every period and hands it to every subscriber.
+fn device_loop(shared: &Arc<Shared>) {
+    while !shared.stop.load(Ordering::SeqCst) {
+        let (due, powered_off) = {
+            let dev = shared.device();
+            let lead = Duration::from_micros(u64::from(shared.cfg.model.transmit_lead_us));
+            (
+                dev.origin + Duration::from_secs_f64(dev.next_scan_s.max(0.0)) + lead,
+                dev.power_off_until.is_some(),
+            )
+        };
+        let now = Instant::now();
+        if now < due {
+            std::thread::sleep((due - now).min(Duration::from_millis(20)));
+            continue;
+        }
+        if powered_off {
+            std::thread::sleep(Duration::from_millis(10));
+            continue;
+        }
+        let mut dev = shared.device();
+        if !dev.state.measuring {
+            dev.next_scan_s += dev.state.active.period_s();
+            continue;
+        }
+        let Some((_, scan)) = make_scan(shared, &mut dev) else {
+            // End of a replay: the device goes quiet.
+            dev.next_scan_s += 1.0;
+            continue;
+        };
+        dev.subscribers
+            .retain(|tx| match tx.try_send(Arc::clone(&scan)) {
+                Ok(()) => true,
+                Err(TrySendError::Full(_)) => {
+                    shared.stats.scans_dropped.fetch_add(1, Ordering::Relaxed);
+                    true
+                }
+                Err(TrySendError::Disconnected(_)) => false,
+            });
+    }
+}
+
+fn encoder_datagram(shared: &Shared, dev: &Device, sim_s: f64, sequence: u16) -> EncoderDatagram {
+    let s = &dev.generator.scanner;
+    let tilt = s.tilt_at(sim_s);
+    EncoderDatagram {
+        flags: 0,
+        sequence,
+        device_time_us: shared.device_us(sim_s),
+        position: s.ticks_for(tilt),
+        speed: (s.tilt_rate_at(sim_s) * s.ticks_per_rad * f64::from(s.encoder_direction)).round()
+            as i32,
+    }
+}
+
+fn encoder_loop(shared: &Arc<Shared>, target: SocketAddr) {
+    let Ok(sock) = UdpSocket::bind(SocketAddr::new(target.ip(), 0))
+        .or_else(|_| UdpSocket::bind("127.0.0.1:0"))
+    else {
+        log::warn!("sick-sim: cannot open a UDP socket for encoder datagrams");
+        return;
+    };
+    let period = Duration::from_secs_f64(1.0 / shared.cfg.encoder_rate_hz.max(1.0));
+    let mut sequence = 0u16;
+    let mut next = Instant::now();
+    while !shared.stop.load(Ordering::SeqCst) {
+        next += period;
+        let d = {
+            let dev = shared.device();
+            if dev.power_off_until.is_some() {
+                None
+            } else {
+                let sim_s = dev.origin.elapsed().as_secs_f64();
+                Some(encoder_datagram(shared, &dev, sim_s, sequence))
+            }
+        };
+        if let Some(d) = d
+            && sock.send_to(&d.encode(), target).is_ok()
+        {
+            shared
+                .stats
+                .encoder_datagrams
+                .fetch_add(1, Ordering::Relaxed);
+            sequence = sequence.wrapping_add(1);
+        }
+        let now = Instant::now();
+        if next > now {
+            std::thread::sleep(next - now);
+        } else {
+            next = now;
+        }
+    }
+}
+
+/// Writes telegrams to one client, applying the wire faults.
+struct Writer {
+    stream: TcpStream,
+    rng: Rng,
+    scan_telegrams: u64,
+}
+
+impl Writer {
+    fn write(&mut self, shared: &Shared, mut bytes: Vec<u8>, is_scan: bool) -> io::Result<()> {
+        let f = &shared.cfg.faults;
+        if is_scan {
+            self.scan_telegrams += 1;
+            if f.bad_checksum_every
+                .is_some_and(|n| n > 0 && self.scan_telegrams.is_multiple_of(n))
+                && bytes.len() > 20
+            {
+                let last = bytes.len() - 1;
+                if bytes[0..4] == [2, 2, 2, 2] {
+                    bytes[last] ^= 0xA5;
+                } else {
+                    bytes[last / 2] = b'Z';
+                }
+                shared.stats.corrupted.fetch_add(1, Ordering::Relaxed);
+            }
+            if f.garbage_every
+                .is_some_and(|n| n > 0 && self.scan_telegrams.is_multiple_of(n))
+            {
+                let n = 1 + self.rng.below(40) as usize;
+                // Line noise without STX, so it cannot look like a frame start.
+                bytes.extend((0..n).map(|_| 3 + self.rng.below(253) as u8));
+                shared.stats.corrupted.fetch_add(1, Ordering::Relaxed);
+            }
+        }
+        if let Some(n) = f.trickle {
+            for chunk in bytes.chunks(n.max(1)) {
+                self.stream.write_all(chunk)?;
+                std::thread::sleep(Duration::from_micros(200));
+            }
+            return Ok(());
+        }
+        if f.fragment {
+            let mut at = 0;
+            while at < bytes.len() {
+                let n = (1 + self.rng.below(64) as usize).min(bytes.len() - at);
+                self.stream.write_all(&bytes[at..at + n])?;
+                at += n;
+                if self.rng.below(8) == 0 {
+                    std::thread::sleep(Duration::from_micros(300));
+                }
+            }
+            return Ok(());
+        }
+        self.stream.write_all(&bytes)
+    }
+}
+
+/// Serves one connection until it closes, the simulator stops or a fault ends it.
+fn serve(stream: TcpStream, shared: &Arc<Shared>) -> io::Result<()> {
+    stream.set_nodelay(true)?;
+    stream.set_read_timeout(Some(Duration::from_millis(2)))?;
+    let generation = shared.device().generation;
+    let mut reader = stream.try_clone()?;
+    let mut writer = Writer {
+        stream,
+        rng: Rng::new(shared.cfg.seed ^ shared.stats.connections.load(Ordering::Relaxed)),
+        scan_telegrams: 0,
+    };
+    let mut decoder = FrameDecoder::new();
+    let mut responder = Responder::new();
+    let mut buf = vec![0u8; 16 * 1024];
+    let mut scans: Option<(Receiver<Arc<ScanData>>, Dialect)> = None;
+    let mut dialect = Dialect::B;
+    let mut last_events = Instant::now();
+    let mut encoder_socket: Option<(UdpSocket, SocketAddr, u16)> = None;
+    loop {
+        if shared.stop.load(Ordering::SeqCst) {
+            return Ok(());
+        }
+        {
+            let dev = shared.device();
+            if dev.generation != generation || dev.power_off_until.is_some() {
+                return Ok(()); // power cycle: the connection dies with the device
+            }
+        }
+        match reader.read(&mut buf) {
+            Ok(0) => return Ok(()),
+            Ok(n) => decoder.push(&buf[..n]),
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut
+                ) => {}
+            Err(e) => return Err(e),
+        }
+        while let Some(item) = decoder.next_frame() {
+            let Ok(frame) = item else { continue };
+            let Ok(t) = Telegram::decode(&frame) else {
+                continue;
+            };
+            dialect = t.dialect;
+            let replies = {
+                let mut dev = shared.device();
+                let before = responder.streaming;
+                let replies = responder.handle(&mut dev.state, &t);
+                if responder.streaming && !before && !shared.cfg.virtual_clock {
+                    let (tx, rx) = sync_channel(64);
+                    dev.subscribers.push(tx);
+                    scans = Some((rx, t.dialect));
+                }
+                replies
+            };
+            if !responder.streaming {
+                scans = None;
+            }
+            for r in replies {
+                match r {
+                    Reply::Send(answer) => writer.write(shared, answer.encode(), false)?,
+                    Reply::PollScan => {
+                        let scan = {
+                            let mut dev = shared.device();
+                            make_scan(shared, &mut dev)
+                        };
+                        if let Some((_, s)) = scan {
+                            let mut poll = Telegram::scan_event(dialect, (*s).clone());
+                            poll.kind = CommandType::Sra;
+                            writer.write(shared, poll.encode(), true)?;
+                        }
+                    }
+                }
+            }
+        }
+        // Recorded I/O events, once a second, for what the client subscribed.
+        if !responder.events.is_empty() && last_events.elapsed() >= Duration::from_secs(1) {
+            last_events = Instant::now();
+            for (name, hex) in recorded_events(shared.cfg.model.kind) {
+                if responder.events.iter().any(|e| e == name) {
+                    writer.write(
+                        shared,
+                        raw_answer(dialect, CommandType::Ssn, name, hex).encode(),
+                        false,
+                    )?;
+                }
+            }
+        }
+        if !responder.streaming {
+            continue;
+        }
+        if shared.cfg.virtual_clock {
+            // As fast as the client reads: the blocking write is the clock.
+            let made = {
+                let mut dev = shared.device();
+                if dev.state.measuring {
+                    make_scan(shared, &mut dev).map(|(t, s)| (t, s, dev.state.active.period_s()))
+                } else {
+                    None
+                }
+            };
+            if let Some((t, scan, period)) = made {
+                if let Some(target) = shared.cfg.encoder_udp {
+                    send_virtual_encoder(shared, &mut encoder_socket, target, t, period);
+                }
+                if !deliver(shared, &mut writer, &scan, dialect)? {
+                    return Ok(());
+                }
+            }
+            continue;
+        }
+        if let Some((rx, d)) = &scans {
+            let d = *d;
+            while let Ok(scan) = rx.try_recv() {
+                if !deliver(shared, &mut writer, &scan, d)? {
+                    return Ok(());
+                }
+            }
+        }
+    }
+}
+
+fn send_virtual_encoder(
+    shared: &Shared,
+    socket: &mut Option<(UdpSocket, SocketAddr, u16)>,
+    target: SocketAddr,
+    t: f64,
+    period: f64,
+) {
+    if socket.is_none() {
+        *socket = UdpSocket::bind(SocketAddr::new(target.ip(), 0))
+            .ok()
+            .map(|s| (s, target, 0));
+    }
+    let Some((sock, target, seq)) = socket else {
+        return;
+    };
+    let n = (shared.cfg.encoder_rate_hz * period).ceil().max(1.0) as usize;
+    let dev = shared.device();
+    for i in 0..n {
+        let d = encoder_datagram(shared, &dev, t + period * i as f64 / n as f64, *seq);
+        if sock.send_to(&d.encode(), *target).is_ok() {
+            shared
+                .stats
+                .encoder_datagrams
+                .fetch_add(1, Ordering::Relaxed);
+        }
+        *seq = seq.wrapping_add(1);
+    }
+}
+
+/// Writes one scan, applying the scan-count faults. `Ok(false)`: the connection is to be closed.
+fn deliver(
+    shared: &Shared,
+    writer: &mut Writer,
+    scan: &ScanData,
+    dialect: Dialect,
+) -> io::Result<bool> {
+    let f = &shared.cfg.faults;
+    let sent = shared.stats.scans_sent.load(Ordering::Relaxed);
+    if let Some(n) = f.close_after
+        && sent >= n
+        && !shared.fired_close.swap(true, Ordering::SeqCst)
+    {
+        shared.stats.faults_fired.fetch_add(1, Ordering::Relaxed);
+        log::info!("sick-sim: fault: closing the connection after {sent} scans");
+        let _ = writer.stream.shutdown(std::net::Shutdown::Both);
+        return Ok(false);
+    }
+    if let Some((n, how_long)) = f.silent
+        && sent >= n
+        && !shared.fired_silent.swap(true, Ordering::SeqCst)
+    {
+        shared.stats.faults_fired.fetch_add(1, Ordering::Relaxed);
+        log::info!("sick-sim: fault: silent for {how_long:?}");
+        std::thread::sleep(how_long);
+        return Ok(true);
+    }
+    if let Some((n, how_long)) = f.power_cycle
+        && sent >= n
+        && !shared.fired_power.swap(true, Ordering::SeqCst)
+    {
+        shared.stats.faults_fired.fetch_add(1, Ordering::Relaxed);
+        log::info!("sick-sim: fault: power cycle, off for {how_long:?}");
+        let mut dev = shared.device();
+        dev.power_off_until = Some(Instant::now() + how_long);
+        dev.generation += 1;
+        dev.subscribers.clear();
+        let _ = writer.stream.shutdown(std::net::Shutdown::Both);
+        return Ok(false);
+    }
+    writer.write(
+        shared,
+        Telegram::scan_event(dialect, scan.clone()).encode(),
+        true,
+    )?;
+    shared.stats.scans_sent.fetch_add(1, Ordering::Relaxed);
+    Ok(true)
+}
