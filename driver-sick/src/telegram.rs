@@ -278,12 +278,51 @@ impl Telegram {
         })
     }
 
+    /// Decodes a CoLa A frame whose arguments are raw binary, as some drivers send `mLMPsetscancfg`
+    /// in CoLa A. The result is a CoLa A telegram (answers go back in CoLa A).
+    pub fn decode_cola_a_binary_args(frame: &Frame) -> Result<Self, TelegramError> {
+        if frame.framing != Framing::ColaA {
+            return Err(TelegramError::NotCola {
+                offset: frame.offset,
+            });
+        }
+        let mut t = Self::decode_payload_as(&frame.payload, Dialect::A, Dialect::B).map_err(
+            |e| match e {
+                PayloadError::BadHeader => TelegramError::BadHeader {
+                    offset: frame.offset,
+                },
+                PayloadError::Arg {
+                    kind,
+                    name,
+                    args_at,
+                    source,
+                } => TelegramError::BadArgument {
+                    kind,
+                    name,
+                    frame_offset: frame.offset,
+                    offset: frame.offset + 1 + (args_at + source.offset) as u64,
+                    source,
+                },
+            },
+        )?;
+        t.dialect = Dialect::A;
+        Ok(t)
+    }
+
     fn decode_payload(payload: &[u8], dialect: Dialect) -> Result<Self, PayloadError> {
+        Self::decode_payload_as(payload, dialect, dialect)
+    }
+
+    fn decode_payload_as(
+        payload: &[u8],
+        dialect: Dialect,
+        args: Dialect,
+    ) -> Result<Self, PayloadError> {
         let parts = split(payload, dialect).ok_or(PayloadError::BadHeader)?;
         let name = latin1(parts.name);
         let mut bin;
         let mut ascii;
-        let reader: &mut dyn ArgReader = match dialect {
+        let reader: &mut dyn ArgReader = match args {
             Dialect::A => {
                 ascii = AsciiReader::new(parts.args);
                 &mut ascii
@@ -521,6 +560,23 @@ mod tests {
         assert_eq!(config.frequency, 2500);
         assert_eq!(config.sectors[0].start, -50_000);
         assert_eq!(config.sectors[0].stop, 1_850_000);
+    }
+
+    #[test]
+    fn cola_a_frame_with_binary_arguments() {
+        let wire = b"\x02sMN mLMPsetscancfg \x00\x00\x13\x88\x00\x01\x00\x00\x13\x88\xff\xf9\x22\x30\x00\x22\x55\x10\x03";
+        let frames = decode_all(wire);
+        let frame = frames[0].as_ref().unwrap();
+        assert!(Telegram::decode(frame).is_err(), "not ASCII arguments");
+        let t = Telegram::decode_cola_a_binary_args(frame).unwrap();
+        assert_eq!(t.dialect, Dialect::A);
+        let Body::Request(Request::SetScanConfig(c)) = t.body else {
+            panic!("{t:?}")
+        };
+        assert_eq!(
+            (c.frequency, c.sectors[0].start, c.sectors[0].stop),
+            (5000, -450_000, 2_250_000)
+        );
     }
 
     #[test]

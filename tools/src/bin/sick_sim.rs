@@ -29,12 +29,14 @@ DEVICE AND SCENE:
                                     the line `listening ADDR:PORT` on stdout says which)
                                     e.g. --listen 127.0.0.1:0
     --seed N                        noise and faults are the same for the same seed (default 1)
+                                    e.g. --seed 7
     --replay FILE                   stream the scans of a capture (anything telegram-dump reads)
                                     with their original timing instead of the scene's
                                     e.g. --replay ../shared/data/sick/sick_scan_xd__20210302_lms111.pcapng.json
     --truth-out FILE                write the scene's ground truth as JSON and go on
                                     e.g. --truth-out truth.json
     --duration S                    stop after S seconds (default: run until Ctrl-C / SIGTERM)
+                                    e.g. --duration 30
 
 SCANNER (override the scene file's [scanner] table):
     --position X,Y,Z           tilt axis in the world, m (default 0,0,3)   e.g. --position 0,0,2.5

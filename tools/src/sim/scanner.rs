@@ -88,16 +88,19 @@ impl ScannerConfig {
     /// Checks the values; `Err((key, why))`.
     pub fn validate(&self) -> Result<(), (String, String)> {
         let bad = |k: &str, w: &str| Err((k.to_owned(), w.to_owned()));
-        if !(self.tilt_max_deg > self.tilt_min_deg) {
+        if self.tilt_max_deg.is_nan()
+            || self.tilt_min_deg.is_nan()
+            || self.tilt_max_deg <= self.tilt_min_deg
+        {
             return bad("tilt-max-deg", "must be above tilt-min-deg");
         }
         if self.tilt_min_deg < -90.0 || self.tilt_max_deg > 90.0 {
             return bad("tilt-min-deg", "tilt limits must be within ±90°");
         }
-        if !(self.sweep_speed_deg_s >= 0.0) {
+        if self.sweep_speed_deg_s.is_nan() || self.sweep_speed_deg_s < 0.0 {
             return bad("sweep-speed-deg-s", "must not be negative");
         }
-        if !(self.noise_m >= 0.0) {
+        if self.noise_m.is_nan() || self.noise_m < 0.0 {
             return bad("noise-m", "must not be negative");
         }
         if !(self.max_range_m > 0.0 && self.max_range_m <= 65.0) {
@@ -106,7 +109,7 @@ impl ScannerConfig {
         if !(0.0..=1.0).contains(&self.mixed_pixel_probability) {
             return bad("mixed-pixel-probability", "must be between 0 and 1");
         }
-        if !(self.ticks_per_rad > 0.0) {
+        if self.ticks_per_rad.is_nan() || self.ticks_per_rad <= 0.0 {
             return bad("ticks-per-rad", "must be positive");
         }
         if self.encoder_direction != 1 && self.encoder_direction != -1 {

@@ -1,0 +1,484 @@
+//! sick-sim end to end: the driver session streams from it for every device model in both dialects, the
+//! encoder gives the tilt back, the rebuilt cloud lies on the scene, and every fault is ridden through.
+
+use driver_sick::session::{Session, SessionConfig, SessionCounters, SessionEvent, StampedScan};
+use driver_sick::{Dialect, ScanDataConfig, ScanOrder};
+use pilepose_tools::sim::device::DeviceModel;
+use pilepose_tools::sim::scanner::ScannerConfig;
+use pilepose_tools::sim::scene::Scene;
+use pilepose_tools::sim::server::{self, Faults, SimConfig, SimHandle};
+use std::net::SocketAddr;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+fn sim(device: &str, scene: &str, tweak: impl FnOnce(&mut SimConfig)) -> SimHandle {
+    let mut cfg = SimConfig::new(
+        DeviceModel::parse(device).expect("model"),
+        Scene::load(scene).expect("scene"),
+    );
+    cfg.listen = SocketAddr::from(([127, 0, 0, 1], 0));
+    tweak(&mut cfg);
+    server::start(cfg).expect("start sick-sim")
+}
+
+fn session_config(sim: &SimHandle) -> SessionConfig {
+    let mut cfg = SessionConfig::new(sim.addr.to_string());
+    cfg.request_timeout = Duration::from_secs(2);
+    cfg.dialect_probe_timeout = Duration::from_millis(300);
+    cfg.watchdog_min = Duration::from_millis(300);
+    cfg.first_scan_timeout = Duration::from_secs(3);
+    cfg.backoff_initial = Duration::from_millis(50);
+    cfg.backoff_max = Duration::from_millis(300);
+    cfg
+}
+
+/// Streams until `want` scans or a deadline (so a bug cannot hang CI).
+fn stream(cfg: SessionConfig, want: usize) -> (Vec<StampedScan>, SessionCounters) {
+    let stop = AtomicBool::new(false);
+    let mut scans = Vec::new();
+    let mut session = Session::new(cfg);
+    let deadline = Instant::now() + Duration::from_secs(40);
+    session.run(&stop, &mut |event, _| {
+        if let SessionEvent::Scan(s) = event {
+            scans.push((*s).clone());
+        }
+        if scans.len() >= want || Instant::now() > deadline {
+            stop.store(true, Ordering::SeqCst);
+        }
+    });
+    (scans, session.counters())
+}
+
+fn counter_steps(scans: &[StampedScan]) -> Vec<u16> {
+    scans
+        .windows(2)
+        .map(|w| w[1].scan.scan_counter.wrapping_sub(w[0].scan.scan_counter))
+        .collect()
+}
+
+#[test]
+fn session_streams_from_every_model_in_both_dialects() {
+    for (device, beams, freq) in [
+        ("lms111", 541, 5000),
+        ("lms511", 1141, 2500),
+        ("tim781", 811, 1500),
+    ] {
+        for dialect in [Dialect::A, Dialect::B] {
+            let s = sim(device, "builtin:twin-cones", |c| c.virtual_clock = true);
+            let mut cfg = session_config(&s);
+            cfg.dialect = Some(dialect);
+            if device == "tim781" {
+                cfg.password_hash = driver_sick::request::HASH_AUTHORIZED_CLIENT_SAFETY;
+            }
+            let (scans, counters) = stream(cfg, 12);
+            assert_eq!(scans.len(), 12, "{device} {dialect:?}");
+            assert!(scans.iter().all(|x| x.dialect == dialect));
+            assert_eq!(scans[0].scan.beam_count(), beams, "{device}");
+            assert_eq!(scans[0].scan.scan_frequency, freq, "{device}");
+            assert!(
+                counter_steps(&scans).iter().all(|&d| d == 1),
+                "{device}: in order, none lost"
+            );
+            assert_eq!((counters.reconnects, counters.checksum_errors), (0, 0));
+            let version = if device == "lms511" { 0 } else { 1 };
+            assert_eq!(scans[0].scan.version, version);
+            if device == "lms511" {
+                assert_eq!(
+                    scans[0].scan.channels_8bit[0].content.label(),
+                    "RSSI1",
+                    "LMS511 RSSI is 8-bit"
+                );
+            }
+            if device == "tim781" {
+                assert_eq!(
+                    scans[0].scan.channels_16bit[1].content.label(),
+                    "RSSI1",
+                    "TiM RSSI is 16-bit"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn detection_and_real_time_streaming_at_the_device_rate() {
+    let s = sim("lms111", "builtin:twin-cones", |_| {});
+    let started = Instant::now();
+    let (scans, _) = stream(session_config(&s), 50);
+    let elapsed = started.elapsed().as_secs_f64();
+    assert_eq!(scans.len(), 50);
+    assert_eq!(scans[0].dialect, Dialect::B, "detected CoLa B");
+    // 50 scans at 50 Hz is one second of device time (this is a sanity bound, not a timing test).
+    let dt = scans[49].timing.device_start_us - scans[0].timing.device_start_us;
+    assert_eq!(dt, 49 * 20_000);
+    assert!(
+        elapsed > 0.9,
+        "real-time clock streamed too fast: {elapsed} s"
+    );
+}
+
+/// Sim seconds of a device µs stamp, inverting the simulator's clock (start, drift).
+fn sim_seconds(us: u64, start: u32, drift_ppm: f64) -> f64 {
+    (us as f64 - f64::from(start)) / 1e6 / (1.0 + drift_ppm * 1e-6)
+}
+
+#[test]
+fn encoder_block_gives_the_tilt_back_to_one_tick_across_the_clock_wrap() {
+    let start = u32::MAX - 300_000; // the µs counter wraps 0.3 s in
+    let drift = 40.0;
+    let scanner = ScannerConfig {
+        ticks_per_rad: 20_000.0,
+        encoder_direction: -1,
+        ..ScannerConfig::default()
+    };
+    let sc = scanner.clone();
+    let s = sim("lms111", "builtin:cone", move |c| {
+        c.virtual_clock = true;
+        c.clock_start_us = start;
+        c.clock_drift_ppm = drift;
+        c.scanner = sc;
+    });
+    let mut cfg = session_config(&s);
+    cfg.scan_data_config = Some(ScanDataConfig {
+        encoder: [1, 0],
+        ..ScanDataConfig::default()
+    });
+    let (scans, _) = stream(cfg, 60);
+    assert_eq!(scans.len(), 60);
+    assert!(
+        scans
+            .iter()
+            .any(|x| x.scan.time_since_startup_us < 1_000_000),
+        "crossed the wrap"
+    );
+    let tick = 1.0 / scanner.ticks_per_rad;
+    for x in &scans {
+        let t = sim_seconds(x.timing.device_start_us, start, drift);
+        let truth = scanner.tilt_at(t);
+        let from_encoder = scanner.tilt_for(x.scan.encoders[0].position);
+        assert!(
+            (truth - from_encoder).abs() <= tick,
+            "tilt {truth} vs encoder {from_encoder}"
+        );
+    }
+}
+
+#[test]
+fn cloud_rebuilt_from_telegrams_and_encoder_lies_on_the_scene() {
+    let scanner = ScannerConfig {
+        noise_m: 0.01,
+        ..ScannerConfig::default()
+    };
+    let sc = scanner.clone();
+    let s = sim("lms111", "builtin:cone", move |c| {
+        c.virtual_clock = true;
+        c.scanner = sc;
+    });
+    let mut cfg = session_config(&s);
+    cfg.scan_data_config = Some(ScanDataConfig {
+        encoder: [1, 0],
+        ..ScanDataConfig::default()
+    });
+    let (scans, _) = stream(cfg, 120);
+    let scene = Scene::builtin("cone").unwrap();
+    let mut residuals = Vec::new();
+    for w in scans.windows(2) {
+        let (a, b) = (&w[0], &w[1]);
+        // Tilt per beam: the encoder at this scan's start and the next's, interpolated in device time.
+        let (ta, tb) = (
+            scanner.tilt_for(a.scan.encoders[0].position),
+            scanner.tilt_for(b.scan.encoders[0].position),
+        );
+        let span = (b.timing.device_start_us - a.timing.device_start_us) as f64;
+        let d = a.scan.dist1().unwrap();
+        let beam_us = 1e6 / a.scan.shot_rate_hz();
+        for (i, &mm) in d.values.iter().enumerate() {
+            if mm == 0 {
+                continue;
+            }
+            let f = i as f64 * beam_us / span;
+            let tilt = ta + (tb - ta) * f;
+            let theta = (d.start_angle_deg() + i as f64 * d.step_deg() - 90.0).to_radians();
+            let p = scanner.point(theta, tilt, f64::from(mm) / 1000.0);
+            residuals.push((p.z - scene.pile_height_at(p.truncate())).abs());
+        }
+    }
+    residuals.sort_by(f64::total_cmp);
+    let n = residuals.len();
+    assert!(n > 20_000, "{n} points");
+    let median = residuals[n / 2];
+    let p99 = residuals[n * 99 / 100];
+    eprintln!("cloud: {n} points, median |dz| {median:.4} m, p99 {p99:.4} m");
+    // 1 cm range noise; vertical residuals grow on slopes and near tilt reversals (interpolation).
+    assert!(median < 0.015, "median {median}");
+    assert!(p99 < 0.08, "p99 {p99}");
+}
+
+#[test]
+fn close_after_is_ridden_through_and_only_the_scans_made_meanwhile_are_missing() {
+    let s = sim("lms111", "builtin:twin-cones", |c| {
+        c.faults = Faults {
+            close_after: Some(30),
+            ..Faults::default()
+        }
+    });
+    let (scans, counters) = stream(session_config(&s), 80);
+    assert_eq!(scans.len(), 80);
+    assert_eq!(counters.reconnects, 1);
+    let steps = counter_steps(&scans);
+    let lost: u64 = steps.iter().map(|&d| u64::from(d - 1)).sum();
+    assert_eq!(
+        counters.scans_lost, lost,
+        "the driver's count of lost scans is the counter gaps"
+    );
+    assert_eq!(
+        steps.iter().filter(|&&d| d != 1).count(),
+        1,
+        "one gap, at the reconnect"
+    );
+    assert_eq!(s.stats.faults_fired.load(Ordering::SeqCst), 1);
+}
+
+#[test]
+fn silence_trips_the_watchdog_and_streaming_resumes() {
+    let s = sim("lms111", "builtin:twin-cones", |c| {
+        c.faults = Faults {
+            silent: Some((20, Duration::from_millis(900))),
+            ..Faults::default()
+        }
+    });
+    let (scans, counters) = stream(session_config(&s), 60);
+    assert_eq!(scans.len(), 60);
+    assert_eq!(counters.watchdog_trips, 1, "{counters:?}");
+    assert_eq!(counters.reconnects, 1);
+}
+
+#[test]
+fn power_cycle_refuses_connections_and_the_device_restarts() {
+    let s = sim("lms511", "builtin:twin-cones", |c| {
+        c.faults = Faults {
+            power_cycle: Some((15, Duration::from_millis(800))),
+            ..Faults::default()
+        }
+    });
+    let (scans, counters) = stream(session_config(&s), 40);
+    assert_eq!(scans.len(), 40);
+    assert!(
+        counters.connect_failures >= 1,
+        "connections were refused: {counters:?}"
+    );
+    assert_eq!(
+        counters.counter_restarts, 1,
+        "the device came back with fresh counters"
+    );
+    assert!(scans.iter().any(|x| x.order == ScanOrder::Restart));
+}
+
+#[test]
+fn fragmented_and_trickled_writes_lose_nothing() {
+    for faults in [
+        Faults {
+            fragment: true,
+            ..Faults::default()
+        },
+        Faults {
+            trickle: Some(7),
+            ..Faults::default()
+        },
+    ] {
+        for dialect in [Dialect::A, Dialect::B] {
+            let f = faults.clone();
+            let s = sim("tim781", "builtin:twin-cones", move |c| {
+                c.virtual_clock = true;
+                c.faults = f;
+            });
+            let mut cfg = session_config(&s);
+            cfg.dialect = Some(dialect);
+            cfg.password_hash = driver_sick::request::HASH_AUTHORIZED_CLIENT_SAFETY;
+            let (scans, counters) = stream(cfg, 15);
+            assert_eq!(scans.len(), 15, "{faults:?} {dialect:?}");
+            assert!(counter_steps(&scans).iter().all(|&d| d == 1), "{faults:?}");
+            assert_eq!(
+                (counters.resyncs, counters.reconnects),
+                (0, 0),
+                "{faults:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn corrupted_telegrams_cost_only_themselves() {
+    let s = sim("lms111", "builtin:twin-cones", |c| {
+        c.virtual_clock = true;
+        c.faults = Faults {
+            bad_checksum_every: Some(5),
+            garbage_every: Some(3),
+            ..Faults::default()
+        };
+    });
+    let (scans, counters) = stream(session_config(&s), 40);
+    assert_eq!(scans.len(), 40);
+    let steps = counter_steps(&scans);
+    // Every 5th scan is lost to its checksum, nothing else: gaps are exactly of one scan.
+    assert!(steps.iter().all(|&d| d == 1 || d == 2), "{steps:?}");
+    let lost = steps.iter().filter(|&&d| d == 2).count() as u64;
+    assert!(lost >= 7, "{lost}");
+    assert_eq!(counters.scans_lost, lost);
+    assert_eq!(counters.reconnects, 0);
+    // CoLa A has no checksum; its corrupted telegrams fail to decode and are skipped the same way.
+    let s = sim("lms111", "builtin:twin-cones", |c| {
+        c.virtual_clock = true;
+        c.faults = Faults {
+            bad_checksum_every: Some(4),
+            ..Faults::default()
+        };
+    });
+    let mut cfg = session_config(&s);
+    cfg.dialect = Some(Dialect::A);
+    let (scans, _) = stream(cfg, 20);
+    assert_eq!(scans.len(), 20);
+    assert!(counter_steps(&scans).iter().all(|&d| d == 1 || d == 2));
+}
+
+#[test]
+fn encoder_datagrams_carry_device_time_and_tilt() {
+    let rx = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    rx.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+    let target = rx.local_addr().unwrap();
+    let scanner = ScannerConfig::default();
+    let s = sim("lms111", "builtin:cone", move |c| {
+        c.encoder_udp = Some(target);
+        c.encoder_rate_hz = 500.0;
+        c.clock_start_us = 1_000_000;
+    });
+    let mut buf = [0u8; 64];
+    let mut last: Option<driver_sick::EncoderDatagram> = None;
+    for _ in 0..50 {
+        let n = rx.recv(&mut buf).expect("a datagram");
+        let d = driver_sick::EncoderDatagram::decode(&buf[..n]).expect("valid");
+        let t = (f64::from(d.device_time_us) - 1e6) / 1e6;
+        assert!(
+            (scanner.tilt_for(d.position) - scanner.tilt_at(t)).abs()
+                <= 1.0 / scanner.ticks_per_rad
+        );
+        if let Some(l) = last {
+            assert_eq!(d.sequence, l.sequence.wrapping_add(1));
+            assert!(d.device_time_us > l.device_time_us);
+        }
+        last = Some(d);
+    }
+    drop(s);
+}
+
+#[test]
+fn a_second_client_is_served_while_one_streams() {
+    let s = sim("lms111", "builtin:twin-cones", |_| {});
+    let (cfg1, cfg2) = (session_config(&s), session_config(&s));
+    let a = std::thread::spawn(move || stream(cfg1, 30));
+    std::thread::sleep(Duration::from_millis(200));
+    let (b_scans, _) = stream(cfg2, 10);
+    let (a_scans, _) = a.join().unwrap();
+    assert_eq!((a_scans.len(), b_scans.len()), (30, 10));
+    // They share one device: the second client's scans are scans the first also got.
+    let a_counters: Vec<u16> = a_scans.iter().map(|x| x.scan.scan_counter).collect();
+    assert!(
+        b_scans
+            .iter()
+            .filter(|x| a_counters.contains(&x.scan.scan_counter))
+            .count()
+            >= 5
+    );
+}
+
+#[test]
+fn replay_streams_recorded_scans() {
+    let Some(rec) = pilepose_tests::recording("sick_scan_xd__20210302_lms511.pcapng.json") else {
+        return;
+    };
+    let recorded = pilepose_tools::sim::replay::load(rec.to_str().unwrap()).unwrap();
+    assert_eq!(recorded.len(), 174);
+    let s = sim("lms511", "builtin:flat", move |c| {
+        c.replay = Some(recorded);
+        c.virtual_clock = true;
+    });
+    let (scans, _) = stream(session_config(&s), 20);
+    assert_eq!(scans.len(), 20);
+    assert_eq!(scans[0].scan.serial, 18_110_550);
+    assert_eq!(scans[0].scan.channels_16bit[0].values.len(), 1141);
+}
+
+/// Replays the requests SICK's own driver sent to a real device (the recorded start-up dialogs) and
+/// checks that sick-sim answers each one as that device did, byte for byte, where the device's state
+/// allows (SCdevicestate is "busy" in the recordings, taken during a power-up; sick-sim is measuring).
+#[test]
+fn answers_the_recorded_sick_driver_start_up_like_the_real_device() {
+    use driver_sick::{Direction, FrameDecoder, Telegram};
+    use std::io::{Read, Write};
+    for (file, device) in [
+        ("sick_scan_xd__20210302_lms111.pcapng.json", "lms111"),
+        ("sick_scan_xd__20210302_lms511.pcapng.json", "lms511"),
+        (
+            "sick_scan_xd__20210125-tim781s-scandata.pcapng.json",
+            "tim781",
+        ),
+    ] {
+        let Some(path) = pilepose_tests::recording(file) else {
+            return;
+        };
+        let (_, cap) = pilepose_tools::capture::read(&std::fs::read(path).unwrap());
+        let bytes: Vec<u8> = cap.segments.iter().flat_map(|s| s.bytes.clone()).collect();
+        let telegrams: Vec<(Vec<u8>, Telegram)> = driver_sick::frame::decode_all(&bytes)
+            .into_iter()
+            .filter_map(Result::ok)
+            .filter_map(|f| Telegram::decode(&f).ok().map(|t| (f.payload.clone(), t)))
+            .collect();
+        let s = sim(device, "builtin:twin-cones", |_| {});
+        let mut conn = std::net::TcpStream::connect(s.addr).unwrap();
+        conn.set_read_timeout(Some(Duration::from_secs(3))).unwrap();
+        let mut decoder = FrameDecoder::new();
+        let mut compared = 0;
+        for (i, (_, req)) in telegrams.iter().enumerate() {
+            if req.direction() != Direction::Request || req.name == "LMDscandata" {
+                continue;
+            }
+            // The recorded answer: the next answer with the same name (or an sFA).
+            let Some((want_payload, want)) = telegrams[i + 1..].iter().find(|(_, t)| {
+                t.direction() == Direction::Answer
+                    && (t.name == req.name || t.kind == driver_sick::CommandType::Sfa)
+            }) else {
+                continue;
+            };
+            conn.write_all(&req.encode()).unwrap();
+            let got = loop {
+                if let Some(Ok(f)) = decoder.next_frame() {
+                    let t = Telegram::decode(&f).unwrap();
+                    if t.direction() == Direction::Answer {
+                        break (f.payload, t);
+                    }
+                    continue;
+                }
+                let mut buf = [0u8; 4096];
+                let n = conn.read(&mut buf).expect("an answer in time");
+                assert!(n > 0, "closed");
+                decoder.push(&buf[..n]);
+            };
+            assert_eq!(
+                (got.1.kind, &got.1.name),
+                (want.kind, &want.name),
+                "{file}: answer to {} {}",
+                req.kind,
+                req.name
+            );
+            if req.name != "SCdevicestate" {
+                assert_eq!(
+                    &got.0, want_payload,
+                    "{file}: {} {} answered differently",
+                    req.kind, req.name
+                );
+            }
+            compared += 1;
+        }
+        assert!(compared >= 40, "{file}: {compared} requests compared");
+    }
+}
