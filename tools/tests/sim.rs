@@ -209,9 +209,11 @@ fn cloud_rebuilt_from_telegrams_and_encoder_lies_on_the_scene() {
     let median = residuals[n / 2];
     let p99 = residuals[n * 99 / 100];
     eprintln!("cloud: {n} points, median |dz| {median:.4} m, p99 {p99:.4} m");
-    // 1 cm range noise; vertical residuals grow on slopes and near tilt reversals (interpolation).
-    assert!(median < 0.015, "median {median}");
-    assert!(p99 < 0.08, "p99 {p99}");
+    // 1 cm range noise shows up vertically scaled by the beam's elevation; near tilt reversals the
+    // interpolated tilt is off a little. Per-scan instead of per-beam tilt (0.3° over a scan at 20°/s)
+    // would put p99 far above this.
+    assert!(median < 0.006, "median {median}");
+    assert!(p99 < 0.04, "p99 {p99}");
 }
 
 #[test]
