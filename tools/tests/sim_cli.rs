@@ -44,7 +44,14 @@ fn dump(args: &[&str]) -> std::process::Output {
 
 #[test]
 fn telegram_dump_streams_from_sick_sim_in_both_dialects() {
-    for (device, dialect) in [("lms111", "A"), ("lms511", "B"), ("tim781", "A")] {
+    for (device, dialect) in [
+        ("lms111", "A"),
+        ("lms111", "B"),
+        ("lms511", "A"),
+        ("lms511", "B"),
+        ("tim781", "A"),
+        ("tim781", "B"),
+    ] {
         let sim = start(&["--device", device, "--virtual-clock"]);
         let url = format!("tcp://{}", sim.addr);
         let mut args = vec![
