@@ -1,7 +1,396 @@
 //! # shm-types
 //!
-//! The `#[repr(C)]` iceoryx2 payloads and service names that pilepose processes exchange: scan lines,
-//! tilt samples, vehicle poses, attack candidates and daemon status. It is the wire contract between
-//! processes and holds nothing else.
+//! The wire contract between pilepose processes: `#[repr(C)]` iceoryx2 payloads and the names of the
+//! services that carry them. Any process built from this crate (the daemon, `pose-watch`, the machine's
+//! planner, a logger) can publish or subscribe.
 //!
-//! Status: the payloads land with the daemon issue (`pileposed`); this crate is the place they will live.
+//! Rules every type here keeps:
+//! - `#[repr(C)]`, `Copy`, no pointers, no heap types, no `Drop` (iceoryx2 cannot run destructors of
+//!   samples other processes may still read);
+//! - a versioned type name (`pilepose::ScanLineHeader.v1`): change the layout, bump the version, and a
+//!   mixed deployment fails loudly with `IncompatibleTypes` instead of misreading;
+//! - a compile-time size check, so a layout change cannot slip in unnoticed;
+//! - every field says its unit and frame.
+//!
+//! Times: `*_ns` fields are host **CLOCK_MONOTONIC** nanoseconds ([`monotonic_ns`]), comparable across
+//! processes on one machine; `*_us` fields are the lidar's own clock (µs since its power-up, unwrapped
+//! to 64 bits by the driver). Angles are radians. Lengths are metres.
+//!
+//! Frames: the **lidar frame** has x forward (device angle 90°), y left, z up; beam angle θ is measured
+//! in its xy plane from x towards y. The **tilt frame** rotates the lidar frame about its y axis by the
+//! tilt φ; φ > 0 pitches the lidar's nose down. The **vehicle frame** is the machine's, as its
+//! localisation defines it; the **world frame** is the site's.
+
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Service names, all under `pilepose/v1/`.
+pub mod services {
+    /// [`ScanLineHeader`](crate::ScanLineHeader) + `[Beam]`: every scan line with per-beam tilt.
+    pub const SCAN_LINES: &str = "pilepose/v1/lidar/scan-lines";
+    /// [`TiltSample`](crate::TiltSample): every tilt reading.
+    pub const TILT: &str = "pilepose/v1/tilt/samples";
+    /// [`VehiclePose`](crate::VehiclePose): input, published by the machine's localisation.
+    pub const VEHICLE_POSE: &str = "pilepose/v1/vehicle/pose";
+    /// [`AttackCandidates`](crate::AttackCandidates): the top attack poses, once per sweep.
+    pub const CANDIDATES: &str = "pilepose/v1/scorer/candidates";
+    /// [`DaemonStatus`](crate::DaemonStatus): the daemon's state and counters, at least once a second.
+    pub const STATUS: &str = "pilepose/v1/daemon/status";
+}
+
+/// Beams a scan line may carry: 5 echoes of a 1141-beam LMS5xx scan (0.1667°).
+pub const MAX_BEAMS_PER_LINE: usize = 1141 * 5;
+
+/// Host CLOCK_MONOTONIC in nanoseconds: the clock of every `*_ns` field.
+pub fn monotonic_ns() -> u64 {
+    let t = rustix::time::clock_gettime(rustix::time::ClockId::Monotonic);
+    t.tv_sec as u64 * 1_000_000_000 + t.tv_nsec as u64
+}
+
+/// Scan-line flags.
+pub mod line_flags {
+    /// Scan-counter gap before this line (see `scans_lost_before`).
+    pub const GAP_BEFORE: u32 = 1 << 0;
+    /// The tilt reversed during this line.
+    pub const TILT_REVERSAL: u32 = 1 << 1;
+    /// Some beams' tilt was extrapolated (no tilt sample after the line in time).
+    pub const TILT_EXTRAPOLATED: u32 = 1 << 2;
+    /// No tilt source: the fixed mount angle is used.
+    pub const TILT_FIXED: u32 = 1 << 3;
+    /// First line of a new sweep.
+    pub const SWEEP_START: u32 = 1 << 4;
+    /// First line after a (re)connect.
+    pub const AFTER_RECONNECT: u32 = 1 << 5;
+}
+
+/// The user header of every scan-line sample; the payload is `[Beam]` of `beam_count × echo_count`
+/// elements, beam-major (all echoes of beam 0, then beam 1…).
+#[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("pilepose::ScanLineHeader.v1")]
+#[repr(C)]
+pub struct ScanLineHeader {
+    /// Host time of beam 0, ns (mapped from the device clock).
+    pub first_beam_ns: u64,
+    /// Host time between beams, ns.
+    pub beam_interval_ns: f64,
+    /// Host time the telegram's last byte arrived, ns.
+    pub received_ns: u64,
+    /// Host time the line was published, ns.
+    pub published_ns: u64,
+    /// Device µs (unwrapped) of the scan's zero index.
+    pub device_start_us: u64,
+    /// Device µs (unwrapped) of its transmission.
+    pub device_transmit_us: u64,
+    /// Sweep this line belongs to (changes at tilt reversals or the configured range).
+    pub sweep_id: u64,
+    /// Lines published since the daemon started (gaps here mean a subscriber missed some).
+    pub sequence: u64,
+    /// Device serial number.
+    pub serial: u32,
+    /// Scan counter from the telegram.
+    pub scan_counter: u16,
+    /// Telegram counter from the telegram.
+    pub telegram_counter: u16,
+    /// Angle of beam 0 in the lidar frame, rad (0 = straight ahead, positive towards y).
+    pub start_angle_rad: f32,
+    /// Angle between beams, rad.
+    pub step_rad: f32,
+    /// Beams in the line.
+    pub beam_count: u32,
+    /// Echoes per beam.
+    pub echo_count: u32,
+    /// Tilt at the first beam, rad.
+    pub tilt_first_rad: f32,
+    /// Tilt at the last beam, rad.
+    pub tilt_last_rad: f32,
+    /// Scans the device made that never arrived, just before this one.
+    pub scans_lost_before: u32,
+    /// [`line_flags`].
+    pub flags: u32,
+    /// Scan frequency, Hz.
+    pub scan_frequency_hz: f32,
+    /// Reserved, zero.
+    pub reserved: u32,
+}
+
+/// One echo of one beam.
+#[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("pilepose::Beam.v1")]
+#[repr(C)]
+pub struct Beam {
+    /// Range, m; 0 = no echo.
+    pub range_m: f32,
+    /// Tilt when this beam fired, rad.
+    pub tilt_rad: f32,
+    /// Remission as the device reports it (0 when not enabled).
+    pub rssi: u16,
+    /// Echo index, 0-based.
+    pub echo: u8,
+    /// Reserved, zero.
+    pub reserved: u8,
+}
+
+/// A tilt reading.
+#[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("pilepose::TiltSample.v1")]
+#[repr(C)]
+pub struct TiltSample {
+    /// Host time it was received, ns.
+    pub received_ns: u64,
+    /// Device µs (unwrapped; the lidar's clock) it was taken at.
+    pub device_us: u64,
+    /// Tilt, rad (φ > 0: nose down).
+    pub angle_rad: f64,
+    /// Tilt rate, rad/s, where the source gives it (else 0).
+    pub rate_rad_s: f64,
+    /// Raw encoder ticks.
+    pub ticks: u32,
+    /// 0 scan encoder block, 1 UDP datagram.
+    pub source: u32,
+    /// Sweep the tilt is in.
+    pub sweep_id: u64,
+}
+
+/// The machine's pose (input, for registration).
+#[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("pilepose::VehiclePose.v1")]
+#[repr(C)]
+pub struct VehiclePose {
+    /// Host time the pose is valid at, ns.
+    pub stamp_ns: u64,
+    /// Position of the vehicle frame in the world frame, m.
+    pub position: [f64; 3],
+    /// Orientation as a unit quaternion (x, y, z, w), vehicle → world.
+    pub orientation: [f64; 4],
+    /// 1σ position uncertainty, m (0: unknown).
+    pub position_sigma_m: f32,
+    /// Bit 0: valid.
+    pub flags: u32,
+}
+
+/// Most candidates in one [`AttackCandidates`].
+pub const MAX_CANDIDATES: usize = 16;
+/// Quantities per candidate (the paper's and ours).
+pub const QUANTITIES: usize = 8;
+
+/// One attack pose.
+#[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("pilepose::AttackCandidate.v1")]
+#[repr(C)]
+pub struct AttackCandidate {
+    /// Where the bucket enters, world frame, m.
+    pub position: [f32; 3],
+    /// Heading of the attack, rad, world frame (0 = +x, positive towards +y).
+    pub heading_rad: f32,
+    /// Ranking score (higher is better).
+    pub score: f32,
+    /// The quantities behind the score (see the scorer's docs for their order).
+    pub quantities: [f32; QUANTITIES],
+}
+
+/// Candidate-set flags.
+pub mod candidate_flags {
+    /// The scorer is not running: the set is empty on purpose.
+    pub const NO_SCORER: u32 = 1 << 0;
+    /// No pile found in this sweep.
+    pub const NO_PILE: u32 = 1 << 1;
+    /// The chosen candidate is held by hysteresis.
+    pub const HELD: u32 = 1 << 2;
+}
+
+/// The top candidates of one sweep.
+#[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("pilepose::AttackCandidates.v1")]
+#[repr(C)]
+pub struct AttackCandidates {
+    /// The sweep they come from.
+    pub sweep_id: u64,
+    /// Host time of the sweep's last line, ns.
+    pub sweep_end_ns: u64,
+    /// Host time they were published, ns.
+    pub published_ns: u64,
+    /// Lines in the sweep.
+    pub lines: u32,
+    /// Valid entries in `candidates`.
+    pub count: u32,
+    /// Index of the chosen one, −1 for none.
+    pub chosen: i32,
+    /// [`candidate_flags`].
+    pub flags: u32,
+    /// Best first.
+    pub candidates: [AttackCandidate; MAX_CANDIDATES],
+}
+
+/// Daemon states.
+pub mod daemon_state {
+    /// Starting up.
+    pub const STARTING: u32 = 0;
+    /// Connecting to the lidar.
+    pub const CONNECTING: u32 = 1;
+    /// Configuring the lidar.
+    pub const CONFIGURING: u32 = 2;
+    /// Streaming.
+    pub const STREAMING: u32 = 3;
+    /// Waiting to reconnect.
+    pub const BACKOFF: u32 = 4;
+    /// Stopping.
+    pub const STOPPING: u32 = 5;
+
+    /// A name for a state.
+    pub fn name(state: u32) -> &'static str {
+        match state {
+            STARTING => "starting",
+            CONNECTING => "connecting",
+            CONFIGURING => "configuring",
+            STREAMING => "streaming",
+            BACKOFF => "backoff",
+            STOPPING => "stopping",
+            _ => "unknown",
+        }
+    }
+}
+
+/// Bytes of the last error message kept in [`DaemonStatus`].
+pub const ERROR_TEXT_LEN: usize = 160;
+
+/// The daemon's state and counters.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("pilepose::DaemonStatus.v1")]
+#[repr(C)]
+pub struct DaemonStatus {
+    /// Host time, ns.
+    pub stamp_ns: u64,
+    /// Successful connects.
+    pub connects: u64,
+    /// Reconnects.
+    pub reconnects: u64,
+    /// Frames received.
+    pub frames: u64,
+    /// Checksum errors.
+    pub checksum_errors: u64,
+    /// Decoder resyncs.
+    pub resyncs: u64,
+    /// Scans received.
+    pub scans: u64,
+    /// Scans lost (scan-counter gaps).
+    pub scans_lost: u64,
+    /// Duplicate scans dropped.
+    pub duplicates: u64,
+    /// Watchdog trips.
+    pub watchdog_trips: u64,
+    /// Scan lines published.
+    pub lines_published: u64,
+    /// Lines that could not be loaned or sent (publisher full).
+    pub lines_dropped: u64,
+    /// Current sweep.
+    pub sweep_id: u64,
+    /// Scan rate over the last second, Hz.
+    pub scan_rate_hz: f32,
+    /// [`daemon_state`].
+    pub state: u32,
+    /// Bytes used in `last_error`.
+    pub last_error_len: u32,
+    /// Reserved, zero.
+    pub reserved: u32,
+    /// The last error, UTF-8, not NUL-terminated.
+    pub last_error: [u8; ERROR_TEXT_LEN],
+}
+
+impl Default for DaemonStatus {
+    fn default() -> Self {
+        DaemonStatus {
+            stamp_ns: 0,
+            connects: 0,
+            reconnects: 0,
+            frames: 0,
+            checksum_errors: 0,
+            resyncs: 0,
+            scans: 0,
+            scans_lost: 0,
+            duplicates: 0,
+            watchdog_trips: 0,
+            lines_published: 0,
+            lines_dropped: 0,
+            sweep_id: 0,
+            scan_rate_hz: 0.0,
+            state: daemon_state::STARTING,
+            last_error_len: 0,
+            reserved: 0,
+            last_error: [0; ERROR_TEXT_LEN],
+        }
+    }
+}
+
+impl DaemonStatus {
+    /// Sets the last error, cut at a character boundary to fit.
+    pub fn set_error(&mut self, text: &str) {
+        let mut n = text.len().min(ERROR_TEXT_LEN);
+        while !text.is_char_boundary(n) {
+            n -= 1;
+        }
+        self.last_error = [0; ERROR_TEXT_LEN];
+        self.last_error[..n].copy_from_slice(&text.as_bytes()[..n]);
+        self.last_error_len = n as u32;
+    }
+
+    /// The last error.
+    pub fn error(&self) -> &str {
+        let n = (self.last_error_len as usize).min(ERROR_TEXT_LEN);
+        std::str::from_utf8(&self.last_error[..n]).unwrap_or("")
+    }
+}
+
+// Layout guards: a change here is a wire change, so bump the type name's version with it.
+const _: () = assert!(core::mem::size_of::<ScanLineHeader>() == 112);
+const _: () = assert!(core::mem::size_of::<Beam>() == 12);
+const _: () = assert!(core::mem::size_of::<TiltSample>() == 48);
+const _: () = assert!(core::mem::size_of::<VehiclePose>() == 72);
+const _: () = assert!(core::mem::size_of::<AttackCandidate>() == 52);
+const _: () = assert!(core::mem::size_of::<AttackCandidates>() == 40 + 52 * MAX_CANDIDATES);
+const _: () = assert!(core::mem::size_of::<DaemonStatus>() == 104 + 16 + ERROR_TEXT_LEN);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use iceoryx2::prelude::*;
+
+    #[test]
+    fn scan_lines_travel_with_their_header_over_a_local_service() {
+        let node = NodeBuilder::new().create::<local::Service>().unwrap();
+        let svc = node
+            .service_builder(&services::SCAN_LINES.try_into().unwrap())
+            .publish_subscribe::<[Beam]>()
+            .user_header::<ScanLineHeader>()
+            .open_or_create()
+            .unwrap();
+        let publisher = svc
+            .publisher_builder()
+            .initial_max_slice_len(MAX_BEAMS_PER_LINE)
+            .create()
+            .unwrap();
+        let subscriber = svc.subscriber_builder().create().unwrap();
+        let mut sample = publisher.loan_slice_uninit(3).unwrap();
+        *sample.user_header_mut() = ScanLineHeader {
+            scan_counter: 7,
+            beam_count: 3,
+            echo_count: 1,
+            ..Default::default()
+        };
+        let sample = sample.write_from_fn(|i| Beam {
+            range_m: i as f32,
+            tilt_rad: 0.1,
+            ..Default::default()
+        });
+        sample.send().unwrap();
+        let got = subscriber.receive().unwrap().unwrap();
+        assert_eq!(got.user_header().scan_counter, 7);
+        assert_eq!(got.payload()[2].range_m, 2.0);
+    }
+
+    #[test]
+    fn error_text_is_cut_at_a_character_boundary() {
+        let mut s = DaemonStatus::default();
+        s.set_error(&"é".repeat(100));
+        assert_eq!(s.error().chars().count(), 80);
+        assert!(monotonic_ns() > 0);
+    }
+}
