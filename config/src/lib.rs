@@ -217,7 +217,9 @@ pub struct Log {
 
 impl Default for Log {
     fn default() -> Self {
-        Log { level: "info".into() }
+        Log {
+            level: "info".into(),
+        }
     }
 }
 
@@ -260,7 +262,10 @@ pub enum ConfigError {
 }
 
 fn fmt_violations(v: &[Violation]) -> String {
-    let lines: Vec<String> = v.iter().map(|x| format!("{}: {}", x.key, x.message)).collect();
+    let lines: Vec<String> = v
+        .iter()
+        .map(|x| format!("{}: {}", x.key, x.message))
+        .collect();
     if lines.len() == 1 {
         lines[0].clone()
     } else {
@@ -308,7 +313,9 @@ pub fn load(path: &str) -> Result<Config, ConfigError> {
 /// The password hash as a number.
 pub fn password_hash(cfg: &Lidar) -> Option<u32> {
     let h = cfg.password_hash.trim_start_matches("0x");
-    (h.len() == 8).then(|| u32::from_str_radix(h, 16).ok()).flatten()
+    (h.len() == 8)
+        .then(|| u32::from_str_radix(h, 16).ok())
+        .flatten()
 }
 
 impl Config {
@@ -322,31 +329,54 @@ impl Config {
             })
         };
         let l = &self.lidar;
-        if l.address.parse::<SocketAddr>().is_err() && !l.address.rsplit_once(':').is_some_and(|(h, p)| !h.is_empty() && p.parse::<u16>().is_ok()) {
+        if l.address.parse::<SocketAddr>().is_err()
+            && !l
+                .address
+                .rsplit_once(':')
+                .is_some_and(|(h, p)| !h.is_empty() && p.parse::<u16>().is_ok())
+        {
             bad("lidar.address", format!("{:?} is not host:port", l.address));
         }
         if !(1..=4).contains(&l.user_level) {
-            bad("lidar.user-level", format!("{} is not a SOPAS user level (1–4)", l.user_level));
+            bad(
+                "lidar.user-level",
+                format!("{} is not a SOPAS user level (1–4)", l.user_level),
+            );
         }
         if password_hash(l).is_none() {
-            bad("lidar.password-hash", format!("{:?} is not 8 hex digits", l.password_hash));
+            bad(
+                "lidar.password-hash",
+                format!("{:?} is not 8 hex digits", l.password_hash),
+            );
         }
         match (l.scan_frequency_hz, l.angular_resolution_deg) {
             (Some(f), Some(r)) => {
                 if !(f > 0.0 && f <= 100.0) {
-                    bad("lidar.scan-frequency-hz", format!("{f} is outside (0, 100]"));
+                    bad(
+                        "lidar.scan-frequency-hz",
+                        format!("{f} is outside (0, 100]"),
+                    );
                 }
                 if !(r > 0.0 && r <= 1.0) {
-                    bad("lidar.angular-resolution-deg", format!("{r} is outside (0, 1]"));
+                    bad(
+                        "lidar.angular-resolution-deg",
+                        format!("{r} is outside (0, 1]"),
+                    );
                 }
             }
             (None, None) => {}
-            _ => bad("lidar.scan-frequency-hz", "scan-frequency-hz and angular-resolution-deg go together".into()),
+            _ => bad(
+                "lidar.scan-frequency-hz",
+                "scan-frequency-hz and angular-resolution-deg go together".into(),
+            ),
         }
         if let Some(e) = &l.echo_filter
             && !["first", "all", "last"].contains(&e.as_str())
         {
-            bad("lidar.echo-filter", format!("{e:?} is not first, all or last"));
+            bad(
+                "lidar.echo-filter",
+                format!("{e:?} is not first, all or last"),
+            );
         }
         if l.watchdog_scan_periods < 2 {
             bad("lidar.watchdog-scan-periods", "must be at least 2".into());
@@ -362,18 +392,27 @@ impl Config {
             }
         }
         if l.backoff_max_s < l.backoff_initial_s {
-            bad("lidar.backoff-max-s", "must not be below backoff-initial-s".into());
+            bad(
+                "lidar.backoff-max-s",
+                "must not be below backoff-initial-s".into(),
+            );
         }
         let t = &self.tilt;
         if !(t.ticks_per_rad > 0.0 && t.ticks_per_rad.is_finite()) {
-            bad("tilt.ticks-per-rad", format!("{} must be positive", t.ticks_per_rad));
+            bad(
+                "tilt.ticks-per-rad",
+                format!("{} must be positive", t.ticks_per_rad),
+            );
         }
         if t.direction != 1 && t.direction != -1 {
             bad("tilt.direction", format!("{} must be 1 or -1", t.direction));
         }
         if t.source == TiltSource::Udp {
             if t.udp_listen.parse::<SocketAddr>().is_err() {
-                bad("tilt.udp-listen", format!("{:?} is not IP:port", t.udp_listen));
+                bad(
+                    "tilt.udp-listen",
+                    format!("{:?} is not IP:port", t.udp_listen),
+                );
             }
             if let Some(s) = &t.udp_source
                 && s.parse::<SocketAddr>().is_err()
@@ -386,32 +425,71 @@ impl Config {
             bad("tilt.fixed-deg", format!("{} is outside ±90°", t.fixed_deg));
         }
         match (t.sweep, t.sweep_range_deg) {
-            (SweepMode::Range, None) => bad("tilt.sweep-range-deg", "sweep = \"range\" needs sweep-range-deg = [low, high]".into()),
-            (_, Some([lo, hi])) if !(lo < hi) => bad("tilt.sweep-range-deg", format!("[{lo}, {hi}]: low must be below high")),
+            (SweepMode::Range, None) => bad(
+                "tilt.sweep-range-deg",
+                "sweep = \"range\" needs sweep-range-deg = [low, high]".into(),
+            ),
+            (_, Some([lo, hi])) if !(lo < hi) => bad(
+                "tilt.sweep-range-deg",
+                format!("[{lo}, {hi}]: low must be below high"),
+            ),
             _ => {}
         }
         if !(t.reversal_hysteresis_deg >= 0.0 && t.reversal_hysteresis_deg < 10.0) {
-            bad("tilt.reversal-hysteresis-deg", format!("{} is outside [0, 10)", t.reversal_hysteresis_deg));
+            bad(
+                "tilt.reversal-hysteresis-deg",
+                format!("{} is outside [0, 10)", t.reversal_hysteresis_deg),
+            );
         }
         let i = &self.ipc;
-        if i.prefix.is_empty() || i.prefix.len() > 32 || !i.prefix.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
-            bad("ipc.prefix", format!("{:?} must be 1–32 of [A-Za-z0-9_-]", i.prefix));
+        if i.prefix.is_empty()
+            || i.prefix.len() > 32
+            || !i
+                .prefix
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        {
+            bad(
+                "ipc.prefix",
+                format!("{:?} must be 1–32 of [A-Za-z0-9_-]", i.prefix),
+            );
         }
         if !(1..=64).contains(&i.max_subscribers) {
-            bad("ipc.max-subscribers", format!("{} is outside 1–64", i.max_subscribers));
+            bad(
+                "ipc.max-subscribers",
+                format!("{} is outside 1–64", i.max_subscribers),
+            );
         }
         if !(1..=4096).contains(&i.subscriber_buffer) {
-            bad("ipc.subscriber-buffer", format!("{} is outside 1–4096", i.subscriber_buffer));
+            bad(
+                "ipc.subscriber-buffer",
+                format!("{} is outside 1–4096", i.subscriber_buffer),
+            );
         }
         let s = &self.scorer;
         if !(1..=16).contains(&s.top_k) {
-            bad("scorer.top-k", format!("{} is outside 1–16 (the candidate message holds 16)", s.top_k));
+            bad(
+                "scorer.top-k",
+                format!(
+                    "{} is outside 1–16 (the candidate message holds 16)",
+                    s.top_k
+                ),
+            );
         }
         if !(0.0..1.0).contains(&s.hysteresis) {
-            bad("scorer.hysteresis", format!("{} is outside [0, 1)", s.hysteresis));
+            bad(
+                "scorer.hysteresis",
+                format!("{} is outside [0, 1)", s.hysteresis),
+            );
         }
         if !["error", "warn", "info", "debug", "trace"].contains(&self.log.level.as_str()) {
-            bad("log.level", format!("{:?} is not error, warn, info, debug or trace", self.log.level));
+            bad(
+                "log.level",
+                format!(
+                    "{:?} is not error, warn, info, debug or trace",
+                    self.log.level
+                ),
+            );
         }
         v
     }
@@ -450,7 +528,10 @@ mod tests {
     fn unknown_keys_are_rejected_with_line_and_column() {
         let e = load_str("[lidar]\naddres = \"1.2.3.4:2112\"\n", "c.toml").unwrap_err();
         let text = e.to_string();
-        assert!(text.contains("line 2, column 1") && text.contains("unknown field `addres`"), "{text}");
+        assert!(
+            text.contains("line 2, column 1") && text.contains("unknown field `addres`"),
+            "{text}"
+        );
     }
 
     #[test]
@@ -460,9 +541,20 @@ mod tests {
             "c.toml",
         )
         .unwrap_err();
-        let ConfigError::Invalid { violations, .. } = &e else { panic!("{e}") };
+        let ConfigError::Invalid { violations, .. } = &e else {
+            panic!("{e}")
+        };
         let keys: Vec<&str> = violations.iter().map(|v| v.key.as_str()).collect();
-        assert_eq!(keys, ["lidar.address", "lidar.password-hash", "tilt.ticks-per-rad", "tilt.direction", "scorer.top-k"]);
+        assert_eq!(
+            keys,
+            [
+                "lidar.address",
+                "lidar.password-hash",
+                "tilt.ticks-per-rad",
+                "tilt.direction",
+                "scorer.top-k"
+            ]
+        );
         assert!(e.to_string().starts_with("c.toml: 5 problems:"), "{e}");
     }
 

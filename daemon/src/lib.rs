@@ -1,6 +1,22 @@
 //! # pileposed
 //!
-//! The daemon run by systemd: it wires the SICK driver session, the tilt-encoder reader and the scorer
-//! through iceoryx2 services.
+//! The daemon run by systemd. One process, one thread each for the SICK driver session, the tilt
+//! reader (UDP encoders) and the scorer, joined only through iceoryx2 services, so any other process
+//! (pose-watch, the machine's planner, a logger) can subscribe to the same data:
 //!
-//! Status: built in the daemon issue; until then the driver and `telegram-dump` are the working parts.
+//! - [`driver`]: session → scan lines with per-beam tilt (zero-copy) and the daemon status;
+//! - [`tilt_reader`]: UDP encoder datagrams → tilt samples;
+//! - [`sweeps`]: scan lines → one candidate set per sweep (the pile scoring lands in the scorer issue);
+//! - [`tilt`]: ticks to angle, interpolation in device time, sweep boundaries (sans-IO);
+//! - [`app`]: the main loop with systemd notification, SIGHUP reload and SIGTERM shutdown;
+//! - [`bench`]: publish→receive latency and CPU share against the simulator.
+
+pub mod app;
+pub mod bench;
+pub mod driver;
+pub mod iox;
+pub mod logging;
+pub mod notify;
+pub mod sweeps;
+pub mod tilt;
+pub mod tilt_reader;

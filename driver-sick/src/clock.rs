@@ -219,9 +219,10 @@ impl ScanClock {
         Self::default()
     }
 
-    /// Forgets everything (after a reconnect: the device may have restarted).
+    /// Forgets the fit (after a reconnect: the device may have restarted, and the network path may
+    /// differ). The unwrapping goes on, so device µs stay comparable with other readers of the same
+    /// clock (a tilt encoder stamping with it) across reconnects.
     pub fn reset(&mut self) {
-        self.transmit.reset();
         self.fit.reset();
     }
 

@@ -119,6 +119,9 @@ pub enum SessionEvent<'a> {
     Scan(&'a StampedScan),
     /// Damage in the stream (it cost only the frames it names).
     Issue(&'a FrameIssue),
+    /// Nothing happened for a tick (see [`Session::set_tick`]): a chance for periodic work such as
+    /// publishing a status while the device is silent or unreachable.
+    Tick,
     /// Something went wrong; the session deals with it (reconnects) and says what it did.
     Problem(&'a SessionError),
 }
@@ -220,6 +223,8 @@ pub struct Session {
     host: Box<dyn HostClock>,
     identity: DeviceIdentity,
     dialect: Option<Dialect>,
+    tick: Duration,
+    last_tick: Instant,
 }
 
 type Sink<'s> = dyn FnMut(&SessionEvent<'_>, &SessionCounters) + 's;
@@ -241,6 +246,40 @@ impl Session {
             host,
             identity: DeviceIdentity::default(),
             dialect: None,
+            tick: Duration::from_millis(100),
+            last_tick: Instant::now(),
+        }
+    }
+
+    /// How often [`SessionEvent::Tick`] is delivered when nothing else happens (default 100 ms).
+    pub fn set_tick(&mut self, tick: Duration) {
+        self.tick = tick.max(Duration::from_millis(1));
+    }
+
+    fn maybe_tick(&mut self, sink: &mut Sink<'_>) {
+        if self.last_tick.elapsed() >= self.tick {
+            self.last_tick = Instant::now();
+            sink(&SessionEvent::Tick, &self.counters);
+        }
+    }
+
+    /// `link.recv`, waking every tick to deliver [`SessionEvent::Tick`].
+    fn recv(
+        &mut self,
+        link: &mut Link,
+        deadline: Instant,
+        stop: &AtomicBool,
+        sink: &mut Sink<'_>,
+    ) -> io::Result<Received> {
+        loop {
+            let until = deadline.min(Instant::now() + self.tick);
+            match link.recv(until, stop)? {
+                Received::Timeout if Instant::now() < deadline => self.maybe_tick(sink),
+                other => {
+                    self.maybe_tick(sink);
+                    return Ok(other);
+                }
+            }
         }
     }
 
@@ -432,7 +471,7 @@ impl Session {
         let want = answer_type(t.kind);
         let deadline = Instant::now() + timeout;
         loop {
-            let item = link.recv(deadline, stop)?;
+            let item = self.recv(link, deadline, stop, sink)?;
             match item {
                 Received::Timeout => return Err(SessionError::Timeout { command, timeout }),
                 Received::Stopped => return Ok(None),
@@ -480,7 +519,7 @@ impl Session {
             sink(&SessionEvent::Sent(&probe), &self.counters);
             let deadline = Instant::now() + self.cfg.dialect_probe_timeout;
             loop {
-                match link.recv(deadline, stop)? {
+                match self.recv(link, deadline, stop, sink)? {
                     Received::Timeout => break,
                     Received::Stopped => return Ok(dialect),
                     other => {
@@ -568,6 +607,19 @@ impl Session {
                 ),
             });
         }
+        if let Some(mut cfg) = self.cfg.scan_config.clone() {
+            // A sector of 0…0 means "the device's own field of view": read it first.
+            if cfg.sectors.iter().all(|s| s.start == 0 && s.stop == 0)
+                && let Answer::ScanConfig(current) = ask!(Request::Read("LMPscancfg".into()))
+                && let Some(dev) = current.sectors.first()
+            {
+                for s in &mut cfg.sectors {
+                    s.start = dev.start;
+                    s.stop = dev.stop;
+                }
+            }
+            self.cfg.scan_config = Some(cfg);
+        }
         if let Some(cfg) = self.cfg.scan_config.clone()
             && let Answer::SetScanConfig { status, .. } = ask!(Request::SetScanConfig(cfg))
             && status != 0
@@ -626,7 +678,7 @@ impl Session {
                 return Ok(());
             }
             let deadline = last_scan + limit;
-            match link.recv(deadline, stop)? {
+            match self.recv(link, deadline, stop, sink)? {
                 Received::Stopped => return Ok(()),
                 Received::Timeout => {
                     self.counters.watchdog_trips += 1;

@@ -222,7 +222,7 @@ fn live_tcp(dumper: &mut Dumper<'_>, addr: &str, args: &Args, stop: &AtomicBool)
             SessionEvent::Issue(i) => dumper.problem(&i.to_string()),
             SessionEvent::Problem(e) => log::warn!("{e}"),
             SessionEvent::State(s) => log::info!("session {}", s.label()),
-            SessionEvent::Sent(_) | SessionEvent::Scan(_) => {}
+            SessionEvent::Sent(_) | SessionEvent::Scan(_) | SessionEvent::Tick => {}
         });
         local_stop.store(true, Ordering::Relaxed);
     });

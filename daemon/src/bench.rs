@@ -1,0 +1,216 @@
+//! `pileposed bench`: the daemon's driver thread against the simulator in real time, with a
+//! subscriber measuring publish→receive latency, and the process's CPU share from /proc.
+//!
+//! The subscriber waits on the scan-line event like any event-driven client, so the latency includes
+//! the wake-up. Everything runs in this process; the CPU share therefore includes the simulator's ray
+//! casting, which the result also reports on its own (measured beforehand without the daemon).
+
+use crate::{driver, iox};
+use pilepose_config::Config;
+use pilepose_tools::sim::device::DeviceModel;
+use pilepose_tools::sim::scene::Scene;
+use pilepose_tools::sim::server::{self, SimConfig};
+use shm_types::{Beam, ScanLineHeader, monotonic_ns, services};
+use std::net::SocketAddr;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// What a bench run measured.
+#[derive(Debug, Clone)]
+pub struct BenchResult {
+    /// Device.
+    pub device: String,
+    /// Scan frequency, Hz.
+    pub frequency_hz: f64,
+    /// Lines received.
+    pub lines: usize,
+    /// Latency percentiles, µs.
+    pub latency_us: [f64; 3],
+    /// CPU of the whole process (daemon + simulator + subscriber), % of one core.
+    pub cpu_total_percent: f64,
+    /// CPU of the simulator alone at the same rate, % of one core.
+    pub cpu_sim_percent: f64,
+}
+
+impl BenchResult {
+    /// One line of text.
+    pub fn to_text(&self) -> String {
+        format!(
+            "{} at {} Hz: {} lines; publish→receive latency median {:.0} µs, p99 {:.0} µs, max {:.0} µs; CPU {:.1}% of one core in all, {:.1}% of it the simulator, so the daemon ≈ {:.1}%",
+            self.device,
+            self.frequency_hz,
+            self.lines,
+            self.latency_us[0],
+            self.latency_us[1],
+            self.latency_us[2],
+            self.cpu_total_percent,
+            self.cpu_sim_percent,
+            (self.cpu_total_percent - self.cpu_sim_percent).max(0.0)
+        )
+    }
+
+    /// One JSON object.
+    pub fn to_json(&self) -> String {
+        format!(
+            "{{\"device\":\"{}\",\"frequency_hz\":{},\"lines\":{},\"latency_median_us\":{:.1},\"latency_p99_us\":{:.1},\"latency_max_us\":{:.1},\"cpu_total_percent\":{:.2},\"cpu_sim_percent\":{:.2},\"cpu_daemon_percent\":{:.2}}}",
+            self.device,
+            self.frequency_hz,
+            self.lines,
+            self.latency_us[0],
+            self.latency_us[1],
+            self.latency_us[2],
+            self.cpu_total_percent,
+            self.cpu_sim_percent,
+            (self.cpu_total_percent - self.cpu_sim_percent).max(0.0)
+        )
+    }
+}
+
+/// CPU seconds this process used (user + system), from /proc/self/stat.
+fn cpu_seconds() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return 0.0;
+    };
+    let after = stat.rsplit_once(')').map(|(_, r)| r).unwrap_or("");
+    let f: Vec<&str> = after.split_whitespace().collect();
+    let ticks = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
+    // Fields 14 and 15 (utime, stime) are at 11 and 12 after the command name; 100 ticks/s on Linux.
+    (ticks(11) + ticks(12)) / 100.0
+}
+
+fn start_sim(model: &DeviceModel, frequency: Option<f64>) -> Result<server::SimHandle, String> {
+    let mut sc = SimConfig::new(
+        model.clone(),
+        Scene::builtin("twin-cones").map_err(|e| e.to_string())?,
+    );
+    sc.listen = SocketAddr::from(([127, 0, 0, 1], 0));
+    let _ = frequency;
+    server::start(sc).map_err(|e| e.to_string())
+}
+
+/// Runs the benchmark.
+pub fn run(
+    model: DeviceModel,
+    frequency: Option<f64>,
+    seconds: f64,
+) -> Result<BenchResult, String> {
+    let period = Duration::from_secs_f64(seconds.max(1.0));
+    // 1. The simulator alone, streaming to a plain client, for its share of the CPU.
+    let cpu_sim_percent = {
+        let sim = start_sim(&model, frequency)?;
+        let stop = AtomicBool::new(false);
+        let mut cfg = driver_sick::session::SessionConfig::new(sim.addr.to_string());
+        cfg.password_hash = model.level3_hashes[0];
+        cfg.scan_config = frequency.map(|f| scan_config(&model, f));
+        let mut session = driver_sick::session::Session::new(cfg);
+        let mut t0: Option<(Instant, f64)> = None;
+        let mut share = 0.0;
+        session.run(&stop, &mut |event, _| {
+            if let driver_sick::session::SessionEvent::Scan(_) = event {
+                match t0 {
+                    None => t0 = Some((Instant::now(), cpu_seconds())),
+                    Some((t, c)) if t.elapsed() >= period / 2 => {
+                        share = (cpu_seconds() - c) / t.elapsed().as_secs_f64() * 100.0;
+                        stop.store(true, Ordering::SeqCst);
+                    }
+                    _ => {}
+                }
+            }
+        });
+        share
+    };
+    // 2. The daemon's driver thread with an event-driven subscriber.
+    let sim = start_sim(&model, frequency)?;
+    let prefix = format!("ppbench{}_", std::process::id());
+    let mut cfg = Config::default();
+    cfg.lidar.address = sim.addr.to_string();
+    cfg.lidar.password_hash = format!("{:08X}", model.level3_hashes[0]);
+    if let Some(f) = frequency {
+        cfg.lidar.scan_frequency_hz = Some(f);
+        cfg.lidar.angular_resolution_deg =
+            Some(f64::from(scan_config(&model, f).sectors[0].resolution) / 10_000.0);
+    }
+    cfg.ipc.prefix = prefix.clone();
+    let ipc_cfg = iox::config(&prefix)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    let driver = {
+        let (c, i, s) = (cfg.clone(), ipc_cfg.clone(), Arc::clone(&stop));
+        std::thread::spawn(move || driver::run(&c, &i, &s))
+    };
+    let node = iox::node(&ipc_cfg, "pileposed-bench")?;
+    let name = iox::service_name(services::SCAN_LINES)?;
+    let svc = iox::retry("scan lines", &ipc_cfg, || {
+        node.service_builder(&name)
+            .publish_subscribe::<[Beam]>()
+            .user_header::<ScanLineHeader>()
+            .max_publishers(2)
+            .max_subscribers(cfg.ipc.max_subscribers)
+            .subscriber_max_buffer_size(cfg.ipc.subscriber_buffer)
+            .history_size(0)
+            .enable_safe_overflow(true)
+            .open_or_create()
+    })?;
+    let sub = iox::retry("subscriber", &ipc_cfg, || svc.subscriber_builder().create())?;
+    let ev = iox::retry("event", &ipc_cfg, || {
+        node.service_builder(&name).event().open_or_create()
+    })?;
+    let listener = iox::retry("listener", &ipc_cfg, || ev.listener_builder().create())?;
+    let mut latencies = Vec::new();
+    let mut measuring: Option<(Instant, f64)> = None;
+    let deadline = Instant::now() + period + Duration::from_secs(30);
+    let mut total = 0.0;
+    while Instant::now() < deadline {
+        let _ = listener.timed_wait(|_| {}, Duration::from_millis(100));
+        while let Ok(Some(s)) = sub.receive() {
+            let now = monotonic_ns();
+            let published = s.user_header().published_ns;
+            match measuring {
+                None => measuring = Some((Instant::now(), cpu_seconds())),
+                Some(_) => latencies.push(now.saturating_sub(published) as f64 / 1000.0),
+            }
+        }
+        if let Some((t, c)) = measuring
+            && t.elapsed() >= period
+        {
+            total = (cpu_seconds() - c) / t.elapsed().as_secs_f64() * 100.0;
+            break;
+        }
+    }
+    stop.store(true, Ordering::SeqCst);
+    let _ = driver.join();
+    drop(sim);
+    if latencies.is_empty() {
+        return Err("no scan line arrived".into());
+    }
+    latencies.sort_by(f64::total_cmp);
+    let pct = |p: f64| latencies[((latencies.len() - 1) as f64 * p).round() as usize];
+    Ok(BenchResult {
+        device: format!("{:?}", model.kind),
+        frequency_hz: frequency.unwrap_or(f64::from(model.default_mode.0) / 100.0),
+        lines: latencies.len(),
+        latency_us: [pct(0.5), pct(0.99), pct(1.0)],
+        cpu_total_percent: total,
+        cpu_sim_percent,
+    })
+}
+
+fn scan_config(model: &DeviceModel, f: f64) -> driver_sick::ScanConfig {
+    let freq = (f * 100.0).round() as u32;
+    // The finest resolution the device allows at that frequency.
+    let res = model
+        .modes
+        .iter()
+        .filter(|m| m.0 == freq)
+        .map(|m| m.1)
+        .min()
+        .unwrap_or(model.default_mode.1);
+    driver_sick::ScanConfig {
+        frequency: freq,
+        sectors: vec![driver_sick::Sector {
+            resolution: res,
+            start: model.fov.0,
+            stop: model.fov.1,
+        }],
+    }
+}

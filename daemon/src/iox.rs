@@ -1,0 +1,69 @@
+//! iceoryx2 set-up shared by the daemon's threads: one configuration (prefix), nodes without
+//! iceoryx2's own signal handlers, stale-resource cleanup, and services opened with retries.
+
+use iceoryx2::config::Config;
+use iceoryx2::prelude::*;
+use std::time::Duration;
+
+/// An iceoryx2 configuration with the given resource prefix.
+pub fn config(prefix: &str) -> Result<Config, String> {
+    let mut cfg = Config::default();
+    cfg.global.prefix =
+        FileName::new(prefix.as_bytes()).map_err(|e| format!("ipc.prefix {prefix:?}: {e:?}"))?;
+    Ok(cfg)
+}
+
+/// A node named `name`. Signal handling stays with the daemon (signal-hook), never iceoryx2's.
+pub fn node(cfg: &Config, name: &str) -> Result<Node<ipc::Service>, String> {
+    let node_name: NodeName = name
+        .try_into()
+        .map_err(|e| format!("node name {name:?}: {e:?}"))?;
+    NodeBuilder::new()
+        .name(&node_name)
+        .config(cfg)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| format!("cannot create iceoryx2 node {name}: {e:?}"))
+}
+
+/// Removes what dead nodes (a `kill -9`ed daemon) left behind. Returns how many were cleaned.
+pub fn remove_stale(cfg: &Config) -> usize {
+    let mut cleaned = 0;
+    let _ = Node::<ipc::Service>::list(cfg, |state| {
+        if let NodeState::Dead(view) = state
+            && view.try_remove_stale_resources().is_ok()
+        {
+            cleaned += 1;
+        }
+        CallbackProgression::Continue
+    });
+    cleaned
+}
+
+/// Runs `open` until it succeeds, cleaning stale resources between tries (a crashed predecessor's
+/// ports can make the first attempts fail with `ExceedsMax…` or a corrupted-state error).
+pub fn retry<T, E: std::fmt::Debug>(
+    what: &str,
+    cfg: &Config,
+    mut open: impl FnMut() -> Result<T, E>,
+) -> Result<T, String> {
+    let mut last = None;
+    for attempt in 0..20 {
+        match open() {
+            Ok(v) => return Ok(v),
+            Err(e) => {
+                log::debug!("{what}: attempt {attempt}: {e:?}");
+                last = Some(format!("{e:?}"));
+                remove_stale(cfg);
+                std::thread::sleep(Duration::from_millis(25 * (attempt + 1)));
+            }
+        }
+    }
+    Err(format!("cannot open {what}: {}", last.unwrap_or_default()))
+}
+
+/// A service name from one of [`shm_types::services`].
+pub fn service_name(name: &str) -> Result<ServiceName, String> {
+    name.try_into()
+        .map_err(|e| format!("service name {name:?}: {e:?}"))
+}

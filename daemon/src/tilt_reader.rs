@@ -1,0 +1,116 @@
+//! The tilt-reader thread for `tilt.source = "udp"`: encoder datagrams from the configured source in,
+//! [`TiltSample`]s out on the tilt service.
+
+use crate::iox;
+use crate::tilt::TickScale;
+use driver_sick::{EncoderDatagram, TickUnwrapper};
+use pilepose_config::Config;
+use shm_types::{TiltSample, monotonic_ns, services};
+use std::net::{IpAddr, SocketAddr, UdpSocket};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+/// Whether a datagram's sender is the configured source (IP, or IP:port).
+pub fn source_allowed(allowed: Option<&str>, from: SocketAddr) -> bool {
+    match allowed {
+        None => true,
+        Some(a) => match (a.parse::<SocketAddr>(), a.parse::<IpAddr>()) {
+            (Ok(sa), _) => sa == from,
+            (_, Ok(ip)) => ip == from.ip(),
+            _ => false,
+        },
+    }
+}
+
+/// Runs until `stop`.
+pub fn run(
+    cfg: &Config,
+    ipc_cfg: &iceoryx2::config::Config,
+    stop: &AtomicBool,
+) -> Result<(), String> {
+    let node = iox::node(ipc_cfg, "pileposed-tilt")?;
+    let name = iox::service_name(services::TILT)?;
+    let svc = iox::retry("the tilt service", ipc_cfg, || {
+        node.service_builder(&name)
+            .publish_subscribe::<TiltSample>()
+            .max_publishers(2)
+            .max_subscribers(cfg.ipc.max_subscribers)
+            .subscriber_max_buffer_size(1024)
+            .history_size(0)
+            .enable_safe_overflow(true)
+            .open_or_create()
+    })?;
+    let publisher = iox::retry("the tilt publisher", ipc_cfg, || {
+        svc.publisher_builder().create()
+    })?;
+    let socket = UdpSocket::bind(&cfg.tilt.udp_listen)
+        .map_err(|e| format!("tilt.udp-listen {}: {e}", cfg.tilt.udp_listen))?;
+    socket
+        .set_read_timeout(Some(Duration::from_millis(50)))
+        .map_err(|e| e.to_string())?;
+    let scale = TickScale::from_config(&cfg.tilt);
+    let mut unwrap = TickUnwrapper::new();
+    let mut buf = [0u8; 256];
+    let (mut accepted, mut rejected) = (0u64, 0u64);
+    log::info!(
+        "tilt: listening for encoder datagrams on {}",
+        cfg.tilt.udp_listen
+    );
+    while !stop.load(Ordering::Relaxed) {
+        let (n, from) = match socket.recv_from(&mut buf) {
+            Ok(r) => r,
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) =>
+            {
+                continue;
+            }
+            Err(e) => return Err(format!("tilt socket: {e}")),
+        };
+        if !source_allowed(cfg.tilt.udp_source.as_deref(), from) {
+            rejected += 1;
+            if rejected.is_power_of_two() {
+                log::warn!("tilt: ignored {rejected} datagram(s) from {from}, not tilt.udp-source");
+            }
+            continue;
+        }
+        match EncoderDatagram::decode(&buf[..n]) {
+            Ok(d) => {
+                accepted += 1;
+                let sample = TiltSample {
+                    received_ns: monotonic_ns(),
+                    device_us: unwrap.unwrap(d.device_time_us),
+                    angle_rad: scale.angle(d.position),
+                    rate_rad_s: f64::from(d.speed) * f64::from(scale.direction)
+                        / scale.ticks_per_rad,
+                    ticks: d.position,
+                    source: 1,
+                    sweep_id: 0,
+                };
+                if let Err(e) = publisher.send_copy(sample) {
+                    log::debug!("tilt sample not sent: {e:?}");
+                }
+            }
+            Err(e) => log::warn!("tilt: datagram from {from}: {e}"),
+        }
+    }
+    log::info!("tilt: stopped ({accepted} datagrams, {rejected} from other sources)");
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_the_configured_source_is_accepted() {
+        let from: SocketAddr = "127.0.0.1:5000".parse().unwrap();
+        assert!(source_allowed(None, from));
+        assert!(source_allowed(Some("127.0.0.1"), from));
+        assert!(source_allowed(Some("127.0.0.1:5000"), from));
+        assert!(!source_allowed(Some("127.0.0.1:5001"), from));
+        assert!(!source_allowed(Some("127.0.0.2"), from));
+    }
+}
