@@ -1,0 +1,332 @@
+//! `pose-watch`: subscribe to pileposed's iceoryx2 services and print what arrives.
+
+use iceoryx2::prelude::*;
+use shm_types::{
+    AttackCandidates, Beam, DaemonStatus, ScanLineHeader, daemon_state, line_flags, monotonic_ns,
+    services,
+};
+use std::time::{Duration, Instant};
+
+const HELP: &str = "\
+pose-watch: print what pileposed publishes (scan lines, attack candidates, status)
+
+USAGE:
+    pose-watch lines|candidates|status [OPTIONS]
+
+    lines        one line per scan line: sequence, scan counter, beams, echoes, tilt at the first and
+                 last beam, sweep id, gaps and flags, publish→receive latency
+    candidates   one line per sweep: sweep id, candidate count, the chosen one, flags
+    status       the daemon's state and counters whenever they are published
+
+OPTIONS:
+    --json           one JSON object per message per line
+    --count N        stop after N messages (exit 0)
+    --timeout S      stop after S seconds; exit 3 if fewer than --count messages arrived
+    --prefix NAME    iceoryx2 prefix of the daemon (default iox2_)
+    -h, --help       this help
+
+EXIT STATUS:
+    0 done; 2 usage error or the services cannot be opened; 3 timed out before --count messages
+
+EXAMPLES:
+    pose-watch lines --count 10
+    pose-watch status --json --count 1
+    pose-watch candidates --timeout 30
+    pose-watch lines --json --prefix test_ | jq .tilt_first_deg
+";
+
+struct Args {
+    what: String,
+    json: bool,
+    count: Option<u64>,
+    timeout: Option<f64>,
+    prefix: String,
+}
+
+fn parse() -> Result<Args, String> {
+    use lexopt::prelude::*;
+    let mut a = Args {
+        what: String::new(),
+        json: false,
+        count: None,
+        timeout: None,
+        prefix: "iox2_".into(),
+    };
+    let mut p = lexopt::Parser::from_env();
+    while let Some(arg) = p.next().map_err(|e| e.to_string())? {
+        match arg {
+            Long("json") => a.json = true,
+            Long("count") => {
+                a.count = Some(
+                    p.value()
+                        .map_err(|e| e.to_string())?
+                        .parse()
+                        .map_err(|e: lexopt::Error| e.to_string())?,
+                )
+            }
+            Long("timeout") => {
+                a.timeout = Some(
+                    p.value()
+                        .map_err(|e| e.to_string())?
+                        .parse()
+                        .map_err(|e: lexopt::Error| e.to_string())?,
+                )
+            }
+            Long("prefix") => {
+                a.prefix = p
+                    .value()
+                    .map_err(|e| e.to_string())?
+                    .string()
+                    .map_err(|e| e.to_string())?
+            }
+            Short('h') | Long("help") => {
+                print!("{HELP}");
+                std::process::exit(0);
+            }
+            Value(v) if a.what.is_empty() => a.what = v.string().map_err(|e| e.to_string())?,
+            other => return Err(other.unexpected().to_string()),
+        }
+    }
+    if !["lines", "candidates", "status"].contains(&a.what.as_str()) {
+        return Err("say what to watch: lines, candidates or status (see --help)".into());
+    }
+    Ok(a)
+}
+
+fn fail(code: i32, msg: impl std::fmt::Display) -> ! {
+    eprintln!("pose-watch: {msg}");
+    std::process::exit(code)
+}
+
+fn open_fail<T>(prefix: &str, e: &dyn std::fmt::Debug) -> T {
+    fail(
+        2,
+        format!("cannot open the service (is pileposed running with prefix {prefix:?}?): {e:?}"),
+    )
+}
+
+fn flag_names(flags: u32) -> String {
+    let names = [
+        (line_flags::GAP_BEFORE, "gap"),
+        (line_flags::TILT_REVERSAL, "reversal"),
+        (line_flags::TILT_EXTRAPOLATED, "extrapolated"),
+        (line_flags::TILT_FIXED, "fixed-tilt"),
+        (line_flags::SWEEP_START, "sweep-start"),
+        (line_flags::AFTER_RECONNECT, "after-reconnect"),
+    ];
+    names
+        .iter()
+        .filter(|(b, _)| flags & b != 0)
+        .map(|(_, n)| *n)
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+fn main() {
+    let a = parse().unwrap_or_else(|e| fail(2, e));
+    let mut cfg = iceoryx2::config::Config::default();
+    cfg.global.prefix =
+        FileName::new(a.prefix.as_bytes()).unwrap_or_else(|e| fail(2, format!("--prefix: {e:?}")));
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        let _ = signal_hook::flag::register(sig, std::sync::Arc::clone(&stop));
+    }
+    let node = NodeBuilder::new()
+        .config(&cfg)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .unwrap_or_else(|e| fail(2, format!("cannot create an iceoryx2 node: {e:?}")));
+    let started = Instant::now();
+    let mut seen = 0u64;
+    let done = |seen: u64| a.count.is_some_and(|c| seen >= c);
+    let timed_out = || {
+        a.timeout
+            .is_some_and(|t| started.elapsed().as_secs_f64() >= t)
+    };
+    let name = |s: &str| -> ServiceName {
+        s.try_into()
+            .unwrap_or_else(|e| fail(2, format!("{s}: {e:?}")))
+    };
+    match a.what.as_str() {
+        "lines" => {
+            let svc = node
+                .service_builder(&name(services::SCAN_LINES))
+                .publish_subscribe::<[Beam]>()
+                .user_header::<ScanLineHeader>()
+                .open_or_create()
+                .unwrap_or_else(|e| open_fail(&a.prefix, &e));
+            let sub = svc
+                .subscriber_builder()
+                .create()
+                .unwrap_or_else(|e| open_fail(&a.prefix, &e));
+            let mut last_seq: Option<u64> = None;
+            while !done(seen) && !timed_out() && !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                let Ok(Some(s)) = sub.receive() else {
+                    std::thread::sleep(Duration::from_millis(2));
+                    continue;
+                };
+                let h = *s.user_header();
+                let latency_us = monotonic_ns().saturating_sub(h.published_ns) as f64 / 1000.0;
+                let missed = last_seq.map_or(0, |l| h.sequence.saturating_sub(l + 1));
+                last_seq = Some(h.sequence);
+                let hits = s.payload().iter().filter(|b| b.range_m > 0.0).count();
+                if a.json {
+                    println!(
+                        "{{\"sequence\":{},\"scan_counter\":{},\"telegram_counter\":{},\"beams\":{},\"echoes\":{},\"hits\":{},\"tilt_first_deg\":{:.5},\"tilt_last_deg\":{:.5},\"sweep_id\":{},\"scans_lost_before\":{},\"missed_lines\":{},\"flags\":{},\"device_start_us\":{},\"first_beam_ns\":{},\"latency_us\":{:.1}}}",
+                        h.sequence,
+                        h.scan_counter,
+                        h.telegram_counter,
+                        h.beam_count,
+                        h.echo_count,
+                        hits,
+                        f64::from(h.tilt_first_rad).to_degrees(),
+                        f64::from(h.tilt_last_rad).to_degrees(),
+                        h.sweep_id,
+                        h.scans_lost_before,
+                        missed,
+                        h.flags,
+                        h.device_start_us,
+                        h.first_beam_ns,
+                        latency_us
+                    );
+                } else {
+                    println!(
+                        "line {:>7} scan {:>5} {:>4} beams × {} echo  tilt {:>7.3}° → {:>7.3}°  sweep {:>4}  lost {} missed {}  {:.0} µs  {}",
+                        h.sequence,
+                        h.scan_counter,
+                        h.beam_count,
+                        h.echo_count,
+                        f64::from(h.tilt_first_rad).to_degrees(),
+                        f64::from(h.tilt_last_rad).to_degrees(),
+                        h.sweep_id,
+                        h.scans_lost_before,
+                        missed,
+                        latency_us,
+                        flag_names(h.flags)
+                    );
+                }
+                seen += 1;
+            }
+        }
+        "candidates" => {
+            let svc = node
+                .service_builder(&name(services::CANDIDATES))
+                .publish_subscribe::<AttackCandidates>()
+                .open_or_create()
+                .unwrap_or_else(|e| open_fail(&a.prefix, &e));
+            let sub = svc
+                .subscriber_builder()
+                .create()
+                .unwrap_or_else(|e| open_fail(&a.prefix, &e));
+            while !done(seen) && !timed_out() && !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                let Ok(Some(s)) = sub.receive() else {
+                    std::thread::sleep(Duration::from_millis(5));
+                    continue;
+                };
+                let c = *s.payload();
+                let list: Vec<String> = c.candidates[..(c.count as usize).min(c.candidates.len())]
+                    .iter()
+                    .map(|k| {
+                        format!(
+                            "{{\"x\":{},\"y\":{},\"z\":{},\"heading_deg\":{:.2},\"score\":{}}}",
+                            k.position[0],
+                            k.position[1],
+                            k.position[2],
+                            f64::from(k.heading_rad).to_degrees(),
+                            k.score
+                        )
+                    })
+                    .collect();
+                if a.json {
+                    println!(
+                        "{{\"sweep_id\":{},\"lines\":{},\"count\":{},\"chosen\":{},\"flags\":{},\"candidates\":[{}]}}",
+                        c.sweep_id,
+                        c.lines,
+                        c.count,
+                        c.chosen,
+                        c.flags,
+                        list.join(",")
+                    );
+                } else {
+                    let note = if c.flags & shm_types::candidate_flags::NO_SCORER != 0 {
+                        "  (no scorer yet)"
+                    } else {
+                        ""
+                    };
+                    println!(
+                        "sweep {:>5}: {} lines, {} candidates, chosen {}{note}",
+                        c.sweep_id, c.lines, c.count, c.chosen
+                    );
+                    for l in list {
+                        println!("    {l}");
+                    }
+                }
+                seen += 1;
+            }
+        }
+        _ => {
+            let svc = node
+                .service_builder(&name(services::STATUS))
+                .publish_subscribe::<DaemonStatus>()
+                .open_or_create()
+                .unwrap_or_else(|e| open_fail(&a.prefix, &e));
+            let sub = svc
+                .subscriber_builder()
+                .create()
+                .unwrap_or_else(|e| open_fail(&a.prefix, &e));
+            while !done(seen) && !timed_out() && !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                let Ok(Some(s)) = sub.receive() else {
+                    std::thread::sleep(Duration::from_millis(20));
+                    continue;
+                };
+                let st = *s.payload();
+                if a.json {
+                    println!(
+                        "{{\"state\":\"{}\",\"connects\":{},\"reconnects\":{},\"frames\":{},\"checksum_errors\":{},\"resyncs\":{},\"scans\":{},\"scans_lost\":{},\"duplicates\":{},\"watchdog_trips\":{},\"lines_published\":{},\"lines_dropped\":{},\"sweep_id\":{},\"scan_rate_hz\":{},\"last_error\":{:?}}}",
+                        daemon_state::name(st.state),
+                        st.connects,
+                        st.reconnects,
+                        st.frames,
+                        st.checksum_errors,
+                        st.resyncs,
+                        st.scans,
+                        st.scans_lost,
+                        st.duplicates,
+                        st.watchdog_trips,
+                        st.lines_published,
+                        st.lines_dropped,
+                        st.sweep_id,
+                        st.scan_rate_hz,
+                        st.error()
+                    );
+                } else {
+                    println!(
+                        "{:<11} scans {} ({:.0} Hz) lost {} dup {} | connects {} reconnects {} watchdog {} | checksum {} resyncs {} | lines {} dropped {} | sweep {}{}",
+                        daemon_state::name(st.state),
+                        st.scans,
+                        st.scan_rate_hz,
+                        st.scans_lost,
+                        st.duplicates,
+                        st.connects,
+                        st.reconnects,
+                        st.watchdog_trips,
+                        st.checksum_errors,
+                        st.resyncs,
+                        st.lines_published,
+                        st.lines_dropped,
+                        st.sweep_id,
+                        if st.error().is_empty() {
+                            String::new()
+                        } else {
+                            format!(" | last error: {}", st.error())
+                        }
+                    );
+                }
+                seen += 1;
+            }
+        }
+    }
+    if a.count.is_some_and(|c| seen < c) {
+        fail(3, format!("timed out after {seen} message(s)"));
+    }
+}
