@@ -14,9 +14,13 @@ pub struct Notifier {
 impl Notifier {
     /// Reads `NOTIFY_SOCKET` (a path, or `@name` for the abstract namespace).
     pub fn from_env() -> Self {
-        let socket = std::env::var("NOTIFY_SOCKET")
-            .ok()
-            .and_then(|path| UnixDatagram::unbound().ok().map(|s| (s, path)));
+        // Non-blocking: a service manager that does not read must never stall the main loop (and with
+        // it the watchdog); a message that does not fit is dropped and logged at debug level.
+        let socket = std::env::var("NOTIFY_SOCKET").ok().and_then(|path| {
+            let s = UnixDatagram::unbound().ok()?;
+            s.set_nonblocking(true).ok()?;
+            Some((s, path))
+        });
         Notifier { socket }
     }
 

@@ -1,0 +1,425 @@
+//! pileposed end to end: sick-sim on 127.0.0.1 over real TCP, the pileposed binary as its own process,
+//! and this test process as an iceoryx2 subscriber, with a NOTIFY_SOCKET to catch READY and WATCHDOG.
+
+use iceoryx2::prelude::*;
+use pilepose_tools::sim::device::DeviceModel;
+use pilepose_tools::sim::scanner::ScannerConfig;
+use pilepose_tools::sim::scene::Scene;
+use pilepose_tools::sim::server::{self, Faults, SimConfig, SimHandle};
+use shm_types::{Beam, DaemonStatus, ScanLineHeader, line_flags, services};
+use std::net::SocketAddr;
+use std::os::unix::net::UnixDatagram;
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn scanner() -> ScannerConfig {
+    // Fast nodding so a test sees several sweeps in a few seconds: 40° at 80°/s is 0.5 s a sweep.
+    ScannerConfig {
+        sweep_speed_deg_s: 80.0,
+        ticks_per_rad: 10_000.0,
+        encoder_offset_ticks: 5000,
+        ..ScannerConfig::default()
+    }
+}
+
+fn sim(faults: Faults) -> SimHandle {
+    let mut cfg = SimConfig::new(
+        DeviceModel::parse("lms111").unwrap(),
+        Scene::builtin("twin-cones").unwrap(),
+    );
+    cfg.listen = SocketAddr::from(([127, 0, 0, 1], 0));
+    cfg.scanner = scanner();
+    cfg.faults = faults;
+    server::start(cfg).unwrap()
+}
+
+struct Daemon {
+    child: Child,
+    dir: PathBuf,
+    notify: UnixDatagram,
+    prefix: String,
+}
+
+impl Drop for Daemon {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+        let _ = std::fs::remove_dir_all(&self.dir);
+        // Each prefix leaves its iceoryx2 management segment behind; remove this test's.
+        if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+            for e in entries.flatten() {
+                if e.file_name().to_string_lossy().starts_with(&self.prefix) {
+                    let _ = std::fs::remove_file(e.path());
+                }
+            }
+        }
+    }
+}
+
+fn config_text(addr: SocketAddr, prefix: &str, extra: &str) -> String {
+    let s = scanner();
+    format!(
+        "[lidar]\naddress = \"{addr}\"\nbackoff-initial-s = 0.05\nbackoff-max-s = 0.3\nwatchdog-scan-periods = 15\n\
+         [tilt]\nsource = \"sick-encoder\"\nticks-per-rad = {}\noffset-ticks = {}\n[ipc]\nprefix = \"{prefix}\"\n[log]\nlevel = \"info\"\n{extra}",
+        s.ticks_per_rad, s.encoder_offset_ticks
+    )
+}
+
+fn start_daemon(name: &str, addr: SocketAddr, prefix: Option<&str>) -> Daemon {
+    let prefix = prefix
+        .map(str::to_owned)
+        .unwrap_or_else(|| format!("ppt{}{name}_", std::process::id()));
+    let dir = std::env::temp_dir().join(format!("pileposed-test-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = dir.join("pileposed.toml");
+    std::fs::write(&cfg, config_text(addr, &prefix, "")).unwrap();
+    let sock_path = dir.join("notify.sock");
+    let notify = UnixDatagram::bind(&sock_path).unwrap();
+    notify
+        .set_read_timeout(Some(Duration::from_millis(100)))
+        .unwrap();
+    let log = std::fs::File::create(dir.join("stderr.log")).unwrap();
+    let child = Command::new(env!("CARGO_BIN_EXE_pileposed"))
+        .args(["run", "--config", cfg.to_str().unwrap()])
+        .env("NOTIFY_SOCKET", &sock_path)
+        .env("WATCHDOG_USEC", "400000")
+        .env_remove("WATCHDOG_PID")
+        .stdout(Stdio::null())
+        .stderr(log)
+        .spawn()
+        .unwrap();
+    Daemon {
+        child,
+        dir,
+        notify,
+        prefix,
+    }
+}
+
+fn ipc_config(prefix: &str) -> iceoryx2::config::Config {
+    let mut cfg = iceoryx2::config::Config::default();
+    cfg.global.prefix = FileName::new(prefix.as_bytes()).unwrap();
+    cfg
+}
+
+/// Waits for a notify message containing `what`; returns every message seen.
+fn wait_notify(d: &Daemon, what: &str, timeout: Duration) -> Vec<String> {
+    let until = Instant::now() + timeout;
+    let mut seen = Vec::new();
+    let mut buf = [0u8; 1024];
+    while Instant::now() < until {
+        if let Ok(n) = d.notify.recv(&mut buf) {
+            let m = String::from_utf8_lossy(&buf[..n]).into_owned();
+            let hit = m.contains(what);
+            seen.push(m);
+            if hit {
+                return seen;
+            }
+        }
+    }
+    panic!("no {what} within {timeout:?}; got {seen:?}");
+}
+
+struct Line {
+    header: ScanLineHeader,
+    beams: Vec<Beam>,
+}
+
+fn collect_lines(prefix: &str, n: usize) -> Vec<Line> {
+    let cfg = ipc_config(prefix);
+    let node = NodeBuilder::new()
+        .config(&cfg)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .unwrap();
+    let name: ServiceName = services::SCAN_LINES.try_into().unwrap();
+    let svc = node
+        .service_builder(&name)
+        .publish_subscribe::<[Beam]>()
+        .user_header::<ScanLineHeader>()
+        .max_publishers(2)
+        .max_subscribers(8)
+        .subscriber_max_buffer_size(64)
+        .history_size(0)
+        .enable_safe_overflow(true)
+        .open_or_create()
+        .unwrap();
+    let sub = svc.subscriber_builder().buffer_size(64).create().unwrap();
+    let mut out = Vec::new();
+    let until = Instant::now() + Duration::from_secs(30);
+    while out.len() < n && Instant::now() < until {
+        match sub.receive().unwrap() {
+            Some(s) => out.push(Line {
+                header: *s.user_header(),
+                beams: s.payload().to_vec(),
+            }),
+            None => std::thread::sleep(Duration::from_millis(2)),
+        }
+    }
+    out
+}
+
+fn latest_status(prefix: &str) -> DaemonStatus {
+    let cfg = ipc_config(prefix);
+    let node = NodeBuilder::new()
+        .config(&cfg)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .unwrap();
+    let name: ServiceName = services::STATUS.try_into().unwrap();
+    let svc = node
+        .service_builder(&name)
+        .publish_subscribe::<DaemonStatus>()
+        .open_or_create()
+        .unwrap();
+    let sub = svc.subscriber_builder().create().unwrap();
+    let until = Instant::now() + Duration::from_secs(5);
+    let mut last = None;
+    while Instant::now() < until {
+        while let Ok(Some(s)) = sub.receive() {
+            last = Some(*s.payload());
+        }
+        if last.is_some() {
+            std::thread::sleep(Duration::from_millis(700));
+            while let Ok(Some(s)) = sub.receive() {
+                last = Some(*s.payload());
+            }
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    last.expect("a status")
+}
+
+fn sigterm(d: &mut Daemon) -> (Option<i32>, Duration) {
+    let t = Instant::now();
+    Command::new("kill")
+        .args(["-TERM", &d.child.id().to_string()])
+        .status()
+        .unwrap();
+    loop {
+        if let Some(st) = d.child.try_wait().unwrap() {
+            return (st.code(), t.elapsed());
+        }
+        if t.elapsed() > Duration::from_secs(10) {
+            let log = std::fs::read_to_string(d.dir.join("stderr.log")).unwrap_or_default();
+            eprintln!("pileposed did not stop; its log:\n{log}");
+            return (None, t.elapsed());
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+#[test]
+fn lines_arrive_in_order_with_per_beam_tilt_and_sweeps_at_reversals() {
+    let s = sim(Faults::default());
+    let mut d = start_daemon("e2e", s.addr, None);
+    let msgs = wait_notify(&d, "READY=1", Duration::from_secs(20));
+    assert!(msgs.iter().any(|m| m.contains("STATUS=")) || msgs.last().unwrap().contains("STATUS="));
+    let lines = collect_lines(&d.prefix, 120);
+    assert_eq!(lines.len(), 120);
+    // In order, no gap: sick-sim injected none.
+    for w in lines.windows(2) {
+        assert_eq!(
+            w[1].header.sequence,
+            w[0].header.sequence + 1,
+            "publish sequence"
+        );
+        assert_eq!(
+            w[1].header.scan_counter,
+            w[0].header.scan_counter.wrapping_add(1),
+            "scan counter"
+        );
+        assert_eq!(w[1].header.scans_lost_before, 0);
+    }
+    // Per-beam tilt against the simulator's truth, within one encoder tick, away from reversals.
+    let sc = scanner();
+    let tick = 1.0 / sc.ticks_per_rad;
+    let half = sc.half_period_s();
+    let mut checked = 0;
+    for w in lines.windows(2) {
+        let h = &w[0].header;
+        let (t0, t1) = (
+            h.device_start_us as f64 / 1e6,
+            w[1].header.device_start_us as f64 / 1e6,
+        );
+        // Skip lines whose encoder interval holds a reversal: linear interpolation cannot follow a corner.
+        if (t0 / half).floor() != (t1 / half).floor() {
+            continue;
+        }
+        assert_eq!(h.flags & line_flags::TILT_EXTRAPOLATED, 0);
+        let beam_us = 1e6 / 36_000.0;
+        for (i, b) in w[0].beams.iter().enumerate() {
+            let t = (h.device_start_us as f64 + i as f64 * beam_us) / 1e6;
+            let err = (f64::from(b.tilt_rad) - sc.tilt_at(t)).abs();
+            assert!(
+                err <= tick * 1.01,
+                "line {} beam {i}: tilt error {err} rad (> 1 tick)",
+                h.sequence
+            );
+        }
+        checked += 1;
+    }
+    assert!(checked > 80, "{checked} lines checked");
+    // Sweep ids change exactly at the tilt reversals.
+    let mut changes = 0;
+    for w in lines.windows(2) {
+        if w[1].header.sweep_id != w[0].header.sweep_id {
+            changes += 1;
+            assert_eq!(w[1].header.sweep_id, w[0].header.sweep_id + 1);
+            // A reversal lies between the start of the previous line and the end of this one.
+            let t0 = w[0].header.device_start_us as f64 / 1e6;
+            let t1 = w[1].header.device_start_us as f64 / 1e6;
+            let reversal = (t0 / half).round() * half;
+            assert!(
+                reversal >= t0 - 0.005 && reversal <= t1 + 0.001,
+                "sweep changed at {t0}..{t1}, reversal at {reversal}"
+            );
+        }
+    }
+    // 120 lines at 50 Hz is 2.4 s, 0.5 s a sweep.
+    assert!((4..=5).contains(&changes), "{changes} sweep changes");
+    let msgs = wait_notify(&d, "WATCHDOG=1", Duration::from_secs(5));
+    assert!(!msgs.is_empty());
+    let (code, took) = sigterm(&mut d);
+    assert_eq!(code, Some(0), "SIGTERM exits 0");
+    assert!(took < Duration::from_secs(2), "SIGTERM took {took:?}");
+}
+
+#[test]
+fn disconnect_refusal_and_stall_are_ridden_through_with_true_counters() {
+    let s = sim(Faults {
+        close_after: Some(60),
+        power_cycle: Some((150, Duration::from_millis(800))),
+        silent: Some((260, Duration::from_millis(900))),
+        ..Faults::default()
+    });
+    let mut d = start_daemon("faults", s.addr, None);
+    wait_notify(&d, "READY=1", Duration::from_secs(20));
+    // Wait until the device sent past all three faults, then look at the daemon's counters.
+    let until = Instant::now() + Duration::from_secs(40);
+    while s.stats.scans_sent.load(std::sync::atomic::Ordering::SeqCst) < 320
+        && Instant::now() < until
+    {
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    assert!(d.child.try_wait().unwrap().is_none(), "the daemon is alive");
+    let st = latest_status(&d.prefix);
+    assert_eq!(
+        st.state,
+        shm_types::daemon_state::STREAMING,
+        "{}",
+        st.error()
+    );
+    assert_eq!(st.reconnects, 3, "close, power cycle, stall: {st:?}");
+    assert_eq!(st.watchdog_trips, 1);
+    assert!(st.scans >= 300);
+    assert_eq!(
+        s.stats
+            .faults_fired
+            .load(std::sync::atomic::Ordering::SeqCst),
+        3
+    );
+    let (code, _) = sigterm(&mut d);
+    assert_eq!(code, Some(0));
+}
+
+#[test]
+fn kill_9_then_restart_works() {
+    let s = sim(Faults::default());
+    let mut d = start_daemon("kill9", s.addr, None);
+    wait_notify(&d, "READY=1", Duration::from_secs(20));
+    d.child.kill().unwrap(); // SIGKILL: nothing is cleaned up
+    d.child.wait().unwrap();
+    let prefix = d.prefix.clone();
+    let mut again = start_daemon("kill9b", s.addr, Some(&prefix));
+    wait_notify(&again, "READY=1", Duration::from_secs(20));
+    assert_eq!(collect_lines(&prefix, 10).len(), 10);
+    let (code, _) = sigterm(&mut again);
+    assert_eq!(code, Some(0));
+    drop(d);
+}
+
+#[test]
+fn bad_config_is_a_clear_error_and_a_non_zero_exit() {
+    let dir = std::env::temp_dir().join(format!("pileposed-badcfg-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let f = dir.join("bad.toml");
+    std::fs::write(
+        &f,
+        "[lidar]\naddress = \"nowhere\"\n[tilt]\ndirection = 3\n",
+    )
+    .unwrap();
+    for args in [
+        vec!["check-config", f.to_str().unwrap()],
+        vec!["run", "--config", f.to_str().unwrap()],
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_pileposed"))
+            .args(&args)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("lidar.address") && err.contains("tilt.direction"),
+            "{err}"
+        );
+    }
+    std::fs::write(&f, "[lidar]\nadress = \"1.2.3.4:2112\"\n").unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_pileposed"))
+        .args(["check-config", f.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("line 2"));
+    let example = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/example.toml");
+    let out = Command::new(env!("CARGO_BIN_EXE_pileposed"))
+        .args(["check-config", example])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn the_systemd_unit_verifies() {
+    let Ok(out) = Command::new("systemd-analyze").arg("--version").output() else {
+        eprintln!("note: systemd-analyze not found; skipping the unit check");
+        return;
+    };
+    assert!(out.status.success());
+    let dir = std::env::temp_dir().join(format!("pileposed-unit-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let unit = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/systemd/pileposed.service"
+    ))
+    .unwrap();
+    for key in [
+        "Type=notify",
+        "WatchdogSec=",
+        "Restart=on-failure",
+        "RemoveIPC=no",
+        "User=pilepose",
+    ] {
+        assert!(unit.contains(key), "the unit lacks {key}");
+    }
+    let path = dir.join("pileposed.service");
+    std::fs::write(
+        &path,
+        unit.replace("/usr/bin/pileposed", env!("CARGO_BIN_EXE_pileposed")),
+    )
+    .unwrap();
+    let out = Command::new("systemd-analyze")
+        .arg("verify")
+        .arg(&path)
+        .output()
+        .unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
