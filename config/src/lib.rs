@@ -429,7 +429,7 @@ impl Config {
                 "tilt.sweep-range-deg",
                 "sweep = \"range\" needs sweep-range-deg = [low, high]".into(),
             ),
-            (_, Some([lo, hi])) if !(lo < hi) => bad(
+            (_, Some([lo, hi])) if lo.is_nan() || hi.is_nan() || lo >= hi => bad(
                 "tilt.sweep-range-deg",
                 format!("[{lo}, {hi}]: low must be below high"),
             ),

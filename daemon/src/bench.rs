@@ -2,8 +2,10 @@
 //! subscriber measuring publish→receive latency, and the process's CPU share from /proc.
 //!
 //! The subscriber waits on the scan-line event like any event-driven client, so the latency includes
-//! the wake-up. Everything runs in this process; the CPU share therefore includes the simulator's ray
-//! casting, which the result also reports on its own (measured beforehand without the daemon).
+//! the wake-up. Everything runs in this process, so the CPU figure includes the simulator's ray casting;
+//! the baseline (the simulator streaming to a bare driver session, no iceoryx2) is measured first and
+//! subtracted. CPU comes from /proc in 10 ms ticks: at these loads read it to ±0.2 % of a core. For
+//! the daemon process on its own, run `pileposed run` against `sick-sim` and read /proc/PID/stat.
 
 use crate::{driver, iox};
 use pilepose_config::Config;
@@ -37,7 +39,7 @@ impl BenchResult {
     /// One line of text.
     pub fn to_text(&self) -> String {
         format!(
-            "{} at {} Hz: {} lines; publish→receive latency median {:.0} µs, p99 {:.0} µs, max {:.0} µs; CPU {:.1}% of one core in all, {:.1}% of it the simulator, so the daemon ≈ {:.1}%",
+            "{} at {} Hz: {} lines; publish→receive latency median {:.0} µs, p99 {:.0} µs, max {:.0} µs; CPU {:.1}% of one core for the process, {:.1}% for the simulator with a bare session, so the daemon's share ≈ {:.1}%",
             self.device,
             self.frequency_hz,
             self.lines,

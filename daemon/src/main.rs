@@ -82,44 +82,15 @@ fn main() {
     while let Some(arg) = p.next().unwrap_or_else(bad) {
         match arg {
             Long("config") => {
-                config_path = Some(
-                    p.value()
-                        .and_then(|v| v.string().map_err(Into::into))
-                        .unwrap_or_else(bad),
-                )
+                config_path = Some(p.value().and_then(|v| v.string()).unwrap_or_else(bad))
             }
             Long("sim") => sim = true,
-            Long("device") => {
-                device = p
-                    .value()
-                    .and_then(|v| v.string().map_err(Into::into))
-                    .unwrap_or_else(bad)
-            }
-            Long("scene") => {
-                scene = p
-                    .value()
-                    .and_then(|v| v.string().map_err(Into::into))
-                    .unwrap_or_else(bad)
-            }
-            Long("prefix") => {
-                prefix = Some(
-                    p.value()
-                        .and_then(|v| v.string().map_err(Into::into))
-                        .unwrap_or_else(bad),
-                )
-            }
-            Long("seconds") => {
-                seconds = p
-                    .value()
-                    .and_then(|v| v.parse().map_err(Into::into))
-                    .unwrap_or_else(bad)
-            }
+            Long("device") => device = p.value().and_then(|v| v.string()).unwrap_or_else(bad),
+            Long("scene") => scene = p.value().and_then(|v| v.string()).unwrap_or_else(bad),
+            Long("prefix") => prefix = Some(p.value().and_then(|v| v.string()).unwrap_or_else(bad)),
+            Long("seconds") => seconds = p.value().and_then(|v| v.parse()).unwrap_or_else(bad),
             Long("frequency-hz") => {
-                frequency = Some(
-                    p.value()
-                        .and_then(|v| v.parse().map_err(Into::into))
-                        .unwrap_or_else(bad),
-                )
+                frequency = Some(p.value().and_then(|v| v.parse()).unwrap_or_else(bad))
             }
             Long("json") => json = true,
             Short('h') | Long("help") => {

@@ -250,7 +250,7 @@ mod tests {
         let path: Vec<f64> = (0..=30)
             .chain((-10..30).rev())
             .chain(-10..=5)
-            .map(|x| f64::from(x))
+            .map(f64::from)
             .collect();
         for (i, deg) in path.iter().enumerate() {
             let jitter = if i % 2 == 0 { 0.3 } else { -0.3 };
