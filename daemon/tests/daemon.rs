@@ -67,13 +67,26 @@ fn config_text(addr: SocketAddr, prefix: &str, extra: &str) -> String {
 }
 
 fn start_daemon(name: &str, addr: SocketAddr, prefix: Option<&str>) -> Daemon {
+    start_daemon_with(name, addr, prefix, "")
+}
+
+fn start_daemon_with(
+    name: &str,
+    addr: SocketAddr,
+    prefix: Option<&str>,
+    tilt_override: &str,
+) -> Daemon {
     let prefix = prefix
         .map(str::to_owned)
         .unwrap_or_else(|| format!("ppt{}{name}_", std::process::id()));
     let dir = std::env::temp_dir().join(format!("pileposed-test-{}-{name}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let cfg = dir.join("pileposed.toml");
-    std::fs::write(&cfg, config_text(addr, &prefix, "")).unwrap();
+    let mut text = config_text(addr, &prefix, "");
+    if !tilt_override.is_empty() {
+        text = text.replace("source = \"sick-encoder\"", tilt_override);
+    }
+    std::fs::write(&cfg, text).unwrap();
     let sock_path = dir.join("notify.sock");
     let notify = UnixDatagram::bind(&sock_path).unwrap();
     notify
@@ -422,4 +435,59 @@ fn the_systemd_unit_verifies() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+}
+
+#[test]
+fn udp_encoder_datagrams_give_the_tilt_per_beam() {
+    // An ephemeral port for the daemon's tilt socket (chosen by the OS, then handed over).
+    let port = std::net::UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let target: SocketAddr = format!("127.0.0.1:{port}").parse().unwrap();
+    let mut cfg = SimConfig::new(
+        DeviceModel::parse("lms111").unwrap(),
+        Scene::builtin("twin-cones").unwrap(),
+    );
+    cfg.listen = SocketAddr::from(([127, 0, 0, 1], 0));
+    cfg.scanner = scanner();
+    cfg.encoder_udp = Some(target);
+    cfg.encoder_rate_hz = 500.0;
+    let s = server::start(cfg).unwrap();
+    let tilt = format!("source = \"udp\"\nudp-listen = \"{target}\"\nudp-source = \"127.0.0.1\"");
+    let mut d = start_daemon_with("udp", s.addr, None, &tilt);
+    wait_notify(&d, "READY=1", Duration::from_secs(20));
+    let lines = collect_lines(&d.prefix, 60);
+    assert_eq!(lines.len(), 60);
+    let sc = scanner();
+    let half = sc.half_period_s();
+    let mut checked = 0;
+    for l in &lines {
+        let h = &l.header;
+        // The datagrams around a beam are up to 2 ms apart: skip lines within 3 ms of a reversal.
+        let t0 = h.device_start_us as f64 / 1e6 - 0.003;
+        let t1 = t0 + 0.003 + 0.016;
+        if (t0 / half).floor() != (t1 / half).floor()
+            || h.flags & line_flags::TILT_EXTRAPOLATED != 0
+        {
+            continue;
+        }
+        for (i, b) in l.beams.iter().enumerate().step_by(10) {
+            let t = (h.device_start_us as f64 + i as f64 * 1e6 / 36_000.0) / 1e6;
+            let err = (f64::from(b.tilt_rad) - sc.tilt_at(t)).abs();
+            assert!(
+                err <= 1.01 / sc.ticks_per_rad,
+                "line {} beam {i}: {err}: got {} truth {} at t {t} flags {}",
+                h.sequence,
+                b.tilt_rad,
+                sc.tilt_at(t),
+                h.flags
+            );
+        }
+        checked += 1;
+    }
+    assert!(checked > 40, "{checked}");
+    let (code, _) = sigterm(&mut d);
+    assert_eq!(code, Some(0));
 }
