@@ -235,7 +235,8 @@ mod tests {
         );
         let ex = t.at(4000).unwrap();
         assert!(ex.extrapolated && (ex.angle - 0.3).abs() < 1e-12);
-        t.push(10, 5.0); // far back in time: device restart
+        t.push(5_000_000, 0.3);
+        t.push(10, 5.0); // more than a second back in time: a device restart
         assert_eq!(t.newest_us(), Some(10));
     }
 

@@ -203,6 +203,8 @@ pub struct FrameDecoder {
     garbage: Option<(u64, usize)>,
     /// Garbage right after an issue is part of that resync and not reported again.
     quiet_garbage: bool,
+    /// The transport said no more bytes are coming for now (see [`FrameDecoder::settle`]).
+    settled: bool,
     stats: FrameStats,
 }
 
@@ -229,6 +231,7 @@ impl FrameDecoder {
             etx_scan_from: 0,
             garbage: None,
             quiet_garbage: false,
+            settled: false,
             stats: FrameStats::default(),
         }
     }
@@ -243,6 +246,14 @@ impl FrameDecoder {
         }
         self.buf.extend_from_slice(bytes);
         self.eof = false;
+        self.settled = false;
+    }
+
+    /// Tells the decoder that the line is idle for now (a read timed out). A frame whose end looks
+    /// like the start of the next one is held until the next bytes show which it is; once the line is
+    /// idle there is nothing more to wait for, and it is decided with what is there.
+    pub fn settle(&mut self) {
+        self.settled = true;
     }
 
     /// Marks the end of input: what is left is judged now (a partial frame becomes [`FrameIssue::Truncated`]).
@@ -440,14 +451,20 @@ impl FrameDecoder {
         }
         // A checksum that matches by chance (1 in 256) over a truncated frame glued to the next one
         // would swallow that next frame. A real frame never holds a frame start that runs past its end.
-        if let Some(inner) = straddling_start(&avail[8..total]) {
-            return Step::Issue(
-                FrameIssue::Truncated {
-                    offset,
-                    length: 8 + inner,
-                },
-                1,
-            );
+        // The bytes after the frame are looked at too (when they are there): they tell whether a frame
+        // start near the end is real.
+        match straddling_start(&avail[8..], total - 8, self.eof || self.settled) {
+            Straddle::No => {}
+            Straddle::Yes(inner) => {
+                return Step::Issue(
+                    FrameIssue::Truncated {
+                        offset,
+                        length: 8 + inner,
+                    },
+                    1,
+                );
+            }
+            Straddle::Undecided => return Step::NeedMore,
         }
         let frame = Frame {
             framing: Framing::ColaB,
@@ -617,8 +634,20 @@ fn looks_like_frame_start(at: &[u8], eof: bool) -> Option<bool> {
     Some(cola_a || at[..4] == MAGIC)
 }
 
-/// The position of a frame start inside `body` (payload + checksum) whose frame would end beyond it.
-fn straddling_start(body: &[u8]) -> Option<usize> {
+/// Whether a CoLa B frame candidate holds the start of another frame that runs past its end.
+enum Straddle {
+    No,
+    /// Yes, at this offset into the body.
+    Yes(usize),
+    /// A magic begins in the last bytes and what follows has not arrived yet.
+    Undecided,
+}
+
+/// Looks for a frame start inside the first `body_len` bytes of `after_header` (payload and checksum)
+/// whose frame would end beyond them; `after_header` may extend past the body (lookahead).
+fn straddling_start(after_header: &[u8], body_len: usize, no_more: bool) -> Straddle {
+    let eof = no_more;
+    let body = &after_header[..body_len.min(after_header.len())];
     let mut from = 0;
     while let Some(i) = body[from..]
         .iter()
@@ -626,26 +655,33 @@ fn straddling_start(body: &[u8]) -> Option<usize> {
         .map(|i| i + from)
     {
         from = i + 1;
-        let rest = &body[i..];
-        if rest.len() >= 12
-            && rest[..4] == MAGIC
-            && is_command_type(&rest[8..11])
-            && rest[11] == b' '
-        {
-            let len = u32::from_be_bytes([rest[4], rest[5], rest[6], rest[7]]) as usize;
-            if 8 + len + 1 > rest.len() {
-                return Some(i);
+        let rest = &after_header[i..];
+        if rest.len() >= 12 {
+            if rest[..4] == MAGIC && is_command_type(&rest[8..11]) && rest[11] == b' ' {
+                let len = u32::from_be_bytes([rest[4], rest[5], rest[6], rest[7]]) as usize;
+                if 8 + len + 1 > body_len - i {
+                    return Straddle::Yes(i);
+                }
+                // A whole valid frame inside: the outer one is a truncated frame whose checksum
+                // matched by chance around it.
+                let inner = &rest[8..8 + len];
+                if rest[8 + len] == inner.iter().fold(0u8, |a, &b| a ^ b) {
+                    return Straddle::Yes(i);
+                }
             }
-        } else if rest.len() >= 5
-            && rest[1] == b's'
-            && is_command_type(&rest[1..4])
-            && rest[4] == b' '
-            && !rest.contains(&ETX)
-        {
-            return Some(i);
+        } else if !eof && body_len - i <= 4 && rest.iter().take(4).all(|&b| b == STX) {
+            // A magic may begin in the last bytes: wait for the header bytes that decide it. The IO
+            // shell calls `settle` when the line goes idle, so a frame that merely ends in 02 waits
+            // only for the next read or one idle poll.
+            return Straddle::Undecided;
+        }
+        let cola_a =
+            rest.len() >= 5 && rest[1] == b's' && is_command_type(&rest[1..4]) && rest[4] == b' ';
+        if cola_a && !body[i..].contains(&ETX) {
+            return Straddle::Yes(i);
         }
     }
-    None
+    Straddle::No
 }
 
 /// Frames a CoLa B payload: magic, length, payload, XOR.
@@ -816,6 +852,35 @@ mod tests {
                 length: 7
             })]
         );
+    }
+
+    #[test]
+    fn a_truncated_frame_whose_checksum_matches_by_chance_does_not_swallow_the_next() {
+        // "sEN LFErec" cut after 17 bytes, then a login frame: the 12-byte payload the cut header
+        // claims ends in the login's magic, and its checksum byte happens to match (02).
+        let cut = b"\x02\x02\x02\x02\x00\x00\x00\x0csEN LFEre";
+        let login = encode_cola_b(b"sMN SetAccessMode \x03\xf4\x72\x47\x44");
+        let mut wire = cut.to_vec();
+        wire.extend_from_slice(&login);
+        for chunk in [1, 3, wire.len()] {
+            let mut d = FrameDecoder::new();
+            let mut got = Vec::new();
+            for c in wire.chunks(chunk) {
+                d.push(c);
+                while let Some(item) = d.next_frame() {
+                    got.push(item);
+                }
+            }
+            d.finish();
+            while let Some(item) = d.next_frame() {
+                got.push(item);
+            }
+            assert_eq!(
+                frames(&got),
+                vec![login[8..login.len() - 1].to_vec()],
+                "chunk {chunk}: {got:?}"
+            );
+        }
     }
 
     #[test]

@@ -99,6 +99,10 @@ proptest! {
                     frames.push(item.expect("no damage"));
                 }
             }
+            d.finish();
+            while let Some(item) = d.next_frame() {
+                frames.push(item.expect("no damage"));
+            }
             prop_assert_eq!(frames.len(), 1);
             let t = Telegram::decode(&frames[0]).expect("decodes");
             prop_assert_eq!(t.scan(), Some(&s));

@@ -218,7 +218,10 @@ fn serve_client(
                 if matches!(
                     e.kind(),
                     std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
-                ) => {}
+                ) =>
+            {
+                decoder.settle()
+            }
             Err(_) => return false,
         }
         while let Some(item) = decoder.next_frame() {

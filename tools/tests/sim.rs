@@ -437,7 +437,8 @@ fn answers_the_recorded_sick_driver_start_up_like_the_real_device() {
             .collect();
         let s = sim(device, "builtin:twin-cones", |_| {});
         let mut conn = std::net::TcpStream::connect(s.addr).unwrap();
-        conn.set_read_timeout(Some(Duration::from_secs(3))).unwrap();
+        conn.set_read_timeout(Some(Duration::from_millis(20)))
+            .unwrap();
         let mut decoder = FrameDecoder::new();
         let mut compared = 0;
         for (i, (_, req)) in telegrams.iter().enumerate() {
@@ -452,6 +453,7 @@ fn answers_the_recorded_sick_driver_start_up_like_the_real_device() {
                 continue;
             };
             conn.write_all(&req.encode()).unwrap();
+            let give_up = Instant::now() + Duration::from_secs(3);
             let got = loop {
                 if let Some(Ok(f)) = decoder.next_frame() {
                     let t = Telegram::decode(&f).unwrap();
@@ -461,9 +463,20 @@ fn answers_the_recorded_sick_driver_start_up_like_the_real_device() {
                     continue;
                 }
                 let mut buf = [0u8; 4096];
-                let n = conn.read(&mut buf).expect("an answer in time");
-                assert!(n > 0, "closed");
-                decoder.push(&buf[..n]);
+                match conn.read(&mut buf) {
+                    Ok(n) => {
+                        assert!(n > 0, "closed");
+                        decoder.push(&buf[..n]);
+                    }
+                    // Idle line: let the decoder decide a frame it holds for lookahead.
+                    Err(e)
+                        if e.kind() == std::io::ErrorKind::WouldBlock
+                            && Instant::now() < give_up =>
+                    {
+                        decoder.settle()
+                    }
+                    Err(e) => panic!("{file}: no answer to {} {}: {e}", req.kind, req.name),
+                }
             };
             assert_eq!(
                 (got.1.kind, &got.1.name),

@@ -93,8 +93,14 @@ impl Link {
             if now >= deadline {
                 return Ok(Received::Timeout);
             }
+            // With a frame held for lookahead, wait only briefly before telling the decoder the line is idle.
+            let poll = if self.decoder.pending() > 0 {
+                Duration::from_millis(2)
+            } else {
+                POLL
+            };
             self.stream
-                .set_read_timeout(Some((deadline - now).clamp(Duration::from_millis(1), POLL)))?;
+                .set_read_timeout(Some((deadline - now).clamp(Duration::from_millis(1), poll)))?;
             match self.stream.read(&mut self.buf) {
                 Ok(0) => {
                     return Err(io::Error::new(
@@ -109,7 +115,10 @@ impl Link {
                         io::ErrorKind::WouldBlock
                             | io::ErrorKind::TimedOut
                             | io::ErrorKind::Interrupted
-                    ) => {}
+                    ) =>
+                {
+                    self.decoder.settle()
+                }
                 Err(e) => return Err(e),
             }
         }

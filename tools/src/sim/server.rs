@@ -540,7 +540,10 @@ fn serve(stream: TcpStream, shared: &Arc<Shared>) -> io::Result<()> {
                 if matches!(
                     e.kind(),
                     io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut
-                ) => {}
+                ) =>
+            {
+                decoder.settle()
+            }
             Err(e) => return Err(e),
         }
         while let Some(item) = decoder.next_frame() {
