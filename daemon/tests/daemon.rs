@@ -46,13 +46,34 @@ impl Drop for Daemon {
         let _ = self.child.kill();
         let _ = self.child.wait();
         let _ = std::fs::remove_dir_all(&self.dir);
-        // Each prefix leaves its iceoryx2 management segment behind; remove this test's.
-        if let Ok(entries) = std::fs::read_dir("/dev/shm") {
-            for e in entries.flatten() {
-                if e.file_name().to_string_lossy().starts_with(&self.prefix) {
-                    let _ = std::fs::remove_file(e.path());
-                }
+        // Each prefix leaves its iceoryx2 management segment (and, after a kill, more) behind.
+        remove_iceoryx2_files(&self.prefix);
+    }
+}
+
+/// Removes this test's iceoryx2 files from /dev/shm and /tmp/iceoryx2 (node folders included).
+fn remove_iceoryx2_files(prefix: &str) {
+    for dir in ["/dev/shm", "/tmp/iceoryx2"] {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            if e.file_name().to_string_lossy().starts_with(prefix) {
+                let _ = std::fs::remove_file(e.path());
             }
+        }
+    }
+    let Ok(nodes) = std::fs::read_dir("/tmp/iceoryx2/nodes") else {
+        return;
+    };
+    for node in nodes.flatten() {
+        let mine = std::fs::read_dir(node.path())
+            .map(|mut files| {
+                files.any(|f| f.is_ok_and(|f| f.file_name().to_string_lossy().starts_with(prefix)))
+            })
+            .unwrap_or(false);
+        if mine {
+            let _ = std::fs::remove_dir_all(node.path());
         }
     }
 }
