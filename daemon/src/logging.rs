@@ -35,7 +35,12 @@ impl Log for DaemonLogger {
         }
         let mut err = std::io::stderr().lock();
         let _ = if self.journal {
-            writeln!(err, "<{}>{}", priority(record.level()), record.args())
+            // journald reads stderr line by line: every line of a multi-line message (a TOML error
+            // with its excerpt) carries the priority.
+            let p = priority(record.level());
+            let text = record.args().to_string();
+            text.lines()
+                .try_for_each(|line| writeln!(err, "<{p}>{line}"))
         } else {
             writeln!(
                 err,

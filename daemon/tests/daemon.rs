@@ -512,3 +512,128 @@ fn udp_encoder_datagrams_give_the_tilt_per_beam() {
     let (code, _) = sigterm(&mut d);
     assert_eq!(code, Some(0));
 }
+
+#[test]
+fn sighup_applies_scorer_settings_reports_restart_keys_and_logs_to_journald() {
+    let s = sim(Faults::default());
+    let prefix = format!("ppt{}hup_", std::process::id());
+    let dir = std::env::temp_dir().join(format!("pileposed-test-{}-hup", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = dir.join("pileposed.toml");
+    std::fs::write(&cfg, config_text(s.addr, &prefix, "")).unwrap();
+    let log_path = dir.join("stderr.log");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_pileposed"))
+        .args(["run", "--config", cfg.to_str().unwrap()])
+        .env("JOURNAL_STREAM", "8:12345")
+        .stderr(std::fs::File::create(&log_path).unwrap())
+        .spawn()
+        .unwrap();
+    let until = Instant::now() + Duration::from_secs(20);
+    while !std::fs::read_to_string(&log_path)
+        .unwrap_or_default()
+        .contains("ready")
+        && Instant::now() < until
+    {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // Change a reloadable key and one that needs a restart, then SIGHUP.
+    let text = config_text(s.addr, &prefix, "[scorer]\ntop-k = 3\n")
+        .replace("watchdog-scan-periods = 15", "watchdog-scan-periods = 20");
+    std::fs::write(&cfg, text).unwrap();
+    Command::new("kill")
+        .args(["-HUP", &child.id().to_string()])
+        .status()
+        .unwrap();
+    let until = Instant::now() + Duration::from_secs(5);
+    while !std::fs::read_to_string(&log_path)
+        .unwrap_or_default()
+        .contains("re-read")
+        && Instant::now() < until
+    {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // A broken file keeps the running configuration.
+    std::fs::write(&cfg, "[lidar\n").unwrap();
+    Command::new("kill")
+        .args(["-HUP", &child.id().to_string()])
+        .status()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(500));
+    Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    let status = child.wait().unwrap();
+    let log = std::fs::read_to_string(&log_path).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    remove_iceoryx2_files(&prefix);
+    assert_eq!(status.code(), Some(0), "{log}");
+    assert!(log.contains("scorer settings now top-k 3"), "{log}");
+    assert!(log.contains("changes to [lidar] need a restart"), "{log}");
+    assert!(log.contains("keeping the running configuration"), "{log}");
+    // Journald priorities: info lines are <6>, warnings <4>, errors <3>.
+    assert!(log.lines().all(|l| l.starts_with('<')), "{log}");
+    assert!(
+        log.lines()
+            .any(|l| l.starts_with("<4>") && l.contains("need a restart")),
+        "{log}"
+    );
+    assert!(
+        log.lines()
+            .any(|l| l.starts_with("<3>") && l.contains("keeping")),
+        "{log}"
+    );
+    assert!(
+        !log.contains("connection lost"),
+        "SIGHUP must not reconnect: {log}"
+    );
+}
+
+#[test]
+fn a_subscriber_that_does_not_read_never_blocks_the_driver() {
+    let s = sim(Faults::default());
+    let mut d = start_daemon("slow", s.addr, None);
+    wait_notify(&d, "READY=1", Duration::from_secs(20));
+    let cfg = ipc_config(&d.prefix);
+    let node = NodeBuilder::new()
+        .config(&cfg)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .unwrap();
+    let name: ServiceName = services::SCAN_LINES.try_into().unwrap();
+    let svc = node
+        .service_builder(&name)
+        .publish_subscribe::<[Beam]>()
+        .user_header::<ScanLineHeader>()
+        .max_publishers(2)
+        .max_subscribers(8)
+        .subscriber_max_buffer_size(64)
+        .history_size(0)
+        .enable_safe_overflow(true)
+        .open_or_create()
+        .unwrap();
+    let stalled = svc.subscriber_builder().buffer_size(4).create().unwrap();
+    let before = latest_status(&d.prefix).lines_published;
+    std::thread::sleep(Duration::from_millis(1500)); // the subscriber reads nothing
+    let after = latest_status(&d.prefix);
+    assert!(
+        after.lines_published >= before + 60,
+        "{} → {}",
+        before,
+        after.lines_published
+    );
+    assert_eq!(after.lines_dropped, 0);
+    assert_eq!(after.scans_lost, 0, "the driver kept up with the device");
+    // The stalled subscriber holds only the newest 4 lines, with a gap it can see in the sequence.
+    let mut seqs = Vec::new();
+    while let Ok(Some(x)) = stalled.receive() {
+        seqs.push(x.user_header().sequence);
+    }
+    assert_eq!(seqs.len(), 4);
+    assert!(
+        seqs[0] > before + 10,
+        "old lines were overwritten: {seqs:?}"
+    );
+    let (code, _) = sigterm(&mut d);
+    assert_eq!(code, Some(0));
+}
