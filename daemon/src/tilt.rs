@@ -241,6 +241,29 @@ mod tests {
     }
 
     #[test]
+    fn range_mode_starts_a_sweep_each_time_the_tilt_leaves_the_range() {
+        let mut d = SweepDetector::new(&Tilt {
+            sweep: SweepMode::Range,
+            sweep_range_deg: Some([0.0, 20.0]),
+            ..Tilt::default()
+        });
+        let path = [
+            5.0, 10.0, 19.0, 21.0, 22.0, 15.0, 5.0, -1.0, -2.0, 3.0, 25.0,
+        ];
+        let starts: Vec<bool> = path
+            .iter()
+            .map(|deg: &f64| d.feed(deg.to_radians()))
+            .collect();
+        assert_eq!(
+            starts,
+            [
+                false, false, false, true, false, false, false, true, false, false, true
+            ]
+        );
+        assert_eq!(d.sweep_id, 3);
+    }
+
+    #[test]
     fn sweeps_change_at_reversals_only() {
         let mut d = SweepDetector::new(&Tilt {
             reversal_hysteresis_deg: 1.0,
