@@ -9,7 +9,8 @@
 use crate::notify::{Notifier, watchdog_interval};
 use crate::{driver, iox, logging, sweeps, tilt_reader};
 use pilepose_config::{Config, TiltSource};
-use shm_types::{DaemonStatus, daemon_state, services};
+use shm_types::open;
+use shm_types::{DaemonStatus, daemon_state};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
@@ -70,16 +71,8 @@ pub fn run(cfg: Config, config_path: Option<&str>, signals: &Signals) -> Result<
         );
     }
     let node = iox::node(&ipc_cfg, "pileposed")?;
-    let status_name = iox::service_name(services::STATUS)?;
     let status_svc = iox::retry("the status service", &ipc_cfg, || {
-        node.service_builder(&status_name)
-            .publish_subscribe::<DaemonStatus>()
-            .max_publishers(2)
-            .max_subscribers(cfg.ipc.max_subscribers)
-            .history_size(1)
-            .subscriber_max_buffer_size(4)
-            .enable_safe_overflow(true)
-            .open_or_create()
+        open::status(&node, iox::limits(&cfg))
     })?;
     let status_sub = iox::retry("the status subscriber", &ipc_cfg, || {
         status_svc.subscriber_builder().create()

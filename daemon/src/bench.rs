@@ -12,7 +12,8 @@ use pilepose_config::Config;
 use pilepose_tools::sim::device::DeviceModel;
 use pilepose_tools::sim::scene::Scene;
 use pilepose_tools::sim::server::{self, SimConfig};
-use shm_types::{Beam, ScanLineHeader, monotonic_ns, services};
+use shm_types::monotonic_ns;
+use shm_types::open;
 use std::net::SocketAddr;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -141,22 +142,11 @@ pub fn run(
         std::thread::spawn(move || driver::run(&c, &i, &s))
     };
     let node = iox::node(&ipc_cfg, "pileposed-bench")?;
-    let name = iox::service_name(services::SCAN_LINES)?;
     let svc = iox::retry("scan lines", &ipc_cfg, || {
-        node.service_builder(&name)
-            .publish_subscribe::<[Beam]>()
-            .user_header::<ScanLineHeader>()
-            .max_publishers(2)
-            .max_subscribers(cfg.ipc.max_subscribers)
-            .subscriber_max_buffer_size(cfg.ipc.subscriber_buffer)
-            .history_size(0)
-            .enable_safe_overflow(true)
-            .open_or_create()
+        open::scan_lines(&node, iox::limits(&cfg))
     })?;
     let sub = iox::retry("subscriber", &ipc_cfg, || svc.subscriber_builder().create())?;
-    let ev = iox::retry("event", &ipc_cfg, || {
-        node.service_builder(&name).event().open_or_create()
-    })?;
+    let ev = iox::retry("event", &ipc_cfg, || open::scan_line_event(&node))?;
     let listener = iox::retry("listener", &ipc_cfg, || ev.listener_builder().create())?;
     let mut latencies = Vec::new();
     let mut measuring: Option<(Instant, f64)> = None;

@@ -9,9 +9,9 @@ use driver_sick::session::{
 use driver_sick::{ChannelContent, Dialect, ScanConfig, ScanDataConfig, ScanOrder, Sector};
 use iceoryx2::prelude::*;
 use pilepose_config::{Config, DialectChoice, TiltSource};
+use shm_types::open;
 use shm_types::{
     Beam, DaemonStatus, ScanLineHeader, TiltSample, daemon_state, line_flags, monotonic_ns,
-    services,
 };
 use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -295,17 +295,9 @@ pub fn run(
     stop: &AtomicBool,
 ) -> Result<(), String> {
     let node = iox::node(ipc_cfg, "pileposed-driver")?;
-    let lines_name = iox::service_name(services::SCAN_LINES)?;
+    let limits = iox::limits(cfg);
     let lines_svc = iox::retry("the scan-line service", ipc_cfg, || {
-        node.service_builder(&lines_name)
-            .publish_subscribe::<[Beam]>()
-            .user_header::<ScanLineHeader>()
-            .max_publishers(2)
-            .max_subscribers(cfg.ipc.max_subscribers)
-            .subscriber_max_buffer_size(cfg.ipc.subscriber_buffer)
-            .history_size(0)
-            .enable_safe_overflow(true)
-            .open_or_create()
+        open::scan_lines(&node, limits)
     })?;
     let lines = iox::retry("the scan-line publisher", ipc_cfg, || {
         lines_svc
@@ -316,36 +308,18 @@ pub fn run(
     })?;
     // An event beside the scan lines wakes subscribers that wait instead of polling.
     let lines_event = iox::retry("the scan-line event", ipc_cfg, || {
-        node.service_builder(&lines_name).event().open_or_create()
+        open::scan_line_event(&node)
     })?;
     let lines_notifier = iox::retry("the scan-line notifier", ipc_cfg, || {
         lines_event.notifier_builder().create()
     })?;
-    let status_name = iox::service_name(services::STATUS)?;
     let status_svc = iox::retry("the status service", ipc_cfg, || {
-        node.service_builder(&status_name)
-            .publish_subscribe::<DaemonStatus>()
-            .max_publishers(2)
-            .max_subscribers(cfg.ipc.max_subscribers)
-            .history_size(1)
-            .subscriber_max_buffer_size(4)
-            .enable_safe_overflow(true)
-            .open_or_create()
+        open::status(&node, limits)
     })?;
     let status_pub = iox::retry("the status publisher", ipc_cfg, || {
         status_svc.publisher_builder().create()
     })?;
-    let tilt_name = iox::service_name(services::TILT)?;
-    let tilt_svc = iox::retry("the tilt service", ipc_cfg, || {
-        node.service_builder(&tilt_name)
-            .publish_subscribe::<TiltSample>()
-            .max_publishers(2)
-            .max_subscribers(cfg.ipc.max_subscribers)
-            .subscriber_max_buffer_size(1024)
-            .history_size(0)
-            .enable_safe_overflow(true)
-            .open_or_create()
-    })?;
+    let tilt_svc = iox::retry("the tilt service", ipc_cfg, || open::tilt(&node, limits))?;
     // The scan's encoder is published as tilt samples; UDP tilt arrives from the tilt-reader thread.
     let tilt_pub = match cfg.tilt.source {
         TiltSource::SickEncoder => Some(iox::retry("the tilt publisher", ipc_cfg, || {

@@ -62,8 +62,10 @@ pub fn retry<T, E: std::fmt::Debug>(
     Err(format!("cannot open {what}: {}", last.unwrap_or_default()))
 }
 
-/// A service name from one of [`shm_types::services`].
-pub fn service_name(name: &str) -> Result<ServiceName, String> {
-    name.try_into()
-        .map_err(|e| format!("service name {name:?}: {e:?}"))
+/// The service limits the `[ipc]` section sets.
+pub fn limits(cfg: &pilepose_config::Config) -> shm_types::open::Limits {
+    shm_types::open::Limits {
+        max_subscribers: cfg.ipc.max_subscribers,
+        line_buffer: cfg.ipc.subscriber_buffer,
+    }
 }

@@ -6,7 +6,8 @@
 
 use crate::iox;
 use pilepose_config::Config;
-use shm_types::{AttackCandidates, Beam, ScanLineHeader, candidate_flags, monotonic_ns, services};
+use shm_types::open;
+use shm_types::{AttackCandidates, candidate_flags, monotonic_ns};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
@@ -17,17 +18,9 @@ pub fn run(
     stop: &AtomicBool,
 ) -> Result<(), String> {
     let node = iox::node(ipc_cfg, "pileposed-scorer")?;
-    let lines_name = iox::service_name(services::SCAN_LINES)?;
+    let limits = iox::limits(cfg);
     let lines_svc = iox::retry("the scan-line service", ipc_cfg, || {
-        node.service_builder(&lines_name)
-            .publish_subscribe::<[Beam]>()
-            .user_header::<ScanLineHeader>()
-            .max_publishers(2)
-            .max_subscribers(cfg.ipc.max_subscribers)
-            .subscriber_max_buffer_size(cfg.ipc.subscriber_buffer)
-            .history_size(0)
-            .enable_safe_overflow(true)
-            .open_or_create()
+        open::scan_lines(&node, limits)
     })?;
     let lines = iox::retry("the scan-line subscriber", ipc_cfg, || {
         lines_svc
@@ -35,22 +28,14 @@ pub fn run(
             .buffer_size(cfg.ipc.subscriber_buffer)
             .create()
     })?;
-    let cand_name = iox::service_name(services::CANDIDATES)?;
     let cand_svc = iox::retry("the candidate service", ipc_cfg, || {
-        node.service_builder(&cand_name)
-            .publish_subscribe::<AttackCandidates>()
-            .max_publishers(2)
-            .max_subscribers(cfg.ipc.max_subscribers)
-            .history_size(1)
-            .subscriber_max_buffer_size(8)
-            .enable_safe_overflow(true)
-            .open_or_create()
+        open::candidates(&node, limits)
     })?;
     let candidates = iox::retry("the candidate publisher", ipc_cfg, || {
         cand_svc.publisher_builder().create()
     })?;
     let lines_event = iox::retry("the scan-line event", ipc_cfg, || {
-        node.service_builder(&lines_name).event().open_or_create()
+        open::scan_line_event(&node)
     })?;
     let wake = iox::retry("the scan-line listener", ipc_cfg, || {
         lines_event.listener_builder().create()

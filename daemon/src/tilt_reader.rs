@@ -5,7 +5,8 @@ use crate::iox;
 use crate::tilt::TickScale;
 use driver_sick::{EncoderDatagram, TickUnwrapper};
 use pilepose_config::Config;
-use shm_types::{TiltSample, monotonic_ns, services};
+use shm_types::open;
+use shm_types::{TiltSample, monotonic_ns};
 use std::net::{IpAddr, SocketAddr, UdpSocket};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -29,16 +30,8 @@ pub fn run(
     stop: &AtomicBool,
 ) -> Result<(), String> {
     let node = iox::node(ipc_cfg, "pileposed-tilt")?;
-    let name = iox::service_name(services::TILT)?;
     let svc = iox::retry("the tilt service", ipc_cfg, || {
-        node.service_builder(&name)
-            .publish_subscribe::<TiltSample>()
-            .max_publishers(2)
-            .max_subscribers(cfg.ipc.max_subscribers)
-            .subscriber_max_buffer_size(1024)
-            .history_size(0)
-            .enable_safe_overflow(true)
-            .open_or_create()
+        open::tilt(&node, iox::limits(cfg))
     })?;
     let publisher = iox::retry("the tilt publisher", ipc_cfg, || {
         svc.publisher_builder().create()

@@ -6,7 +6,7 @@ use pilepose_tools::sim::device::DeviceModel;
 use pilepose_tools::sim::scanner::ScannerConfig;
 use pilepose_tools::sim::scene::Scene;
 use pilepose_tools::sim::server::{self, Faults, SimConfig, SimHandle};
-use shm_types::{Beam, DaemonStatus, ScanLineHeader, line_flags, services};
+use shm_types::{Beam, DaemonStatus, ScanLineHeader, line_flags};
 use std::net::SocketAddr;
 use std::os::unix::net::UnixDatagram;
 use std::path::PathBuf;
@@ -167,18 +167,7 @@ fn collect_lines(prefix: &str, n: usize) -> Vec<Line> {
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
         .unwrap();
-    let name: ServiceName = services::SCAN_LINES.try_into().unwrap();
-    let svc = node
-        .service_builder(&name)
-        .publish_subscribe::<[Beam]>()
-        .user_header::<ScanLineHeader>()
-        .max_publishers(2)
-        .max_subscribers(8)
-        .subscriber_max_buffer_size(64)
-        .history_size(0)
-        .enable_safe_overflow(true)
-        .open_or_create()
-        .unwrap();
+    let svc = shm_types::open::scan_lines(&node, Default::default()).unwrap();
     let sub = svc.subscriber_builder().buffer_size(64).create().unwrap();
     let mut out = Vec::new();
     let until = Instant::now() + Duration::from_secs(30);
@@ -201,12 +190,7 @@ fn latest_status(prefix: &str) -> DaemonStatus {
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
         .unwrap();
-    let name: ServiceName = services::STATUS.try_into().unwrap();
-    let svc = node
-        .service_builder(&name)
-        .publish_subscribe::<DaemonStatus>()
-        .open_or_create()
-        .unwrap();
+    let svc = shm_types::open::status(&node, Default::default()).unwrap();
     let sub = svc.subscriber_builder().create().unwrap();
     let until = Instant::now() + Duration::from_secs(5);
     let mut last = None;
@@ -600,18 +584,7 @@ fn a_subscriber_that_does_not_read_never_blocks_the_driver() {
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
         .unwrap();
-    let name: ServiceName = services::SCAN_LINES.try_into().unwrap();
-    let svc = node
-        .service_builder(&name)
-        .publish_subscribe::<[Beam]>()
-        .user_header::<ScanLineHeader>()
-        .max_publishers(2)
-        .max_subscribers(8)
-        .subscriber_max_buffer_size(64)
-        .history_size(0)
-        .enable_safe_overflow(true)
-        .open_or_create()
-        .unwrap();
+    let svc = shm_types::open::scan_lines(&node, Default::default()).unwrap();
     let stalled = svc.subscriber_builder().buffer_size(4).create().unwrap();
     let before = latest_status(&d.prefix).lines_published;
     std::thread::sleep(Duration::from_millis(1500)); // the subscriber reads nothing

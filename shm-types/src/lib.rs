@@ -394,3 +394,138 @@ mod tests {
         assert!(monotonic_ns() > 0);
     }
 }
+
+/// Opening the services with the QoS every pilepose process uses, so that whoever comes first
+/// creates them as the others expect (`open_or_create` treats an existing service's settings as
+/// minimum requirements).
+pub mod open {
+    use super::*;
+    use iceoryx2::node::Node;
+    use iceoryx2::prelude::ServiceName;
+    use iceoryx2::service::builder::event::EventOpenOrCreateError;
+    use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError;
+    use iceoryx2::service::ipc;
+    use iceoryx2::service::port_factory::{event, publish_subscribe};
+
+    /// Service limits a deployment sets once (the daemon's `[ipc]` section).
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    pub struct Limits {
+        /// Subscribers each service allows.
+        pub max_subscribers: usize,
+        /// Scan lines a subscriber may queue before the oldest is overwritten.
+        pub line_buffer: usize,
+    }
+
+    impl Default for Limits {
+        fn default() -> Self {
+            Limits {
+                max_subscribers: 8,
+                line_buffer: 64,
+            }
+        }
+    }
+
+    /// Why a service could not be opened.
+    #[derive(Debug)]
+    pub enum OpenError {
+        /// The name is not a valid service name.
+        Name(String),
+        /// Publish-subscribe open or create failed.
+        PubSub(PublishSubscribeOpenOrCreateError),
+        /// Event open or create failed.
+        Event(EventOpenOrCreateError),
+    }
+
+    impl core::fmt::Display for OpenError {
+        fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+            match self {
+                OpenError::Name(n) => write!(f, "invalid service name {n:?}"),
+                OpenError::PubSub(e) => write!(f, "{e:?}"),
+                OpenError::Event(e) => write!(f, "{e:?}"),
+            }
+        }
+    }
+
+    impl std::error::Error for OpenError {}
+
+    fn name(s: &str) -> Result<ServiceName, OpenError> {
+        s.try_into().map_err(|_| OpenError::Name(s.to_owned()))
+    }
+
+    /// Scan lines: safe overflow (a slow subscriber loses its oldest lines, never blocks the
+    /// publisher), no history.
+    pub fn scan_lines(
+        node: &Node<ipc::Service>,
+        l: Limits,
+    ) -> Result<publish_subscribe::PortFactory<ipc::Service, [Beam], ScanLineHeader>, OpenError>
+    {
+        node.service_builder(&name(services::SCAN_LINES)?)
+            .publish_subscribe::<[Beam]>()
+            .user_header::<ScanLineHeader>()
+            .max_publishers(2)
+            .max_subscribers(l.max_subscribers)
+            .subscriber_max_buffer_size(l.line_buffer)
+            .history_size(0)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(OpenError::PubSub)
+    }
+
+    /// The event beside the scan lines: notified after every published batch.
+    pub fn scan_line_event(
+        node: &Node<ipc::Service>,
+    ) -> Result<event::PortFactory<ipc::Service>, OpenError> {
+        node.service_builder(&name(services::SCAN_LINES)?)
+            .event()
+            .open_or_create()
+            .map_err(OpenError::Event)
+    }
+
+    /// Tilt samples: deep queue (encoders run at hundreds of Hz), no history.
+    pub fn tilt(
+        node: &Node<ipc::Service>,
+        l: Limits,
+    ) -> Result<publish_subscribe::PortFactory<ipc::Service, TiltSample, ()>, OpenError> {
+        node.service_builder(&name(services::TILT)?)
+            .publish_subscribe::<TiltSample>()
+            .max_publishers(2)
+            .max_subscribers(l.max_subscribers)
+            .subscriber_max_buffer_size(1024)
+            .history_size(0)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(OpenError::PubSub)
+    }
+
+    /// Status: the latest one is kept for late subscribers.
+    pub fn status(
+        node: &Node<ipc::Service>,
+        l: Limits,
+    ) -> Result<publish_subscribe::PortFactory<ipc::Service, DaemonStatus, ()>, OpenError> {
+        node.service_builder(&name(services::STATUS)?)
+            .publish_subscribe::<DaemonStatus>()
+            .max_publishers(2)
+            .max_subscribers(l.max_subscribers)
+            .history_size(1)
+            .subscriber_max_buffer_size(4)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(OpenError::PubSub)
+    }
+
+    /// Candidates: the latest set is kept for late subscribers.
+    pub fn candidates(
+        node: &Node<ipc::Service>,
+        l: Limits,
+    ) -> Result<publish_subscribe::PortFactory<ipc::Service, AttackCandidates, ()>, OpenError> {
+        node.service_builder(&name(services::CANDIDATES)?)
+            .publish_subscribe::<AttackCandidates>()
+            .max_publishers(2)
+            .max_subscribers(l.max_subscribers)
+            .history_size(1)
+            .subscriber_max_buffer_size(8)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(OpenError::PubSub)
+    }
+}

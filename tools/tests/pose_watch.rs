@@ -1,7 +1,7 @@
 //! pose-watch reads what a publisher puts on the daemon's services, over real iceoryx2 ipc.
 
 use iceoryx2::prelude::*;
-use shm_types::{Beam, DaemonStatus, ScanLineHeader, daemon_state, services};
+use shm_types::{Beam, DaemonStatus, ScanLineHeader, daemon_state};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -25,20 +25,9 @@ fn pose_watch_prints_status_and_lines_as_json() {
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
         .unwrap();
-    let status_name: ServiceName = services::STATUS.try_into().unwrap();
-    let status = node
-        .service_builder(&status_name)
-        .publish_subscribe::<DaemonStatus>()
-        .open_or_create()
-        .unwrap();
+    let status = shm_types::open::status(&node, Default::default()).unwrap();
     let status_pub = status.publisher_builder().create().unwrap();
-    let lines_name: ServiceName = services::SCAN_LINES.try_into().unwrap();
-    let lines = node
-        .service_builder(&lines_name)
-        .publish_subscribe::<[Beam]>()
-        .user_header::<ScanLineHeader>()
-        .open_or_create()
-        .unwrap();
+    let lines = shm_types::open::scan_lines(&node, Default::default()).unwrap();
     let lines_pub = lines
         .publisher_builder()
         .initial_max_slice_len(600)

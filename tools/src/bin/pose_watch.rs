@@ -1,10 +1,7 @@
 //! `pose-watch`: subscribe to pileposed's iceoryx2 services and print what arrives.
 
 use iceoryx2::prelude::*;
-use shm_types::{
-    AttackCandidates, Beam, DaemonStatus, ScanLineHeader, daemon_state, line_flags, monotonic_ns,
-    services,
-};
+use shm_types::{daemon_state, line_flags, monotonic_ns};
 use std::time::{Duration, Instant};
 
 const HELP: &str = "\
@@ -143,17 +140,9 @@ fn main() {
         a.timeout
             .is_some_and(|t| started.elapsed().as_secs_f64() >= t)
     };
-    let name = |s: &str| -> ServiceName {
-        s.try_into()
-            .unwrap_or_else(|e| fail(2, format!("{s}: {e:?}")))
-    };
     match a.what.as_str() {
         "lines" => {
-            let svc = node
-                .service_builder(&name(services::SCAN_LINES))
-                .publish_subscribe::<[Beam]>()
-                .user_header::<ScanLineHeader>()
-                .open_or_create()
+            let svc = shm_types::open::scan_lines(&node, Default::default())
                 .unwrap_or_else(|e| open_fail(&a.prefix, &e));
             let sub = svc
                 .subscriber_builder()
@@ -209,10 +198,7 @@ fn main() {
             }
         }
         "candidates" => {
-            let svc = node
-                .service_builder(&name(services::CANDIDATES))
-                .publish_subscribe::<AttackCandidates>()
-                .open_or_create()
+            let svc = shm_types::open::candidates(&node, Default::default())
                 .unwrap_or_else(|e| open_fail(&a.prefix, &e));
             let sub = svc
                 .subscriber_builder()
@@ -265,10 +251,7 @@ fn main() {
             }
         }
         _ => {
-            let svc = node
-                .service_builder(&name(services::STATUS))
-                .publish_subscribe::<DaemonStatus>()
-                .open_or_create()
+            let svc = shm_types::open::status(&node, Default::default())
                 .unwrap_or_else(|e| open_fail(&a.prefix, &e));
             let sub = svc
                 .subscriber_builder()
