@@ -259,23 +259,7 @@ impl Telegram {
                 });
             }
         };
-        Self::decode_payload(&frame.payload, dialect).map_err(|e| match e {
-            PayloadError::BadHeader => TelegramError::BadHeader {
-                offset: frame.offset,
-            },
-            PayloadError::Arg {
-                kind,
-                name,
-                args_at,
-                source,
-            } => TelegramError::BadArgument {
-                kind,
-                name,
-                frame_offset: frame.offset,
-                offset: frame.offset + header_len + (args_at + source.offset) as u64,
-                source,
-            },
-        })
+        Self::decode_payload(&frame.payload, dialect).map_err(|e| e.at(frame, header_len))
     }
 
     /// Decodes a CoLa A frame whose arguments are raw binary, as some drivers send `mLMPsetscancfg`
@@ -286,25 +270,8 @@ impl Telegram {
                 offset: frame.offset,
             });
         }
-        let mut t = Self::decode_payload_as(&frame.payload, Dialect::A, Dialect::B).map_err(
-            |e| match e {
-                PayloadError::BadHeader => TelegramError::BadHeader {
-                    offset: frame.offset,
-                },
-                PayloadError::Arg {
-                    kind,
-                    name,
-                    args_at,
-                    source,
-                } => TelegramError::BadArgument {
-                    kind,
-                    name,
-                    frame_offset: frame.offset,
-                    offset: frame.offset + 1 + (args_at + source.offset) as u64,
-                    source,
-                },
-            },
-        )?;
+        let mut t = Self::decode_payload_as(&frame.payload, Dialect::A, Dialect::B)
+            .map_err(|e| e.at(frame, 1))?;
         t.dialect = Dialect::A;
         Ok(t)
     }
@@ -470,6 +437,29 @@ enum PayloadError {
         args_at: usize,
         source: ArgError,
     },
+}
+
+impl PayloadError {
+    /// Places the error in the stream: `header_len` bytes of framing precede the payload.
+    fn at(self, frame: &Frame, header_len: u64) -> TelegramError {
+        match self {
+            PayloadError::BadHeader => TelegramError::BadHeader {
+                offset: frame.offset,
+            },
+            PayloadError::Arg {
+                kind,
+                name,
+                args_at,
+                source,
+            } => TelegramError::BadArgument {
+                kind,
+                name,
+                frame_offset: frame.offset,
+                offset: frame.offset + header_len + (args_at + source.offset) as u64,
+                source,
+            },
+        }
+    }
 }
 
 #[cfg(test)]
