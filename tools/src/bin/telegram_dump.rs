@@ -222,7 +222,17 @@ fn live_tcp(dumper: &mut Dumper<'_>, addr: &str, args: &Args, stop: &AtomicBool)
             SessionEvent::Issue(i) => dumper.problem(&i.to_string()),
             SessionEvent::Problem(e) => log::warn!("{e}"),
             SessionEvent::State(s) => log::info!("session {}", s.label()),
-            SessionEvent::Sent(_) | SessionEvent::Scan(_) | SessionEvent::Tick => {}
+            SessionEvent::Sent(t) => {
+                if args.count.is_none_or(|n| scans < n) {
+                    let meta = Meta {
+                        offset: 0,
+                        time_s: Some(started.elapsed().as_secs_f64()),
+                        flow: Some("sent".into()),
+                    };
+                    dumper.telegram(t, &t.encode_payload(), &meta, &mut tracker);
+                }
+            }
+            SessionEvent::Scan(_) | SessionEvent::Tick => {}
         });
         local_stop.store(true, Ordering::Relaxed);
     });
