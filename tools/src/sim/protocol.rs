@@ -439,6 +439,33 @@ mod tests {
     }
 
     #[test]
+    fn variable_writes_without_login_are_denied_and_polls_get_a_scan() {
+        let mut dev = DeviceState::new(DeviceModel::new(DeviceKind::Lms111));
+        let mut r = Responder::new();
+        let w = Request::WriteScanDataConfig(driver_sick::ScanDataConfig::default());
+        assert_eq!(ask(&mut r, &mut dev, w), Answer::Error { code: 0x0A });
+        assert_eq!(
+            ask(&mut r, &mut dev, Request::WriteEncoderSetting(1)),
+            Answer::Error { code: 0x0A }
+        );
+        let poll = r.handle(
+            &mut dev,
+            &Telegram::request(Dialect::A, Request::Read("LMDscandata".into())),
+        );
+        assert_eq!(poll, vec![Reply::PollScan]);
+        // The TiM has no encoder inputs: its encoder variables do not exist.
+        let mut tim = DeviceState::new(DeviceModel::new(DeviceKind::Tim781));
+        let mut r = Responder {
+            level: 3,
+            ..Responder::new()
+        };
+        assert_eq!(
+            ask(&mut r, &mut tim, Request::WriteEncoderSetting(1)),
+            Answer::Error { code: 3 }
+        );
+    }
+
+    #[test]
     fn unsupported_modes_get_the_real_status_codes() {
         let mut dev = DeviceState::new(DeviceModel::new(DeviceKind::Lms111));
         let mut r = Responder {
