@@ -646,7 +646,6 @@ enum Straddle {
 /// Looks for a frame start inside the first `body_len` bytes of `after_header` (payload and checksum)
 /// whose frame would end beyond them; `after_header` may extend past the body (lookahead).
 fn straddling_start(after_header: &[u8], body_len: usize, no_more: bool) -> Straddle {
-    let eof = no_more;
     let body = &after_header[..body_len.min(after_header.len())];
     let mut from = 0;
     while let Some(i) = body[from..]
@@ -656,10 +655,12 @@ fn straddling_start(after_header: &[u8], body_len: usize, no_more: bool) -> Stra
     {
         from = i + 1;
         let rest = &after_header[i..];
+        let in_body = body_len - i;
+        // CoLa B: a whole header (12 bytes) decides; fewer bytes that still fit one mean "not yet".
         if rest.len() >= 12 {
             if rest[..4] == MAGIC && is_command_type(&rest[8..11]) && rest[11] == b' ' {
                 let len = u32::from_be_bytes([rest[4], rest[5], rest[6], rest[7]]) as usize;
-                if 8 + len + 1 > body_len - i {
+                if 8 + len + 1 > in_body {
                     return Straddle::Yes(i);
                 }
                 // A whole valid frame inside: the outer one is a truncated frame whose checksum
@@ -669,19 +670,45 @@ fn straddling_start(after_header: &[u8], body_len: usize, no_more: bool) -> Stra
                     return Straddle::Yes(i);
                 }
             }
-        } else if !eof && body_len - i <= 4 && rest.iter().take(4).all(|&b| b == STX) {
+        } else if !no_more && could_begin_cola_b_header(rest) {
             // A magic may begin in the last bytes: wait for the header bytes that decide it. The IO
             // shell calls `settle` when the line goes idle, so a frame that merely ends in 02 waits
             // only for the next read or one idle poll.
             return Straddle::Undecided;
         }
-        let cola_a =
-            rest.len() >= 5 && rest[1] == b's' && is_command_type(&rest[1..4]) && rest[4] == b' ';
-        if cola_a && !body[i..].contains(&ETX) {
-            return Straddle::Yes(i);
+        // CoLa A: `STX sXX ` with no ETX before the frame's end.
+        if !body[i..].contains(&ETX) {
+            if rest.len() >= 5 {
+                if rest[1] == b's' && is_command_type(&rest[1..4]) && rest[4] == b' ' {
+                    return Straddle::Yes(i);
+                }
+            } else if !no_more && could_begin_cola_a_header(rest) {
+                return Straddle::Undecided;
+            }
         }
     }
     Straddle::No
+}
+
+/// Whether fewer than 12 bytes are consistent with the start of a CoLa B header.
+fn could_begin_cola_b_header(b: &[u8]) -> bool {
+    b.iter().enumerate().all(|(k, &v)| match k {
+        0..=3 => v == STX,
+        4..=7 => true,
+        8 => v == b's',
+        9 | 10 => v.is_ascii_uppercase(),
+        _ => v == b' ',
+    })
+}
+
+/// Whether fewer than 5 bytes are consistent with the start of a CoLa A frame.
+fn could_begin_cola_a_header(b: &[u8]) -> bool {
+    b.iter().enumerate().all(|(k, &v)| match k {
+        0 => v == STX,
+        1 => v == b's',
+        2 | 3 => v.is_ascii_uppercase(),
+        _ => v == b' ',
+    })
 }
 
 /// Frames a CoLa B payload: magic, length, payload, XOR.

@@ -29,6 +29,13 @@ pub fn exercise_frame(frame: &Frame) {
         }
         Framing::ColaA | Framing::ColaB => {
             if let Ok(t) = Telegram::decode(frame) {
+                let payload = t.encode_payload();
+                // CoLa A has no escaping: a string holding STX or ETX cannot be framed again, on any
+                // device. Such telegrams are decoded (checked above) but not round-tripped.
+                if t.dialect == crate::Dialect::A && payload.iter().any(|&b| b == 0x02 || b == 0x03)
+                {
+                    return;
+                }
                 let again = crate::frame::decode_all(&t.encode());
                 let Some(Ok(f2)) = again.first() else {
                     panic!("re-encoded telegram does not frame: {t:?}")

@@ -402,7 +402,8 @@ impl Telegram {
             Dialect::A => out.extend_from_slice(&args),
             Dialect::B => {
                 // CoLa B answers always carry the blank after the name; requests only before arguments.
-                if !is_request || !args.is_empty() {
+                // A bare command type ("sXX", no name) has nothing to separate.
+                if (!is_request || !args.is_empty()) && !self.name.is_empty() {
                     out.push(b' ');
                 }
                 out.extend_from_slice(&args);
