@@ -159,14 +159,22 @@ fn sim_config(device: &str, scene: &str, prefix: Option<&str>) -> (Config, serve
     let scene = Scene::load(scene).unwrap_or_else(|e| fail(2, e));
     let mut sc = SimConfig::new(model, scene);
     sc.listen = SocketAddr::from(([127, 0, 0, 1], 0));
+    let fixed_mount = device.starts_with("tim");
+    if fixed_mount {
+        // A TiM has no encoder inputs: simulate a fixed mount, pitched 15° down, and tell the daemon.
+        sc.scanner.sweep_speed_deg_s = 0.0;
+        sc.scanner.tilt_min_deg = 15.0;
+        sc.scanner.tilt_max_deg = 16.0;
+    }
     let scanner = sc.scanner.clone();
     let handle =
         server::start(sc).unwrap_or_else(|e| fail(1, format!("cannot start the simulator: {e}")));
     let mut cfg = Config::default();
     cfg.lidar.address = handle.addr.to_string();
-    if device.starts_with("tim") {
+    if fixed_mount {
         cfg.lidar.password_hash = "6FD62C05".into();
         cfg.tilt.source = TiltSource::None;
+        cfg.tilt.fixed_deg = scanner.tilt_min_deg;
     }
     cfg.tilt.ticks_per_rad = scanner.ticks_per_rad;
     cfg.tilt.offset_ticks = scanner.encoder_offset_ticks;

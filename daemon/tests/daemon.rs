@@ -610,3 +610,48 @@ fn a_subscriber_that_does_not_read_never_blocks_the_driver() {
     let (code, _) = sigterm(&mut d);
     assert_eq!(code, Some(0));
 }
+
+#[test]
+fn run_sim_needs_no_hardware_and_no_config_file() {
+    // The README's main command, with a TiM781 (no encoder inputs: tilt source "none").
+    let prefix = format!("ppt{}sim_", std::process::id());
+    let dir = std::env::temp_dir().join(format!("pileposed-test-{}-sim", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let sock_path = dir.join("notify.sock");
+    let notify = UnixDatagram::bind(&sock_path).unwrap();
+    notify
+        .set_read_timeout(Some(Duration::from_millis(100)))
+        .unwrap();
+    let child = Command::new(env!("CARGO_BIN_EXE_pileposed"))
+        .args(["run", "--sim", "--device", "tim781", "--prefix", &prefix])
+        .env("NOTIFY_SOCKET", &sock_path)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut d = Daemon {
+        child,
+        dir,
+        notify,
+        prefix,
+    };
+    wait_notify(&d, "READY=1", Duration::from_secs(20));
+    let lines = collect_lines(&d.prefix, 10);
+    assert_eq!(lines.len(), 10);
+    for l in &lines {
+        assert_eq!(l.header.beam_count, 811, "TiM781: 811 beams");
+        assert_ne!(l.header.flags & line_flags::TILT_FIXED, 0);
+        // --sim mounts the TiM fixed, 15° nose down, and tells the daemon so.
+        assert!(
+            l.beams
+                .iter()
+                .all(|b| (f64::from(b.tilt_rad) - 15f64.to_radians()).abs() < 1e-6)
+        );
+        assert!(
+            l.beams.iter().filter(|b| b.range_m > 0.0).count() > 300,
+            "the ground and the pile in view"
+        );
+    }
+    let (code, _) = sigterm(&mut d);
+    assert_eq!(code, Some(0));
+}
