@@ -148,10 +148,19 @@ fn main() {
                 .subscriber_builder()
                 .create()
                 .unwrap_or_else(|e| open_fail(&a.prefix, &e));
+            // The daemon notifies this event after every line: wait on it instead of polling.
+            let wake = shm_types::open::scan_line_event(&node)
+                .ok()
+                .and_then(|ev| ev.listener_builder().create().ok());
             let mut last_seq: Option<u64> = None;
             while !done(seen) && !timed_out() && !stop.load(std::sync::atomic::Ordering::Relaxed) {
                 let Ok(Some(s)) = sub.receive() else {
-                    std::thread::sleep(Duration::from_millis(2));
+                    match &wake {
+                        Some(l) => {
+                            let _ = l.timed_wait(|_| {}, Duration::from_millis(100));
+                        }
+                        None => std::thread::sleep(Duration::from_millis(2)),
+                    }
                     continue;
                 };
                 let h = *s.user_header();
