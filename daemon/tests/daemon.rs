@@ -158,6 +158,8 @@ fn wait_notify(d: &Daemon, what: &str, timeout: Duration) -> Vec<String> {
 struct Line {
     header: ScanLineHeader,
     beams: Vec<Beam>,
+    /// CLOCK_MONOTONIC in this process when the line was taken.
+    taken_ns: u64,
 }
 
 fn collect_lines(prefix: &str, n: usize) -> Vec<Line> {
@@ -176,6 +178,7 @@ fn collect_lines(prefix: &str, n: usize) -> Vec<Line> {
             Some(s) => out.push(Line {
                 header: *s.user_header(),
                 beams: s.payload().to_vec(),
+                taken_ns: shm_types::monotonic_ns(),
             }),
             None => std::thread::sleep(Duration::from_millis(2)),
         }
@@ -250,6 +253,25 @@ fn lines_arrive_in_order_with_per_beam_tilt_and_sweeps_at_reversals() {
             "scan counter"
         );
         assert_eq!(w[1].header.scans_lost_before, 0);
+    }
+    // Every stamp is on this process's CLOCK_MONOTONIC: a line's first beam fired, its telegram
+    // arrived and it was published shortly before this process took it (a clock counted from the
+    // daemon's start would sit the machine's uptime behind).
+    for l in &lines {
+        let h = &l.header;
+        for (what, ns) in [
+            ("first_beam_ns", h.first_beam_ns),
+            ("received_ns", h.received_ns),
+            ("published_ns", h.published_ns),
+        ] {
+            assert!(
+                ns <= l.taken_ns && l.taken_ns - ns < 5_000_000_000,
+                "{what} {ns} vs taken {} (line {})",
+                l.taken_ns,
+                h.sequence
+            );
+        }
+        assert!(h.first_beam_ns <= h.received_ns && h.received_ns <= h.published_ns);
     }
     // Per-beam tilt against the simulator's truth, within one encoder tick, away from reversals.
     let sc = scanner();

@@ -193,24 +193,22 @@ pub trait HostClock: Send {
     fn now_ns(&self) -> u64;
 }
 
-/// [`HostClock`] on `std::time::Instant`, counted from the clock's creation.
-#[derive(Debug, Clone, Copy)]
-pub struct MonotonicClock {
-    origin: Instant,
-}
-
-impl Default for MonotonicClock {
-    fn default() -> Self {
-        MonotonicClock {
-            origin: Instant::now(),
-        }
-    }
-}
+/// [`HostClock`] on the host's CLOCK_MONOTONIC: the clock of every `*_ns` field pilepose publishes, so a
+/// beam's stamp can be compared with a stamp taken by any other process on the machine (a vehicle pose
+/// from the localisation, a subscriber's receive time). `Instant` would not do: its epoch is hidden.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct MonotonicClock;
 
 impl HostClock for MonotonicClock {
     fn now_ns(&self) -> u64 {
-        self.origin.elapsed().as_nanos() as u64
+        monotonic_ns()
     }
+}
+
+/// CLOCK_MONOTONIC in nanoseconds.
+pub fn monotonic_ns() -> u64 {
+    let t = rustix::time::clock_gettime(rustix::time::ClockId::Monotonic);
+    t.tv_sec as u64 * 1_000_000_000 + t.tv_nsec as u64
 }
 
 /// The session. See the [module docs](self).
@@ -232,7 +230,7 @@ type Sink<'s> = dyn FnMut(&SessionEvent<'_>, &SessionCounters) + 's;
 impl Session {
     /// A session with the host's monotonic clock.
     pub fn new(cfg: SessionConfig) -> Self {
-        Self::with_clock(cfg, Box::new(MonotonicClock::default()))
+        Self::with_clock(cfg, Box::new(MonotonicClock))
     }
 
     /// A session stamping with `host`.
