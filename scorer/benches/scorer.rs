@@ -1,0 +1,2 @@
+//! Scorer benchmarks (filled in below).
+fn main() {}

@@ -1,0 +1,630 @@
+//! Every tunable of the scorer, as the `[scorer]` section of the daemon's TOML file (kebab-case,
+//! unknown keys rejected) and of `pile-eval --config`. The defaults are what `config/example.toml`
+//! shows. [`Params::validate`] returns every violated rule with its key path under `scorer.`.
+
+use serde::{Deserialize, Serialize};
+
+/// Which echo of a multi-echo beam becomes the point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum EchoChoice {
+    /// The nearest echo (dust and rain in front of the pile come first).
+    #[default]
+    First,
+    /// The farthest echo (sees through dust).
+    Last,
+    /// The echo with the highest remission (the first when the device sends none).
+    Strongest,
+}
+
+/// Which quantities drive the ranking.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum Method {
+    /// Column moments with clipped columns (Sarata; eq. 1): convexity only.
+    A,
+    /// Column moments with discrete columns (A'_C): convexity only.
+    #[serde(rename = "A-discrete")]
+    ADiscrete,
+    /// Two-part bucket (Singh & Cannon; eqs. 2, 3).
+    B,
+    /// Three-part bucket (eqs. 4, 5).
+    C,
+    /// Quadric fit (eqs. 8, 9), the paper's recommendation.
+    #[default]
+    D,
+}
+
+/// The whole `[scorer]` section.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+pub struct Params {
+    /// Candidates published per sweep (at most 16, the message's capacity).
+    pub top_k: usize,
+    /// Echo choice.
+    pub echo: EchoChoice,
+    /// Beams nearer than this are skipped (the machine itself), m.
+    pub min_range_m: f64,
+    /// Beams farther than this are skipped, m.
+    pub max_range_m: f64,
+    /// A vehicle pose older than this at a beam's time is stale (flagged, never silently used), s.
+    pub pose_max_age_s: f64,
+    /// The rolling cloud.
+    pub cloud: CloudParams,
+    /// Pile detection (paper II-B).
+    pub detect: DetectParams,
+    /// Ground plane (paper II-C).
+    pub ground: GroundParams,
+    /// Candidate attack poses (paper III).
+    pub candidates: CandidateParams,
+    /// The bucket model.
+    pub bucket: BucketParams,
+    /// Ranking.
+    pub ranking: RankingParams,
+    /// Hysteresis on the chosen pose.
+    pub hysteresis: HysteresisParams,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params {
+            top_k: 8,
+            echo: EchoChoice::First,
+            min_range_m: 0.5,
+            max_range_m: 40.0,
+            pose_max_age_s: 0.5,
+            cloud: CloudParams::default(),
+            detect: DetectParams::default(),
+            ground: GroundParams::default(),
+            candidates: CandidateParams::default(),
+            bucket: BucketParams::default(),
+            ranking: RankingParams::default(),
+            hysteresis: HysteresisParams::default(),
+        }
+    }
+}
+
+/// `[scorer.cloud]`: the voxel grid that holds the registered points.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+pub struct CloudParams {
+    /// Voxel edge, m. Each voxel holds one point: the mean of what it saw in its latest sweep.
+    pub voxel_m: f64,
+    /// Sweeps a voxel outlives its last observation by: 1 scores each sweep on its own (the paper's
+    /// single scan; scooped material is gone at the next sweep); 2 fills occlusions from the sweep
+    /// before, at the price of one more sweep before scooped material disappears.
+    pub window_sweeps: u32,
+    /// Also forget voxels older than this, s (0: sweeps only).
+    pub max_age_s: f64,
+    /// A hard cap on voxels: a sweep that reaches it is scored early (memory stays bounded whatever
+    /// the tilt unit does).
+    pub max_voxels: usize,
+    /// A sweep longer than this is scored anyway (a stopped tilt unit, a fixed mount), s.
+    pub max_sweep_s: f64,
+    /// A voxel's neighbourhood statistics are computed this many scan lines after the last change
+    /// near it, so that the scan stripe has moved on (earlier means more recomputation, later more
+    /// left for the end of the sweep).
+    pub defer_lines: u32,
+}
+
+impl Default for CloudParams {
+    fn default() -> Self {
+        CloudParams {
+            voxel_m: 0.1,
+            window_sweeps: 1,
+            max_age_s: 0.0,
+            max_voxels: 1_000_000,
+            max_sweep_s: 10.0,
+            defer_lines: 6,
+        }
+    }
+}
+
+/// `[scorer.detect]`: per-point PCA, classes and clusters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+pub struct DetectParams {
+    /// Neighbourhood radius ρ for the PCA, m.
+    pub normal_radius_m: f64,
+    /// Fewer neighbours (the point included) than this: no feature, the point stays unclassified.
+    pub min_neighbours: u32,
+    /// Planar when λ1 ≤ planarity · λ2 (λ1 ≤ λ2 ≤ λ3; the paper's "λ1 ≪ λ2").
+    pub planarity: f64,
+    /// Not linear when λ2 ≥ linearity · λ3 (a scan line on its own is linear).
+    pub linearity: f64,
+    /// Below this inclination of the normal from the vertical: ground (α1), degrees.
+    pub ground_max_deg: f64,
+    /// From `ground-max-deg` up to this: pile (α2); steeper is a wall, degrees.
+    pub pile_max_deg: f64,
+    /// Radially bounded nearest-neighbour clustering radius, m.
+    pub cluster_radius_m: f64,
+    /// Pile clusters with fewer points are dropped.
+    pub min_cluster_points: usize,
+}
+
+impl Default for DetectParams {
+    fn default() -> Self {
+        DetectParams {
+            normal_radius_m: 0.4,
+            min_neighbours: 8,
+            planarity: 0.1,
+            linearity: 0.1,
+            ground_max_deg: 12.0,
+            pile_max_deg: 50.0,
+            cluster_radius_m: 0.4,
+            min_cluster_points: 150,
+        }
+    }
+}
+
+/// `[scorer.ground]`: MLESAC (Torr & Zisserman 2000).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+pub struct GroundParams {
+    /// σ of the inlier Gaussian, m (an absolute distance, not PCL's relative scale).
+    pub sigma_m: f64,
+    /// Probability that some hypothesis was drawn from inliers only (adaptive iteration count).
+    pub confidence: f64,
+    /// Most hypotheses.
+    pub max_iterations: u32,
+    /// EM iterations for the mixing weight γ per hypothesis.
+    pub em_iterations: u32,
+    /// Ground points the hypotheses are scored on (a fixed, evenly spread subset).
+    pub sample_points: usize,
+    /// Weighted total-least-squares refits of the best plane.
+    pub refit_iterations: u32,
+    /// Seed of the hypothesis sampler (the same points give the same plane).
+    pub seed: u64,
+}
+
+impl Default for GroundParams {
+    fn default() -> Self {
+        GroundParams {
+            sigma_m: 0.04,
+            confidence: 0.999,
+            max_iterations: 500,
+            em_iterations: 5,
+            sample_points: 4000,
+            refit_iterations: 3,
+            seed: 0x5eed,
+        }
+    }
+}
+
+/// `[scorer.candidates]`: where along the pile's foot poses are tried.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+pub struct CandidateParams {
+    /// Pile points at most this high above the ground are the pile's foot, m.
+    pub border_height_m: f64,
+    /// One candidate per cell of this size on a fixed grid in the ground plane (so candidates of
+    /// successive sweeps sit at the same places), m.
+    pub spacing_m: f64,
+    /// Heading offsets tried at each foot point, degrees (0 is the foot's normal into the pile).
+    pub heading_offsets_deg: Vec<f64>,
+    /// Poses whose bucket trajectory has observed points in less than this fraction of its
+    /// columns are dropped (half-seen flanks at the edge of the view).
+    pub min_coverage: f64,
+    /// Most foot points per sweep (the lowest, evenly spread, are kept).
+    pub max_foot_points: usize,
+}
+
+impl Default for CandidateParams {
+    fn default() -> Self {
+        CandidateParams {
+            border_height_m: 0.5,
+            spacing_m: 0.25,
+            heading_offsets_deg: vec![0.0, -10.0, 10.0],
+            min_coverage: 0.6,
+            max_foot_points: 400,
+        }
+    }
+}
+
+/// `[scorer.bucket]`: the bucket and the trajectory it follows into the pile.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+pub struct BucketParams {
+    /// Bucket width, m.
+    pub width_m: f64,
+    /// How far the bucket trajectory reaches into the pile from the attack point, m (A, C, D).
+    pub depth_m: f64,
+    /// The bucket's own length, floor front to back, m (the two-part model B places the bucket
+    /// with its front corners on the pile's edge).
+    pub length_m: f64,
+    /// Column size of the column model (A_C, A'_C), m.
+    pub column_m: f64,
+    /// Cell size the triangulated surface (B, C, volume) is thinned to, m.
+    pub tin_cell_m: f64,
+}
+
+impl Default for BucketParams {
+    fn default() -> Self {
+        BucketParams {
+            width_m: 2.5,
+            depth_m: 1.5,
+            length_m: 1.0,
+            column_m: 0.5,
+            tin_cell_m: 0.1,
+        }
+    }
+}
+
+/// `[scorer.ranking]`: score = convexity-weight · convexity − sideload-weight · sideload −
+/// drive-cost-weight · drive cost, with each method's terms made dimensionless (see `ranking`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+pub struct RankingParams {
+    /// The method whose quantities make the score.
+    pub method: Method,
+    /// Weight of convexity.
+    pub convexity_weight: f64,
+    /// Weight of sideload.
+    pub sideload_weight: f64,
+    /// Weight of the cost of driving there from the vehicle's current pose (0: off).
+    pub drive_cost_weight: f64,
+    /// Driving this far costs 1 (plus turning by 180°), m.
+    pub drive_cost_scale_m: f64,
+}
+
+impl Default for RankingParams {
+    fn default() -> Self {
+        RankingParams {
+            method: Method::D,
+            convexity_weight: 1.0,
+            sideload_weight: 1.0,
+            drive_cost_weight: 0.0,
+            drive_cost_scale_m: 10.0,
+        }
+    }
+}
+
+/// `[scorer.hysteresis]`: how the chosen pose is held.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+pub struct HysteresisParams {
+    /// A challenger must beat the chosen pose's score by this much (score units)…
+    pub margin: f64,
+    /// …for this many consecutive sweeps.
+    pub sweeps: u32,
+    /// A candidate is the chosen one's successor if within this distance, m…
+    pub match_distance_m: f64,
+    /// …and this heading difference, degrees.
+    pub match_heading_deg: f64,
+    /// The chosen pose is gone (scooped out) when its successor's trajectory holds less than this
+    /// fraction of the volume it held when it was chosen.
+    pub gone_volume_fraction: f64,
+}
+
+impl Default for HysteresisParams {
+    fn default() -> Self {
+        HysteresisParams {
+            margin: 0.05,
+            sweeps: 3,
+            match_distance_m: 0.5,
+            match_heading_deg: 15.0,
+            gone_volume_fraction: 0.5,
+        }
+    }
+}
+
+/// One violated rule: key path (under `scorer.`) and what is wrong.
+pub type Violation = (String, String);
+
+fn check(v: &mut Vec<Violation>, ok: bool, key: &str, msg: impl Into<String>) {
+    if !ok {
+        v.push((format!("scorer.{key}"), msg.into()));
+    }
+}
+
+fn in_range(x: f64, lo: f64, hi: f64) -> bool {
+    x.is_finite() && x >= lo && x <= hi
+}
+
+impl Params {
+    /// Every rule the values break (empty: usable).
+    pub fn validate(&self) -> Vec<Violation> {
+        let mut v = Vec::new();
+        let r = |x: f64, lo: f64, hi: f64| in_range(x, lo, hi);
+        check(
+            &mut v,
+            (1..=16).contains(&self.top_k),
+            "top-k",
+            format!(
+                "{} is outside 1–16 (the candidate message holds 16)",
+                self.top_k
+            ),
+        );
+        check(
+            &mut v,
+            r(self.min_range_m, 0.0, 100.0),
+            "min-range-m",
+            format!("{} is outside [0, 100] m", self.min_range_m),
+        );
+        check(
+            &mut v,
+            r(self.max_range_m, 0.1, 1000.0) && self.max_range_m > self.min_range_m,
+            "max-range-m",
+            format!("{} must be in (min-range-m, 1000] m", self.max_range_m),
+        );
+        check(
+            &mut v,
+            r(self.pose_max_age_s, 0.001, 60.0),
+            "pose-max-age-s",
+            format!("{} is outside [0.001, 60] s", self.pose_max_age_s),
+        );
+        let c = &self.cloud;
+        check(
+            &mut v,
+            r(c.voxel_m, 0.01, 1.0),
+            "cloud.voxel-m",
+            format!("{} is outside [0.01, 1] m", c.voxel_m),
+        );
+        check(
+            &mut v,
+            (1..=8).contains(&c.window_sweeps),
+            "cloud.window-sweeps",
+            format!("{} is outside 1–8", c.window_sweeps),
+        );
+        check(
+            &mut v,
+            r(c.max_age_s, 0.0, 3600.0),
+            "cloud.max-age-s",
+            format!("{} is outside [0, 3600] s", c.max_age_s),
+        );
+        check(
+            &mut v,
+            (1000..=20_000_000).contains(&c.max_voxels),
+            "cloud.max-voxels",
+            format!("{} is outside 1000–20000000", c.max_voxels),
+        );
+        check(
+            &mut v,
+            r(c.max_sweep_s, 0.1, 600.0),
+            "cloud.max-sweep-s",
+            format!("{} is outside [0.1, 600] s", c.max_sweep_s),
+        );
+        check(
+            &mut v,
+            c.defer_lines <= 1000,
+            "cloud.defer-lines",
+            format!("{} is above 1000", c.defer_lines),
+        );
+        let d = &self.detect;
+        check(
+            &mut v,
+            r(d.normal_radius_m, 0.02, 5.0) && d.normal_radius_m >= c.voxel_m,
+            "detect.normal-radius-m",
+            format!(
+                "{} must be in [0.02, 5] m and not below cloud.voxel-m",
+                d.normal_radius_m
+            ),
+        );
+        check(
+            &mut v,
+            (3..=10_000).contains(&d.min_neighbours),
+            "detect.min-neighbours",
+            format!("{} is outside 3–10000", d.min_neighbours),
+        );
+        check(
+            &mut v,
+            r(d.planarity, 0.0, 1.0),
+            "detect.planarity",
+            format!("{} is outside [0, 1]", d.planarity),
+        );
+        check(
+            &mut v,
+            r(d.linearity, 0.0, 1.0),
+            "detect.linearity",
+            format!("{} is outside [0, 1]", d.linearity),
+        );
+        check(
+            &mut v,
+            r(d.ground_max_deg, 0.0, 89.0),
+            "detect.ground-max-deg",
+            format!("{} is outside [0, 89]°", d.ground_max_deg),
+        );
+        check(
+            &mut v,
+            r(d.pile_max_deg, 0.0, 90.0) && d.pile_max_deg > d.ground_max_deg,
+            "detect.pile-max-deg",
+            format!(
+                "{} must be above ground-max-deg and at most 90°",
+                d.pile_max_deg
+            ),
+        );
+        check(
+            &mut v,
+            r(d.cluster_radius_m, 0.01, 5.0),
+            "detect.cluster-radius-m",
+            format!("{} is outside [0.01, 5] m", d.cluster_radius_m),
+        );
+        check(
+            &mut v,
+            d.min_cluster_points >= 1,
+            "detect.min-cluster-points",
+            "must be at least 1",
+        );
+        let g = &self.ground;
+        check(
+            &mut v,
+            r(g.sigma_m, 0.001, 1.0),
+            "ground.sigma-m",
+            format!("{} is outside [0.001, 1] m", g.sigma_m),
+        );
+        check(
+            &mut v,
+            g.confidence.is_finite() && g.confidence > 0.0 && g.confidence < 1.0,
+            "ground.confidence",
+            format!("{} is outside (0, 1)", g.confidence),
+        );
+        check(
+            &mut v,
+            (1..=100_000).contains(&g.max_iterations),
+            "ground.max-iterations",
+            format!("{} is outside 1–100000", g.max_iterations),
+        );
+        check(
+            &mut v,
+            (1..=100).contains(&g.em_iterations),
+            "ground.em-iterations",
+            format!("{} is outside 1–100", g.em_iterations),
+        );
+        check(
+            &mut v,
+            (10..=1_000_000).contains(&g.sample_points),
+            "ground.sample-points",
+            format!("{} is outside 10–1000000", g.sample_points),
+        );
+        check(
+            &mut v,
+            g.refit_iterations <= 100,
+            "ground.refit-iterations",
+            format!("{} is above 100", g.refit_iterations),
+        );
+        let k = &self.candidates;
+        check(
+            &mut v,
+            r(k.border_height_m, 0.01, 5.0),
+            "candidates.border-height-m",
+            format!("{} is outside [0.01, 5] m", k.border_height_m),
+        );
+        check(
+            &mut v,
+            r(k.spacing_m, 0.02, 10.0),
+            "candidates.spacing-m",
+            format!("{} is outside [0.02, 10] m", k.spacing_m),
+        );
+        check(
+            &mut v,
+            !k.heading_offsets_deg.is_empty()
+                && k.heading_offsets_deg.len() <= 16
+                && k.heading_offsets_deg.iter().all(|a| r(*a, -89.0, 89.0)),
+            "candidates.heading-offsets-deg",
+            "must hold 1–16 angles within ±89°",
+        );
+        check(
+            &mut v,
+            r(k.min_coverage, 0.0, 1.0),
+            "candidates.min-coverage",
+            format!("{} is outside [0, 1]", k.min_coverage),
+        );
+        check(
+            &mut v,
+            (1..=100_000).contains(&k.max_foot_points),
+            "candidates.max-foot-points",
+            format!("{} is outside 1–100000", k.max_foot_points),
+        );
+        let b = &self.bucket;
+        for (key, x, lo, hi) in [
+            ("bucket.width-m", b.width_m, 0.2, 10.0),
+            ("bucket.depth-m", b.depth_m, 0.1, 10.0),
+            ("bucket.length-m", b.length_m, 0.1, 10.0),
+            ("bucket.column-m", b.column_m, 0.05, 5.0),
+            ("bucket.tin-cell-m", b.tin_cell_m, 0.01, 2.0),
+        ] {
+            check(
+                &mut v,
+                r(x, lo, hi),
+                key,
+                format!("{x} is outside [{lo}, {hi}] m"),
+            );
+        }
+        let q = &self.ranking;
+        for (key, x) in [
+            ("ranking.convexity-weight", q.convexity_weight),
+            ("ranking.sideload-weight", q.sideload_weight),
+            ("ranking.drive-cost-weight", q.drive_cost_weight),
+        ] {
+            check(
+                &mut v,
+                r(x, 0.0, 1000.0),
+                key,
+                format!("{x} is outside [0, 1000]"),
+            );
+        }
+        check(
+            &mut v,
+            r(q.drive_cost_scale_m, 0.1, 10_000.0),
+            "ranking.drive-cost-scale-m",
+            format!("{} is outside [0.1, 10000] m", q.drive_cost_scale_m),
+        );
+        let h = &self.hysteresis;
+        check(
+            &mut v,
+            r(h.margin, 0.0, 100.0),
+            "hysteresis.margin",
+            format!("{} is outside [0, 100]", h.margin),
+        );
+        check(
+            &mut v,
+            (1..=1000).contains(&h.sweeps),
+            "hysteresis.sweeps",
+            format!("{} is outside 1–1000", h.sweeps),
+        );
+        check(
+            &mut v,
+            r(h.match_distance_m, 0.01, 10.0),
+            "hysteresis.match-distance-m",
+            format!("{} is outside [0.01, 10] m", h.match_distance_m),
+        );
+        check(
+            &mut v,
+            r(h.match_heading_deg, 0.0, 180.0),
+            "hysteresis.match-heading-deg",
+            format!("{} is outside [0, 180]°", h.match_heading_deg),
+        );
+        check(
+            &mut v,
+            r(h.gone_volume_fraction, 0.0, 1.0),
+            "hysteresis.gone-volume-fraction",
+            format!("{} is outside [0, 1]", h.gone_volume_fraction),
+        );
+        v
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_round_trip_through_toml() {
+        let p = Params::default();
+        assert!(p.validate().is_empty(), "{:?}", p.validate());
+        let text = toml::to_string(&p).unwrap();
+        let back: Params = toml::from_str(&text).unwrap();
+        assert_eq!(back, p);
+    }
+
+    #[test]
+    fn violations_name_their_keys() {
+        let mut p = Params {
+            top_k: 0,
+            ..Params::default()
+        };
+        p.detect.pile_max_deg = 5.0;
+        p.bucket.width_m = -1.0;
+        p.candidates.heading_offsets_deg.clear();
+        let keys: Vec<String> = p.validate().into_iter().map(|(k, _)| k).collect();
+        assert_eq!(
+            keys,
+            [
+                "scorer.top-k",
+                "scorer.detect.pile-max-deg",
+                "scorer.candidates.heading-offsets-deg",
+                "scorer.bucket.width-m"
+            ]
+        );
+    }
+
+    #[test]
+    fn method_names_are_the_papers() {
+        #[derive(Deserialize)]
+        struct W {
+            m: Method,
+        }
+        let w: W = toml::from_str("m = \"A-discrete\"").unwrap();
+        assert_eq!(w.m, Method::ADiscrete);
+        assert!(toml::from_str::<W>("m = \"E\"").is_err());
+    }
+}
