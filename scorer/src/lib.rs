@@ -5,7 +5,13 @@
 //! ranking and hysteresis.
 
 pub mod cloud;
+pub mod cluster;
 pub mod eigen;
 pub mod features;
 pub mod geometry;
+pub mod ground;
 pub mod params;
+pub mod polygon;
+pub mod quantities;
+pub mod rng;
+pub mod surface;

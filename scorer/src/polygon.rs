@@ -1,0 +1,163 @@
+//! Convex clipping (Sutherland–Hodgman) against an axis-aligned box in the attack frame, and the
+//! integrals the quantities need. Vertices carry a height z, interpolated linearly along clipped
+//! edges, so a clipped triangle of a TIN keeps its plane.
+
+use glam::DVec3;
+
+/// An axis-aligned box in the attack frame: u along the heading, v to the left.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Region {
+    /// Lowest u.
+    pub u0: f64,
+    /// Highest u.
+    pub u1: f64,
+    /// Lowest v (rightmost).
+    pub v0: f64,
+    /// Highest v (leftmost).
+    pub v1: f64,
+}
+
+impl Region {
+    /// Whether (u, v) is inside.
+    pub fn contains(&self, u: f64, v: f64) -> bool {
+        u >= self.u0 && u <= self.u1 && v >= self.v0 && v <= self.v1
+    }
+
+    /// Area.
+    pub fn area(&self) -> f64 {
+        (self.u1 - self.u0).max(0.0) * (self.v1 - self.v0).max(0.0)
+    }
+}
+
+/// Clips a polygon (x = u, y = v, z = height) against one half-plane `sign·(coord − at) ≥ 0` of
+/// axis `axis` (0 = u, 1 = v).
+fn clip_half(poly: &[DVec3], axis: usize, at: f64, sign: f64, out: &mut Vec<DVec3>) {
+    out.clear();
+    let n = poly.len();
+    if n == 0 {
+        return;
+    }
+    let side = |p: &DVec3| sign * (if axis == 0 { p.x } else { p.y } - at);
+    for i in 0..n {
+        let a = poly[i];
+        let b = poly[(i + 1) % n];
+        let (sa, sb) = (side(&a), side(&b));
+        if sa >= 0.0 {
+            out.push(a);
+        }
+        if (sa >= 0.0) != (sb >= 0.0) {
+            let t = sa / (sa - sb);
+            out.push(a + (b - a) * t);
+        }
+    }
+}
+
+/// Clips a convex or concave polygon against a box (Sutherland–Hodgman: the box is convex, so the
+/// result is exact for any simple subject). `scratch` avoids allocations in hot loops.
+pub fn clip_to_region(poly: &[DVec3], r: &Region, scratch: &mut [Vec<DVec3>; 2]) -> Vec<DVec3> {
+    let [a, b] = scratch;
+    a.clear();
+    a.extend_from_slice(poly);
+    clip_half(a, 0, r.u0, 1.0, b);
+    clip_half(b, 0, r.u1, -1.0, a);
+    clip_half(a, 1, r.v0, 1.0, b);
+    clip_half(b, 1, r.v1, -1.0, a);
+    a.clone()
+}
+
+/// Signed area in the uv plane (counter-clockwise positive).
+pub fn area(poly: &[DVec3]) -> f64 {
+    let n = poly.len();
+    let mut s = 0.0;
+    for i in 0..n {
+        let (a, b) = (poly[i], poly[(i + 1) % n]);
+        s += a.x * b.y - b.x * a.y;
+    }
+    s / 2.0
+}
+
+/// ∫ z dA over a planar polygon whose z is linear (a clipped TIN triangle): the fan's triangles,
+/// each its area times the mean of its corners' z.
+pub fn volume(poly: &[DVec3]) -> f64 {
+    let mut v = 0.0;
+    for i in 1..poly.len().saturating_sub(1) {
+        let (a, b, c) = (poly[0], poly[i], poly[i + 1]);
+        let tri = ((b.x - a.x) * (c.y - a.y) - (c.x - a.x) * (b.y - a.y)) / 2.0;
+        v += tri.abs() * (a.z + b.z + c.z) / 3.0;
+    }
+    v
+}
+
+/// Area and the v-coordinate of the centroid.
+pub fn area_and_centroid_v(poly: &[DVec3]) -> (f64, f64) {
+    let n = poly.len();
+    let (mut a2, mut cv) = (0.0, 0.0);
+    for i in 0..n {
+        let (p, q) = (poly[i], poly[(i + 1) % n]);
+        let cross = p.x * q.y - q.x * p.y;
+        a2 += cross;
+        cv += (p.y + q.y) * cross;
+    }
+    if a2.abs() < 1e-18 {
+        return (0.0, 0.0);
+    }
+    (a2.abs() / 2.0, cv / (3.0 * a2))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn square(c: (f64, f64), half: f64, z: f64) -> Vec<DVec3> {
+        vec![
+            DVec3::new(c.0 - half, c.1 - half, z),
+            DVec3::new(c.0 + half, c.1 - half, z),
+            DVec3::new(c.0 + half, c.1 + half, z),
+            DVec3::new(c.0 - half, c.1 + half, z),
+        ]
+    }
+
+    #[test]
+    fn a_square_half_in_keeps_half_its_area_and_its_centroid_moves() {
+        let r = Region {
+            u0: 0.0,
+            u1: 10.0,
+            v0: 0.0,
+            v1: 10.0,
+        };
+        let mut s = [Vec::new(), Vec::new()];
+        let c = clip_to_region(&square((0.0, 1.0), 0.5, 2.0), &r, &mut s);
+        let (a, cv) = area_and_centroid_v(&c);
+        assert!((a - 0.5).abs() < 1e-12 && (cv - 1.0).abs() < 1e-12);
+        assert!((volume(&c) - 1.0).abs() < 1e-12, "height 2 over 0.5 m²");
+        // A rotated square (a diamond) on the corner: a quarter of it remains.
+        let d: Vec<DVec3> = [(1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0)]
+            .iter()
+            .map(|&(x, y)| DVec3::new(x, y, 1.0))
+            .collect();
+        let c = clip_to_region(&d, &r, &mut s);
+        assert!((area(&c) - 0.5).abs() < 1e-12, "{c:?}");
+        // Fully outside: nothing.
+        assert!(clip_to_region(&square((20.0, 20.0), 1.0, 1.0), &r, &mut s).is_empty());
+    }
+
+    #[test]
+    fn a_clipped_sloped_triangle_integrates_its_plane() {
+        // z = u over the triangle (0,0) (2,0) (0,2), clipped to u ≤ 1: ∫∫ u over the trapezoid.
+        let t = [
+            DVec3::new(0.0, 0.0, 0.0),
+            DVec3::new(2.0, 0.0, 2.0),
+            DVec3::new(0.0, 2.0, 0.0),
+        ];
+        let r = Region {
+            u0: 0.0,
+            u1: 1.0,
+            v0: -5.0,
+            v1: 5.0,
+        };
+        let mut s = [Vec::new(), Vec::new()];
+        let c = clip_to_region(&t, &r, &mut s);
+        // ∫_0^1 u (2 − u) du = 1 − 1/3.
+        assert!((volume(&c) - 2.0 / 3.0).abs() < 1e-12, "{}", volume(&c));
+    }
+}

@@ -1,0 +1,613 @@
+//! The paper's quantities (section III), each one function of an attack frame and the surface.
+//!
+//! In the attack frame u runs along the heading into the pile and v to the left; the bucket
+//! trajectory is the box u ∈ [0, depth], v ∈ [−width/2, width/2] ahead of the attack point.
+//!
+//! - **A_C** (eq. 1): Σ vᵢ|wᵢ| over the columns of the column model, vᵢ the part of column i's volume
+//!   inside the trajectory (each column square clipped by Sutherland–Hodgman against the trajectory's
+//!   left and right halves, so the lateral moment ∫|v| is exact per piece) and wᵢ its lateral
+//!   distance from the bucket's centre line. Lower is better (volume near the centre).
+//! - **A'_C**: Σ hᵢ|wᵢ| over the discrete columns whose centres lie in the trajectory ([9]).
+//! - **B_C, B_S** (eqs. 2, 3): the two-part bucket of Singh & Cannon, placed with its front corners on
+//!   the pile's edge: slid along the heading until a front corner touches the surface, the bucket's
+//!   footprint u ∈ [u_c − length, u_c] split at v = 0; B_C = V_l + V_r, B_S = |V_l − V_r|/(V_l + V_r).
+//! - **C_C, C_S** (eqs. 4, 5): the trajectory cut into thirds across; C_C = V_c / max(V_l', V_r') − 1,
+//!   C_S = |V_l' − V_r'|/(V_l' + V_r').
+//! - **D_C, D_S** (eqs. 8, 9): a quadric fitted to the points in the trajectory, in the rotated
+//!   principal frame; see [`quadric`].
+//!
+//! Volumes (B, C) are under the triangulated surface; signed sideloads (positive: heavier on the
+//! left) are kept beside the paper's unsigned ones.
+
+use crate::eigen::eigen_sym3;
+use crate::features::Moments;
+use crate::params::BucketParams;
+use crate::polygon::{Region, area_and_centroid_v, clip_to_region};
+use crate::surface::{AttackFrame, Columns, Tin};
+use glam::DVec3;
+
+/// Volumes below this are "nothing", m³ (ratios of nothing are 0).
+pub const VOLUME_EPSILON: f64 = 1e-6;
+
+/// The trajectory box of a bucket.
+pub fn trajectory(b: &BucketParams) -> Region {
+    Region {
+        u0: 0.0,
+        u1: b.depth_m,
+        v0: -b.width_m / 2.0,
+        v1: b.width_m / 2.0,
+    }
+}
+
+/// Column moments: A_C (clipped, eq. 1), A'_C (discrete) and the trajectory's coverage (the fraction
+/// of the columns centred in it that hold observations).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ColumnMoments {
+    /// A_C, m⁴.
+    pub clipped: f64,
+    /// A'_C, m².
+    pub discrete: f64,
+    /// Observed fraction of the trajectory's columns, 0–1.
+    pub coverage: f64,
+}
+
+/// A_C, A'_C and coverage.
+pub fn column_moments(cols: &Columns, f: &AttackFrame, b: &BucketParams) -> ColumnMoments {
+    let traj = trajectory(b);
+    let left = Region { v0: 0.0, ..traj };
+    let right = Region { v1: 0.0, ..traj };
+    let (lo, hi) = f.bbox(&traj);
+    let s = cols.size();
+    let mut scratch = [Vec::with_capacity(8), Vec::with_capacity(8)];
+    let (mut clipped, mut discrete) = (0.0, 0.0);
+    let (mut centred, mut seen) = (0u32, 0u32);
+    cols.around(lo, hi, |i, j, h| {
+        let centre = f.local(DVec3::new((i as f64 + 0.5) * s, (j as f64 + 0.5) * s, 0.0));
+        if traj.contains(centre.x, centre.y) {
+            centred += 1;
+            if let Some(h) = h {
+                seen += 1;
+                discrete += h * centre.y.abs();
+            }
+        }
+        let Some(h) = h else { return };
+        let square = cols.square(i, j, h).map(|p| f.local(p));
+        for half in [&left, &right] {
+            let piece = clip_to_region(&square, half, &mut scratch);
+            let (a, v) = area_and_centroid_v(&piece);
+            clipped += h * a * v.abs();
+        }
+    });
+    ColumnMoments {
+        clipped,
+        discrete,
+        coverage: if centred == 0 {
+            0.0
+        } else {
+            f64::from(seen) / f64::from(centred)
+        },
+    }
+}
+
+/// The two-part bucket (B).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TwoPart {
+    /// Volume in the left half, m³.
+    pub left: f64,
+    /// Volume in the right half, m³.
+    pub right: f64,
+    /// Where the front corners ended up, u, m.
+    pub front_u: f64,
+}
+
+impl TwoPart {
+    /// B_C = V_l + V_r (eq. 2).
+    pub fn convexity(&self) -> f64 {
+        self.left + self.right
+    }
+
+    /// Signed sideload (V_l − V_r)/(V_l + V_r); 0 for an empty bucket.
+    pub fn side(&self) -> f64 {
+        let t = self.left + self.right;
+        if t < VOLUME_EPSILON {
+            0.0
+        } else {
+            (self.left - self.right) / t
+        }
+    }
+
+    /// B_S = |V_l − V_r|/(V_l + V_r) (eq. 3).
+    pub fn sideload(&self) -> f64 {
+        self.side().abs()
+    }
+}
+
+/// Heights above this count as "the pile has begun" for the bucket's corners, m.
+pub const TOUCH_HEIGHT_M: f64 = 0.05;
+
+/// The two-part bucket slid along the heading until a front corner touches the pile.
+pub fn two_part(tin: &Tin, f: &AttackFrame, b: &BucketParams, step: f64) -> TwoPart {
+    let half = b.width_m / 2.0;
+    // March each corner's line from a bucket length behind the attack point to the trajectory's end.
+    let touch = |v: f64| {
+        let mut u = -b.length_m;
+        while u <= b.depth_m {
+            if tin
+                .height_at(f.ground(u, v))
+                .is_some_and(|h| h > TOUCH_HEIGHT_M)
+            {
+                return u;
+            }
+            u += step;
+        }
+        b.depth_m
+    };
+    let front_u = touch(half).min(touch(-half));
+    let r = Region {
+        u0: front_u - b.length_m,
+        u1: front_u,
+        v0: 0.0,
+        v1: half,
+    };
+    TwoPart {
+        left: tin.volume_in(f, &r),
+        right: tin.volume_in(
+            f,
+            &Region {
+                v0: -half,
+                v1: 0.0,
+                ..r
+            },
+        ),
+        front_u,
+    }
+}
+
+/// The three-part bucket (C) over the trajectory.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ThreePart {
+    /// Volume in the left third, m³.
+    pub left: f64,
+    /// Volume in the centre third, m³.
+    pub centre: f64,
+    /// Volume in the right third, m³.
+    pub right: f64,
+}
+
+/// C_C is capped here (a centre with nothing on either side would be infinitely convex).
+pub const CONVEXITY_CAP: f64 = 10.0;
+
+impl ThreePart {
+    /// C_C = V_c / max(V_l, V_r) − 1 (eq. 4).
+    pub fn convexity(&self) -> f64 {
+        let side = self.left.max(self.right);
+        if self.centre < VOLUME_EPSILON && side < VOLUME_EPSILON {
+            return 0.0;
+        }
+        (self.centre / side.max(VOLUME_EPSILON) - 1.0).min(CONVEXITY_CAP)
+    }
+
+    /// Signed sideload (V_l − V_r)/(V_l + V_r).
+    pub fn side(&self) -> f64 {
+        let t = self.left + self.right;
+        if t < VOLUME_EPSILON {
+            0.0
+        } else {
+            (self.left - self.right) / t
+        }
+    }
+
+    /// C_S = |V_l − V_r|/(V_l + V_r) (eq. 5).
+    pub fn sideload(&self) -> f64 {
+        self.side().abs()
+    }
+
+    /// Volume in the whole trajectory, m³.
+    pub fn total(&self) -> f64 {
+        self.left + self.centre + self.right
+    }
+}
+
+/// The three thirds of the trajectory.
+pub fn three_part(tin: &Tin, f: &AttackFrame, b: &BucketParams) -> ThreePart {
+    let t = trajectory(b);
+    let third = b.width_m / 3.0;
+    let half = b.width_m / 2.0;
+    ThreePart {
+        left: tin.volume_in(
+            f,
+            &Region {
+                v0: half - third,
+                v1: half,
+                ..t
+            },
+        ),
+        centre: tin.volume_in(
+            f,
+            &Region {
+                v0: -third / 2.0,
+                v1: third / 2.0,
+                ..t
+            },
+        ),
+        right: tin.volume_in(
+            f,
+            &Region {
+                v0: -half,
+                v1: -half + third,
+                ..t
+            },
+        ),
+    }
+}
+
+/// The rotated principal quadric z = a x² + b xy + c y² + d x + e y + f of a patch (Algorithm 1).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Quadric {
+    /// x² (horizontal curvature term): D_C = −a.
+    pub a: f64,
+    /// xy.
+    pub b: f64,
+    /// y² (along the slope).
+    pub c: f64,
+    /// x (horizontal slope): D_S = |d|; d > 0 rises to the left.
+    pub d: f64,
+    /// y.
+    pub e: f64,
+    /// Constant.
+    pub f: f64,
+    /// The TLS plane normal (ground frame, up).
+    pub normal: DVec3,
+    /// Points fitted.
+    pub points: u32,
+}
+
+impl Quadric {
+    /// D_C = −a (eq. 8): positive where the face bulges out across the bucket.
+    pub fn convexity(&self) -> f64 {
+        -self.a
+    }
+
+    /// D_S = |d| (eq. 9).
+    pub fn sideload(&self) -> f64 {
+        self.d.abs()
+    }
+}
+
+/// Fits the rotated principal quadric to `points` (ground frame) of the patch under attack frame
+/// `f`, whose trajectory spans `extent` metres (for conditioning).
+///
+/// Our reading of the paper: eq. 7's frame r₃ = n, r₂ = (z × n)/|z × n|, r₁ = r₃ × r₂ puts r₁ up
+/// the slope and r₂ across it, so the printed quadric's `a` would be the curvature *along* the slope
+/// and `d` the up-slope term, which contradicts the text ("the horizontal curvature corresponds to
+/// a", "the sideload can be estimated by the horizontal slope term d"). We implement the intent:
+/// x is the horizontal axis across the bucket (the attack frame's left, v), y runs up the slope
+/// and z along the normal. The normal is the TLS normal of the patch with its component along the
+/// bucket's lateral axis removed (n' = n − (n·l)l), so that x is exactly the level bucket's edge: a
+/// face that rises to one side is then seen as a slope term d instead of being absorbed by a tilted
+/// plane, which is what a sideways load is. The origin is the patch centroid and a constant f is
+/// fitted, so neither biases a or d. The fit is linear least squares on the z residuals in closed
+/// form (normal equations, Cholesky); the paper's BFGS minimises the same sum of squares.
+pub fn quadric(points: &[DVec3], f: &AttackFrame, extent: f64) -> Option<Quadric> {
+    if points.len() < 6 {
+        return None;
+    }
+    let origin = points[0];
+    let mut m = Moments::default();
+    for p in points {
+        m.add(*p - origin);
+    }
+    let centroid = origin + m.sum / f64::from(m.n);
+    let e = eigen_sym3(&m.covariance())?;
+    let n = if e.smallest.z < 0.0 {
+        -e.smallest
+    } else {
+        e.smallest
+    };
+    let l = f.left().extend(0.0);
+    let n_level = n - l * n.dot(l);
+    if n_level.length() < 1e-6 {
+        return None; // a face whose normal lies along the bucket's edge: nothing to attack
+    }
+    let zr = n_level.normalize();
+    let xr = l;
+    let yr = l.cross(zr);
+    let s = (extent / 2.0).max(1e-3);
+    let mut ata = nalgebra::Matrix6::<f64>::zeros();
+    let mut atb = nalgebra::Vector6::<f64>::zeros();
+    for p in points {
+        let d = *p - centroid;
+        let (x, y, z) = (d.dot(xr) / s, d.dot(yr) / s, d.dot(zr));
+        let phi = nalgebra::Vector6::new(x * x, x * y, y * y, x, y, 1.0);
+        ata.syger(1.0, &phi, &phi, 1.0);
+        atb.axpy(z, &phi, 1.0);
+    }
+    let beta = ata.cholesky()?.solve(&atb);
+    if beta.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    Some(Quadric {
+        a: beta[0] / (s * s),
+        b: beta[1] / (s * s),
+        c: beta[2] / (s * s),
+        d: beta[3] / s,
+        e: beta[4] / s,
+        f: beta[5],
+        normal: n,
+        points: points.len() as u32,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DVec2;
+
+    fn bucket() -> BucketParams {
+        BucketParams::default()
+    }
+
+    /// An analytic surface sampled on a grid: its TIN (heights clamped at 0), columns and points.
+    struct Shape {
+        tin: Tin,
+        cols: Columns,
+        points: Vec<DVec3>,
+    }
+
+    fn shape(h: impl Fn(f64, f64) -> f64, lo: DVec2, hi: DVec2, step: f64) -> Shape {
+        let mut pts = Vec::new();
+        // Samples at cell centres, so that each column's mean is its centre's height.
+        let (nx, ny) = (((hi.x - lo.x) / step) as i32, ((hi.y - lo.y) / step) as i32);
+        for i in 0..nx {
+            for j in 0..ny {
+                let (x, y) = (
+                    lo.x + (f64::from(i) + 0.5) * step,
+                    lo.y + (f64::from(j) + 0.5) * step,
+                );
+                pts.push(DVec3::new(x, y, h(x, y)));
+            }
+        }
+        let clamped: Vec<DVec3> = pts
+            .iter()
+            .map(|p| DVec3::new(p.x, p.y, p.z.max(0.0)))
+            .collect();
+        Shape {
+            tin: Tin::build(clamped.clone(), 0.5),
+            cols: Columns::build(&clamped, 0.5),
+            points: pts,
+        }
+    }
+
+    fn in_trajectory(s: &Shape, f: &AttackFrame, b: &BucketParams) -> Vec<DVec3> {
+        let t = trajectory(b);
+        s.points
+            .iter()
+            .copied()
+            .filter(|p| {
+                let l = f.local(*p);
+                t.contains(l.x, l.y)
+            })
+            .collect()
+    }
+
+    /// The paper's simulated pile: two cones (h 3, r 6) at y = ±2.2 with a hollow along y = 0.
+    fn twin(x: f64, y: f64) -> f64 {
+        let cone = |cy: f64| 3.0 * (1.0 - ((x * x + (y - cy) * (y - cy)).sqrt() / 6.0));
+        cone(2.2).max(cone(-2.2)).max(0.0)
+    }
+
+    /// The foot of cone (0, 2.2) on its −x side, away from the hollow, heading into it; and the
+    /// foot of the hollow, heading along it.
+    fn flank_and_hollow() -> (AttackFrame, AttackFrame) {
+        let a = 30f64.to_radians(); // 30° round the cone from −x, away from the hollow
+        let foot = DVec2::new(-6.0 * a.cos(), 2.2 + 6.0 * a.sin());
+        let flank = AttackFrame::new(foot, -a);
+        let hollow = AttackFrame::new(DVec2::new(-(36.0f64 - 2.2 * 2.2).sqrt(), 0.0), 0.0);
+        (flank, hollow)
+    }
+
+    #[test]
+    fn a_on_a_plane_is_the_closed_form_and_a_discrete_the_column_sum() {
+        let s = 0.5;
+        let sh = shape(
+            |x, _| s * x.max(0.0),
+            DVec2::new(-3.0, -3.0),
+            DVec2::new(5.0, 3.0),
+            0.05,
+        );
+        let b = bucket();
+        let f = AttackFrame::new(DVec2::ZERO, 0.0);
+        let m = column_moments(&sh.cols, &f, &b);
+        // ∫₀^d ∫ s u |v| dv du = s d² w² / 8 (columns aligned with the trajectory; midpoint heights).
+        let want = s * b.depth_m.powi(2) * b.width_m.powi(2) / 8.0;
+        assert!(
+            (m.clipped - want).abs() / want < 0.02,
+            "{} vs {want}",
+            m.clipped
+        );
+        // Discrete: centres u ∈ {0.25, 0.75, 1.25}, |v| ∈ {0.25, 0.75, 1.25} on both sides (centres
+        // on the trajectory's edge count): s · 2.25 · 4.5.
+        assert!((m.discrete - s * 2.25 * 4.5).abs() < 1e-9, "{}", m.discrete);
+        assert_eq!(m.coverage, 1.0);
+        // Swapped axes (heading along y) would find the plane's side: a different, wrong value.
+        let sideways = column_moments(
+            &sh.cols,
+            &AttackFrame::new(DVec2::ZERO, 90f64.to_radians()),
+            &b,
+        );
+        assert!(
+            (sideways.clipped - want).abs() / want > 0.3,
+            "{}",
+            sideways.clipped
+        );
+    }
+
+    #[test]
+    fn a_puts_less_volume_far_from_the_centre_on_a_flank_than_in_the_hollow() {
+        let sh = shape(twin, DVec2::new(-9.0, -9.0), DVec2::new(9.0, 9.0), 0.05);
+        let b = bucket();
+        let (flank, hollow) = flank_and_hollow();
+        let mean_lateral = |f: &AttackFrame| {
+            let m = column_moments(&sh.cols, f, &b);
+            m.clipped / three_part(&sh.tin, f, &b).total()
+        };
+        // Flat: w/4 = 0.625 m. A convex face holds its volume nearer the centre line.
+        let (fl, ho) = (mean_lateral(&flank), mean_lateral(&hollow));
+        assert!(
+            fl < b.width_m / 4.0 && ho > b.width_m / 4.0,
+            "flank {fl} hollow {ho}"
+        );
+    }
+
+    #[test]
+    fn b_on_a_plane_a_flank_a_hollow_and_a_skewed_edge() {
+        let b = bucket();
+        // A straight edge: the corners touch at u = 0 and the bucket holds nothing.
+        let plane = shape(
+            |x, _| 0.5 * x.max(0.0),
+            DVec2::new(-3.0, -3.0),
+            DVec2::new(5.0, 3.0),
+            0.05,
+        );
+        let f0 = AttackFrame::new(DVec2::ZERO, 0.0);
+        let straight = two_part(&plane.tin, &f0, &b, 0.025);
+        // (Only the wedge below the touch height: w · (h_t/s) · h_t / 2 ≈ 0.006 m³.)
+        assert!(
+            straight.convexity() < 0.008 && straight.front_u.abs() < 0.15,
+            "{straight:?}"
+        );
+        // A cone's flank bulges between the corners into the bucket.
+        let sh = shape(twin, DVec2::new(-9.0, -9.0), DVec2::new(9.0, 9.0), 0.05);
+        let (flank, hollow) = flank_and_hollow();
+        let p = two_part(&sh.tin, &flank, &b, 0.025);
+        // The bulge between a chord of half-width 1.25 and a circle of radius 6 (sagitta 0.13 m, the
+        // same slope as the plane): about 0.005 m³ more than the straight edge.
+        assert!(
+            p.convexity() > straight.convexity() + 0.003 && p.front_u > 0.1,
+            "{p:?}"
+        );
+        assert!(p.sideload() < 0.2, "{p:?}");
+        // The hollow: the corners land on the flanks, the middle is lower: nothing inside.
+        let p = two_part(&sh.tin, &hollow, &b, 0.025);
+        assert!(p.convexity() < straight.convexity() + 0.001, "{p:?}");
+        // An edge skewed so that it is nearer on the right: the right corner touches first and the
+        // right half takes the load (signed side < 0); mirrored, the left.
+        let skew = shape(
+            |x, y| 0.5 * (x - 0.2 * y).max(0.0),
+            DVec2::new(-4.0, -4.0),
+            DVec2::new(5.0, 4.0),
+            0.05,
+        );
+        let p = two_part(&skew.tin, &f0, &b, 0.025);
+        assert!(p.side() < -0.9 && p.right > 0.0, "{p:?}");
+        let mirrored = shape(
+            |x, y| 0.5 * (x + 0.2 * y).max(0.0),
+            DVec2::new(-4.0, -4.0),
+            DVec2::new(5.0, 4.0),
+            0.05,
+        );
+        let p = two_part(&mirrored.tin, &f0, &b, 0.025);
+        assert!(p.side() > 0.9 && p.left > 0.0, "{p:?}");
+    }
+
+    #[test]
+    fn c_is_the_closed_form_on_planes_and_has_the_right_signs_on_the_pile() {
+        let b = bucket();
+        let (s, t) = (0.5, 0.2);
+        // z = s u + t v over the trajectory: V(third [a, b]) = (b − a) s d²/2 + d t (b² − a²)/2.
+        let sh = shape(
+            move |x, y| 1.0 + s * x + t * y,
+            DVec2::new(-3.0, -3.0),
+            DVec2::new(4.0, 3.0),
+            0.1,
+        );
+        let c = three_part(&sh.tin, &AttackFrame::new(DVec2::ZERO, 0.0), &b);
+        let d = b.depth_m;
+        let v = |lo: f64, hi: f64| {
+            (hi - lo) * (d + s * d * d / 2.0) + d * t * (hi * hi - lo * lo) / 2.0
+        };
+        let w3 = b.width_m / 3.0;
+        let half = b.width_m / 2.0;
+        assert!((c.left - v(half - w3, half)).abs() < 1e-9, "{c:?}");
+        assert!((c.centre - v(-w3 / 2.0, w3 / 2.0)).abs() < 1e-9);
+        assert!((c.right - v(-half, -half + w3)).abs() < 1e-9);
+        assert!(
+            c.side() > 0.0,
+            "the left is higher: positive signed sideload"
+        );
+        // A level plane: flat, no sideload.
+        let flat = shape(
+            |_, _| 1.0,
+            DVec2::new(-3.0, -3.0),
+            DVec2::new(4.0, 3.0),
+            0.25,
+        );
+        let c = three_part(&flat.tin, &AttackFrame::new(DVec2::ZERO, 0.3), &b);
+        assert!(c.convexity().abs() < 1e-9 && c.sideload() < 1e-9, "{c:?}");
+        // The flank is convex, the hollow concave.
+        let pile = shape(twin, DVec2::new(-9.0, -9.0), DVec2::new(9.0, 9.0), 0.05);
+        let (flank, hollow) = flank_and_hollow();
+        let cf = three_part(&pile.tin, &flank, &b);
+        let ch = three_part(&pile.tin, &hollow, &b);
+        assert!(
+            cf.convexity() > 0.05 && ch.convexity() < -0.05,
+            "{cf:?} {ch:?}"
+        );
+        assert!(cf.sideload() < 0.1 && ch.sideload() < 0.05, "{cf:?} {ch:?}");
+    }
+
+    #[test]
+    fn d_on_planes_ridges_troughs_and_skewed_slopes() {
+        let b = bucket();
+        let extent = b.depth_m.max(b.width_m);
+        let f = AttackFrame::new(DVec2::ZERO, 0.0);
+        let fit = |h: &dyn Fn(f64, f64) -> f64| {
+            let sh = shape(h, DVec2::new(-1.0, -2.0), DVec2::new(3.0, 2.0), 0.05);
+            quadric(&in_trajectory(&sh, &f, &b), &f, extent).unwrap()
+        };
+        let (s, k, t) = (0.5f64, 0.3f64, 0.2f64);
+        let root = (1.0 + s * s).sqrt();
+        // A plane rising along the heading: no curvature, no sideload.
+        let q = fit(&|x, _| s * x);
+        assert!(q.a.abs() < 1e-9 && q.d.abs() < 1e-9, "{q:?}");
+        // Skewed sideways, higher on the left: d = t/√(1+s²) exactly, positive.
+        let q = fit(&|x, y| s * x + t * y);
+        assert!((q.d - t / root).abs() < 1e-9 && q.a.abs() < 1e-9, "{q:?}");
+        assert!((q.sideload() - t / root).abs() < 1e-9);
+        // A ridge (convex across the bucket): a ≈ −k/√(1+s²) (the TLS plane of a curved patch leans
+        // a little off the mean slope, hence 2 %); along the slope nothing (c = 0).
+        let q = fit(&|x, y| s * x - k * y * y);
+        assert!((q.convexity() - k / root).abs() < 0.02 * k / root, "{q:?}");
+        assert!(q.c.abs() < 1e-9 && q.d.abs() < 1e-9, "{q:?}");
+        // A trough (concave): the opposite sign.
+        let q = fit(&|x, y| s * x + k * y * y);
+        assert!((q.convexity() + k / root).abs() < 0.02 * k / root, "{q:?}");
+        // A paraboloid bulge seen head-on: convex across; its up-slope curvature lands in c.
+        let q = fit(&|x, y| s * x - k * y * y - 0.1 * x * x);
+        assert!(q.convexity() > 0.0 && q.c < 0.0, "{q:?}");
+    }
+
+    #[test]
+    fn d_on_the_twin_cones_flank_and_hollow() {
+        let b = bucket();
+        let sh = shape(twin, DVec2::new(-9.0, -9.0), DVec2::new(9.0, 9.0), 0.05);
+        let (flank, hollow) = flank_and_hollow();
+        let extent = b.depth_m.max(b.width_m);
+        let qf = quadric(&in_trajectory(&sh, &flank, &b), &flank, extent).unwrap();
+        let qh = quadric(&in_trajectory(&sh, &hollow, &b), &hollow, extent).unwrap();
+        // A cone's normal curvature across its flank is sin β / r (β = 26.6°, r ≈ 5.2 m mid-patch),
+        // so a ≈ −sin β/(2r) ≈ −0.043.
+        let beta = (3.0f64 / 6.0).atan();
+        let want = beta.sin() / (2.0 * 5.25);
+        assert!(
+            (qf.convexity() - want).abs() < 0.35 * want,
+            "{} vs {want}",
+            qf.convexity()
+        );
+        assert!(qh.convexity() < -0.05, "{qh:?}");
+        assert!(
+            qf.sideload() < 0.05 && qh.sideload() < 0.02,
+            "{qf:?} {qh:?}"
+        );
+    }
+}

@@ -1,0 +1,367 @@
+//! The pile's surface as the volume-based quantities see it, in the ground frame (z = height above
+//! the ground plane): a semi-3D Delaunay triangulation (paper II-A; B and C) and a column model
+//! (Sarata's elevation map; A), plus the attack frame every quantity is computed in.
+//!
+//! Heights: pile points carry their height (clamped at 0), every other point near the pile carries 0,
+//! so volumes count pile material only (a ramp or a machine beside the pile is no load).
+
+use crate::cloud::{KeyMap, pack};
+use crate::polygon::{Region, area, clip_to_region, volume};
+use glam::{DVec2, DVec3};
+use spade::{DelaunayTriangulation, HasPosition, Point2, Triangulation};
+
+/// The frame of one attack pose: origin at the attack point on the ground, u along the heading into
+/// the pile, v to the left, z up (the ground frame's).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AttackFrame {
+    /// Attack point, ground frame xy.
+    pub origin: DVec2,
+    /// Unit heading, ground frame.
+    pub heading: DVec2,
+}
+
+impl AttackFrame {
+    /// A frame at `origin` heading at `angle` rad (ground frame, from +x towards +y).
+    pub fn new(origin: DVec2, angle: f64) -> Self {
+        AttackFrame {
+            origin,
+            heading: DVec2::from_angle(angle),
+        }
+    }
+
+    /// The left direction.
+    pub fn left(&self) -> DVec2 {
+        self.heading.perp()
+    }
+
+    /// Ground-frame point → (u, v, z).
+    pub fn local(&self, p: DVec3) -> DVec3 {
+        let d = p.truncate() - self.origin;
+        DVec3::new(d.dot(self.heading), d.dot(self.left()), p.z)
+    }
+
+    /// (u, v) → ground-frame xy.
+    pub fn ground(&self, u: f64, v: f64) -> DVec2 {
+        self.origin + self.heading * u + self.left() * v
+    }
+
+    /// Ground-frame bounding box of a region.
+    pub fn bbox(&self, r: &Region) -> (DVec2, DVec2) {
+        let c = [
+            self.ground(r.u0, r.v0),
+            self.ground(r.u1, r.v0),
+            self.ground(r.u1, r.v1),
+            self.ground(r.u0, r.v1),
+        ];
+        let lo = c.iter().fold(DVec2::splat(f64::INFINITY), |a, b| a.min(*b));
+        let hi = c
+            .iter()
+            .fold(DVec2::splat(f64::NEG_INFINITY), |a, b| a.max(*b));
+        (lo, hi)
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+struct TinVertex {
+    x: f64,
+    y: f64,
+    i: u32,
+}
+
+impl HasPosition for TinVertex {
+    type Scalar = f64;
+    fn position(&self) -> Point2<f64> {
+        Point2::new(self.x, self.y)
+    }
+}
+
+/// A triangulated surface with a bin index over its triangles.
+#[derive(Debug, Clone, Default)]
+pub struct Tin {
+    vertices: Vec<DVec3>,
+    triangles: Vec<[u32; 3]>,
+    tri_volume: Vec<f64>,
+    bin: f64,
+    bins: KeyMap<Vec<u32>>,
+    /// Triangles wider than a bin, checked on every query.
+    large: Vec<u32>,
+    total: f64,
+}
+
+fn bin_key(p: DVec2, inv: f64) -> Option<u64> {
+    pack([(p.x * inv).floor() as i64, (p.y * inv).floor() as i64, 0])
+}
+
+impl Tin {
+    /// Triangulates `vertices` (ground frame; z is the height) in xy. Fewer than three distinct
+    /// points give an empty surface.
+    pub fn build(vertices: Vec<DVec3>, bin: f64) -> Tin {
+        let input: Vec<TinVertex> = vertices
+            .iter()
+            .enumerate()
+            .map(|(i, v)| TinVertex {
+                x: v.x,
+                y: v.y,
+                i: i as u32,
+            })
+            .collect();
+        let mut tin = Tin {
+            bin,
+            ..Tin::default()
+        };
+        let Ok(dt) = DelaunayTriangulation::<TinVertex>::bulk_load(input) else {
+            tin.vertices = vertices;
+            return tin;
+        };
+        let inv = 1.0 / bin;
+        for f in dt.inner_faces() {
+            let [a, b, c] = f.vertices().map(|v| v.data().i);
+            let t = [
+                vertices[a as usize],
+                vertices[b as usize],
+                vertices[c as usize],
+            ];
+            let vol = volume(&t);
+            let idx = tin.triangles.len() as u32;
+            tin.triangles.push([a, b, c]);
+            tin.tri_volume.push(vol);
+            tin.total += vol;
+            let centre = (t[0] + t[1] + t[2]).truncate() / 3.0;
+            let radius = t
+                .iter()
+                .map(|p| (p.truncate() - centre).length())
+                .fold(0.0, f64::max);
+            match bin_key(centre, inv) {
+                Some(k) if radius <= bin => tin.bins.entry(k).or_default().push(idx),
+                _ => tin.large.push(idx),
+            }
+        }
+        tin.vertices = vertices;
+        tin
+    }
+
+    /// Triangles.
+    pub fn len(&self) -> usize {
+        self.triangles.len()
+    }
+
+    /// Whether there are no triangles.
+    pub fn is_empty(&self) -> bool {
+        self.triangles.is_empty()
+    }
+
+    /// Volume under the whole surface, m³.
+    pub fn total_volume(&self) -> f64 {
+        self.total
+    }
+
+    fn candidates(&self, lo: DVec2, hi: DVec2, mut f: impl FnMut(u32)) {
+        let inv = 1.0 / self.bin;
+        // A binned triangle's centre lies within one bin of any point of it.
+        let (x0, x1) = (
+            ((lo.x * inv).floor() as i64) - 1,
+            ((hi.x * inv).floor() as i64) + 1,
+        );
+        let (y0, y1) = (
+            ((lo.y * inv).floor() as i64) - 1,
+            ((hi.y * inv).floor() as i64) + 1,
+        );
+        for x in x0..=x1 {
+            for y in y0..=y1 {
+                if let Some(ts) = pack([x, y, 0]).and_then(|k| self.bins.get(&k)) {
+                    ts.iter().for_each(|&t| f(t));
+                }
+            }
+        }
+        self.large.iter().for_each(|&t| f(t));
+    }
+
+    /// Volume under the surface within region `r` of `frame`, m³: triangles wholly inside count
+    /// whole; the others are clipped (Sutherland–Hodgman) and integrated exactly.
+    pub fn volume_in(&self, frame: &AttackFrame, r: &Region) -> f64 {
+        let (lo, hi) = frame.bbox(r);
+        let mut scratch = [Vec::with_capacity(8), Vec::with_capacity(8)];
+        let mut v = 0.0;
+        self.candidates(lo, hi, |t| {
+            let [a, b, c] = self.triangles[t as usize];
+            let l = [
+                frame.local(self.vertices[a as usize]),
+                frame.local(self.vertices[b as usize]),
+                frame.local(self.vertices[c as usize]),
+            ];
+            if l.iter().all(|p| r.contains(p.x, p.y)) {
+                v += self.tri_volume[t as usize];
+                return;
+            }
+            let (umin, umax) = (
+                l[0].x.min(l[1].x).min(l[2].x),
+                l[0].x.max(l[1].x).max(l[2].x),
+            );
+            let (vmin, vmax) = (
+                l[0].y.min(l[1].y).min(l[2].y),
+                l[0].y.max(l[1].y).max(l[2].y),
+            );
+            if umax < r.u0 || umin > r.u1 || vmax < r.v0 || vmin > r.v1 {
+                return;
+            }
+            v += volume(&clip_to_region(&l, r, &mut scratch));
+        });
+        v
+    }
+
+    /// The surface height at a ground-frame point, `None` outside the triangulation.
+    pub fn height_at(&self, p: DVec2) -> Option<f64> {
+        let mut found = None;
+        self.candidates(p, p, |t| {
+            if found.is_some() {
+                return;
+            }
+            let [a, b, c] = self.triangles[t as usize].map(|i| self.vertices[i as usize]);
+            let d = (b.y - c.y) * (a.x - c.x) + (c.x - b.x) * (a.y - c.y);
+            if d.abs() < 1e-15 {
+                return;
+            }
+            let w0 = ((b.y - c.y) * (p.x - c.x) + (c.x - b.x) * (p.y - c.y)) / d;
+            let w1 = ((c.y - a.y) * (p.x - c.x) + (a.x - c.x) * (p.y - c.y)) / d;
+            let w2 = 1.0 - w0 - w1;
+            if w0 >= -1e-12 && w1 >= -1e-12 && w2 >= -1e-12 {
+                found = Some(w0 * a.z + w1 * b.z + w2 * c.z);
+            }
+        });
+        found
+    }
+
+    /// Area of the triangulation, m².
+    pub fn area(&self) -> f64 {
+        self.triangles
+            .iter()
+            .map(|t| area(&t.map(|i| self.vertices[i as usize])).abs())
+            .sum()
+    }
+}
+
+/// Sarata's column model: the mean height of the points in each cell of a grid in the ground plane.
+#[derive(Debug, Clone, Default)]
+pub struct Columns {
+    size: f64,
+    cells: KeyMap<(f64, u32)>,
+}
+
+impl Columns {
+    /// Columns of edge `size` over `points` (ground frame, z = height).
+    pub fn build(points: &[DVec3], size: f64) -> Self {
+        let mut cells: KeyMap<(f64, u32)> = KeyMap::default();
+        let inv = 1.0 / size;
+        for p in points {
+            if let Some(k) = bin_key(p.truncate(), inv) {
+                let e = cells.entry(k).or_insert((0.0, 0));
+                e.0 += p.z;
+                e.1 += 1;
+            }
+        }
+        Columns { size, cells }
+    }
+
+    /// Column edge, m.
+    pub fn size(&self) -> f64 {
+        self.size
+    }
+
+    /// Mean height of the column with index (i, j), `None` if nothing was seen there.
+    pub fn height(&self, i: i64, j: i64) -> Option<f64> {
+        pack([i, j, 0])
+            .and_then(|k| self.cells.get(&k))
+            .map(|&(s, n)| s / f64::from(n))
+    }
+
+    /// Every column whose square meets the ground-frame box [lo, hi]: (i, j, height or None).
+    pub fn around(&self, lo: DVec2, hi: DVec2, mut f: impl FnMut(i64, i64, Option<f64>)) {
+        let inv = 1.0 / self.size;
+        for i in (lo.x * inv).floor() as i64..=(hi.x * inv).floor() as i64 {
+            for j in (lo.y * inv).floor() as i64..=(hi.y * inv).floor() as i64 {
+                f(i, j, self.height(i, j));
+            }
+        }
+    }
+
+    /// The square of column (i, j) as a ground-frame polygon at height z.
+    pub fn square(&self, i: i64, j: i64, z: f64) -> [DVec3; 4] {
+        let s = self.size;
+        let (x, y) = (i as f64 * s, j as f64 * s);
+        [
+            DVec3::new(x, y, z),
+            DVec3::new(x + s, y, z),
+            DVec3::new(x + s, y + s, z),
+            DVec3::new(x, y + s, z),
+        ]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Vertices of z = f(x, y) on a grid.
+    fn grid(f: impl Fn(f64, f64) -> f64, lo: f64, hi: f64, step: f64) -> Vec<DVec3> {
+        let n = ((hi - lo) / step).round() as i32;
+        let mut v = Vec::new();
+        for i in 0..=n {
+            for j in 0..=n {
+                let (x, y) = (lo + f64::from(i) * step, lo + f64::from(j) * step);
+                v.push(DVec3::new(x, y, f(x, y)));
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn volume_under_a_plane_in_a_rotated_region_is_exact() {
+        // z = 1 + 0.2 x − 0.1 y is reproduced exactly by any triangulation of its points.
+        let plane = |x: f64, y: f64| 1.0 + 0.2 * x - 0.1 * y;
+        let tin = Tin::build(grid(plane, -5.0, 5.0, 0.25), 0.5);
+        let frame = AttackFrame::new(DVec2::new(0.3, -0.7), 0.6);
+        let r = Region {
+            u0: 0.0,
+            u1: 1.5,
+            v0: -1.25,
+            v1: 1.25,
+        };
+        // ∫∫ plane over the rotated rectangle = area × plane(centroid).
+        let c = frame.ground(0.75, 0.0);
+        let want = r.area() * plane(c.x, c.y);
+        let got = tin.volume_in(&frame, &r);
+        assert!((got - want).abs() < 1e-9, "{got} vs {want}");
+        assert!((tin.height_at(DVec2::new(1.1, 2.3)).unwrap() - plane(1.1, 2.3)).abs() < 1e-12);
+        assert!(tin.height_at(DVec2::new(9.0, 0.0)).is_none());
+        assert!(
+            (tin.total_volume() - 100.0).abs() < 1e-9,
+            "mean height 1 over 100 m²"
+        );
+    }
+
+    #[test]
+    fn a_cone_tin_holds_the_cones_volume() {
+        let (h, r) = (3.0, 5.0);
+        let cone = |x: f64, y: f64| (h * (1.0 - (x * x + y * y).sqrt() / r)).max(0.0);
+        let tin = Tin::build(grid(cone, -6.0, 6.0, 0.1), 0.5);
+        let want = std::f64::consts::PI * r * r * h / 3.0;
+        assert!(
+            (tin.total_volume() - want).abs() / want < 0.005,
+            "{} vs {want}",
+            tin.total_volume()
+        );
+    }
+
+    #[test]
+    fn columns_average_their_points() {
+        let pts = [
+            DVec3::new(0.1, 0.1, 1.0),
+            DVec3::new(0.4, 0.2, 3.0),
+            DVec3::new(-0.1, 0.1, 5.0),
+        ];
+        let c = Columns::build(&pts, 0.5);
+        assert_eq!(c.height(0, 0), Some(2.0));
+        assert_eq!(c.height(-1, 0), Some(5.0));
+        assert_eq!(c.height(3, 3), None);
+    }
+}
