@@ -152,6 +152,7 @@ pub struct VoxelCloud {
     line: u64,
     sweep: u64,
     counters: CloudCounters,
+    scratch: Vec<DVec3>,
 }
 
 impl VoxelCloud {
@@ -175,6 +176,7 @@ impl VoxelCloud {
             line: 1,
             sweep: 0,
             counters: CloudCounters::default(),
+            scratch: Vec::new(),
         }
     }
 
@@ -183,6 +185,14 @@ impl VoxelCloud {
         params.voxel_m != self.params.voxel_m
             || radius.max(params.voxel_m) != self.radius
             || min_neighbours != self.min_neighbours
+    }
+
+    /// Starts over with a new grid (voxel size, radius), keeping the counters.
+    pub fn rebuild(&mut self, params: &CloudParams, radius: f64, min_neighbours: u32) {
+        let mut counters = self.counters;
+        counters.evicted += self.voxels.len() as u64;
+        *self = VoxelCloud::new(params, radius, min_neighbours);
+        self.counters = counters;
     }
 
     /// Takes new window settings that keep the grid.
@@ -353,20 +363,10 @@ impl VoxelCloud {
         let cell = &mut self.cells[c as usize];
         cell.queued = false;
         cell.dirty_line = 0;
-        for k in 0..cell.voxels.len() {
-            let v = self.cells[c as usize].voxels[k] as usize;
-            let f = self.feature_at(v);
-            self.voxels[v].feature = f;
-            self.counters.features_computed += 1;
-        }
-    }
-
-    /// The PCA of voxel `v`'s neighbourhood: every voxel point within ρ, sums relative to `v`'s.
-    fn feature_at(&self, v: usize) -> Option<Feature> {
-        let q = self.voxels[v].point;
-        let r2 = self.radius * self.radius;
-        let [x, y, z] = unpack(self.cells[self.voxels[v].cell as usize].key);
-        let mut m = Moments::default();
+        // Gather the 27 cells' points once; every voxel of this cell takes its neighbours from them.
+        let mut near = std::mem::take(&mut self.scratch);
+        near.clear();
+        let [x, y, z] = unpack(self.cells[c as usize].key);
         for dx in -1..=1 {
             for dy in -1..=1 {
                 for dz in -1..=1 {
@@ -377,15 +377,26 @@ impl VoxelCloud {
                         continue;
                     };
                     for &u in &self.cells[n as usize].voxels {
-                        let d = self.voxels[u as usize].point - q;
-                        if d.length_squared() <= r2 {
-                            m.add(d);
-                        }
+                        near.push(self.voxels[u as usize].point);
                     }
                 }
             }
         }
-        Feature::from_moments(&m, self.min_neighbours)
+        let r2 = self.radius * self.radius;
+        for k in 0..self.cells[c as usize].voxels.len() {
+            let v = self.cells[c as usize].voxels[k] as usize;
+            let q = self.voxels[v].point;
+            let mut m = Moments::default();
+            for p in &near {
+                let d = *p - q;
+                if d.length_squared() <= r2 {
+                    m.add(d);
+                }
+            }
+            self.voxels[v].feature = Feature::from_moments(&m, self.min_neighbours);
+            self.counters.features_computed += 1;
+        }
+        self.scratch = near;
     }
 
     /// Computes every pending neighbourhood now (the end of a sweep).

@@ -49,6 +49,10 @@ pub struct ColumnMoments {
     pub discrete: f64,
     /// Observed fraction of the trajectory's columns, 0–1.
     pub coverage: f64,
+    /// Σ hᵢ over the discrete columns with observations, m.
+    pub discrete_heights: f64,
+    /// Mean |wᵢ| of those columns' centres, m.
+    pub discrete_mean_lateral: f64,
 }
 
 /// A_C, A'_C and coverage.
@@ -61,6 +65,7 @@ pub fn column_moments(cols: &Columns, f: &AttackFrame, b: &BucketParams) -> Colu
     let mut scratch = [Vec::with_capacity(8), Vec::with_capacity(8)];
     let (mut clipped, mut discrete) = (0.0, 0.0);
     let (mut centred, mut seen) = (0u32, 0u32);
+    let (mut heights, mut lateral) = (0.0, 0.0);
     cols.around(lo, hi, |i, j, h| {
         let centre = f.local(DVec3::new((i as f64 + 0.5) * s, (j as f64 + 0.5) * s, 0.0));
         if traj.contains(centre.x, centre.y) {
@@ -68,6 +73,8 @@ pub fn column_moments(cols: &Columns, f: &AttackFrame, b: &BucketParams) -> Colu
             if let Some(h) = h {
                 seen += 1;
                 discrete += h * centre.y.abs();
+                heights += h;
+                lateral += centre.y.abs();
             }
         }
         let Some(h) = h else { return };
@@ -85,6 +92,12 @@ pub fn column_moments(cols: &Columns, f: &AttackFrame, b: &BucketParams) -> Colu
             0.0
         } else {
             f64::from(seen) / f64::from(centred)
+        },
+        discrete_heights: heights,
+        discrete_mean_lateral: if seen == 0 {
+            0.0
+        } else {
+            lateral / f64::from(seen)
         },
     }
 }

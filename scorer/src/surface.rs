@@ -75,16 +75,34 @@ impl HasPosition for TinVertex {
     }
 }
 
+/// Triangles binned by centroid (with their bin's total volume), small enough to stay within a
+/// bin of their centroid.
+#[derive(Debug, Clone, Default)]
+struct Bin {
+    triangles: Vec<u32>,
+    volume: f64,
+    /// Farthest one of its triangles reaches from its centroid.
+    reach: f64,
+}
+
 /// A triangulated surface with a bin index over its triangles.
+///
+/// Small triangles (within `bin` of their centroid) are binned by centroid, and each bin keeps their
+/// total volume: a bin whose triangles all lie inside a query region adds that total at once, and
+/// only bins on the region's boundary look at their triangles. Larger triangles (sparse data, the
+/// hull across occlusions) are listed in every bin they overlap and visited once per query.
 #[derive(Debug, Clone, Default)]
 pub struct Tin {
     vertices: Vec<DVec3>,
     triangles: Vec<[u32; 3]>,
     tri_volume: Vec<f64>,
     bin: f64,
-    bins: KeyMap<Vec<u32>>,
-    /// Triangles wider than a bin, checked on every query.
-    large: Vec<u32>,
+    small: KeyMap<Bin>,
+    /// Farthest a small triangle reaches from its centroid.
+    reach: f64,
+    large: KeyMap<Vec<u32>>,
+    /// Each large triangle's lowest bin (x, y), keyed by triangle.
+    large_min: KeyMap<(i64, i64)>,
     total: f64,
 }
 
@@ -93,8 +111,8 @@ fn bin_key(p: DVec2, inv: f64) -> Option<u64> {
 }
 
 impl Tin {
-    /// Triangulates `vertices` (ground frame; z is the height) in xy. Fewer than three distinct
-    /// points give an empty surface.
+    /// Triangulates `vertices` (ground frame; z is the height) in xy, binning the triangles in
+    /// squares of `bin` metres. Fewer than three distinct points give an empty surface.
     pub fn build(vertices: Vec<DVec3>, bin: f64) -> Tin {
         let input: Vec<TinVertex> = vertices
             .iter()
@@ -131,9 +149,31 @@ impl Tin {
                 .iter()
                 .map(|p| (p.truncate() - centre).length())
                 .fold(0.0, f64::max);
-            match bin_key(centre, inv) {
-                Some(k) if radius <= bin => tin.bins.entry(k).or_default().push(idx),
-                _ => tin.large.push(idx),
+            if radius <= bin
+                && let Some(k) = bin_key(centre, inv)
+            {
+                let e = tin.small.entry(k).or_default();
+                e.triangles.push(idx);
+                e.volume += vol;
+                e.reach = e.reach.max(radius);
+                tin.reach = tin.reach.max(radius);
+                continue;
+            }
+            let lo = t
+                .iter()
+                .fold(DVec2::splat(f64::INFINITY), |m, p| m.min(p.truncate()));
+            let hi = t
+                .iter()
+                .fold(DVec2::splat(f64::NEG_INFINITY), |m, p| m.max(p.truncate()));
+            let (x0, y0) = ((lo.x * inv).floor() as i64, (lo.y * inv).floor() as i64);
+            let (x1, y1) = ((hi.x * inv).floor() as i64, (hi.y * inv).floor() as i64);
+            tin.large_min.insert(u64::from(idx), (x0, y0));
+            for x in x0..=x1 {
+                for y in y0..=y1 {
+                    if let Some(k) = pack([x, y, 0]) {
+                        tin.large.entry(k).or_default().push(idx);
+                    }
+                }
             }
         }
         tin.vertices = vertices;
@@ -155,80 +195,141 @@ impl Tin {
         self.total
     }
 
-    fn candidates(&self, lo: DVec2, hi: DVec2, mut f: impl FnMut(u32)) {
+    /// One triangle's volume inside `r`: whole if inside, clipped if across, 0 if outside.
+    fn triangle_in(
+        &self,
+        t: u32,
+        frame: &AttackFrame,
+        r: &Region,
+        scratch: &mut [Vec<DVec3>; 2],
+    ) -> f64 {
+        let [a, b, c] = self.triangles[t as usize];
+        let l = [
+            frame.local(self.vertices[a as usize]),
+            frame.local(self.vertices[b as usize]),
+            frame.local(self.vertices[c as usize]),
+        ];
+        if l.iter().all(|p| r.contains(p.x, p.y)) {
+            return self.tri_volume[t as usize];
+        }
+        let (umin, umax) = (
+            l[0].x.min(l[1].x).min(l[2].x),
+            l[0].x.max(l[1].x).max(l[2].x),
+        );
+        let (vmin, vmax) = (
+            l[0].y.min(l[1].y).min(l[2].y),
+            l[0].y.max(l[1].y).max(l[2].y),
+        );
+        if umax < r.u0 || umin > r.u1 || vmax < r.v0 || vmin > r.v1 {
+            return 0.0;
+        }
+        volume(&clip_to_region(&l, r, scratch))
+    }
+
+    /// Volume under the surface within region `r` of `frame`, m³: bins wholly inside count their
+    /// total, triangles on the boundary are clipped (Sutherland–Hodgman) and integrated exactly.
+    pub fn volume_in(&self, frame: &AttackFrame, r: &Region) -> f64 {
+        let (lo, hi) = frame.bbox(r);
         let inv = 1.0 / self.bin;
-        // A binned triangle's centre lies within one bin of any point of it.
+        let mut scratch = [Vec::with_capacity(8), Vec::with_capacity(8)];
+        let mut v = 0.0;
+        // Small triangles: their centroids lie within `reach` of the region.
         let (x0, x1) = (
-            ((lo.x * inv).floor() as i64) - 1,
-            ((hi.x * inv).floor() as i64) + 1,
+            ((lo.x - self.reach) * inv).floor() as i64,
+            ((hi.x + self.reach) * inv).floor() as i64,
         );
         let (y0, y1) = (
-            ((lo.y * inv).floor() as i64) - 1,
-            ((hi.y * inv).floor() as i64) + 1,
+            ((lo.y - self.reach) * inv).floor() as i64,
+            ((hi.y + self.reach) * inv).floor() as i64,
         );
         for x in x0..=x1 {
             for y in y0..=y1 {
-                if let Some(ts) = pack([x, y, 0]).and_then(|k| self.bins.get(&k)) {
-                    ts.iter().for_each(|&t| f(t));
+                let Some(bin) = pack([x, y, 0]).and_then(|k| self.small.get(&k)) else {
+                    continue;
+                };
+                let grow = bin.reach;
+                // The bin grown by the reach, in the attack frame.
+                let (bx, by) = (x as f64 * self.bin - grow, y as f64 * self.bin - grow);
+                let side = self.bin + 2.0 * grow;
+                let corners = [
+                    frame.local(DVec3::new(bx, by, 0.0)),
+                    frame.local(DVec3::new(bx + side, by, 0.0)),
+                    frame.local(DVec3::new(bx + side, by + side, 0.0)),
+                    frame.local(DVec3::new(bx, by + side, 0.0)),
+                ];
+                if corners.iter().all(|c| r.contains(c.x, c.y)) {
+                    v += bin.volume;
+                    continue;
+                }
+                let umin = corners.iter().map(|c| c.x).fold(f64::INFINITY, f64::min);
+                let umax = corners
+                    .iter()
+                    .map(|c| c.x)
+                    .fold(f64::NEG_INFINITY, f64::max);
+                let vmin = corners.iter().map(|c| c.y).fold(f64::INFINITY, f64::min);
+                let vmax = corners
+                    .iter()
+                    .map(|c| c.y)
+                    .fold(f64::NEG_INFINITY, f64::max);
+                if umax < r.u0 || umin > r.u1 || vmax < r.v0 || vmin > r.v1 {
+                    continue;
+                }
+                for &t in &bin.triangles {
+                    v += self.triangle_in(t, frame, r, &mut scratch);
                 }
             }
         }
-        self.large.iter().for_each(|&t| f(t));
+        // Large triangles: each in every bin it overlaps; take it in the first of those the query
+        // visits, so it counts once.
+        let (x0, x1) = ((lo.x * inv).floor() as i64, (hi.x * inv).floor() as i64);
+        let (y0, y1) = ((lo.y * inv).floor() as i64, (hi.y * inv).floor() as i64);
+        for x in x0..=x1 {
+            for y in y0..=y1 {
+                let Some(ts) = pack([x, y, 0]).and_then(|k| self.large.get(&k)) else {
+                    continue;
+                };
+                for &t in ts {
+                    let (mx, my) = self.large_min[&u64::from(t)];
+                    if (mx.max(x0), my.max(y0)) == (x, y) {
+                        v += self.triangle_in(t, frame, r, &mut scratch);
+                    }
+                }
+            }
+        }
+        v
     }
 
-    /// Volume under the surface within region `r` of `frame`, m³: triangles wholly inside count
-    /// whole; the others are clipped (Sutherland–Hodgman) and integrated exactly.
-    pub fn volume_in(&self, frame: &AttackFrame, r: &Region) -> f64 {
-        let (lo, hi) = frame.bbox(r);
-        let mut scratch = [Vec::with_capacity(8), Vec::with_capacity(8)];
-        let mut v = 0.0;
-        self.candidates(lo, hi, |t| {
-            let [a, b, c] = self.triangles[t as usize];
-            let l = [
-                frame.local(self.vertices[a as usize]),
-                frame.local(self.vertices[b as usize]),
-                frame.local(self.vertices[c as usize]),
-            ];
-            if l.iter().all(|p| r.contains(p.x, p.y)) {
-                v += self.tri_volume[t as usize];
-                return;
-            }
-            let (umin, umax) = (
-                l[0].x.min(l[1].x).min(l[2].x),
-                l[0].x.max(l[1].x).max(l[2].x),
-            );
-            let (vmin, vmax) = (
-                l[0].y.min(l[1].y).min(l[2].y),
-                l[0].y.max(l[1].y).max(l[2].y),
-            );
-            if umax < r.u0 || umin > r.u1 || vmax < r.v0 || vmin > r.v1 {
-                return;
-            }
-            v += volume(&clip_to_region(&l, r, &mut scratch));
-        });
-        v
+    fn height_in(&self, t: u32, p: DVec2) -> Option<f64> {
+        let [a, b, c] = self.triangles[t as usize].map(|i| self.vertices[i as usize]);
+        let d = (b.y - c.y) * (a.x - c.x) + (c.x - b.x) * (a.y - c.y);
+        if d.abs() < 1e-15 {
+            return None;
+        }
+        let w0 = ((b.y - c.y) * (p.x - c.x) + (c.x - b.x) * (p.y - c.y)) / d;
+        let w1 = ((c.y - a.y) * (p.x - c.x) + (a.x - c.x) * (p.y - c.y)) / d;
+        let w2 = 1.0 - w0 - w1;
+        (w0 >= -1e-12 && w1 >= -1e-12 && w2 >= -1e-12).then(|| w0 * a.z + w1 * b.z + w2 * c.z)
     }
 
     /// The surface height at a ground-frame point, `None` outside the triangulation.
     pub fn height_at(&self, p: DVec2) -> Option<f64> {
-        let mut found = None;
-        self.candidates(p, p, |t| {
-            if found.is_some() {
-                return;
+        let inv = 1.0 / self.bin;
+        let (x, y) = ((p.x * inv).floor() as i64, (p.y * inv).floor() as i64);
+        let reach = (self.reach * inv).ceil() as i64;
+        for dx in -reach..=reach {
+            for dy in -reach..=reach {
+                if let Some(bin) = pack([x + dx, y + dy, 0]).and_then(|k| self.small.get(&k)) {
+                    for &t in &bin.triangles {
+                        if let Some(h) = self.height_in(t, p) {
+                            return Some(h);
+                        }
+                    }
+                }
             }
-            let [a, b, c] = self.triangles[t as usize].map(|i| self.vertices[i as usize]);
-            let d = (b.y - c.y) * (a.x - c.x) + (c.x - b.x) * (a.y - c.y);
-            if d.abs() < 1e-15 {
-                return;
-            }
-            let w0 = ((b.y - c.y) * (p.x - c.x) + (c.x - b.x) * (p.y - c.y)) / d;
-            let w1 = ((c.y - a.y) * (p.x - c.x) + (a.x - c.x) * (p.y - c.y)) / d;
-            let w2 = 1.0 - w0 - w1;
-            if w0 >= -1e-12 && w1 >= -1e-12 && w2 >= -1e-12 {
-                found = Some(w0 * a.z + w1 * b.z + w2 * c.z);
-            }
-        });
-        found
+        }
+        pack([x, y, 0])
+            .and_then(|k| self.large.get(&k))
+            .and_then(|ts| ts.iter().find_map(|&t| self.height_in(t, p)))
     }
 
     /// Area of the triangulation, m².

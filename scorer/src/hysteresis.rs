@@ -1,0 +1,245 @@
+//! Which attack pose is chosen, sweep after sweep, without jumping.
+//!
+//! The chosen pose is followed by its successor in each new sweep: the nearest candidate within the
+//! distance and heading gates. It changes only when
+//! - a challenger (the sweep's best candidate, if it is not the successor) beats the successor's
+//!   score by the margin for M consecutive sweeps (the same challenger: each sweep's challenger must
+//!   be within the gates of the last one), or
+//! - the chosen pose is gone: no successor (it left the view), or the successor's trajectory holds
+//!   less than `gone-volume-fraction` of the volume it held when chosen (its material was scooped).
+
+use crate::params::HysteresisParams;
+use glam::DVec2;
+
+/// What the chooser needs of a candidate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pose {
+    /// Position, world xy.
+    pub position: DVec2,
+    /// Heading, rad, world.
+    pub heading: f64,
+    /// Score.
+    pub score: f64,
+    /// Pile volume in its trajectory, m³.
+    pub volume: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Chosen {
+    pose: Pose,
+    volume_when_chosen: f64,
+    track: u32,
+}
+
+/// The outcome of one sweep.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Choice {
+    /// Index of the chosen candidate in the sweep's list.
+    pub index: Option<usize>,
+    /// The choice changed this sweep (a first choice, a challenger won, or the old one was gone).
+    pub new: bool,
+    /// A better-scoring candidate exists but hysteresis holds the chosen one.
+    pub held: bool,
+    /// The previous choice was gone (no successor, or its material scooped out).
+    pub gone: bool,
+    /// Identifies the choice: bumped every time it changes.
+    pub track: u32,
+}
+
+/// The chooser's state across sweeps.
+#[derive(Debug, Clone, Default)]
+pub struct Chooser {
+    chosen: Option<Chosen>,
+    challenger: Option<(Pose, u32)>,
+    tracks: u32,
+}
+
+fn heading_diff(a: f64, b: f64) -> f64 {
+    ((a - b + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI).abs()
+}
+
+fn within(a: &Pose, b: &Pose, p: &HysteresisParams) -> bool {
+    (a.position - b.position).length() <= p.match_distance_m
+        && heading_diff(a.heading, b.heading) <= p.match_heading_deg.to_radians()
+}
+
+impl Chooser {
+    /// A chooser with nothing chosen.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Forgets the choice (a parameter change or a reset).
+    pub fn reset(&mut self) {
+        self.chosen = None;
+        self.challenger = None;
+    }
+
+    /// The chosen pose, if any.
+    pub fn chosen(&self) -> Option<Pose> {
+        self.chosen.map(|c| c.pose)
+    }
+
+    /// Chooses among this sweep's candidates, `ranked` best first.
+    pub fn update(&mut self, ranked: &[Pose], p: &HysteresisParams) -> Choice {
+        let Some(best) = ranked.first() else {
+            let gone = self.chosen.is_some();
+            self.reset();
+            return Choice {
+                gone,
+                ..Choice::default()
+            };
+        };
+        let successor = self.chosen.and_then(|c| {
+            ranked
+                .iter()
+                .enumerate()
+                .filter(|(_, k)| within(k, &c.pose, p))
+                .min_by(|a, b| {
+                    let da = (a.1.position - c.pose.position).length();
+                    let db = (b.1.position - c.pose.position).length();
+                    da.total_cmp(&db)
+                })
+                .map(|(i, k)| (i, *k, c))
+        });
+        let fresh = |this: &mut Chooser, i: usize, gone: bool| {
+            this.tracks += 1;
+            this.chosen = Some(Chosen {
+                pose: ranked[i],
+                volume_when_chosen: ranked[i].volume,
+                track: this.tracks,
+            });
+            this.challenger = None;
+            Choice {
+                index: Some(i),
+                new: true,
+                held: false,
+                gone,
+                track: this.tracks,
+            }
+        };
+        let Some((si, succ, chosen)) = successor else {
+            let gone = self.chosen.is_some();
+            return fresh(self, 0, gone);
+        };
+        if succ.volume < p.gone_volume_fraction * chosen.volume_when_chosen {
+            // Scooped out: pick again among the rest (not the hollowed spot itself).
+            let other = ranked
+                .iter()
+                .position(|k| !within(k, &chosen.pose, p))
+                .unwrap_or(0);
+            return fresh(self, other, true);
+        }
+        self.chosen = Some(Chosen {
+            pose: succ,
+            ..chosen
+        });
+        if si == 0 || best.score <= succ.score + p.margin {
+            self.challenger = None;
+            return Choice {
+                index: Some(si),
+                new: false,
+                held: si != 0,
+                gone: false,
+                track: chosen.track,
+            };
+        }
+        let count = match self.challenger {
+            Some((c, n)) if within(best, &c, p) => n + 1,
+            _ => 1,
+        };
+        if count >= p.sweeps {
+            return fresh(self, 0, false);
+        }
+        self.challenger = Some((*best, count));
+        Choice {
+            index: Some(si),
+            new: false,
+            held: true,
+            gone: false,
+            track: chosen.track,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pose(x: f64, score: f64) -> Pose {
+        Pose {
+            position: DVec2::new(x, 0.0),
+            heading: 0.0,
+            score,
+            volume: 1.0,
+        }
+    }
+
+    fn ranked(mut v: Vec<Pose>) -> Vec<Pose> {
+        v.sort_by(|a, b| b.score.total_cmp(&a.score));
+        v
+    }
+
+    #[test]
+    fn a_challenger_must_win_by_the_margin_for_m_sweeps() {
+        let p = HysteresisParams {
+            margin: 0.1,
+            sweeps: 3,
+            ..HysteresisParams::default()
+        };
+        let mut c = Chooser::new();
+        let first = c.update(&ranked(vec![pose(0.0, 1.0), pose(5.0, 0.9)]), &p);
+        assert!(first.new && first.index == Some(0));
+        // The other one is better, but within the margin: held, no count.
+        let r = ranked(vec![pose(0.05, 1.0), pose(5.0, 1.05)]);
+        let ch = c.update(&r, &p);
+        assert!(!ch.new && ch.held && r[ch.index.unwrap()].position.x == 0.05);
+        // Better by more than the margin: two sweeps held, the third switches.
+        for sweep in 0..3 {
+            let r = ranked(vec![
+                pose(0.0, 1.0),
+                pose(5.0 + 0.01 * f64::from(sweep), 1.2),
+            ]);
+            let ch = c.update(&r, &p);
+            assert_eq!(ch.new, sweep == 2, "sweep {sweep}: {ch:?}");
+            assert_eq!(r[ch.index.unwrap()].position.x > 4.0, sweep == 2);
+        }
+        assert!((c.chosen().unwrap().position.x - 5.02).abs() < 1e-12);
+    }
+
+    #[test]
+    fn an_interrupted_challenge_starts_over() {
+        let p = HysteresisParams {
+            margin: 0.1,
+            sweeps: 2,
+            ..HysteresisParams::default()
+        };
+        let mut c = Chooser::new();
+        c.update(&[pose(0.0, 1.0)], &p);
+        c.update(&ranked(vec![pose(0.0, 1.0), pose(5.0, 1.5)]), &p);
+        // A different challenger elsewhere: the count restarts.
+        let ch = c.update(&ranked(vec![pose(0.0, 1.0), pose(-5.0, 1.5)]), &p);
+        assert!(!ch.new && ch.held);
+        let ch = c.update(&ranked(vec![pose(0.0, 1.0), pose(-5.0, 1.5)]), &p);
+        assert!(ch.new);
+    }
+
+    #[test]
+    fn gone_by_leaving_the_view_or_by_scooping() {
+        let p = HysteresisParams::default();
+        let mut c = Chooser::new();
+        let t0 = c.update(&[pose(0.0, 1.0), pose(3.0, 0.5)], &p).track;
+        // It left the view: the best of what is left, at once.
+        let ch = c.update(&[pose(3.0, 0.5)], &p);
+        assert!(ch.new && ch.gone && ch.track == t0 + 1);
+        // Its material is scooped: the successor holds a fifth of the volume.
+        let mut scooped = pose(3.0, 0.9);
+        scooped.volume = 0.2;
+        let ch = c.update(&ranked(vec![scooped, pose(8.0, 0.4)]), &p);
+        assert!(ch.new && ch.gone);
+        assert_eq!(c.chosen().unwrap().position.x, 8.0, "not the hollowed spot");
+        // Nothing at all: no choice.
+        let ch = c.update(&[], &p);
+        assert!(ch.index.is_none() && ch.gone);
+    }
+}

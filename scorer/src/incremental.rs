@@ -1,0 +1,378 @@
+//! The live scorer: scan lines in as they arrive, one scored sweep out as each sweep ends.
+//!
+//! Per line (the incremental part): each beam's echo → the vehicle frame through the mount → the
+//! world through the vehicle pose at the beam's own time → the voxel cloud, whose neighbourhood
+//! statistics follow the scan stripe. At the end of a sweep what is left is the pipeline
+//! ([`score_cloud`]): classes, ground, clusters, surfaces, candidates, scores; then the
+//! hysteresis picks the pose, and the cloud forgets what its window no longer covers.
+//!
+//! A sweep ends when a line of the next sweep arrives, right after a line that holds the tilt
+//! reversal (so the last line's sweep is scored without waiting for one more line), when it has
+//! lasted `max-sweep-s` (a stopped tilt unit, a fixed mount), or when the cloud is full.
+
+use crate::cloud::{CloudCounters, CloudPoint, VoxelCloud};
+use crate::geometry::{Mount, MountParams, PoseTrack, StampedPose};
+use crate::hysteresis::{Choice, Chooser, Pose};
+use crate::params::{EchoChoice, Params};
+use crate::pipeline::{Detail, SweepResult, complete, score_cloud};
+use std::time::Instant;
+
+/// What the scorer needs to know of a scan line.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LineMeta {
+    /// The sweep the driver put it in.
+    pub sweep_id: u64,
+    /// Host CLOCK_MONOTONIC ns of beam 0.
+    pub first_beam_ns: u64,
+    /// Host ns between beams.
+    pub beam_interval_ns: f64,
+    /// Angle of beam 0 in the lidar frame, rad.
+    pub start_angle_rad: f64,
+    /// Angle between beams, rad.
+    pub step_rad: f64,
+    /// Beams.
+    pub beam_count: usize,
+    /// Echoes per beam (the echoes are beam-major).
+    pub echo_count: usize,
+    /// The tilt reversed within this line: it is its sweep's last.
+    pub ends_sweep: bool,
+}
+
+/// One echo of one beam.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Echo {
+    /// Range, m (0: no echo).
+    pub range_m: f32,
+    /// Tilt when the beam fired, rad.
+    pub tilt_rad: f32,
+    /// Remission.
+    pub rssi: u16,
+}
+
+/// A scored sweep.
+#[derive(Debug, Clone)]
+pub struct SweepOutput {
+    /// The driver's sweep id.
+    pub sweep_id: u64,
+    /// Lines in it.
+    pub lines: u32,
+    /// Beams that became points.
+    pub points_in: u64,
+    /// Host ns of its first and last beams.
+    pub first_ns: u64,
+    /// Host ns of its last beam.
+    pub last_ns: u64,
+    /// What the pipeline found (candidates best first).
+    pub result: SweepResult,
+    /// What the hysteresis chose.
+    pub choice: Choice,
+    /// The published set: indices into `result.candidates`, best first, the chosen one always in.
+    pub top: Vec<usize>,
+    /// Where the chosen one is in `top`.
+    pub chosen: Option<usize>,
+    /// Some beam's vehicle pose was older than `pose-max-age-s` (held, and flagged).
+    pub stale_pose: bool,
+    /// No vehicle pose was ever received: the vehicle stood at the world origin.
+    pub no_pose: bool,
+    /// Cut by `max-sweep-s` or the voxel cap rather than by the tilt.
+    pub cut: bool,
+    /// Voxels in the scored cloud.
+    pub voxels: usize,
+    /// The cloud's counters after the sweep.
+    pub cloud: CloudCounters,
+    /// Time to finish the per-point statistics at the sweep's end, ms.
+    pub flush_ms: f64,
+    /// The scored cloud (canonical order), for snapshots and `pile-eval`.
+    pub points: Vec<CloudPoint>,
+}
+
+#[derive(Debug, Clone)]
+struct Open {
+    id: u64,
+    lines: u32,
+    points: u64,
+    first_ns: u64,
+    last_ns: u64,
+    stale: bool,
+    no_pose: bool,
+    started: Instant,
+}
+
+/// The live scorer. See the [module docs](self).
+#[derive(Debug, Clone)]
+pub struct Scorer {
+    params: Params,
+    mount: Mount,
+    cloud: VoxelCloud,
+    poses: PoseTrack,
+    chooser: Chooser,
+    open: Option<Open>,
+    end_next: bool,
+    trig_key: (u64, u64, usize),
+    trig: Vec<(f64, f64)>,
+    sweeps: u64,
+}
+
+fn cloud_for(p: &Params) -> VoxelCloud {
+    VoxelCloud::new(&p.cloud, p.detect.normal_radius_m, p.detect.min_neighbours)
+}
+
+impl Scorer {
+    /// A scorer with these settings and mount.
+    pub fn new(params: Params, mount: &MountParams) -> Self {
+        Scorer {
+            cloud: cloud_for(&params),
+            poses: PoseTrack::new(4096, params.pose_max_age_s),
+            mount: Mount::new(mount),
+            params,
+            chooser: Chooser::new(),
+            open: None,
+            end_next: false,
+            trig_key: (0, 0, 0),
+            trig: Vec::new(),
+            sweeps: 0,
+        }
+    }
+
+    /// The settings in use.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    /// Takes new settings (SIGHUP). A new voxel size or PCA radius restarts the cloud; everything
+    /// else applies from the next line or sweep.
+    pub fn set_params(&mut self, params: Params) {
+        let d = &params.detect;
+        if self
+            .cloud
+            .needs_rebuild(&params.cloud, d.normal_radius_m, d.min_neighbours)
+        {
+            self.cloud
+                .rebuild(&params.cloud, d.normal_radius_m, d.min_neighbours);
+            self.open = None;
+        } else {
+            self.cloud.set_window(&params.cloud);
+        }
+        self.poses.set_max_age(params.pose_max_age_s);
+        self.params = params;
+    }
+
+    /// Takes a new mount (the cloud restarts: old points were placed with the old one).
+    pub fn set_mount(&mut self, mount: &MountParams) {
+        self.mount = Mount::new(mount);
+        self.cloud.clear();
+        self.open = None;
+    }
+
+    /// A vehicle pose from the localisation.
+    pub fn push_pose(&mut self, p: StampedPose) {
+        self.poses.push(p);
+    }
+
+    /// Sweeps scored so far.
+    pub fn sweeps_scored(&self) -> u64 {
+        self.sweeps
+    }
+
+    /// Voxels in the cloud now.
+    pub fn voxels(&self) -> usize {
+        self.cloud.len()
+    }
+
+    /// The cloud's counters.
+    pub fn cloud_counters(&self) -> CloudCounters {
+        self.cloud.counters()
+    }
+
+    fn trig_for(&mut self, meta: &LineMeta) {
+        let key = (
+            meta.start_angle_rad.to_bits(),
+            meta.step_rad.to_bits(),
+            meta.beam_count,
+        );
+        if key != self.trig_key {
+            self.trig = (0..meta.beam_count)
+                .map(|i| {
+                    let a = meta.start_angle_rad + i as f64 * meta.step_rad;
+                    (a.cos(), a.sin())
+                })
+                .collect();
+            self.trig_key = key;
+        }
+    }
+
+    fn pick(&self, echoes: &[Echo]) -> Option<Echo> {
+        let seen = echoes.iter().filter(|e| e.range_m > 0.0);
+        match self.params.echo {
+            EchoChoice::First => seen.min_by(|a, b| a.range_m.total_cmp(&b.range_m)).copied(),
+            EchoChoice::Last => seen.max_by(|a, b| a.range_m.total_cmp(&b.range_m)).copied(),
+            EchoChoice::Strongest => {
+                let mut best: Option<Echo> = None;
+                for e in seen {
+                    // Ties (no remission at all) go to the first echo.
+                    if best.is_none_or(|b| e.rssi > b.rssi) {
+                        best = Some(*e);
+                    }
+                }
+                best
+            }
+        }
+    }
+
+    /// Adds one scan line (`echoes` beam-major, `echo_count` per beam). Returns a scored sweep when
+    /// this line ended one (the previous sweep, or this line's own if the tilt reversed in it).
+    pub fn push_line(&mut self, meta: &LineMeta, echoes: &[Echo]) -> Option<SweepOutput> {
+        let mut out = None;
+        if let Some(o) = &self.open {
+            let long = o.started.elapsed().as_secs_f64() > self.params.cloud.max_sweep_s
+                || meta.first_beam_ns.saturating_sub(o.first_ns) as f64 / 1e9
+                    > self.params.cloud.max_sweep_s;
+            if o.id != meta.sweep_id || self.end_next || long || self.cloud.is_full() {
+                let cut = o.id == meta.sweep_id && !self.end_next;
+                out = self.end_sweep(cut);
+            }
+        }
+        self.end_next = false;
+        let open = self.open.get_or_insert_with(|| Open {
+            id: meta.sweep_id,
+            lines: 0,
+            points: 0,
+            first_ns: meta.first_beam_ns,
+            last_ns: meta.first_beam_ns,
+            stale: false,
+            no_pose: false,
+            started: Instant::now(),
+        });
+        open.lines += 1;
+        let n = meta.beam_count;
+        let e = meta.echo_count.max(1);
+        if echoes.len() < n * e || n == 0 {
+            return out; // a malformed line adds nothing
+        }
+        self.trig_for(meta);
+        let t0 = meta.first_beam_ns;
+        let t1 = t0 + (meta.beam_interval_ns * (n - 1) as f64).max(0.0) as u64;
+        let (p0, p1) = (self.poses.at(t0), self.poses.at(t1));
+        let open = self.open.as_mut().expect("opened above");
+        open.last_ns = t1;
+        open.stale |= p0.stale || p1.stale;
+        open.no_pose |= p0.none;
+        let moving = p0.pose != p1.pose;
+        let (lo, hi) = (self.params.min_range_m, self.params.max_range_m);
+        let mut added = 0u64;
+        for i in 0..n {
+            let Some(echo) = self.pick(&echoes[i * e..(i + 1) * e]) else {
+                continue;
+            };
+            let r = f64::from(echo.range_m);
+            if r < lo || r > hi {
+                continue;
+            }
+            let (c, s) = self.trig[i];
+            let pv = self.mount.to_vehicle(r, c, s, f64::from(echo.tilt_rad));
+            let f = if n > 1 {
+                i as f64 / (n - 1) as f64
+            } else {
+                0.0
+            };
+            let pose = if moving {
+                p0.pose.lerp(&p1.pose, f)
+            } else {
+                p0.pose
+            };
+            let t = t0 + (meta.beam_interval_ns * i as f64) as u64;
+            self.cloud.insert(pose.apply(pv), t);
+            added += 1;
+        }
+        self.cloud.end_line();
+        if let Some(o) = self.open.as_mut() {
+            o.points += added;
+        }
+        if meta.ends_sweep {
+            if out.is_none() {
+                out = self.end_sweep(false);
+            } else {
+                self.end_next = true;
+            }
+        }
+        out
+    }
+
+    /// Scores the open sweep now (the stream stopped, or the daemon is stopping).
+    pub fn finish(&mut self) -> Option<SweepOutput> {
+        self.end_sweep(false)
+    }
+
+    fn end_sweep(&mut self, cut: bool) -> Option<SweepOutput> {
+        let open = self.open.take()?;
+        let t = Instant::now();
+        self.cloud.flush();
+        let flush_ms = t.elapsed().as_secs_f64() * 1e3;
+        let points = self.cloud.points();
+        let vehicle = self.poses.newest().map(|p| p.pose);
+        let mut result = score_cloud(&points, &self.params, vehicle.as_ref(), Detail::Ranking);
+        // Every quantity for what will be published and what the hysteresis looks at: the top K,
+        // the chosen pose's possible successors, and the first candidate away from it.
+        let k = self.params.top_k.min(result.candidates.len());
+        let h = &self.params.hysteresis;
+        let near_chosen = |c: &crate::pipeline::Candidate, chosen: &Pose| {
+            (c.position.truncate() - chosen.position).length() <= h.match_distance_m
+        };
+        let chosen_now = self.chooser.chosen();
+        let mut first_away = chosen_now.is_none();
+        for i in 0..result.candidates.len() {
+            let near = chosen_now.is_some_and(|p| near_chosen(&result.candidates[i], &p));
+            let away = !near && !first_away;
+            if i < k || near || away {
+                first_away |= away;
+                complete(&result.surfaces, &mut result.candidates[i], &self.params);
+            }
+        }
+        let ranked: Vec<Pose> = result
+            .candidates
+            .iter()
+            .map(|c| Pose {
+                position: c.position.truncate(),
+                heading: c.heading,
+                score: c.score,
+                volume: c.q.volume,
+            })
+            .collect();
+        let choice = self.chooser.update(&ranked, &self.params.hysteresis);
+        if let Some(i) = choice.index {
+            complete(&result.surfaces, &mut result.candidates[i], &self.params);
+        }
+        let mut top: Vec<usize> = (0..k).collect();
+        let chosen = choice
+            .index
+            .map(|ci| match top.iter().position(|&i| i == ci) {
+                Some(at) => at,
+                None => {
+                    // Held below the top K: it takes the last place, so it is always published.
+                    top[k - 1] = ci;
+                    k - 1
+                }
+            });
+        let voxels = points.len();
+        self.cloud.next_sweep(open.last_ns);
+        self.sweeps += 1;
+        Some(SweepOutput {
+            sweep_id: open.id,
+            lines: open.lines,
+            points_in: open.points,
+            first_ns: open.first_ns,
+            last_ns: open.last_ns,
+            result,
+            choice,
+            top,
+            chosen,
+            stale_pose: open.stale,
+            no_pose: open.no_pose,
+            cut,
+            voxels,
+            cloud: self.cloud.counters(),
+            flush_ms,
+            points,
+        })
+    }
+}

@@ -1,0 +1,612 @@
+//! One sweep's cloud in, ranked attack poses out: what is left at the end of a sweep once the
+//! per-point statistics are known (the daemon computes those as lines arrive; `pile-eval` all at
+//! once, through the same [`VoxelCloud`](crate::cloud::VoxelCloud)).
+//!
+//! 1. classes against the vertical (II-B);
+//! 2. MLESAC on the ground points and the ground frame (II-C);
+//! 3. classes again against the ground's normal (tilted sites);
+//! 4. RBNN clusters of the pile-like points, small ones dropped;
+//! 5. the surfaces (TIN, columns, a point index);
+//! 6. foot points of the piles and their headings (III);
+//! 7. the quantities at every pose;
+//! 8. the score.
+//!
+//! Everything runs in a canonical order (points by voxel key, feet by grid cell), so the same points
+//! give the same candidates bit for bit.
+
+use crate::cloud::{CloudPoint, KeyMap, pack};
+use crate::cluster::rbnn;
+use crate::features::{Class, classify};
+use crate::geometry::Rigid;
+use crate::ground::{GroundFit, GroundFrame, fit_ground};
+use crate::params::{Method, Params};
+use crate::quantities::{column_moments, quadric, three_part, trajectory, two_part};
+use crate::ranking::{Quantities, VehicleAt, drive_cost, score};
+use crate::surface::{AttackFrame, Columns, Tin};
+use glam::{DVec2, DVec3};
+use std::time::Instant;
+
+/// One attack pose and what was measured there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Candidate {
+    /// The attack point on the ground, world frame, m.
+    pub position: DVec3,
+    /// The same in the ground frame (z = 0 on the ground plane).
+    pub position_ground: DVec3,
+    /// Heading into the pile, rad, world frame (0 = +x, towards +y positive).
+    pub heading: f64,
+    /// Heading in the ground frame, rad.
+    pub heading_ground: f64,
+    /// Offset from the foot's normal, degrees.
+    pub offset_deg: f64,
+    /// The foot point it was made from (index into the sweep's foot list), or the `--at` row.
+    pub foot: usize,
+    /// The quantities.
+    pub q: Quantities,
+    /// Ranking score (higher is better).
+    pub score: f64,
+    /// Every quantity is measured (else only those the ranking method needs, and A's coverage).
+    pub complete: bool,
+}
+
+/// How much to measure at each pose.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Detail {
+    /// Every quantity at every pose (`pile-eval`).
+    All,
+    /// What the ranking needs at every pose; [`complete`] fills in the rest where wanted (the
+    /// daemon, for the poses it publishes).
+    Ranking,
+}
+
+/// Milliseconds per stage.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StageTimes {
+    /// Classes against the vertical.
+    pub classify_ms: f64,
+    /// MLESAC and the re-classification.
+    pub ground_ms: f64,
+    /// RBNN.
+    pub cluster_ms: f64,
+    /// TIN, columns and the point index.
+    pub surface_ms: f64,
+    /// Feet, quantities and scores.
+    pub candidates_ms: f64,
+    /// All of them.
+    pub total_ms: f64,
+}
+
+/// The outcome of one sweep (or one cloud file).
+#[derive(Debug, Clone)]
+pub struct SweepResult {
+    /// The MLESAC fit (`None`: too few ground points; the frame is then level at z = 0).
+    pub ground: Option<GroundFit>,
+    /// World ↔ ground frame.
+    pub frame: GroundFrame,
+    /// Each input point's class.
+    pub classes: Vec<Class>,
+    /// Each input point's pile cluster.
+    pub clusters: Vec<Option<u32>>,
+    /// Points per class, in [`Class::ALL`] order.
+    pub counts: [usize; 5],
+    /// Pile clusters kept.
+    pub piles: usize,
+    /// Pile volume above the ground plane, m³.
+    pub pile_volume: f64,
+    /// Foot points found.
+    pub feet: usize,
+    /// Candidates, best first (or in the asked order for [`score_poses`]).
+    pub candidates: Vec<Candidate>,
+    /// Stage times.
+    pub times: StageTimes,
+    /// The surfaces the candidates were measured on (to [`complete`] them).
+    pub surfaces: Surfaces,
+}
+
+/// What the quantities are measured on: the cloud in the ground frame and its surfaces.
+#[derive(Clone, Default)]
+pub struct Surfaces {
+    /// Ground-frame positions.
+    g: Vec<DVec3>,
+    tin: Tin,
+    cols: Columns,
+    /// Non-wall points by 2D cell, for the quadric's patches.
+    index: KeyMap<Vec<u32>>,
+    index_cell: f64,
+}
+
+impl std::fmt::Debug for Surfaces {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "Surfaces {{ {} points, {} triangles }}",
+            self.g.len(),
+            self.tin.len()
+        )
+    }
+}
+
+/// The classified, clustered cloud and its surfaces (stages 1–5).
+pub struct Prepared {
+    /// World ↔ ground.
+    pub frame: GroundFrame,
+    /// The MLESAC fit.
+    pub ground: Option<GroundFit>,
+    /// Each point's class.
+    pub classes: Vec<Class>,
+    /// Each point's pile cluster.
+    pub clusters: Vec<Option<u32>>,
+    /// Pile clusters kept.
+    pub piles: usize,
+    /// The surfaces.
+    pub surfaces: Surfaces,
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+fn cell2(p: DVec2, inv: f64) -> Option<u64> {
+    pack([(p.x * inv).floor() as i64, (p.y * inv).floor() as i64, 0])
+}
+
+/// Classes, ground, clusters and surfaces of a cloud (stages 1–5).
+pub fn prepare(points: &[CloudPoint], params: &Params, times: &mut StageTimes) -> Prepared {
+    let d = &params.detect;
+    let t = Instant::now();
+    let mut classes: Vec<Class> = points
+        .iter()
+        .map(|p| classify(p.feature.as_ref(), DVec3::Z, d))
+        .collect();
+    times.classify_ms = ms(t);
+
+    let t = Instant::now();
+    let ground_pts: Vec<DVec3> = points
+        .iter()
+        .zip(&classes)
+        .filter(|(_, c)| **c == Class::Ground)
+        .map(|(p, _)| p.position)
+        .collect();
+    let ground = fit_ground(&ground_pts, &params.ground, d.ground_max_deg);
+    let frame = ground.map_or_else(GroundFrame::level, |g| GroundFrame::new(g.plane));
+    if ground.is_some() {
+        // Inclinations against the ground's own normal, so a tilted site classifies as a level one.
+        let up = frame.plane.normal;
+        for (c, p) in classes.iter_mut().zip(points) {
+            *c = classify(p.feature.as_ref(), up, d);
+        }
+    }
+    times.ground_ms = ms(t);
+
+    let t = Instant::now();
+    let pile_idx: Vec<usize> = (0..points.len())
+        .filter(|&i| classes[i] == Class::Pile)
+        .collect();
+    let pile_pts: Vec<DVec3> = pile_idx.iter().map(|&i| points[i].position).collect();
+    let (labels, sizes) = rbnn(&pile_pts, d.cluster_radius_m, d.min_cluster_points);
+    let mut clusters = vec![None; points.len()];
+    for (k, &i) in pile_idx.iter().enumerate() {
+        match labels[k] {
+            Some(l) => clusters[i] = Some(l),
+            None => classes[i] = Class::Fragment,
+        }
+    }
+    times.cluster_ms = ms(t);
+
+    let t = Instant::now();
+    let g: Vec<DVec3> = points.iter().map(|p| frame.to_ground(p.position)).collect();
+    // The surface. Heights: pile points at theirs; points the PCA could not class (a cone's apex,
+    // the crease of a hollow) at theirs too where they lie among pile points; everything else 0,
+    // so only pile material counts. The mask of "among pile points" is the columns holding pile
+    // points, grown by one column.
+    let b = &params.bucket;
+    let mask_inv = 1.0 / b.column_m;
+    let mut mask: KeyMap<()> = KeyMap::default();
+    let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+    for (i, c) in classes.iter().enumerate() {
+        if *c == Class::Pile {
+            let xy = g[i].truncate();
+            lo = lo.min(xy);
+            hi = hi.max(xy);
+            let (x, y) = (
+                (xy.x * mask_inv).floor() as i64,
+                (xy.y * mask_inv).floor() as i64,
+            );
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    if let Some(k) = pack([x + dx, y + dy, 0]) {
+                        mask.insert(k, ());
+                    }
+                }
+            }
+        }
+    }
+    // Every bucket region of a pose at the piles' feet lies within this of the piles.
+    let margin = b.length_m + b.width_m / 2.0 + b.column_m;
+    let (lo, hi) = (lo - DVec2::splat(margin), hi + DVec2::splat(margin));
+    let mut surface = Vec::new();
+    // One vertex per TIN cell (the mean of its points): fine on the piles, coarse on the flat
+    // ground around them, whose height is 0 anyway.
+    let (fine, coarse) = (1.0 / b.tin_cell_m, 0.25 / b.tin_cell_m);
+    let mut thin_fine: KeyMap<(DVec3, u32)> = KeyMap::default();
+    let mut thin_coarse: KeyMap<(DVec3, u32)> = KeyMap::default();
+    if lo.x <= hi.x {
+        for (i, p) in g.iter().enumerate() {
+            let xy = p.truncate();
+            if xy.x < lo.x || xy.y < lo.y || xy.x > hi.x || xy.y > hi.y {
+                continue;
+            }
+            let on_pile = cell2(xy, mask_inv).is_some_and(|k| mask.contains_key(&k));
+            let h = match classes[i] {
+                Class::Pile => p.z.max(0.0),
+                Class::Unknown | Class::Fragment if on_pile => p.z.max(0.0),
+                _ => 0.0,
+            };
+            let q = DVec3::new(p.x, p.y, h);
+            surface.push(q);
+            let (map, inv) = if on_pile {
+                (&mut thin_fine, fine)
+            } else {
+                (&mut thin_coarse, coarse)
+            };
+            if let Some(k) = cell2(xy, inv) {
+                let e = map.entry(k).or_insert((DVec3::ZERO, 0));
+                e.0 += q;
+                e.1 += 1;
+            }
+        }
+    }
+    let cols = Columns::build(&surface, b.column_m);
+    let mut cells: Vec<(u64, bool, DVec3)> = thin_fine
+        .into_iter()
+        .map(|(k, (s, n))| (k, false, s / f64::from(n)))
+        .chain(
+            thin_coarse
+                .into_iter()
+                .map(|(k, (s, n))| (k, true, s / f64::from(n))),
+        )
+        .collect();
+    cells.sort_unstable_by_key(|c| (c.1, c.0));
+    let tin = Tin::build(cells.into_iter().map(|c| c.2).collect(), 2.5 * b.tin_cell_m);
+    let index_cell = 0.5;
+    let mut index: KeyMap<Vec<u32>> = KeyMap::default();
+    for (i, p) in g.iter().enumerate() {
+        if classes[i] != Class::Wall
+            && let Some(k) = cell2(p.truncate(), 1.0 / index_cell)
+        {
+            index.entry(k).or_default().push(i as u32);
+        }
+    }
+    times.surface_ms = ms(t);
+    Prepared {
+        frame,
+        ground,
+        classes,
+        clusters,
+        piles: sizes.len(),
+        surfaces: Surfaces {
+            g,
+            tin,
+            cols,
+            index,
+            index_cell,
+        },
+    }
+}
+
+/// A foot point: where a pile meets the ground, and which way is into the pile.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Foot {
+    /// Ground-frame xy.
+    pub at: DVec2,
+    /// Heading into the pile, rad, ground frame.
+    pub heading: f64,
+}
+
+/// The piles' foot points, one per cell of the candidate grid, in cell order (stage 6).
+pub fn feet(prep: &Prepared, points: &[CloudPoint], params: &Params) -> Vec<Foot> {
+    let k = &params.candidates;
+    let inv = 1.0 / k.spacing_m;
+    // Per cell of a fixed grid: Σ foot positions, Σ horizontal normals, count.
+    let mut cells: KeyMap<(DVec2, DVec2, u32)> = KeyMap::default();
+    for (i, p) in points.iter().enumerate() {
+        if prep.classes[i] != Class::Pile || prep.surfaces.g[i].z >= k.border_height_m {
+            continue;
+        }
+        let Some(f) = p.feature else { continue };
+        let n = prep.frame.dir_to_ground(f.normal());
+        let h = n.truncate();
+        if h.length() < 0.05 || n.z <= 0.0 {
+            continue; // level: no flank to face
+        }
+        // Slide down the local slope to where it meets the ground (at most a metre).
+        let tan_beta = h.length() / n.z;
+        let out = h.normalize();
+        let foot = prep.surfaces.g[i].truncate()
+            + out * (prep.surfaces.g[i].z.max(0.0) / tan_beta).min(1.0);
+        if let Some(c) = cell2(foot, inv) {
+            let e = cells.entry(c).or_insert((DVec2::ZERO, DVec2::ZERO, 0));
+            e.0 += foot;
+            e.1 += h;
+            e.2 += 1;
+        }
+    }
+    let mut keys: Vec<u64> = cells.keys().copied().collect();
+    keys.sort_unstable();
+    if keys.len() > k.max_foot_points {
+        let step = keys.len() as f64 / k.max_foot_points as f64;
+        keys = (0..k.max_foot_points)
+            .map(|i| keys[(i as f64 * step) as usize])
+            .collect();
+    }
+    keys.iter()
+        .filter_map(|&c| {
+            let (sum, _, n) = cells[&c];
+            let [x, y, _] = crate::cloud::unpack(c);
+            // The border's normal from the cell and its eight neighbours.
+            let mut out = DVec2::ZERO;
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    if let Some(e) = pack([x + dx, y + dy, 0]).and_then(|k| cells.get(&k)) {
+                        out += e.1;
+                    }
+                }
+            }
+            let into = -out.try_normalize()?;
+            Some(Foot {
+                at: sum / f64::from(n),
+                heading: into.y.atan2(into.x),
+            })
+        })
+        .collect()
+}
+
+impl Surfaces {
+    /// The triangulated surface (B, C, volume).
+    pub fn tin(&self) -> &Tin {
+        &self.tin
+    }
+
+    /// The column model (A).
+    pub fn columns(&self) -> &Columns {
+        &self.cols
+    }
+
+    /// The points (ground frame, walls left out) inside the bucket trajectory of `f` (D's patch).
+    pub fn patch(&self, f: &AttackFrame, b: &crate::params::BucketParams, out: &mut Vec<DVec3>) {
+        out.clear();
+        let traj = trajectory(b);
+        let (lo, hi) = f.bbox(&traj);
+        let inv = 1.0 / self.index_cell;
+        for x in (lo.x * inv).floor() as i64..=(hi.x * inv).floor() as i64 {
+            for y in (lo.y * inv).floor() as i64..=(hi.y * inv).floor() as i64 {
+                let Some(members) = pack([x, y, 0]).and_then(|k| self.index.get(&k)) else {
+                    continue;
+                };
+                for &i in members {
+                    let p = self.g[i as usize];
+                    let l = f.local(p);
+                    if traj.contains(l.x, l.y) {
+                        out.push(p);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Every quantity at one pose (stage 7).
+pub fn measure(s: &Surfaces, f: &AttackFrame, params: &Params) -> Quantities {
+    measure_some(s, f, params, None)
+}
+
+/// The quantities `only` needs (all when `None`), and A's, which give the coverage.
+fn measure_some(
+    s: &Surfaces,
+    f: &AttackFrame,
+    params: &Params,
+    only: Option<Method>,
+) -> Quantities {
+    let b = &params.bucket;
+    let wants = |m: Method| only.is_none_or(|o| o == m);
+    let cm = column_moments(&s.cols, f, b);
+    let mut q = Quantities {
+        ac: cm.clipped,
+        ac_discrete: cm.discrete,
+        discrete_heights: cm.discrete_heights,
+        discrete_mean_lateral: cm.discrete_mean_lateral,
+        coverage: cm.coverage,
+        ..Quantities::default()
+    };
+    // A needs the trajectory's volume to normalise, which C measures.
+    if wants(Method::C) || wants(Method::A) {
+        let three = three_part(&s.tin, f, b);
+        q.cc = three.convexity();
+        q.cs = three.sideload();
+        q.c_side = three.side();
+        q.volume = three.total();
+    }
+    if wants(Method::B) {
+        let two = two_part(&s.tin, f, b, b.tin_cell_m);
+        q.bc = two.convexity();
+        q.bs = two.sideload();
+        q.b_side = two.side();
+    }
+    if wants(Method::D) {
+        let mut patch = Vec::new();
+        s.patch(f, b, &mut patch);
+        if let Some(d) = quadric(&patch, f, b.depth_m.max(b.width_m)) {
+            q.dc = d.convexity();
+            q.ds = d.sideload();
+            q.d_side = d.d;
+            q.d_points = d.points;
+        }
+    }
+    q
+}
+
+/// Measures every quantity of a candidate measured with [`Detail::Ranking`] (its score stays).
+pub fn complete(s: &Surfaces, c: &mut Candidate, params: &Params) {
+    if c.complete {
+        return;
+    }
+    let f = AttackFrame::new(c.position_ground.truncate(), c.heading_ground);
+    c.q = measure(s, &f, params);
+    c.complete = true;
+}
+
+fn vehicle_in_ground(frame: &GroundFrame, v: &Rigid) -> VehicleAt {
+    let p = frame.to_ground(v.translation);
+    let dir = frame.dir_to_ground(v.rotation * DVec3::X);
+    VehicleAt {
+        position: p.truncate(),
+        heading: dir.y.atan2(dir.x),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn candidate(
+    prep: &Prepared,
+    at: DVec2,
+    heading_ground: f64,
+    offset_deg: f64,
+    foot: usize,
+    q: Quantities,
+    s: f64,
+    complete: bool,
+) -> Candidate {
+    let position_ground = DVec3::new(at.x, at.y, 0.0);
+    let dir = prep
+        .frame
+        .dir_to_world(DVec3::new(heading_ground.cos(), heading_ground.sin(), 0.0));
+    Candidate {
+        position: prep.frame.to_world(position_ground),
+        position_ground,
+        heading: dir.y.atan2(dir.x),
+        heading_ground,
+        offset_deg,
+        foot,
+        q,
+        score: s,
+        complete,
+    }
+}
+
+fn result(
+    prep: Prepared,
+    feet: usize,
+    candidates: Vec<Candidate>,
+    times: StageTimes,
+) -> SweepResult {
+    let mut counts = [0usize; 5];
+    for c in &prep.classes {
+        counts[*c as usize] += 1;
+    }
+    SweepResult {
+        ground: prep.ground,
+        frame: prep.frame,
+        pile_volume: prep.surfaces.tin.total_volume(),
+        classes: prep.classes,
+        clusters: prep.clusters,
+        counts,
+        piles: prep.piles,
+        feet,
+        candidates,
+        times,
+        surfaces: prep.surfaces,
+    }
+}
+
+/// Finds the piles in a cloud (points with their features) and ranks attack poses along their feet.
+/// `vehicle` (vehicle → world) feeds the driving cost.
+pub fn score_cloud(
+    points: &[CloudPoint],
+    params: &Params,
+    vehicle: Option<&Rigid>,
+    detail: Detail,
+) -> SweepResult {
+    let start = Instant::now();
+    let mut times = StageTimes::default();
+    let prep = prepare(points, params, &mut times);
+    let t = Instant::now();
+    let feet = feet(&prep, points, params);
+    let v = vehicle.map(|v| vehicle_in_ground(&prep.frame, v));
+    let mut out = Vec::new();
+    for (fi, foot) in feet.iter().enumerate() {
+        for &off in &params.candidates.heading_offsets_deg {
+            let heading = foot.heading + off.to_radians();
+            let f = AttackFrame::new(foot.at, heading);
+            let only = (detail == Detail::Ranking).then_some(params.ranking.method);
+            let q = measure_some(&prep.surfaces, &f, params, only);
+            if q.coverage < params.candidates.min_coverage {
+                continue;
+            }
+            let drive = v.map(|v| drive_cost(&v, foot.at, heading, &params.ranking));
+            let Some(s) = score(&q, &params.bucket, &params.ranking, drive) else {
+                continue;
+            };
+            out.push(candidate(
+                &prep,
+                foot.at,
+                heading,
+                off,
+                fi,
+                q,
+                s,
+                only.is_none(),
+            ));
+        }
+    }
+    // Best first; ties in a fixed order.
+    out.sort_by(|a, b| {
+        b.score
+            .total_cmp(&a.score)
+            .then(a.foot.cmp(&b.foot))
+            .then(a.offset_deg.total_cmp(&b.offset_deg))
+    });
+    times.candidates_ms = ms(t);
+    times.total_ms = ms(start);
+    result(prep, feet.len(), out, times)
+}
+
+/// Scores given attack poses (world x, y and heading in rad) instead of finding them: the
+/// candidates come back in the given order, every one (an unmeasurable pose scores −∞).
+pub fn score_poses(points: &[CloudPoint], params: &Params, poses: &[(DVec2, f64)]) -> SweepResult {
+    let start = Instant::now();
+    let mut times = StageTimes::default();
+    let prep = prepare(points, params, &mut times);
+    let t = Instant::now();
+    let n = prep.frame.plane.normal;
+    let mut out = Vec::new();
+    for (i, &(xy, heading)) in poses.iter().enumerate() {
+        // The point of the ground plane below (x, y), and the heading in the ground frame.
+        let z = if n.z.abs() > 1e-9 {
+            (prep.frame.plane.offset - n.x * xy.x - n.y * xy.y) / n.z
+        } else {
+            0.0
+        };
+        let g = prep.frame.to_ground(DVec3::new(xy.x, xy.y, z)).truncate();
+        let d = prep
+            .frame
+            .dir_to_ground(DVec3::new(heading.cos(), heading.sin(), 0.0));
+        let hg = d.y.atan2(d.x);
+        let q = measure(&prep.surfaces, &AttackFrame::new(g, hg), params);
+        let s = score(&q, &params.bucket, &params.ranking, None).unwrap_or(f64::NEG_INFINITY);
+        out.push(candidate(&prep, g, hg, 0.0, i, q, s, true));
+    }
+    times.candidates_ms = ms(t);
+    times.total_ms = ms(start);
+    result(prep, 0, out, times)
+}
+
+/// Indices of `candidates` best first.
+pub fn ranking(candidates: &[Candidate]) -> Vec<usize> {
+    let mut idx: Vec<usize> = (0..candidates.len()).collect();
+    idx.sort_by(|&a, &b| {
+        candidates[b]
+            .score
+            .total_cmp(&candidates[a].score)
+            .then(a.cmp(&b))
+    });
+    idx
+}
