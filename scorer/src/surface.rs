@@ -308,7 +308,7 @@ impl Tin {
         let w0 = ((b.y - c.y) * (p.x - c.x) + (c.x - b.x) * (p.y - c.y)) / d;
         let w1 = ((c.y - a.y) * (p.x - c.x) + (a.x - c.x) * (p.y - c.y)) / d;
         let w2 = 1.0 - w0 - w1;
-        (w0 >= -1e-12 && w1 >= -1e-12 && w2 >= -1e-12).then(|| w0 * a.z + w1 * b.z + w2 * c.z)
+        (w0 >= -1e-12 && w1 >= -1e-12 && w2 >= -1e-12).then_some(w0 * a.z + w1 * b.z + w2 * c.z)
     }
 
     /// The surface height at a ground-frame point, `None` outside the triangulation.
