@@ -24,12 +24,30 @@ pub struct Config {
     pub lidar: Lidar,
     /// The tilt unit and its encoder.
     pub tilt: Tilt,
+    /// Where the tilt unit and the lidar sit on the machine (reloadable with SIGHUP).
+    pub mount: Mount,
     /// iceoryx2 services.
     pub ipc: Ipc,
     /// The scorer (reloadable with SIGHUP).
     pub scorer: Scorer,
+    /// Debugging aids.
+    pub debug: Debug,
     /// Logging.
     pub log: Log,
+}
+
+/// `[mount]`: the mount chain lidar → tilt axis → vehicle (see `scorer::geometry`).
+pub type Mount = scorer::geometry::MountParams;
+
+/// `[scorer]`: every tunable of the scorer (see `scorer::params`).
+pub type Scorer = scorer::params::Params;
+
+/// `[debug]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+pub struct Debug {
+    /// Where SIGUSR1 writes the next scored sweep (its cloud as PLY, its candidates as JSON).
+    pub snapshot_dir: Option<String>,
 }
 
 /// CoLa dialect choice.
@@ -184,25 +202,6 @@ impl Default for Ipc {
             prefix: "iox2_".into(),
             max_subscribers: 8,
             subscriber_buffer: 64,
-        }
-    }
-}
-
-/// `[scorer]` (reloadable).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
-pub struct Scorer {
-    /// Candidates published per sweep.
-    pub top_k: usize,
-    /// A new best must beat the held one by this fraction of its score.
-    pub hysteresis: f64,
-}
-
-impl Default for Scorer {
-    fn default() -> Self {
-        Scorer {
-            top_k: 8,
-            hysteresis: 0.1,
         }
     }
 }
@@ -466,20 +465,20 @@ impl Config {
                 format!("{} is outside 1–4096", i.subscriber_buffer),
             );
         }
-        let s = &self.scorer;
-        if !(1..=16).contains(&s.top_k) {
-            bad(
-                "scorer.top-k",
-                format!(
-                    "{} is outside 1–16 (the candidate message holds 16)",
-                    s.top_k
-                ),
-            );
+        for (key, message) in self
+            .mount
+            .validate()
+            .into_iter()
+            .chain(self.scorer.validate())
+        {
+            bad(&key, message);
         }
-        if !(0.0..1.0).contains(&s.hysteresis) {
+        if let Some(d) = &self.debug.snapshot_dir
+            && d.trim().is_empty()
+        {
             bad(
-                "scorer.hysteresis",
-                format!("{} is outside [0, 1)", s.hysteresis),
+                "debug.snapshot-dir",
+                "must not be empty (leave it out instead)".into(),
             );
         }
         if !["error", "warn", "info", "debug", "trace"].contains(&self.log.level.as_str()) {
@@ -494,7 +493,8 @@ impl Config {
         v
     }
 
-    /// Keys whose change needs a restart (everything but `[scorer]` and `log.level`), between two configs.
+    /// Keys whose change needs a restart (everything but `[mount]`, `[scorer]`, `[debug]` and
+    /// `log.level`), between two configs.
     pub fn restart_needed_for(&self, new: &Config) -> Vec<&'static str> {
         let mut out = Vec::new();
         if self.lidar != new.lidar {

@@ -7,7 +7,7 @@
 //! driver is restarted by systemd, not kept alive by a timer).
 
 use crate::notify::{Notifier, watchdog_interval};
-use crate::{driver, iox, logging, sweeps, tilt_reader};
+use crate::{driver, iox, logging, scoring, tilt_reader};
 use pilepose_config::{Config, TiltSource};
 use shm_types::open;
 use shm_types::{DaemonStatus, daemon_state};
@@ -23,10 +23,12 @@ pub struct Signals {
     pub stop: Arc<AtomicBool>,
     /// SIGHUP.
     pub reload: Arc<AtomicBool>,
+    /// SIGUSR1: snapshot the next scored sweep.
+    pub snapshot: Arc<AtomicBool>,
 }
 
 impl Signals {
-    /// Registers SIGTERM, SIGINT, SIGQUIT (a second one exits at once) and SIGHUP.
+    /// Registers SIGTERM, SIGINT, SIGQUIT (a second one exits at once), SIGHUP and SIGUSR1.
     pub fn register() -> std::io::Result<Self> {
         let s = Signals::default();
         for sig in signal_hook::consts::TERM_SIGNALS {
@@ -34,6 +36,7 @@ impl Signals {
             signal_hook::flag::register(*sig, Arc::clone(&s.stop))?;
         }
         signal_hook::flag::register(signal_hook::consts::SIGHUP, Arc::clone(&s.reload))?;
+        signal_hook::flag::register(signal_hook::consts::SIGUSR1, Arc::clone(&s.snapshot))?;
         Ok(s)
     }
 }
@@ -79,13 +82,15 @@ pub fn run(cfg: Config, config_path: Option<&str>, signals: &Signals) -> Result<
     })?;
 
     let workers = Arc::new(AtomicBool::new(false));
+    let reloads = Arc::new(scoring::Reload::default());
     let mut threads = Vec::new();
     {
         let (c, i, s) = (cfg.clone(), ipc_cfg.clone(), Arc::clone(&workers));
+        let (r, snap) = (Arc::clone(&reloads), Arc::clone(&signals.snapshot));
         threads.push(
             spawn(
                 "scorer",
-                move || sweeps::run(&c, &i, &s),
+                move || scoring::run(&c, &i, &s, &r, &snap),
                 Arc::clone(&signals.stop),
             )
             .map_err(|e| e.to_string())?,
@@ -155,7 +160,7 @@ pub fn run(cfg: Config, config_path: Option<&str>, signals: &Signals) -> Result<
             last_watchdog = Instant::now();
         }
         if signals.reload.swap(false, Ordering::SeqCst) {
-            reload(&mut cfg, config_path, &notifier);
+            reload(&mut cfg, config_path, &notifier, &reloads);
         }
         if threads.iter().any(|t| t.is_finished()) && !signals.stop.load(Ordering::SeqCst) {
             log::error!(
@@ -177,7 +182,7 @@ pub fn run(cfg: Config, config_path: Option<&str>, signals: &Signals) -> Result<
     Ok(())
 }
 
-fn reload(cfg: &mut Config, path: Option<&str>, notifier: &Notifier) {
+fn reload(cfg: &mut Config, path: Option<&str>, notifier: &Notifier, to_scorer: &scoring::Reload) {
     let Some(path) = path else {
         log::info!("SIGHUP: no configuration file to re-read");
         return;
@@ -192,13 +197,27 @@ fn reload(cfg: &mut Config, path: Option<&str>, notifier: &Notifier) {
                     restart.join("], [")
                 );
             }
-            if new.scorer != cfg.scorer {
+            if new.scorer != cfg.scorer || new.mount != cfg.mount || new.debug != cfg.debug {
+                let changed: Vec<&str> = [
+                    ("scorer", new.scorer != cfg.scorer),
+                    ("mount", new.mount != cfg.mount),
+                    ("debug", new.debug != cfg.debug),
+                ]
+                .into_iter()
+                .filter_map(|(k, c)| c.then_some(k))
+                .collect();
                 log::info!(
-                    "SIGHUP: scorer settings now top-k {} hysteresis {}",
+                    "SIGHUP: [{}] applied (scorer settings now top-k {}, method {:?}, hysteresis margin {} over {} sweeps)",
+                    changed.join("], ["),
                     new.scorer.top_k,
-                    new.scorer.hysteresis
+                    new.scorer.ranking.method,
+                    new.scorer.hysteresis.margin,
+                    new.scorer.hysteresis.sweeps
                 );
                 cfg.scorer = new.scorer;
+                cfg.mount = new.mount;
+                cfg.debug = new.debug;
+                to_scorer.offer(cfg.scorer.clone(), cfg.mount.clone(), cfg.debug.clone());
             }
             if new.log != cfg.log {
                 cfg.log = new.log;

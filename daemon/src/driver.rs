@@ -319,6 +319,13 @@ pub fn run(
     let status_pub = iox::retry("the status publisher", ipc_cfg, || {
         status_svc.publisher_builder().create()
     })?;
+    // The scorer's cloud counters come with its candidate sets; the status carries them on.
+    let cand_svc = iox::retry("the candidate service", ipc_cfg, || {
+        open::candidates(&node, limits)
+    })?;
+    let cand_sub = iox::retry("the candidate subscriber", ipc_cfg, || {
+        cand_svc.subscriber_builder().create()
+    })?;
     let tilt_svc = iox::retry("the tilt service", ipc_cfg, || open::tilt(&node, limits))?;
     // The scan's encoder is published as tilt samples; UDP tilt arrives from the tilt-reader thread.
     let tilt_pub = match cfg.tilt.source {
@@ -360,6 +367,12 @@ pub fn run(
             status.lines_published = p.lines_published;
             status.lines_dropped = p.lines_dropped;
             status.sweep_id = p.sweep.sweep_id;
+            while let Ok(Some(c)) = cand_sub.receive() {
+                let c = c.payload();
+                status.sweeps_scored = c.sweeps_scored;
+                status.cloud_evictions = c.cloud_evictions;
+                status.cloud_points = u64::from(c.cloud_points);
+            }
             if let Err(e) = status_pub.send_copy(*status) {
                 log::debug!("status not sent: {e:?}");
             }

@@ -6,7 +6,7 @@
 //!
 //! - [`driver`]: session → scan lines with per-beam tilt (zero-copy) and the daemon status;
 //! - [`tilt_reader`]: UDP encoder datagrams → tilt samples;
-//! - [`sweeps`]: scan lines → one candidate set per sweep (the pile scoring lands in the scorer issue);
+//! - [`scoring`]: scan lines and vehicle poses → the `scorer` crate → one candidate set per sweep;
 //! - [`tilt`]: ticks to angle, interpolation in device time, sweep boundaries (sans-IO);
 //! - [`app`]: the main loop with systemd notification, SIGHUP reload and SIGTERM shutdown;
 //! - [`bench`]: publish→receive latency and CPU share against the simulator.
@@ -17,6 +17,6 @@ pub mod driver;
 pub mod iox;
 pub mod logging;
 pub mod notify;
-pub mod sweeps;
+pub mod scoring;
 pub mod tilt;
 pub mod tilt_reader;

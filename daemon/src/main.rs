@@ -176,6 +176,10 @@ fn sim_config(device: &str, scene: &str, prefix: Option<&str>) -> (Config, serve
         cfg.tilt.source = TiltSource::None;
         cfg.tilt.fixed_deg = scanner.tilt_min_deg;
     }
+    // The simulated tilt unit is mounted where the scanner config puts it.
+    cfg.mount.tilt_axis_position = scanner.position;
+    cfg.mount.tilt_axis_rpy_deg = [0.0, 0.0, scanner.yaw_deg];
+    cfg.mount.lidar_position = scanner.mount_offset;
     cfg.tilt.ticks_per_rad = scanner.ticks_per_rad;
     cfg.tilt.offset_ticks = scanner.encoder_offset_ticks;
     cfg.tilt.direction = scanner.encoder_direction;

@@ -17,5 +17,6 @@ pub mod pipeline;
 pub mod polygon;
 pub mod quantities;
 pub mod ranking;
+pub mod report;
 pub mod rng;
 pub mod surface;

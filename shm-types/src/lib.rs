@@ -163,28 +163,65 @@ pub struct VehiclePose {
     pub orientation: [f64; 4],
     /// 1σ position uncertainty, m (0: unknown).
     pub position_sigma_m: f32,
-    /// Bit 0: valid.
+    /// [`pose_flags`].
     pub flags: u32,
+}
+
+/// Vehicle-pose flags.
+pub mod pose_flags {
+    /// The pose is valid (poses without it are ignored).
+    pub const VALID: u32 = 1 << 0;
 }
 
 /// Most candidates in one [`AttackCandidates`].
 pub const MAX_CANDIDATES: usize = 16;
-/// Quantities per candidate (the paper's and ours).
+/// Quantities per candidate: the paper's eight, in the order of [`quantity`].
 pub const QUANTITIES: usize = 8;
+
+/// Where each quantity sits in [`AttackCandidate::quantities`] (Magnusson & Almqvist 2011, §III).
+pub mod quantity {
+    /// A_C (eq. 1): Σ vᵢ|wᵢ| with clipped partial column volumes, m⁴. Lower: volume nearer the
+    /// bucket's centre line.
+    pub const AC: usize = 0;
+    /// A'_C: Σ hᵢ|wᵢ| over discrete columns, m².
+    pub const AC_DISCRETE: usize = 1;
+    /// B_C (eq. 2): volume in the two-part bucket placed on the pile's edge, m³.
+    pub const BC: usize = 2;
+    /// B_S (eq. 3): |V_l − V_r|/(V_l + V_r) of the two-part bucket, 0–1.
+    pub const BS: usize = 3;
+    /// C_C (eq. 4): V_c / max(V_l', V_r') − 1 over the trajectory's thirds; > 0 convex.
+    pub const CC: usize = 4;
+    /// C_S (eq. 5): |V_l' − V_r'|/(V_l' + V_r'), 0–1.
+    pub const CS: usize = 5;
+    /// D_C (eq. 8): −a of the rotated principal quadric, 1/m; > 0 convex across the bucket.
+    pub const DC: usize = 6;
+    /// D_S (eq. 9): |d|, the face's slope across the bucket.
+    pub const DS: usize = 7;
+    /// Their names, in order.
+    pub const NAMES: [&str; super::QUANTITIES] =
+        ["AC", "AC_discrete", "BC", "BS", "CC", "CS", "DC", "DS"];
+}
 
 /// One attack pose.
 #[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("pilepose::AttackCandidate.v1")]
+#[type_name("pilepose::AttackCandidate.v2")]
 #[repr(C)]
 pub struct AttackCandidate {
-    /// Where the bucket enters, world frame, m.
-    pub position: [f32; 3],
-    /// Heading of the attack, rad, world frame (0 = +x, positive towards +y).
-    pub heading_rad: f32,
+    /// Where the bucket enters: the pile's foot on the ground plane, world frame, m (f64: site
+    /// coordinates can be large).
+    pub position: [f64; 3],
+    /// Heading of the attack into the pile, rad, world frame (0 = +x, positive towards +y).
+    pub heading_rad: f64,
     /// Ranking score (higher is better).
     pub score: f32,
-    /// The quantities behind the score (see the scorer's docs for their order).
+    /// Pile volume inside the bucket's trajectory, m³.
+    pub volume_m3: f32,
+    /// The paper's quantities, indexed by [`quantity`].
     pub quantities: [f32; QUANTITIES],
+    /// Observed fraction of the trajectory (0–1).
+    pub coverage: f32,
+    /// Reserved, zero.
+    pub reserved: u32,
 }
 
 /// Candidate-set flags.
@@ -193,29 +230,98 @@ pub mod candidate_flags {
     pub const NO_SCORER: u32 = 1 << 0;
     /// No pile found in this sweep.
     pub const NO_PILE: u32 = 1 << 1;
-    /// The chosen candidate is held by hysteresis.
+    /// The chosen candidate is held by hysteresis (a better-scoring one is not yet better enough).
     pub const HELD: u32 = 1 << 2;
+    /// The chosen candidate is a new choice this sweep.
+    pub const NEW_CHOICE: u32 = 1 << 3;
+    /// Some beam of the sweep had no vehicle pose within `pose-max-age-s`: the last pose was
+    /// held, so the cloud may be smeared.
+    pub const STALE_POSE: u32 = 1 << 4;
+    /// No vehicle pose was ever received: the vehicle is taken to stand at the world origin.
+    pub const NO_POSE: u32 = 1 << 5;
+    /// No ground plane was found (the ground fields are the level default).
+    pub const NO_GROUND: u32 = 1 << 6;
+    /// The sweep was cut by time or by the voxel cap, not by the tilt.
+    pub const CUT: u32 = 1 << 7;
+    /// The previous choice is gone (scooped out, or out of view).
+    pub const CHOSEN_GONE: u32 = 1 << 8;
 }
 
-/// The top candidates of one sweep.
+/// Ranking method codes in [`AttackCandidates::method`].
+pub mod method {
+    /// Column moments, clipped.
+    pub const A: u32 = 0;
+    /// Column moments, discrete.
+    pub const A_DISCRETE: u32 = 1;
+    /// Two-part bucket.
+    pub const B: u32 = 2;
+    /// Three-part bucket.
+    pub const C: u32 = 3;
+    /// Quadric fit.
+    pub const D: u32 = 4;
+
+    /// The method's name as the configuration spells it.
+    pub fn name(m: u32) -> &'static str {
+        match m {
+            A => "A",
+            A_DISCRETE => "A-discrete",
+            B => "B",
+            C => "C",
+            D => "D",
+            _ => "unknown",
+        }
+    }
+}
+
+/// The top candidates of one sweep, the ground plane and the cloud's state.
 #[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("pilepose::AttackCandidates.v1")]
+#[type_name("pilepose::AttackCandidates.v2")]
 #[repr(C)]
 pub struct AttackCandidates {
     /// The sweep they come from.
     pub sweep_id: u64,
-    /// Host time of the sweep's last line, ns.
+    /// Host time of the sweep's first beam, ns.
+    pub sweep_start_ns: u64,
+    /// Host time of the sweep's last beam, ns.
     pub sweep_end_ns: u64,
+    /// Host time the scorer took the sweep's last line, ns (published − this = scoring latency).
+    pub last_line_ns: u64,
     /// Host time they were published, ns.
     pub published_ns: u64,
+    /// Ground plane n·p = offset: unit normal, world frame, pointing up.
+    pub ground_normal: [f64; 3],
+    /// Ground plane offset, m.
+    pub ground_offset: f64,
+    /// Voxels evicted from the rolling cloud since the daemon started.
+    pub cloud_evictions: u64,
+    /// Sweeps scored since the daemon started.
+    pub sweeps_scored: u64,
+    /// Scan lines the scorer missed (its queue overflowed) since the daemon started.
+    pub lines_missed: u64,
+    /// Pile volume above the ground plane, m³.
+    pub pile_volume_m3: f32,
     /// Lines in the sweep.
     pub lines: u32,
+    /// Points (voxels) in the scored cloud.
+    pub cloud_points: u32,
+    /// Of which classified pile (in a kept cluster).
+    pub pile_points: u32,
+    /// Of which ground.
+    pub ground_points: u32,
+    /// Pile clusters.
+    pub piles: u32,
     /// Valid entries in `candidates`.
     pub count: u32,
-    /// Index of the chosen one, −1 for none.
+    /// Index of the chosen one in `candidates`, −1 for none.
     pub chosen: i32,
+    /// Identifies the choice; it changes exactly when the choice does.
+    pub chosen_track: u32,
     /// [`candidate_flags`].
     pub flags: u32,
+    /// The ranking method ([`method`]).
+    pub method: u32,
+    /// Reserved, zero.
+    pub reserved: u32,
     /// Best first.
     pub candidates: [AttackCandidate; MAX_CANDIDATES],
 }
@@ -254,7 +360,7 @@ pub const ERROR_TEXT_LEN: usize = 160;
 
 /// The daemon's state and counters.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("pilepose::DaemonStatus.v1")]
+#[type_name("pilepose::DaemonStatus.v2")]
 #[repr(C)]
 pub struct DaemonStatus {
     /// Host time, ns.
@@ -283,6 +389,12 @@ pub struct DaemonStatus {
     pub lines_dropped: u64,
     /// Current sweep.
     pub sweep_id: u64,
+    /// Sweeps scored.
+    pub sweeps_scored: u64,
+    /// Voxels evicted from the rolling cloud.
+    pub cloud_evictions: u64,
+    /// Voxels in the last scored cloud.
+    pub cloud_points: u64,
     /// Scan rate over the last second, Hz.
     pub scan_rate_hz: f32,
     /// [`daemon_state`].
@@ -311,6 +423,9 @@ impl Default for DaemonStatus {
             lines_published: 0,
             lines_dropped: 0,
             sweep_id: 0,
+            sweeps_scored: 0,
+            cloud_evictions: 0,
+            cloud_points: 0,
             scan_rate_hz: 0.0,
             state: daemon_state::STARTING,
             last_error_len: 0,
@@ -344,9 +459,9 @@ const _: () = assert!(core::mem::size_of::<ScanLineHeader>() == 112);
 const _: () = assert!(core::mem::size_of::<Beam>() == 12);
 const _: () = assert!(core::mem::size_of::<TiltSample>() == 48);
 const _: () = assert!(core::mem::size_of::<VehiclePose>() == 72);
-const _: () = assert!(core::mem::size_of::<AttackCandidate>() == 52);
-const _: () = assert!(core::mem::size_of::<AttackCandidates>() == 40 + 52 * MAX_CANDIDATES);
-const _: () = assert!(core::mem::size_of::<DaemonStatus>() == 104 + 16 + ERROR_TEXT_LEN);
+const _: () = assert!(core::mem::size_of::<AttackCandidate>() == 80);
+const _: () = assert!(core::mem::size_of::<AttackCandidates>() == 144 + 80 * MAX_CANDIDATES);
+const _: () = assert!(core::mem::size_of::<DaemonStatus>() == 128 + 16 + ERROR_TEXT_LEN);
 
 #[cfg(test)]
 mod tests {
@@ -508,6 +623,23 @@ pub mod open {
             .max_subscribers(l.max_subscribers)
             .history_size(1)
             .subscriber_max_buffer_size(4)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(OpenError::PubSub)
+    }
+
+    /// Vehicle poses (the localisation publishes, the daemon subscribes): the latest is kept for
+    /// late subscribers, and a subscriber may queue a second of them at 100 Hz.
+    pub fn vehicle_pose(
+        node: &Node<ipc::Service>,
+        l: Limits,
+    ) -> Result<publish_subscribe::PortFactory<ipc::Service, VehiclePose, ()>, OpenError> {
+        node.service_builder(&name(services::VEHICLE_POSE)?)
+            .publish_subscribe::<VehiclePose>()
+            .max_publishers(2)
+            .max_subscribers(l.max_subscribers)
+            .history_size(1)
+            .subscriber_max_buffer_size(128)
             .enable_safe_overflow(true)
             .open_or_create()
             .map_err(OpenError::PubSub)

@@ -12,7 +12,8 @@ USAGE:
 
     lines        one line per scan line: sequence, scan counter, beams, echoes, tilt at the first and
                  last beam, sweep id, gaps and flags, publish→receive latency
-    candidates   one line per sweep: sweep id, candidate count, the chosen one, flags
+    candidates   per sweep: the cloud, pile volume, ground plane, flags, and each candidate (the
+                 chosen one starred) with its position, heading, score and all eight quantities
     status       the daemon's state and counters whenever they are published
 
 OPTIONS:
@@ -119,6 +120,137 @@ fn flag_names(flags: u32) -> String {
         .join(",")
 }
 
+fn candidate_flag_names(flags: u32) -> String {
+    use shm_types::candidate_flags as f;
+    let names = [
+        (f::NO_SCORER, "no-scorer"),
+        (f::NO_PILE, "no-pile"),
+        (f::HELD, "held"),
+        (f::NEW_CHOICE, "new-choice"),
+        (f::STALE_POSE, "stale-pose"),
+        (f::NO_POSE, "no-pose"),
+        (f::NO_GROUND, "no-ground"),
+        (f::CUT, "cut"),
+        (f::CHOSEN_GONE, "chosen-gone"),
+    ];
+    names
+        .iter()
+        .filter(|(b, _)| flags & b != 0)
+        .map(|(_, n)| *n)
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+fn ground_tilt_deg(c: &shm_types::AttackCandidates) -> f64 {
+    c.ground_normal[2].clamp(-1.0, 1.0).acos().to_degrees()
+}
+
+fn candidates_text(c: &shm_types::AttackCandidates) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let latency_ms = c.published_ns.saturating_sub(c.last_line_ns) as f64 / 1e6;
+    let _ = writeln!(
+        s,
+        "sweep {}: {} lines, {} points ({} pile, {} ground), {} pile(s) {:.1} m³, ground tilt {:.2}° offset {:.3} m, method {}, {} candidates, chosen {} (track {}), {:.1} ms after its last line{}",
+        c.sweep_id,
+        c.lines,
+        c.cloud_points,
+        c.pile_points,
+        c.ground_points,
+        c.piles,
+        c.pile_volume_m3,
+        ground_tilt_deg(c),
+        c.ground_offset,
+        shm_types::method::name(c.method),
+        c.count,
+        c.chosen,
+        c.chosen_track,
+        latency_ms,
+        match candidate_flag_names(c.flags) {
+            f if f.is_empty() => String::new(),
+            f => format!("  [{f}]"),
+        }
+    );
+    let names = shm_types::quantity::NAMES;
+    for (i, k) in c.candidates[..(c.count as usize).min(c.candidates.len())]
+        .iter()
+        .enumerate()
+    {
+        let q: Vec<String> = names
+            .iter()
+            .zip(k.quantities)
+            .map(|(n, v)| format!("{n} {v:.3}"))
+            .collect();
+        let _ = writeln!(
+            s,
+            "  {} ({:8.2}, {:8.2}, {:6.2}) heading {:7.1}°  score {:7.3}  {:5.2} m³  cover {:3.0}%  {}",
+            if i as i32 == c.chosen { "*" } else { " " },
+            k.position[0],
+            k.position[1],
+            k.position[2],
+            k.heading_rad.to_degrees(),
+            k.score,
+            k.volume_m3,
+            k.coverage * 100.0,
+            q.join(" ")
+        );
+    }
+    s
+}
+
+fn candidates_json(c: &shm_types::AttackCandidates) -> String {
+    let names = shm_types::quantity::NAMES;
+    let list: Vec<String> = c.candidates[..(c.count as usize).min(c.candidates.len())]
+        .iter()
+        .map(|k| {
+            let q: Vec<String> = names
+                .iter()
+                .zip(k.quantities)
+                .map(|(n, v)| format!("\"{n}\":{v}"))
+                .collect();
+            format!(
+                "{{\"position\":[{},{},{}],\"heading_deg\":{:.3},\"score\":{},\"volume_m3\":{},\"coverage\":{},{}}}",
+                k.position[0],
+                k.position[1],
+                k.position[2],
+                k.heading_rad.to_degrees(),
+                k.score,
+                k.volume_m3,
+                k.coverage,
+                q.join(",")
+            )
+        })
+        .collect();
+    format!(
+        "{{\"sweep_id\":{},\"lines\":{},\"cloud_points\":{},\"pile_points\":{},\"ground_points\":{},\"piles\":{},\"pile_volume_m3\":{},\"ground_plane\":{{\"normal\":[{},{},{}],\"offset\":{}}},\"method\":\"{}\",\"count\":{},\"chosen\":{},\"chosen_track\":{},\"flags\":{},\"flag_names\":\"{}\",\"sweep_start_ns\":{},\"sweep_end_ns\":{},\"last_line_ns\":{},\"published_ns\":{},\"sweeps_scored\":{},\"cloud_evictions\":{},\"lines_missed\":{},\"candidates\":[{}]}}",
+        c.sweep_id,
+        c.lines,
+        c.cloud_points,
+        c.pile_points,
+        c.ground_points,
+        c.piles,
+        c.pile_volume_m3,
+        c.ground_normal[0],
+        c.ground_normal[1],
+        c.ground_normal[2],
+        c.ground_offset,
+        shm_types::method::name(c.method),
+        c.count,
+        c.chosen,
+        c.chosen_track,
+        c.flags,
+        candidate_flag_names(c.flags),
+        c.sweep_start_ns,
+        c.sweep_end_ns,
+        c.last_line_ns,
+        c.published_ns,
+        c.sweeps_scored,
+        c.cloud_evictions,
+        c.lines_missed,
+        list.join(",")
+    )
+}
+
 fn main() {
     let a = parse().unwrap_or_else(|e| fail(2, e));
     let mut cfg = iceoryx2::config::Config::default();
@@ -219,42 +351,10 @@ fn main() {
                     continue;
                 };
                 let c = *s.payload();
-                let list: Vec<String> = c.candidates[..(c.count as usize).min(c.candidates.len())]
-                    .iter()
-                    .map(|k| {
-                        format!(
-                            "{{\"x\":{},\"y\":{},\"z\":{},\"heading_deg\":{:.2},\"score\":{}}}",
-                            k.position[0],
-                            k.position[1],
-                            k.position[2],
-                            f64::from(k.heading_rad).to_degrees(),
-                            k.score
-                        )
-                    })
-                    .collect();
                 if a.json {
-                    println!(
-                        "{{\"sweep_id\":{},\"lines\":{},\"count\":{},\"chosen\":{},\"flags\":{},\"candidates\":[{}]}}",
-                        c.sweep_id,
-                        c.lines,
-                        c.count,
-                        c.chosen,
-                        c.flags,
-                        list.join(",")
-                    );
+                    println!("{}", candidates_json(&c));
                 } else {
-                    let note = if c.flags & shm_types::candidate_flags::NO_SCORER != 0 {
-                        "  (no scorer yet)"
-                    } else {
-                        ""
-                    };
-                    println!(
-                        "sweep {:>5}: {} lines, {} candidates, chosen {}{note}",
-                        c.sweep_id, c.lines, c.count, c.chosen
-                    );
-                    for l in list {
-                        println!("    {l}");
-                    }
+                    print!("{}", candidates_text(&c));
                 }
                 seen += 1;
             }
@@ -274,7 +374,7 @@ fn main() {
                 let st = *s.payload();
                 if a.json {
                     println!(
-                        "{{\"state\":\"{}\",\"connects\":{},\"reconnects\":{},\"frames\":{},\"checksum_errors\":{},\"resyncs\":{},\"scans\":{},\"scans_lost\":{},\"duplicates\":{},\"watchdog_trips\":{},\"lines_published\":{},\"lines_dropped\":{},\"sweep_id\":{},\"scan_rate_hz\":{},\"last_error\":{:?}}}",
+                        "{{\"state\":\"{}\",\"connects\":{},\"reconnects\":{},\"frames\":{},\"checksum_errors\":{},\"resyncs\":{},\"scans\":{},\"scans_lost\":{},\"duplicates\":{},\"watchdog_trips\":{},\"lines_published\":{},\"lines_dropped\":{},\"sweep_id\":{},\"sweeps_scored\":{},\"cloud_points\":{},\"cloud_evictions\":{},\"scan_rate_hz\":{},\"last_error\":{:?}}}",
                         daemon_state::name(st.state),
                         st.connects,
                         st.reconnects,
@@ -288,12 +388,15 @@ fn main() {
                         st.lines_published,
                         st.lines_dropped,
                         st.sweep_id,
+                        st.sweeps_scored,
+                        st.cloud_points,
+                        st.cloud_evictions,
                         st.scan_rate_hz,
                         st.error()
                     );
                 } else {
                     println!(
-                        "{:<11} scans {} ({:.0} Hz) lost {} dup {} | connects {} reconnects {} watchdog {} | checksum {} resyncs {} | lines {} dropped {} | sweep {}{}",
+                        "{:<11} scans {} ({:.0} Hz) lost {} dup {} | connects {} reconnects {} watchdog {} | checksum {} resyncs {} | lines {} dropped {} | sweep {} scored {} cloud {} evicted {}{}",
                         daemon_state::name(st.state),
                         st.scans,
                         st.scan_rate_hz,
@@ -307,6 +410,9 @@ fn main() {
                         st.lines_published,
                         st.lines_dropped,
                         st.sweep_id,
+                        st.sweeps_scored,
+                        st.cloud_points,
+                        st.cloud_evictions,
                         if st.error().is_empty() {
                             String::new()
                         } else {

@@ -1,0 +1,336 @@
+//! The scorer thread: scan lines (zero-copy, woken by the scan-line event) and vehicle poses in,
+//! one candidate set per sweep out. The scoring itself is the `scorer` crate, sans-IO; this is the
+//! shell that feeds it, publishes what it finds, applies SIGHUP's new settings and writes the
+//! snapshots SIGUSR1 asks for.
+
+use crate::iox;
+use glam::{DQuat, DVec3};
+use pilepose_config::{Config, Debug, Mount, Scorer as ScorerParams};
+use scorer::features::Class;
+use scorer::geometry::{Rigid, StampedPose};
+use scorer::incremental::{Echo, LineMeta, Scorer, SweepOutput};
+use scorer::params::Method;
+use shm_types::open;
+use shm_types::{
+    AttackCandidate, AttackCandidates, MAX_CANDIDATES, VehiclePose, candidate_flags, line_flags,
+    method, monotonic_ns, pose_flags,
+};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+/// New settings from SIGHUP, waiting for the scorer thread.
+#[derive(Debug, Default)]
+pub struct Reload {
+    pending: Mutex<Option<(ScorerParams, Mount, Debug)>>,
+}
+
+impl Reload {
+    /// Hands new settings over.
+    pub fn offer(&self, scorer: ScorerParams, mount: Mount, debug: Debug) {
+        let mut p = self.pending.lock().unwrap_or_else(|e| e.into_inner());
+        *p = Some((scorer, mount, debug));
+    }
+
+    fn take(&self) -> Option<(ScorerParams, Mount, Debug)> {
+        self.pending
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .take()
+    }
+}
+
+/// The ranking method's code on the wire.
+pub fn method_code(m: Method) -> u32 {
+    match m {
+        Method::A => method::A,
+        Method::ADiscrete => method::A_DISCRETE,
+        Method::B => method::B,
+        Method::C => method::C,
+        Method::D => method::D,
+    }
+}
+
+/// Counters the thread keeps beside the scorer's own.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Counters {
+    /// Scan lines missed (the subscriber's queue overflowed).
+    pub lines_missed: u64,
+}
+
+/// The candidate message of a scored sweep.
+pub fn message(
+    out: &SweepOutput,
+    params: &ScorerParams,
+    counters: &Counters,
+    last_line_ns: u64,
+) -> AttackCandidates {
+    let r = &out.result;
+    let mut flags = 0;
+    if r.piles == 0 {
+        flags |= candidate_flags::NO_PILE;
+    }
+    if out.choice.held {
+        flags |= candidate_flags::HELD;
+    }
+    if out.choice.new {
+        flags |= candidate_flags::NEW_CHOICE;
+    }
+    if out.choice.gone {
+        flags |= candidate_flags::CHOSEN_GONE;
+    }
+    if out.stale_pose {
+        flags |= candidate_flags::STALE_POSE;
+    }
+    if out.no_pose {
+        flags |= candidate_flags::NO_POSE;
+    }
+    if r.ground.is_none() {
+        flags |= candidate_flags::NO_GROUND;
+    }
+    if out.cut {
+        flags |= candidate_flags::CUT;
+    }
+    let mut candidates = [AttackCandidate::default(); MAX_CANDIDATES];
+    for (slot, &i) in candidates.iter_mut().zip(&out.top) {
+        let c = &r.candidates[i];
+        *slot = AttackCandidate {
+            position: c.position.to_array(),
+            heading_rad: c.heading,
+            score: c.score as f32,
+            volume_m3: c.q.volume as f32,
+            quantities: c.q.paper().map(|v| v as f32),
+            coverage: c.q.coverage as f32,
+            reserved: 0,
+        };
+    }
+    let n = r.frame.plane.normal;
+    AttackCandidates {
+        sweep_id: out.sweep_id,
+        sweep_start_ns: out.first_ns,
+        sweep_end_ns: out.last_ns,
+        last_line_ns,
+        published_ns: 0,
+        ground_normal: n.to_array(),
+        ground_offset: r.frame.plane.offset,
+        cloud_evictions: out.cloud.evicted,
+        sweeps_scored: 0,
+        lines_missed: counters.lines_missed,
+        pile_volume_m3: r.pile_volume as f32,
+        lines: out.lines,
+        cloud_points: out.voxels as u32,
+        pile_points: r.counts[Class::Pile as usize] as u32,
+        ground_points: r.counts[Class::Ground as usize] as u32,
+        piles: r.piles as u32,
+        count: out.top.len().min(MAX_CANDIDATES) as u32,
+        chosen: out.chosen.map_or(-1, |c| c as i32),
+        chosen_track: out.choice.track,
+        flags,
+        method: method_code(params.ranking.method),
+        reserved: 0,
+        candidates,
+    }
+}
+
+fn pose_of(p: &VehiclePose) -> Option<StampedPose> {
+    if p.flags & pose_flags::VALID == 0 {
+        return None;
+    }
+    let [x, y, z, w] = p.orientation;
+    let q = DQuat::from_xyzw(x, y, z, w);
+    let t = DVec3::from(p.position);
+    if !(q.is_finite() && t.is_finite()) || (q.length() - 1.0).abs() > 1e-3 {
+        return None;
+    }
+    Some(StampedPose {
+        stamp_ns: p.stamp_ns,
+        pose: Rigid {
+            rotation: q.normalize(),
+            translation: t,
+        },
+    })
+}
+
+fn log_choice(out: &SweepOutput) {
+    let Some(i) = out.choice.index else {
+        if out.choice.gone {
+            log::info!(
+                "sweep {}: no attack pose (the pile is out of view)",
+                out.sweep_id
+            );
+        }
+        return;
+    };
+    if !out.choice.new {
+        return;
+    }
+    let c = &out.result.candidates[i];
+    log::info!(
+        "sweep {}: attack at ({:.2}, {:.2}) heading {:.1}°, score {:.3} (D_C {:.3}/m, D_S {:.3}, {:.2} m³ in reach){}",
+        out.sweep_id,
+        c.position.x,
+        c.position.y,
+        c.heading.to_degrees(),
+        c.score,
+        c.q.dc,
+        c.q.ds,
+        c.q.volume,
+        if out.choice.gone {
+            "; the previous one is gone"
+        } else {
+            ""
+        }
+    );
+}
+
+fn snapshot(dir: &str, out: &SweepOutput) -> Result<(String, String), String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("{dir}: {e}"))?;
+    let base = format!("{dir}/sweep-{}", out.sweep_id);
+    let ply = scorer::report::ply(
+        &out.points,
+        &out.result.classes,
+        &out.result.clusters,
+        &format!("pileposed sweep {}", out.sweep_id),
+    );
+    std::fs::write(format!("{base}.ply"), ply).map_err(|e| format!("{base}.ply: {e}"))?;
+    let published: Vec<_> = out.top.iter().map(|&i| out.result.candidates[i]).collect();
+    let top: Vec<usize> = (0..published.len()).collect();
+    let json = scorer::report::result_json(&out.result, &published, &top);
+    std::fs::write(format!("{base}.json"), json).map_err(|e| format!("{base}.json: {e}"))?;
+    Ok((format!("{base}.ply"), format!("{base}.json")))
+}
+
+/// Runs until `stop`.
+pub fn run(
+    cfg: &Config,
+    ipc_cfg: &iceoryx2::config::Config,
+    stop: &AtomicBool,
+    reload: &Reload,
+    snapshot_wanted: &Arc<AtomicBool>,
+) -> Result<(), String> {
+    let node = iox::node(ipc_cfg, "pileposed-scorer")?;
+    let limits = iox::limits(cfg);
+    let lines_svc = iox::retry("the scan-line service", ipc_cfg, || {
+        open::scan_lines(&node, limits)
+    })?;
+    let lines = iox::retry("the scan-line subscriber", ipc_cfg, || {
+        lines_svc
+            .subscriber_builder()
+            .buffer_size(cfg.ipc.subscriber_buffer)
+            .create()
+    })?;
+    let cand_svc = iox::retry("the candidate service", ipc_cfg, || {
+        open::candidates(&node, limits)
+    })?;
+    let candidates = iox::retry("the candidate publisher", ipc_cfg, || {
+        cand_svc.publisher_builder().create()
+    })?;
+    let lines_event = iox::retry("the scan-line event", ipc_cfg, || {
+        open::scan_line_event(&node)
+    })?;
+    let wake = iox::retry("the scan-line listener", ipc_cfg, || {
+        lines_event.listener_builder().create()
+    })?;
+    let pose_svc = iox::retry("the vehicle-pose service", ipc_cfg, || {
+        open::vehicle_pose(&node, limits)
+    })?;
+    let poses = iox::retry("the vehicle-pose subscriber", ipc_cfg, || {
+        pose_svc.subscriber_builder().create()
+    })?;
+    let mut params = cfg.scorer.clone();
+    let mut debug = cfg.debug.clone();
+    let mut scorer = Scorer::new(params.clone(), &cfg.mount);
+    let mut counters = Counters::default();
+    let mut last_sequence: Option<u64> = None;
+    let mut echoes: Vec<Echo> = Vec::new();
+    log::info!(
+        "scorer: ranking by method {}, top {}, voxels of {} m over {} sweep(s)",
+        method::name(method_code(params.ranking.method)),
+        params.top_k,
+        params.cloud.voxel_m,
+        params.cloud.window_sweeps
+    );
+    while !stop.load(Ordering::Relaxed) {
+        if let Some((p, mount, d)) = reload.take() {
+            if p != params {
+                scorer.set_params(p.clone());
+                params = p;
+                log::info!("scorer: new [scorer] settings applied");
+            }
+            scorer.set_mount(&mount);
+            debug = d;
+        }
+        while let Ok(Some(sample)) = poses.receive() {
+            if let Some(p) = pose_of(sample.payload()) {
+                scorer.push_pose(p);
+            }
+        }
+        let mut got = false;
+        while let Ok(Some(sample)) = lines.receive() {
+            got = true;
+            let h = *sample.user_header();
+            if let Some(prev) = last_sequence
+                && h.sequence > prev + 1
+            {
+                let missed = h.sequence - prev - 1;
+                counters.lines_missed += missed;
+                log::warn!(
+                    "scorer: missed {missed} scan line(s) (its queue was full); {} in all",
+                    counters.lines_missed
+                );
+            }
+            last_sequence = Some(h.sequence);
+            let meta = LineMeta {
+                sweep_id: h.sweep_id,
+                first_beam_ns: h.first_beam_ns,
+                beam_interval_ns: h.beam_interval_ns,
+                start_angle_rad: f64::from(h.start_angle_rad),
+                step_rad: f64::from(h.step_rad),
+                beam_count: h.beam_count as usize,
+                echo_count: h.echo_count.max(1) as usize,
+                ends_sweep: h.flags & line_flags::TILT_REVERSAL != 0,
+            };
+            echoes.clear();
+            echoes.extend(sample.payload().iter().map(|b| Echo {
+                range_m: b.range_m,
+                tilt_rad: b.tilt_rad,
+                rssi: b.rssi,
+            }));
+            drop(sample);
+            let took = monotonic_ns();
+            let Some(out) = scorer.push_line(&meta, &echoes) else {
+                continue;
+            };
+            let mut msg = message(&out, &params, &counters, took);
+            msg.sweeps_scored = scorer.sweeps_scored();
+            msg.published_ns = monotonic_ns();
+            if let Err(e) = candidates.send_copy(msg) {
+                log::debug!("candidates not sent: {e:?}");
+            }
+            log_choice(&out);
+            log::debug!(
+                "sweep {}: {} lines, {} voxels, {} piles, {} candidates, {:.1} ms to publish",
+                out.sweep_id,
+                out.lines,
+                out.voxels,
+                out.result.piles,
+                out.result.candidates.len(),
+                (msg.published_ns - took) as f64 / 1e6
+            );
+            if snapshot_wanted.swap(false, Ordering::SeqCst) {
+                match &debug.snapshot_dir {
+                    Some(dir) => match snapshot(dir, &out) {
+                        Ok((ply, json)) => log::info!("snapshot: {ply}, {json}"),
+                        Err(e) => log::error!("snapshot failed: {e}"),
+                    },
+                    None => log::warn!("SIGUSR1: no [debug] snapshot-dir configured"),
+                }
+            }
+        }
+        if !got {
+            // Sleep until the driver says a line is there (or 100 ms pass, to see the stop flag).
+            let _ = wake.timed_wait(|_| {}, Duration::from_millis(100));
+        }
+    }
+    Ok(())
+}
