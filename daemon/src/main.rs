@@ -1,8 +1,10 @@
 //! `pileposed`: the pilepose daemon.
 
 use pilepose_config::{Config, TiltSource};
+use pilepose_tools::sim::cli;
 use pilepose_tools::sim::device::DeviceModel;
-use pilepose_tools::sim::scene::Scene;
+use pilepose_tools::sim::scanner::VehiclePath;
+use pilepose_tools::sim::scene::{Scene, Scoop};
 use pilepose_tools::sim::server::{self, SimConfig};
 use pileposed::{app, bench, logging};
 use std::net::SocketAddr;
@@ -20,7 +22,13 @@ USAGE:
 
 RUN --sim OPTIONS:
     --device lms111|lms511|tim781     simulated device (default lms111)
-    --scene builtin:NAME|FILE.toml    scene (default builtin:twin-cones)
+    --scene builtin:NAME|FILE.toml    scene (default builtin:twin-cones; also cone, flat,
+                                      pile-ramp, far-pile, tilted-ground)
+    --approach FROM,TO[,SPEED]        the machine drives from FROM m to TO m before the pile's foot
+                                      at SPEED m/s (default 1), publishing its true pose as a
+                                      localisation would
+    --scoop T,X,Y,HEADING[,W,D]       at sim second T a bucket W m wide takes D m out of the pile,
+                                      entering at (X, Y) heading HEADING degrees (repeatable)
     --prefix NAME                     iceoryx2 prefix (default iox2_, as the tools use)
 
 BENCH OPTIONS:
@@ -40,6 +48,9 @@ EXIT STATUS:
 
 EXAMPLES:
     pileposed run --sim
+    pileposed run --sim --scene builtin:pile-ramp
+    pileposed run --sim --approach 20,6,1           (watch the chosen pose hold its place)
+    pileposed run --sim --scoop 12,8,-2.4,0         (a bucket takes the pose at 12 s)
     pileposed run --config /etc/pilepose/pileposed.toml
     pileposed check-config config/example.toml
     pileposed bench --device lms511 --frequency-hz 100 --seconds 10
@@ -79,6 +90,8 @@ fn main() {
     let mut seconds = 10.0f64;
     let mut frequency: Option<f64> = None;
     let mut json = false;
+    let mut approach = None;
+    let mut scoops = Vec::new();
     while let Some(arg) = p.next().unwrap_or_else(bad) {
         match arg {
             Long("config") => {
@@ -93,6 +106,14 @@ fn main() {
                 frequency = Some(p.value().and_then(|v| v.parse()).unwrap_or_else(bad))
             }
             Long("json") => json = true,
+            Long("approach") => {
+                let v: String = p.value().and_then(|v| v.string()).unwrap_or_else(bad);
+                approach = Some(cli::parse_approach(&v).unwrap_or_else(bad));
+            }
+            Long("scoop") => {
+                let v: String = p.value().and_then(|v| v.string()).unwrap_or_else(bad);
+                scoops.push(cli::parse_scoop(&v).unwrap_or_else(bad));
+            }
             Short('h') | Long("help") => {
                 print!("{HELP}");
                 return;
@@ -113,7 +134,8 @@ fn main() {
         }
         "run" => {
             let (cfg, path, _sim) = if sim {
-                let (cfg, handle) = sim_config(&device, &scene, prefix.as_deref());
+                let (cfg, handle) =
+                    sim_config(&device, &scene, prefix.as_deref(), approach, scoops);
                 (cfg, None, Some(handle))
             } else {
                 let path = config_path
@@ -149,16 +171,31 @@ fn main() {
 }
 
 /// A configuration that drives a simulator started here, on a loopback port.
-fn sim_config(device: &str, scene: &str, prefix: Option<&str>) -> (Config, server::SimHandle) {
+fn sim_config(
+    device: &str,
+    scene: &str,
+    prefix: Option<&str>,
+    approach: Option<(f64, f64, f64)>,
+    scoops: Vec<Scoop>,
+) -> (Config, server::SimHandle) {
     let model = DeviceModel::parse(device).unwrap_or_else(|| {
         fail(
             2,
             format!("--device {device:?} is not lms111, lms511 or tim781"),
         )
     });
-    let scene = Scene::load(scene).unwrap_or_else(|e| fail(2, e));
+    let mut scene = Scene::load(scene).unwrap_or_else(|e| fail(2, e));
+    scene.scoops.extend(scoops);
     let mut sc = SimConfig::new(model, scene);
     sc.listen = SocketAddr::from(([127, 0, 0, 1], 0));
+    if let Some((from, to, speed)) = approach {
+        sc.path = Some(
+            VehiclePath::approach(&sc.scene, &sc.scanner, from, to, speed)
+                .unwrap_or_else(|| fail(2, "--approach: no pile ahead of the scanner")),
+        );
+    }
+    // The simulated machine's localisation publishes where the daemon listens.
+    sc.pose_prefix = Some(prefix.unwrap_or("iox2_").to_owned());
     let fixed_mount = device.starts_with("tim");
     if fixed_mount {
         // A TiM has no encoder inputs: simulate a fixed mount, pitched 15° down, and tell the daemon.

@@ -1,8 +1,9 @@
 //! `sick-sim`: a simulated SICK device with a tilt unit, scanning a scene, on TCP (CoLa A and B).
 
 use pilepose_tools::logging;
+use pilepose_tools::sim::cli;
 use pilepose_tools::sim::device::DeviceModel;
-use pilepose_tools::sim::scanner::TiltProfile;
+use pilepose_tools::sim::scanner::{TiltProfile, VehiclePath};
 use pilepose_tools::sim::scene::Scene;
 use pilepose_tools::sim::server::{self, Faults, SimConfig};
 use pilepose_tools::sim::{replay, truth};
@@ -37,6 +38,18 @@ DEVICE AND SCENE:
                                     e.g. --truth-out truth.json
     --duration S                    stop after S seconds (default: run until Ctrl-C / SIGTERM)
                                     e.g. --duration 30
+
+A MOVING MACHINE AND A BUCKET (built-ins also: pile-ramp, far-pile, tilted-ground):
+    --approach FROM,TO[,SPEED]      the machine drives along the scanner's heading from FROM m to
+                                    TO m before the nearest pile's foot at SPEED m/s (default 1);
+                                    the scanner's --position/--yaw-deg are then its mount on it
+                                                                          e.g. --approach 20,6,1
+    --scoop T,X,Y,HEADING[,W,D]     at sim second T a bucket W m wide (2.5) takes D m (1.5) out
+                                    of the piles, entering at (X, Y) heading HEADING degrees
+                                    (repeatable)                          e.g. --scoop 12,8,2.2,0
+    --pose-prefix NAME              publish the machine's true pose on pilepose/v1/vehicle/pose
+                                    under iceoryx2 prefix NAME, 50 Hz, as a localisation would
+                                                                          e.g. --pose-prefix iox2_
 
 SCANNER (override the scene file's [scanner] table):
     --position X,Y,Z           tilt axis in the world, m (default 0,0,3)   e.g. --position 0,0,2.5
@@ -95,6 +108,8 @@ EXAMPLES:
     sick-sim --device lms511 --scene builtin:twin-cones --listen 127.0.0.1:2112
     sick-sim --device tim781 --virtual-clock --listen 127.0.0.1:0
     sick-sim --close-after 200 --garbage-every 13 --fragment
+    sick-sim --scene builtin:twin-cones --approach 20,6,1 --pose-prefix iox2_
+    sick-sim --scoop 10,8,2.2,0 --truth-out truth.json
     sick-sim --replay ../shared/data/sick/sick_scan_xd__20210302_lms511.pcapng.json --device lms511
     telegram-dump tcp://127.0.0.1:2112          (in another terminal)
 ";
@@ -129,6 +144,9 @@ fn run() -> Result<(), (i32, String)> {
     let mut drift = 0.0f64;
     let mut encoder_udp = None;
     let mut encoder_rate = 200.0;
+    let mut approach = None;
+    let mut scoops = Vec::new();
+    let mut pose_prefix = None;
     let mut p = lexopt::Parser::from_env();
     let err = |e: lexopt::Error| (2, e.to_string());
     while let Some(arg) = p.next().map_err(err)? {
@@ -147,6 +165,17 @@ fn run() -> Result<(), (i32, String)> {
                 encoder_udp = Some(p.value().map_err(err)?.parse::<SocketAddr>().map_err(err)?)
             }
             Long("encoder-rate") => encoder_rate = p.value().map_err(err)?.parse().map_err(err)?,
+            Long("approach") => {
+                let v = p.value().map_err(err)?.string().map_err(err)?;
+                approach = Some(cli::parse_approach(&v).map_err(usage)?);
+            }
+            Long("scoop") => {
+                let v = p.value().map_err(err)?.string().map_err(err)?;
+                scoops.push(cli::parse_scoop(&v).map_err(usage)?);
+            }
+            Long("pose-prefix") => {
+                pose_prefix = Some(p.value().map_err(err)?.string().map_err(err)?)
+            }
             Long("close-after") => {
                 faults.close_after = Some(p.value().map_err(err)?.parse().map_err(err)?)
             }
@@ -205,7 +234,8 @@ fn run() -> Result<(), (i32, String)> {
             "--device must be lms111, lms511 or tim781, not {device:?}"
         ))
     })?;
-    let scene = Scene::load(&scene_spec).map_err(|e| usage(e.to_string()))?;
+    let mut scene = Scene::load(&scene_spec).map_err(|e| usage(e.to_string()))?;
+    scene.scoops.extend(scoops);
     let mut cfg = SimConfig::new(model, scene);
     let s = &mut cfg.scanner;
     for (k, v) in &edits {
@@ -272,11 +302,19 @@ fn run() -> Result<(), (i32, String)> {
     cfg.encoder_udp = encoder_udp;
     cfg.encoder_rate_hz = encoder_rate;
     cfg.faults = faults;
+    if let Some((from, to, speed)) = approach {
+        cfg.path = Some(
+            VehiclePath::approach(&cfg.scene, &cfg.scanner, from, to, speed)
+                .ok_or_else(|| usage("--approach: no pile ahead of the scanner".into()))?,
+        );
+    }
+    cfg.pose_prefix = pose_prefix;
     if let Some(f) = &replay_file {
         cfg.replay = Some(replay::load(f).map_err(usage)?);
     }
     if let Some(path) = &truth_out {
-        let t = truth::truth(&cfg.scene, &cfg.scanner, &device);
+        let mut t = truth::truth(&cfg.scene, &cfg.scanner, &device);
+        t["path"] = serde_json::to_value(cfg.path).unwrap_or_default();
         let text = serde_json::to_string_pretty(&t).unwrap_or_default();
         std::fs::write(path, text).map_err(|e| (1, format!("cannot write {path}: {e}")))?;
     }

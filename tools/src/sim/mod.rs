@@ -9,6 +9,7 @@
 //!
 //! It shares the codec with the driver: one encoder and one decoder for the whole project.
 
+pub mod cli;
 pub mod device;
 pub mod protocol;
 pub mod recorded;

@@ -14,7 +14,7 @@ use crate::sim::device::DeviceModel;
 use crate::sim::rng::Rng;
 use crate::sim::scene::{Ground, Raycaster, Scene};
 use driver_sick::{Channel, ChannelContent, DeviceTime, Encoder, ScanData, ScanDataConfig};
-use glam::{DMat3, DVec3};
+use glam::{DMat3, DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 
 /// How the tilt moves between its limits.
@@ -189,6 +189,72 @@ impl ScannerConfig {
     }
 }
 
+/// A straight drive of the machine carrying the tilt unit: the vehicle frame starts at `start`
+/// (z = 0) heading `heading-deg`, waits `start-s`, then drives `distance-m` at `speed-m-s` and stops.
+/// The scanner's `position` and `yaw-deg` are then its mount in the vehicle frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct VehiclePath {
+    /// Start (x, y), m.
+    pub start: [f64; 2],
+    /// Heading, degrees from +x towards +y.
+    pub heading_deg: f64,
+    /// Speed, m/s.
+    pub speed_m_s: f64,
+    /// How far it drives, m.
+    pub distance_m: f64,
+    /// Sim seconds before it sets off.
+    #[serde(default)]
+    pub start_s: f64,
+}
+
+impl VehiclePath {
+    /// The vehicle's position and heading (rad) at sim time `t`.
+    pub fn at(&self, t: f64) -> (DVec3, f64) {
+        let yaw = self.heading_deg.to_radians();
+        let driven = (self.speed_m_s * (t - self.start_s).max(0.0)).min(self.distance_m);
+        let p = DVec2::from(self.start) + DVec2::from_angle(yaw) * driven;
+        (p.extend(0.0), yaw)
+    }
+
+    /// The sim second it stops.
+    pub fn end_s(&self) -> f64 {
+        self.start_s + self.distance_m / self.speed_m_s.max(1e-9)
+    }
+
+    /// A drive along the scanner's heading from `from_m` to `to_m` before the nearest pile foot
+    /// ahead of it (measured from the tilt axis), at `speed`. `None` when no pile lies ahead.
+    pub fn approach(
+        scene: &Scene,
+        scanner: &ScannerConfig,
+        from_m: f64,
+        to_m: f64,
+        speed: f64,
+    ) -> Option<Self> {
+        let dir = DVec2::from_angle(scanner.yaw_deg.to_radians());
+        let o = DVec2::new(scanner.position[0], scanner.position[1]);
+        // The foot: the first point along the heading where a pile rises above the ground.
+        let mut d = 0.0;
+        let foot = loop {
+            let p = o + dir * d;
+            if scene.pile_height_at(p) - scene.ground.height_at(p) > 1e-6 {
+                break d;
+            }
+            d += 0.01;
+            if d > 200.0 {
+                return None;
+            }
+        };
+        Some(VehiclePath {
+            start: (dir * (foot - from_m)).to_array(),
+            heading_deg: scanner.yaw_deg,
+            speed_m_s: speed,
+            distance_m: from_m - to_m,
+            start_s: 0.0,
+        })
+    }
+}
+
 /// The scan settings the device currently uses.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ScanSettings {
@@ -276,6 +342,8 @@ pub struct ScanGenerator {
     pub model: DeviceModel,
     /// The scanner.
     pub scanner: ScannerConfig,
+    /// The machine's drive, if it moves (the scanner is then mounted on it).
+    pub path: Option<VehiclePath>,
     ground: Ground,
     raycaster: Raycaster,
     rng: Rng,
@@ -287,9 +355,28 @@ impl ScanGenerator {
         ScanGenerator {
             model,
             scanner,
+            path: None,
             ground: scene.ground,
             raycaster: Raycaster::new(scene),
             rng: Rng::new(seed),
+        }
+    }
+
+    /// A bucket takes a bite out of the piles (at `s.at_s`).
+    pub fn add_scoop(&mut self, s: &crate::sim::scene::Scoop) {
+        self.raycaster.add_scoop(s);
+    }
+
+    /// Origin and direction of a beam in the world at sim time `t` (the vehicle's pose applied).
+    pub fn beam_at(&self, theta: f64, tilt: f64, t: f64) -> (DVec3, DVec3) {
+        let (o, d) = self.scanner.beam(theta, tilt);
+        match &self.path {
+            None => (o, d),
+            Some(path) => {
+                let (p, yaw) = path.at(t);
+                let r = DMat3::from_rotation_z(yaw);
+                (p + r * o, r * d)
+            }
         }
     }
 
@@ -308,12 +395,13 @@ impl ScanGenerator {
         let mut ranges = Vec::with_capacity(n);
         let mut rssi = Vec::with_capacity(n);
         for i in 0..n {
-            let tilt = self.scanner.tilt_at(t_start + i as f64 * dt);
+            let t = t_start + i as f64 * dt;
+            let tilt = self.scanner.tilt_at(t);
             let theta = (f64::from(settings.start) / 1e4 + i as f64 * step - 90.0).to_radians();
-            let (o, d) = self.scanner.beam(theta, tilt);
+            let (o, d) = self.beam_at(theta, tilt, t);
             let hit = self
                 .raycaster
-                .cast(o, d, self.scanner.max_range_m, &self.ground);
+                .cast(o, d, self.scanner.max_range_m, &self.ground, t);
             truth.push(BeamTruth {
                 tilt,
                 theta,

@@ -31,6 +31,13 @@
 //! center = [10.0, 9.0]
 //! size = [2.0, 3.0, 2.5]
 //! yaw-deg = 30.0
+//!
+//! [[scoop]]                    # at 12 s a bucket takes a notch out of the piles
+//! at-s = 12.0
+//! center = [8.0, 2.2]          # where the bucket enters (on the pile's foot)
+//! heading-deg = 0.0            # into the pile
+//! width = 2.5                  # the notch: `width` wide, from `behind` in front of the centre
+//! depth = 1.5                  # to `depth` into the pile, ground to sky
 //! ```
 //!
 //! Cones, ramps and boxes stand on the ground: their base is at the ground's height below their
@@ -130,6 +137,64 @@ pub struct BoxShape {
     pub yaw_deg: f64,
 }
 
+/// A bucket's bite out of the piles: from `at-s` on, the box `width` wide from `behind` in front of
+/// `center` to `depth` beyond it along `heading-deg`, ground to sky, holds no pile material.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
+pub struct Scoop {
+    /// Sim second it happens at.
+    pub at_s: f64,
+    /// Where the bucket enters (x, y).
+    pub center: [f64; 2],
+    /// Heading into the pile, degrees.
+    pub heading_deg: f64,
+    /// Width, m.
+    #[serde(default = "default_scoop_width")]
+    pub width: f64,
+    /// Reach into the pile beyond `center`, m.
+    #[serde(default = "default_scoop_depth")]
+    pub depth: f64,
+    /// Start of the notch in front of `center`, m.
+    #[serde(default = "default_scoop_behind")]
+    pub behind: f64,
+}
+
+fn default_scoop_width() -> f64 {
+    2.5
+}
+fn default_scoop_depth() -> f64 {
+    1.5
+}
+fn default_scoop_behind() -> f64 {
+    1.0
+}
+
+impl Scoop {
+    /// Whether (x, y) lies in the notch.
+    pub fn covers(&self, xy: DVec2) -> bool {
+        let (s, c) = self.heading_deg.to_radians().sin_cos();
+        let d = xy - DVec2::from(self.center);
+        let u = d.x * c + d.y * s;
+        let v = -d.x * s + d.y * c;
+        u >= -self.behind && u <= self.depth && v.abs() <= self.width / 2.0
+    }
+
+    fn polyhedron(&self) -> Polyhedron {
+        let (u, v) = yaw_axes(self.heading_deg);
+        let c = DVec3::new(self.center[0], self.center[1], 0.0);
+        Polyhedron {
+            planes: vec![
+                (u, u.dot(c) + self.depth),
+                (-u, -u.dot(c) + self.behind),
+                (v, v.dot(c) + self.width / 2.0),
+                (-v, -v.dot(c) + self.width / 2.0),
+                (DVec3::Z, 1e4),
+                (-DVec3::Z, 1e4),
+            ],
+        }
+    }
+}
+
 /// A whole scene.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields)]
@@ -149,6 +214,9 @@ pub struct Scene {
     /// Boxes.
     #[serde(default, rename = "box")]
     pub boxes: Vec<BoxShape>,
+    /// Scoops taken out of the piles over time.
+    #[serde(default, rename = "scoop")]
+    pub scoops: Vec<Scoop>,
     /// The scanner, if the file sets it (command-line flags override it).
     #[serde(default)]
     pub scanner: Option<crate::sim::scanner::ScannerConfig>,
@@ -189,7 +257,14 @@ pub enum SceneError {
 }
 
 /// Names accepted by `builtin:NAME`.
-pub const BUILTIN_NAMES: &[&str] = &["twin-cones", "cone", "flat"];
+pub const BUILTIN_NAMES: &[&str] = &[
+    "twin-cones",
+    "cone",
+    "flat",
+    "pile-ramp",
+    "far-pile",
+    "tilted-ground",
+];
 
 /// A ray hit.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -252,6 +327,25 @@ impl Polyhedron {
         }
         (t0 > 0.0 && n0 != DVec3::ZERO).then_some((t0, n0))
     }
+
+    /// Where a ray from inside (or through) the polyhedron leaves it, and that face's outward normal.
+    fn exit(&self, o: DVec3, d: DVec3) -> Option<(f64, DVec3)> {
+        let mut best: Option<(f64, DVec3)> = None;
+        for &(n, dist) in &self.planes {
+            let denom = n.dot(d);
+            if denom > 1e-12 {
+                let t = (dist - n.dot(o)) / denom;
+                if best.is_none_or(|b| t < b.0) {
+                    best = Some((t, n));
+                }
+            }
+        }
+        best
+    }
+
+    fn contains(&self, p: DVec3) -> bool {
+        self.planes.iter().all(|&(n, d)| n.dot(p) <= d + 1e-9)
+    }
 }
 
 /// A scene prepared for ray casting.
@@ -261,6 +355,8 @@ pub struct Raycaster {
     ground_d: f64,
     cones: Vec<(ConeGeom, Surface)>,
     solids: Vec<(Polyhedron, Surface)>,
+    /// Scoop boxes and the sim second each happens at.
+    scoops: Vec<(Polyhedron, f64)>,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -398,11 +494,74 @@ impl Raycaster {
             ground_d: n.dot(DVec3::from(g.point)),
             cones,
             solids,
+            scoops: scene
+                .scoops
+                .iter()
+                .map(|s| (s.polyhedron(), s.at_s))
+                .collect(),
         }
     }
 
-    /// The nearest hit along a ray from `o` in unit direction `d`, within `max_t`.
-    pub fn cast(&self, o: DVec3, d: DVec3, max_t: f64, ground: &Ground) -> Option<Hit> {
+    /// Adds a scoop (a bucket taking material out at sim time `s.at_s`).
+    pub fn add_scoop(&mut self, s: &Scoop) {
+        self.scoops.push((s.polyhedron(), s.at_s));
+    }
+
+    fn in_pile(&self, p: DVec3, ground: &Ground) -> bool {
+        p.z >= ground.height_at(p.truncate()) - 1e-9
+            && self.cones.iter().any(|(c, what)| {
+                matches!(what, Surface::Pile(_)) && {
+                    let r = (p.truncate() - c.apex.truncate()).length();
+                    p.z <= c.apex.z - r / c.k && c.top_z.is_none_or(|tz| p.z <= tz)
+                }
+            })
+    }
+
+    /// The nearest hit along a ray from `o` in unit direction `d`, within `max_t`, at sim time
+    /// `now_s` (scoops after it have not happened yet).
+    pub fn cast(&self, o: DVec3, d: DVec3, max_t: f64, ground: &Ground, now_s: f64) -> Option<Hit> {
+        let hit = self.cast_unscooped(o, d, max_t, ground)?;
+        if !matches!(hit.what, Surface::Pile(_)) {
+            return Some(hit);
+        }
+        let p = o + d * hit.t;
+        let Some((scoop, _)) = self
+            .scoops
+            .iter()
+            .find(|(s, at)| *at <= now_s && s.contains(p))
+        else {
+            return Some(hit);
+        };
+        // The material here is gone: the ray runs on to where it leaves the notch. The ground
+        // stays; pile material beyond the notch's face is its cut face.
+        let (exit, n) = scoop.exit(o, d)?;
+        let denom = self.ground_n.dot(d);
+        if denom < -1e-12 {
+            let tg = (self.ground_d - self.ground_n.dot(o)) / denom;
+            if tg > hit.t && tg <= exit && tg <= max_t {
+                return Some(Hit {
+                    t: tg,
+                    normal: self.ground_n,
+                    what: Surface::Ground,
+                });
+            }
+        }
+        if exit > max_t {
+            return None;
+        }
+        if self.in_pile(o + d * exit, ground) {
+            return Some(Hit {
+                t: exit,
+                normal: -n,
+                what: hit.what,
+            });
+        }
+        let step = exit + 1e-6;
+        self.cast(o + d * step, d, max_t - step, ground, now_s)
+            .map(|h| Hit { t: h.t + step, ..h })
+    }
+
+    fn cast_unscooped(&self, o: DVec3, d: DVec3, max_t: f64, ground: &Ground) -> Option<Hit> {
         let mut best: Option<Hit> = None;
         let mut take = |t: f64, normal: DVec3, what: Surface| {
             if t > 1e-9 && t <= max_t && best.is_none_or(|b| t < b.t) {
@@ -472,6 +631,46 @@ impl Scene {
                 ..Scene::default()
             },
             "flat" => Scene::default(),
+            // Fig. 2: a drivable ramp (8.5°) beside the pile, its top standing higher than the
+            // pile's foot; height alone would take it for pile.
+            "pile-ramp" => Scene {
+                piles: vec![Pile {
+                    name: "pile".into(),
+                    cones: vec![cone(14.0, 4.0, 3.0, 5.0)],
+                }],
+                ramps: vec![Ramp {
+                    foot: [5.0, -4.5],
+                    yaw_deg: 0.0,
+                    length: 10.0,
+                    width: 5.0,
+                    height: 1.5,
+                }],
+                ..Scene::default()
+            },
+            // The twin cones 20 m from the scanner with 5 cm of range noise.
+            "far-pile" => Scene {
+                piles: vec![Pile {
+                    name: "twin-cones".into(),
+                    cones: vec![cone(26.0, -2.2, 3.0, 6.0), cone(26.0, 2.2, 3.0, 6.0)],
+                }],
+                scanner: Some(crate::sim::scanner::ScannerConfig {
+                    noise_m: 0.05,
+                    ..crate::sim::scanner::ScannerConfig::default()
+                }),
+                ..Scene::default()
+            },
+            // A site that slopes 3° up ahead and 2° down to the left, under a cone pile.
+            "tilted-ground" => Scene {
+                ground: Ground {
+                    point: [0.0, 0.0, 0.0],
+                    normal: [-(3f64.to_radians().tan()), 2f64.to_radians().tan(), 1.0],
+                },
+                piles: vec![Pile {
+                    name: "pile".into(),
+                    cones: vec![cone(13.0, 0.0, 3.0, 5.5)],
+                }],
+                ..Scene::default()
+            },
             other => return Err(SceneError::UnknownBuiltin(other.to_owned())),
         })
     }
@@ -555,6 +754,14 @@ impl Scene {
                 return bad(format!("box[{i}].size"), "all three sizes must be positive");
             }
         }
+        for (i, k) in self.scoops.iter().enumerate() {
+            if !(k.width > 0.0 && k.depth > 0.0 && k.behind >= 0.0 && k.at_s.is_finite()) {
+                return bad(
+                    format!("scoop[{i}]"),
+                    "width and depth must be positive, behind not negative, at-s finite",
+                );
+            }
+        }
         if let Some(s) = &self.scanner {
             s.validate().map_err(|(key, why)| SceneError::Invalid {
                 path: path.to_owned(),
@@ -566,8 +773,24 @@ impl Scene {
     }
 
     /// Height of the scene's surface at (x, y): the ground plus the highest cone there (piles and lone
-    /// cones; ramps and boxes are not counted).
+    /// cones; ramps and boxes are not counted), before any scoop.
     pub fn pile_height_at(&self, xy: DVec2) -> f64 {
+        self.pile_height_at_time(xy, f64::NEG_INFINITY)
+    }
+
+    /// Whether a world point lies on a pile's surface at sim time `now_s` (within `tol` of it,
+    /// vertically, and more than 5 cm above the ground): the pile mask of the truth.
+    pub fn on_pile(&self, p: DVec3, tol: f64, now_s: f64) -> bool {
+        let g = self.ground.height_at(p.truncate());
+        let h = self.pile_height_at_time(p.truncate(), now_s);
+        h - g > 0.05 && (p.z - h).abs() <= tol
+    }
+
+    /// [`pile_height_at`](Self::pile_height_at) after the scoops done by sim time `now_s`.
+    pub fn pile_height_at_time(&self, xy: DVec2, now_s: f64) -> f64 {
+        if self.scoops.iter().any(|s| s.at_s <= now_s && s.covers(xy)) {
+            return self.ground.height_at(xy);
+        }
         let g = self.ground.height_at(xy);
         let mut h: f64 = 0.0;
         for c in self.piles.iter().flat_map(|p| &p.cones).chain(&self.cones) {
@@ -611,27 +834,27 @@ mod tests {
         let g = &scene.ground;
         // Straight down onto the ground.
         let h = rc
-            .cast(DVec3::new(0.0, 0.0, 3.0), -DVec3::Z, 50.0, g)
+            .cast(DVec3::new(0.0, 0.0, 3.0), -DVec3::Z, 50.0, g, 0.0)
             .unwrap();
         assert!((h.t - 3.0).abs() < 1e-9 && h.what == Surface::Ground);
         // Down onto the truncated top at z = 1.
         let h = rc
-            .cast(DVec3::new(10.0, 0.3, 3.0), -DVec3::Z, 50.0, g)
+            .cast(DVec3::new(10.0, 0.3, 3.0), -DVec3::Z, 50.0, g, 0.0)
             .unwrap();
         assert!((h.t - 2.0).abs() < 1e-9 && h.what == Surface::Cone && h.normal == DVec3::Z);
         // Horizontally at z = 0.5 into the cone side: radius there is 1.5.
         let h = rc
-            .cast(DVec3::new(0.0, 0.0, 0.5), DVec3::X, 50.0, g)
+            .cast(DVec3::new(0.0, 0.0, 0.5), DVec3::X, 50.0, g, 0.0)
             .unwrap();
         assert!((h.t - 8.5).abs() < 1e-9, "{h:?}");
         // Down onto the ramp halfway: height 1.
         let h = rc
-            .cast(DVec3::new(2.0, 10.0, 5.0), -DVec3::Z, 50.0, g)
+            .cast(DVec3::new(2.0, 10.0, 5.0), -DVec3::Z, 50.0, g, 0.0)
             .unwrap();
         assert!((h.t - 4.0).abs() < 1e-9 && h.what == Surface::Ramp, "{h:?}");
         // Sideways into the box face at x = -1.
         let h = rc
-            .cast(DVec3::new(-5.0, -10.0, 1.0), DVec3::X, 50.0, g)
+            .cast(DVec3::new(-5.0, -10.0, 1.0), DVec3::X, 50.0, g, 0.0)
             .unwrap();
         assert!(
             (h.t - 4.0).abs() < 1e-9 && h.what == Surface::Box && h.normal == -DVec3::X,
@@ -639,7 +862,7 @@ mod tests {
         );
         // Up into the sky: nothing.
         assert!(
-            rc.cast(DVec3::new(0.0, 0.0, 3.0), DVec3::Z, 50.0, g)
+            rc.cast(DVec3::new(0.0, 0.0, 3.0), DVec3::Z, 50.0, g, 0.0)
                 .is_none()
         );
     }
@@ -654,9 +877,67 @@ mod tests {
         let rc = Raycaster::new(&scene);
         // Ground height at x = 10 is 1.0; apex at 3.0.
         let h = rc
-            .cast(DVec3::new(10.0, 0.0, 5.0), -DVec3::Z, 50.0, &scene.ground)
+            .cast(
+                DVec3::new(10.0, 0.0, 5.0),
+                -DVec3::Z,
+                50.0,
+                &scene.ground,
+                0.0,
+            )
             .unwrap();
         assert!((h.t - 2.0).abs() < 1e-9, "{h:?}");
+    }
+
+    #[test]
+    fn a_scoop_takes_the_material_out_from_its_time_on() {
+        let mut scene = Scene::parse(
+            "[[pile]]\ncones = [{ apex = [10.0, 0.0], height = 2.0, radius = 2.0 }]\n\
+             [[scoop]]\nat-s = 5.0\ncenter = [8.0, 0.0]\nheading-deg = 0.0\nwidth = 1.0\ndepth = 1.0\n",
+            "s.toml",
+        )
+        .unwrap();
+        let rc = Raycaster::new(&scene);
+        let g = scene.ground;
+        // Straight down at x = 8.5: the cone (height 0.5) before, the ground after.
+        let down = |t| {
+            rc.cast(DVec3::new(8.5, 0.0, 3.0), -DVec3::Z, 50.0, &g, t)
+                .unwrap()
+        };
+        assert!((down(4.0).t - 2.5).abs() < 1e-9 && matches!(down(4.0).what, Surface::Pile(0)));
+        assert!((down(6.0).t - 3.0).abs() < 1e-9 && down(6.0).what == Surface::Ground);
+        // Level at z = 0.5: the flank at x = 8.5 before, the notch's cut face at x = 9 after.
+        let level = |t| {
+            rc.cast(DVec3::new(0.0, 0.0, 0.5), DVec3::X, 50.0, &g, t)
+                .unwrap()
+        };
+        assert!((level(4.0).t - 8.5).abs() < 1e-9);
+        let cut = level(6.0);
+        assert!(
+            (cut.t - 9.0).abs() < 1e-6 && cut.normal == -DVec3::X,
+            "{cut:?}"
+        );
+        // Beside the notch nothing changed.
+        let side = rc
+            .cast(DVec3::new(8.5, 0.8, 3.0), -DVec3::Z, 50.0, &g, 6.0)
+            .unwrap();
+        assert!(matches!(side.what, Surface::Pile(0)));
+        // The truth agrees.
+        assert!(scene.on_pile(DVec3::new(8.5, 0.0, 0.5), 0.01, 4.0));
+        assert!(!scene.on_pile(DVec3::new(8.5, 0.0, 0.5), 0.01, 6.0));
+        scene.scoops.clear();
+        assert!(scene.on_pile(DVec3::new(8.5, 0.0, 0.5), 0.01, 6.0));
+    }
+
+    #[test]
+    fn every_builtin_loads_and_validates() {
+        for name in BUILTIN_NAMES {
+            let s = Scene::builtin(name).unwrap();
+            s.validate(name).unwrap();
+        }
+        // The ramp stands higher than the pile's foot and is drivable (under 10°).
+        let s = Scene::builtin("pile-ramp").unwrap();
+        let r = s.ramps[0];
+        assert!(r.height > 1.0 && (r.height / r.length).atan().to_degrees() < 10.0);
     }
 
     #[test]

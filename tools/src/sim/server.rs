@@ -10,8 +10,8 @@
 use crate::sim::device::DeviceModel;
 use crate::sim::protocol::{DeviceState, Reply, Responder, raw_answer, recorded_events};
 use crate::sim::rng::Rng;
-use crate::sim::scanner::{ScanGenerator, ScanStamp, ScannerConfig};
-use crate::sim::scene::Scene;
+use crate::sim::scanner::{ScanGenerator, ScanStamp, ScannerConfig, VehiclePath};
+use crate::sim::scene::{Scene, Scoop};
 use driver_sick::{CommandType, Dialect, EncoderDatagram, FrameDecoder, ScanData, Telegram};
 use std::io::{self, Read, Write};
 use std::net::{SocketAddr, TcpListener, TcpStream, UdpSocket};
@@ -68,6 +68,11 @@ pub struct SimConfig {
     pub encoder_rate_hz: f64,
     /// Stream these recorded scans (with their capture times, s) instead of the scene's.
     pub replay: Option<Vec<(Option<f64>, ScanData)>>,
+    /// The machine's drive (the scanner rides on it); `None`: it stands still.
+    pub path: Option<VehiclePath>,
+    /// Publish the machine's true pose on the `VEHICLE_POSE` iceoryx2 service under this prefix,
+    /// 50 times a second, as a localisation system would (real-time clock only).
+    pub pose_prefix: Option<String>,
 }
 
 impl SimConfig {
@@ -87,6 +92,8 @@ impl SimConfig {
             encoder_udp: None,
             encoder_rate_hz: 200.0,
             replay: None,
+            path: None,
+            pose_prefix: None,
         }
     }
 }
@@ -108,6 +115,10 @@ pub struct SimStats {
     pub faults_fired: AtomicU64,
     /// Encoder datagrams sent.
     pub encoder_datagrams: AtomicU64,
+    /// Vehicle poses published.
+    pub poses_published: AtomicU64,
+    /// Scoops taken.
+    pub scoops: AtomicU64,
 }
 
 /// A running simulator. Dropping it stops it.
@@ -118,6 +129,7 @@ pub struct SimHandle {
     pub stats: Arc<SimStats>,
     stop: Arc<AtomicBool>,
     threads: Vec<JoinHandle<()>>,
+    shared: Arc<Shared>,
 }
 
 impl SimHandle {
@@ -131,6 +143,56 @@ impl SimHandle {
         for t in self.threads.drain(..) {
             let _ = t.join();
         }
+    }
+
+    /// The device's sim time now, s (0 at power-on).
+    pub fn sim_time(&self) -> f64 {
+        self.shared.device().origin.elapsed().as_secs_f64()
+    }
+
+    /// A bucket takes a bite out of the piles now: `scoop.at_s` is set to the current sim time.
+    /// Returns the scoop as taken.
+    pub fn scoop(&self, mut scoop: Scoop) -> Scoop {
+        let mut dev = self.shared.device();
+        scoop.at_s = dev.origin.elapsed().as_secs_f64();
+        dev.generator.add_scoop(&scoop);
+        self.shared
+            .scoops
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .push(scoop);
+        self.stats.scoops.fetch_add(1, Ordering::Relaxed);
+        log::info!(
+            "sick-sim: scoop at ({:.2}, {:.2}) heading {:.1}°, {} × {} m, sim {:.2} s",
+            scoop.center[0],
+            scoop.center[1],
+            scoop.heading_deg,
+            scoop.width,
+            scoop.depth,
+            scoop.at_s
+        );
+        scoop
+    }
+
+    /// The scene as it is now: the configured one with the scoops taken at run time.
+    pub fn scene_now(&self) -> Scene {
+        let mut scene = self.shared.cfg.scene.clone();
+        scene.scoops.extend(
+            self.shared
+                .scoops
+                .lock()
+                .unwrap_or_else(|p| p.into_inner())
+                .iter(),
+        );
+        scene
+    }
+
+    /// The machine's true pose (position, heading in rad) at sim time `t`.
+    pub fn vehicle_at(&self, t: f64) -> (glam::DVec3, f64) {
+        self.shared
+            .cfg
+            .path
+            .map_or((glam::DVec3::ZERO, 0.0), |p| p.at(t))
     }
 
     /// Blocks until the stop flag is raised (for the binary).
@@ -157,6 +219,8 @@ struct Device {
     telegram_counter: u16,
     /// Host instant of sim time 0 (real-time clock).
     origin: Instant,
+    /// The same instant on CLOCK_MONOTONIC, ns.
+    origin_ns: u64,
     subscribers: Vec<SyncSender<Arc<ScanData>>>,
     replay_at: usize,
     /// Set while powered off.
@@ -167,6 +231,7 @@ struct Device {
 
 struct Shared {
     cfg: SimConfig,
+    scoops: Mutex<Vec<Scoop>>,
     device: Mutex<Device>,
     stats: Arc<SimStats>,
     stop: Arc<AtomicBool>,
@@ -190,18 +255,17 @@ impl Shared {
 
 impl Device {
     fn new(cfg: &SimConfig) -> Self {
+        let mut generator =
+            ScanGenerator::new(cfg.model.clone(), &cfg.scene, cfg.scanner.clone(), cfg.seed);
+        generator.path = cfg.path;
         Device {
             state: DeviceState::new(cfg.model.clone()),
-            generator: ScanGenerator::new(
-                cfg.model.clone(),
-                &cfg.scene,
-                cfg.scanner.clone(),
-                cfg.seed,
-            ),
+            generator,
             next_scan_s: 0.0,
             scan_counter: 0,
             telegram_counter: 0,
             origin: Instant::now(),
+            origin_ns: shm_types::monotonic_ns(),
             subscribers: Vec::new(),
             replay_at: 0,
             power_off_until: None,
@@ -253,6 +317,7 @@ pub fn start(cfg: SimConfig) -> io::Result<SimHandle> {
     let stop = Arc::new(AtomicBool::new(false));
     let shared = Arc::new(Shared {
         device: Mutex::new(Device::new(&cfg)),
+        scoops: Mutex::new(Vec::new()),
         cfg,
         stats: Arc::clone(&stats),
         stop: Arc::clone(&stop),
@@ -274,12 +339,21 @@ pub fn start(cfg: SimConfig) -> io::Result<SimHandle> {
             let s = Arc::clone(&shared);
             threads.push(std::thread::spawn(move || encoder_loop(&s, target)));
         }
+        if let Some(prefix) = shared.cfg.pose_prefix.clone() {
+            let s = Arc::clone(&shared);
+            threads.push(std::thread::spawn(move || {
+                if let Err(e) = pose_loop(&s, &prefix) {
+                    log::warn!("sick-sim: no vehicle poses: {e}");
+                }
+            }));
+        }
     }
     Ok(SimHandle {
         addr,
         stats,
         stop,
         threads,
+        shared,
     })
 }
 
@@ -408,6 +482,54 @@ fn encoder_datagram(shared: &Shared, dev: &Device, sim_s: f64, sequence: u16) ->
         speed: (s.tilt_rate_at(sim_s) * s.ticks_per_rad * f64::from(s.encoder_direction)).round()
             as i32,
     }
+}
+
+/// Publishes the machine's true pose 50 times a second, stamped on CLOCK_MONOTONIC at the sim time
+/// it holds for (what a localisation system would publish).
+fn pose_loop(shared: &Arc<Shared>, prefix: &str) -> Result<(), String> {
+    use iceoryx2::prelude::*;
+    let mut cfg = iceoryx2::config::Config::default();
+    cfg.global.prefix =
+        FileName::new(prefix.as_bytes()).map_err(|e| format!("{prefix:?}: {e:?}"))?;
+    let node = NodeBuilder::new()
+        .config(&cfg)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| format!("{e:?}"))?;
+    let svc = shm_types::open::vehicle_pose(&node, shm_types::open::Limits::default())
+        .map_err(|e| e.to_string())?;
+    let publisher = svc
+        .publisher_builder()
+        .create()
+        .map_err(|e| format!("{e:?}"))?;
+    let period = Duration::from_millis(20);
+    while !shared.stop.load(Ordering::SeqCst) {
+        let pose = {
+            let dev = shared.device();
+            (dev.power_off_until.is_none()).then(|| {
+                let t = dev.origin.elapsed().as_secs_f64();
+                let (p, yaw) = shared
+                    .cfg
+                    .path
+                    .map_or((glam::DVec3::ZERO, 0.0), |path| path.at(t));
+                let q = glam::DQuat::from_rotation_z(yaw);
+                shm_types::VehiclePose {
+                    stamp_ns: dev.origin_ns + (t * 1e9) as u64,
+                    position: p.to_array(),
+                    orientation: [q.x, q.y, q.z, q.w],
+                    position_sigma_m: 0.0,
+                    flags: shm_types::pose_flags::VALID,
+                }
+            })
+        };
+        if let Some(p) = pose
+            && publisher.send_copy(p).is_ok()
+        {
+            shared.stats.poses_published.fetch_add(1, Ordering::Relaxed);
+        }
+        std::thread::sleep(period);
+    }
+    Ok(())
 }
 
 fn encoder_loop(shared: &Arc<Shared>, target: SocketAddr) {

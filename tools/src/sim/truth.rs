@@ -5,7 +5,8 @@
 //!   "cones": [{"pile": "twin-cones", "apex": [x,y,z], "radius": r, "height": h, "top_height": null}],
 //!   "piles": [{"name": "...", "footprint": [[x,y,z], ...],
 //!              "foot_points": [{"position": [x,y,z], "outward_deg": a, "horizontal": "convex"|"concave"}]}],
-//!   "scanner": {...}, "device": "LMS111" }
+//!   "ramps": [...], "boxes": [...], "scoops": [...], "pile_mask": "...",
+//!   "scanner": {...}, "device": "LMS111", "path": null | {...} }
 //! ```
 //!
 //! A pile's footprint is where its cones meet the ground: the outer boundary of the union of their base
@@ -102,6 +103,8 @@ pub fn truth(scene: &Scene, scanner: &ScannerConfig, device: &str) -> Value {
         "piles": piles,
         "ramps": scene.ramps.iter().map(|r| json!({"foot": r.foot, "yaw_deg": r.yaw_deg, "length": r.length, "width": r.width, "height": r.height})).collect::<Vec<_>>(),
         "boxes": scene.boxes.iter().map(|b| json!({"center": b.center, "size": b.size, "yaw_deg": b.yaw_deg})).collect::<Vec<_>>(),
+        "scoops": serde_json::to_value(&scene.scoops).unwrap_or(Value::Null),
+        "pile_mask": "a point is pile when it lies on the surface of a pile's cones (the highest cone over its (x, y)), more than 5 cm above the ground and outside the scoops taken by then",
         "scanner": serde_json::to_value(scanner).unwrap_or(Value::Null),
         "device": device,
     })
