@@ -9,6 +9,7 @@
 //! telegrams ([`render`]), the dump engine ([`dump`]) and a small stderr logger ([`logging`]).
 
 pub mod capture;
+pub mod cloudfile;
 pub mod dump;
 pub mod logging;
 pub mod render;
