@@ -160,13 +160,16 @@ impl Scalar {
     }
 }
 
+/// Header lines with their 1-based line numbers, and the byte offset where the data starts.
+type Header<'a> = (Vec<(usize, &'a str)>, usize);
+
 /// The header lines of a text header, each with its 1-based line number, and the byte offset
 /// where the data starts (after the line `end`).
 fn header_lines<'a>(
     bytes: &'a [u8],
     path: &str,
     is_end: impl Fn(&str) -> bool,
-) -> Result<(Vec<(usize, &'a str)>, usize), CloudError> {
+) -> Result<Header<'a>, CloudError> {
     let mut lines = Vec::new();
     let mut at = 0;
     let mut n = 0;
