@@ -260,13 +260,17 @@ pub fn run(
             scorer.set_mount(&mount);
             debug = d;
         }
-        while let Ok(Some(sample)) = poses.receive() {
-            if let Some(p) = pose_of(sample.payload()) {
-                scorer.push_pose(p);
-            }
-        }
         let mut got = false;
-        while let Ok(Some(sample)) = lines.receive() {
+        loop {
+            // Poses first, so that every line finds the poses up to its own time.
+            while let Ok(Some(sample)) = poses.receive() {
+                if let Some(p) = pose_of(sample.payload()) {
+                    scorer.push_pose(p);
+                }
+            }
+            let Ok(Some(sample)) = lines.receive() else {
+                break;
+            };
             got = true;
             let h = *sample.user_header();
             if let Some(prev) = last_sequence

@@ -45,7 +45,7 @@ fn points(n: usize) -> Vec<DVec3> {
 
 /// The voxel cloud of those points with every feature computed.
 fn cloud(pts: &[DVec3], p: &Params) -> Vec<CloudPoint> {
-    let mut c = VoxelCloud::new(&p.cloud, p.detect.normal_radius_m, p.detect.min_neighbours);
+    let mut c = VoxelCloud::new(&p.cloud, &p.detect);
     for q in pts {
         c.insert(*q, 0);
     }

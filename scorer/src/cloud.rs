@@ -18,7 +18,7 @@
 //! voxels gives, because every change re-dirties the voxels it can affect.
 
 use crate::features::{Feature, Moments};
-use crate::params::CloudParams;
+use crate::params::{CloudParams, DetectParams};
 use glam::DVec3;
 use std::collections::{HashMap, VecDeque};
 use std::hash::{BuildHasherDefault, Hasher};
@@ -123,6 +123,19 @@ pub struct CloudCounters {
     pub out_of_range: u64,
 }
 
+/// The moments of the points of `near` within `r` of `q`, relative to `q`.
+fn moments_within(near: &[DVec3], q: DVec3, r: f64) -> Moments {
+    let r2 = r * r;
+    let mut m = Moments::default();
+    for p in near {
+        let d = *p - q;
+        if d.length_squared() <= r2 {
+            m.add(d);
+        }
+    }
+    m
+}
+
 /// One voxel's point and statistics, as the scorer's pipeline sees them.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CloudPoint {
@@ -138,6 +151,8 @@ pub struct VoxelCloud {
     params: CloudParams,
     radius: f64,
     min_neighbours: u32,
+    /// Points with too few neighbours within ρ try 2ρ (sparse, distant surfaces).
+    widen: bool,
     inv_voxel: f64,
     /// Voxels along a cell's edge: cells are whole blocks of voxels, at least ρ wide, so a voxel
     /// (and any point in it) lies in exactly one cell and its neighbours within ρ in the 27 around.
@@ -156,14 +171,15 @@ pub struct VoxelCloud {
 }
 
 impl VoxelCloud {
-    /// An empty cloud with voxel and window settings `params`, PCA radius `radius` and the
-    /// minimum neighbour count for a feature.
-    pub fn new(params: &CloudParams, radius: f64, min_neighbours: u32) -> Self {
-        let radius = radius.max(params.voxel_m);
+    /// An empty cloud with voxel and window settings `params` and the neighbourhood (ρ, minimum
+    /// neighbour count, widening) of `detect`.
+    pub fn new(params: &CloudParams, detect: &DetectParams) -> Self {
+        let radius = detect.normal_radius_m.max(params.voxel_m);
         VoxelCloud {
             params: params.clone(),
             radius,
-            min_neighbours,
+            min_neighbours: detect.min_neighbours,
+            widen: detect.widen_sparse,
             inv_voxel: 1.0 / params.voxel_m,
             cell_voxels: ((radius / params.voxel_m) - 1e-9).ceil().max(1.0) as i64,
             origin: None,
@@ -180,18 +196,19 @@ impl VoxelCloud {
         }
     }
 
-    /// Whether `new` settings need a fresh cloud (voxel size or radius changed).
-    pub fn needs_rebuild(&self, params: &CloudParams, radius: f64, min_neighbours: u32) -> bool {
+    /// Whether new settings need a fresh cloud (voxel size or neighbourhood changed).
+    pub fn needs_rebuild(&self, params: &CloudParams, detect: &DetectParams) -> bool {
         params.voxel_m != self.params.voxel_m
-            || radius.max(params.voxel_m) != self.radius
-            || min_neighbours != self.min_neighbours
+            || detect.normal_radius_m.max(params.voxel_m) != self.radius
+            || detect.min_neighbours != self.min_neighbours
+            || detect.widen_sparse != self.widen
     }
 
-    /// Starts over with a new grid (voxel size, radius), keeping the counters.
-    pub fn rebuild(&mut self, params: &CloudParams, radius: f64, min_neighbours: u32) {
+    /// Starts over with a new grid (voxel size, neighbourhood), keeping the counters.
+    pub fn rebuild(&mut self, params: &CloudParams, detect: &DetectParams) {
         let mut counters = self.counters;
         counters.evicted += self.voxels.len() as u64;
-        *self = VoxelCloud::new(params, radius, min_neighbours);
+        *self = VoxelCloud::new(params, detect);
         self.counters = counters;
     }
 
@@ -311,18 +328,25 @@ impl VoxelCloud {
         idx
     }
 
-    /// A voxel in `cell` changed: it and the 26 cells around it must be recomputed.
+    /// Cells around a voxel's that its neighbourhood can reach: 1, or 2 with widening.
+    fn reach(&self) -> i64 {
+        if self.widen { 2 } else { 1 }
+    }
+
+    /// A voxel in `cell` changed: it and the cells around it whose voxels can reach it must be
+    /// recomputed.
     fn changed(&mut self, cell: u32) {
         let line = self.line;
+        let ring = self.reach();
         let c = &mut self.cells[cell as usize];
         if c.changed_line == line {
             return;
         }
         c.changed_line = line;
         let [x, y, z] = unpack(c.key);
-        for dx in -1..=1 {
-            for dy in -1..=1 {
-                for dz in -1..=1 {
+        for dx in -ring..=ring {
+            for dy in -ring..=ring {
+                for dz in -ring..=ring {
                     let Some(k) = pack([x + dx, y + dy, z + dz]) else {
                         continue;
                     };
@@ -365,11 +389,33 @@ impl VoxelCloud {
         cell.dirty_line = 0;
         // Gather the 27 cells' points once; every voxel of this cell takes its neighbours from them.
         let mut near = std::mem::take(&mut self.scratch);
-        near.clear();
+        self.gather(c, 1, &mut near);
+        let mut wide: Vec<DVec3> = Vec::new();
+        let r = self.radius;
+        for k in 0..self.cells[c as usize].voxels.len() {
+            let v = self.cells[c as usize].voxels[k] as usize;
+            let q = self.voxels[v].point;
+            let mut m = moments_within(&near, q, r);
+            if m.n < self.min_neighbours && self.widen {
+                // Too sparse for ρ (a far surface): take 2ρ from the 125 cells around.
+                if wide.is_empty() {
+                    self.gather(c, 2, &mut wide);
+                }
+                m = moments_within(&wide, q, 2.0 * r);
+            }
+            self.voxels[v].feature = Feature::from_moments(&m, self.min_neighbours);
+            self.counters.features_computed += 1;
+        }
+        self.scratch = near;
+    }
+
+    /// The points of the cells within `ring` of cell `c`, in a fixed order.
+    fn gather(&self, c: u32, ring: i64, out: &mut Vec<DVec3>) {
+        out.clear();
         let [x, y, z] = unpack(self.cells[c as usize].key);
-        for dx in -1..=1 {
-            for dy in -1..=1 {
-                for dz in -1..=1 {
+        for dx in -ring..=ring {
+            for dy in -ring..=ring {
+                for dz in -ring..=ring {
                     let Some(k) = pack([x + dx, y + dy, z + dz]) else {
                         continue;
                     };
@@ -377,26 +423,11 @@ impl VoxelCloud {
                         continue;
                     };
                     for &u in &self.cells[n as usize].voxels {
-                        near.push(self.voxels[u as usize].point);
+                        out.push(self.voxels[u as usize].point);
                     }
                 }
             }
         }
-        let r2 = self.radius * self.radius;
-        for k in 0..self.cells[c as usize].voxels.len() {
-            let v = self.cells[c as usize].voxels[k] as usize;
-            let q = self.voxels[v].point;
-            let mut m = Moments::default();
-            for p in &near {
-                let d = *p - q;
-                if d.length_squared() <= r2 {
-                    m.add(d);
-                }
-            }
-            self.voxels[v].feature = Feature::from_moments(&m, self.min_neighbours);
-            self.counters.features_computed += 1;
-        }
-        self.scratch = near;
     }
 
     /// Computes every pending neighbourhood now (the end of a sweep).
@@ -512,6 +543,14 @@ impl VoxelCloud {
 mod tests {
     use super::*;
 
+    fn detect(radius: f64, min: u32) -> DetectParams {
+        DetectParams {
+            normal_radius_m: radius,
+            min_neighbours: min,
+            ..DetectParams::default()
+        }
+    }
+
     fn params(window: u32) -> CloudParams {
         CloudParams {
             voxel_m: 0.1,
@@ -548,7 +587,7 @@ mod tests {
 
     #[test]
     fn voxels_keep_the_mean_of_their_latest_sweep() {
-        let mut c = VoxelCloud::new(&params(2), 0.3, 3);
+        let mut c = VoxelCloud::new(&params(2), &detect(0.3, 3));
         c.insert(DVec3::new(1.01, 2.02, 0.03), 1);
         c.insert(DVec3::new(1.03, 2.04, 0.05), 2);
         c.end_line();
@@ -566,7 +605,7 @@ mod tests {
     #[test]
     fn the_window_forgets_what_a_sweep_did_not_see() {
         for window in [1u32, 2, 3] {
-            let mut c = VoxelCloud::new(&params(window), 0.3, 3);
+            let mut c = VoxelCloud::new(&params(window), &detect(0.3, 3));
             // Sweep 0 sees A and B; later sweeps see only A.
             let a = DVec3::new(0.05, 0.05, 0.05);
             let b = DVec3::new(5.05, 0.05, 0.05);
@@ -598,8 +637,7 @@ mod tests {
                 max_voxels: 1000,
                 ..params(8)
             },
-            0.3,
-            3,
+            &detect(0.3, 3),
         );
         for i in 0..2000 {
             c.insert(DVec3::new(f64::from(i) * 0.2, 0.0, 0.0), 0);
@@ -616,7 +654,7 @@ mod tests {
         // A tilted plane and a bump, inserted line by line in a scan-like order, over three sweeps
         // with evictions in between (window 2), some voxels seen only in some sweeps.
         for window in [1u32, 2] {
-            let mut c = VoxelCloud::new(&params(window), 0.3, 5);
+            let mut c = VoxelCloud::new(&params(window), &detect(0.3, 5));
             for sweep in 0..3u64 {
                 for line in 0..40 {
                     for k in 0..60 {

@@ -104,8 +104,10 @@ pub fn fit_ground(points: &[DVec3], p: &GroundParams, max_tilt_deg: f64) -> Opti
         (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
         |(lo, hi), q| (lo.min(*q), hi.max(*q)),
     );
-    // ν: the extent residuals can take, the sample's bounding-box diagonal (as PCL).
-    let nu = (hi - lo).length().max(10.0 * p.sigma_m);
+    // ν: the extent residuals can take. For a roughly level ground that is the points' vertical
+    // extent (a ramp, a curb, a pile's lowest points), not PCL's bounding-box diagonal, which would
+    // make outliers so improbable that everything within 4σ counts as ground.
+    let nu = (hi.z - lo.z).max(10.0 * p.sigma_m);
     let outlier_density = 1.0 / nu;
     let cos_max = max_tilt_deg.to_radians().cos();
     let mut rng = Rng::new(p.seed);

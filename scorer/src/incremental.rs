@@ -114,7 +114,7 @@ pub struct Scorer {
 }
 
 fn cloud_for(p: &Params) -> VoxelCloud {
-    VoxelCloud::new(&p.cloud, p.detect.normal_radius_m, p.detect.min_neighbours)
+    VoxelCloud::new(&p.cloud, &p.detect)
 }
 
 impl Scorer {
@@ -143,12 +143,8 @@ impl Scorer {
     /// else applies from the next line or sweep.
     pub fn set_params(&mut self, params: Params) {
         let d = &params.detect;
-        if self
-            .cloud
-            .needs_rebuild(&params.cloud, d.normal_radius_m, d.min_neighbours)
-        {
-            self.cloud
-                .rebuild(&params.cloud, d.normal_radius_m, d.min_neighbours);
+        if self.cloud.needs_rebuild(&params.cloud, d) {
+            self.cloud.rebuild(&params.cloud, d);
             self.open = None;
         } else {
             self.cloud.set_window(&params.cloud);

@@ -127,6 +127,9 @@ pub struct DetectParams {
     pub normal_radius_m: f64,
     /// Fewer neighbours (the point included) than this: no feature, the point stays unclassified.
     pub min_neighbours: u32,
+    /// A point with too few neighbours within ρ takes them within 2ρ instead (distant surfaces,
+    /// where the scan is sparse).
+    pub widen_sparse: bool,
     /// Planar when λ1 ≤ planarity · λ2 (λ1 ≤ λ2 ≤ λ3; the paper's "λ1 ≪ λ2").
     pub planarity: f64,
     /// Not linear when λ2 ≥ linearity · λ3 (a scan line on its own is linear).
@@ -146,6 +149,7 @@ impl Default for DetectParams {
         DetectParams {
             normal_radius_m: 0.4,
             min_neighbours: 8,
+            widen_sparse: true,
             planarity: 0.1,
             linearity: 0.1,
             ground_max_deg: 12.0,
@@ -179,7 +183,7 @@ pub struct GroundParams {
 impl Default for GroundParams {
     fn default() -> Self {
         GroundParams {
-            sigma_m: 0.04,
+            sigma_m: 0.02,
             confidence: 0.999,
             max_iterations: 500,
             em_iterations: 5,

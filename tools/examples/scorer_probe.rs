@@ -1,6 +1,10 @@
-//! Throwaway probe: sick-sim's generator straight into the live scorer (no TCP), printing a sweep.
+//! A developer's probe: sick-sim's scan generator straight into the live scorer (no TCP, no
+//! iceoryx2, the truth tilt per beam), printing three sweeps: stage times, ground, classes, the
+//! published candidates and how the pile's true flank was classified.
+//!
+//! `cargo run --release -p pilepose-tools --example scorer_probe -- far-pile`
 use pilepose_tools::sim::device::DeviceModel;
-use pilepose_tools::sim::scanner::{ScanGenerator, ScanSettings, ScanStamp, ScannerConfig};
+use pilepose_tools::sim::scanner::{ScanGenerator, ScanSettings, ScanStamp};
 use pilepose_tools::sim::scene::Scene;
 use scorer::geometry::MountParams;
 use scorer::incremental::{Echo, LineMeta, Scorer};
@@ -10,7 +14,7 @@ fn main() {
     let scene_name = std::env::args().nth(1).unwrap_or("twin-cones".into());
     let model = DeviceModel::parse("lms111").unwrap();
     let scene = Scene::builtin(&scene_name).unwrap();
-    let scanner = ScannerConfig::default();
+    let scanner = scene.scanner.clone().unwrap_or_default();
     let settings = ScanSettings::defaults(&model);
     let mut g = ScanGenerator::new(model, &scene, scanner.clone(), 1);
     let mount = MountParams {
@@ -86,6 +90,23 @@ fn main() {
                 );
             }
             println!("  choice {:?}", o.choice);
+            let mut hist = [0usize; 5];
+            let mut neigh = Vec::new();
+            for (p, c) in o.points.iter().zip(&o.result.classes) {
+                if scene.on_pile(p.position, 0.05, 0.0)
+                    && p.position.z - scene.ground.height_at(p.position.truncate()) > 0.5
+                {
+                    hist[*c as usize] += 1;
+                    neigh.push(p.feature.map_or(0, |f| f.neighbours));
+                }
+            }
+            neigh.sort();
+            println!(
+                "  flank classes {:?}, neighbours median {} p10 {}",
+                hist,
+                neigh.get(neigh.len() / 2).copied().unwrap_or(0),
+                neigh.get(neigh.len() / 10).copied().unwrap_or(0)
+            );
         }
         t += period;
     }

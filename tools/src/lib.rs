@@ -11,6 +11,7 @@
 pub mod capture;
 pub mod cloudfile;
 pub mod dump;
+pub mod eval;
 pub mod logging;
 pub mod render;
 pub mod sim;

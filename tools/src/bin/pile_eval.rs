@@ -1,11 +1,9 @@
 //! `pile-eval`: the daemon's scorer, offline, on point-cloud files.
 
-use glam::DVec3;
-use pilepose_tools::cloudfile;
-use scorer::cloud::{CloudPoint, VoxelCloud};
+use pilepose_tools::{cloudfile, eval};
 use scorer::features::Class;
 use scorer::params::Params;
-use scorer::pipeline::{Detail, SweepResult, ranking, score_cloud, score_poses};
+use scorer::pipeline::SweepResult;
 use scorer::ranking::QUANTITY_NAMES;
 use scorer::report;
 
@@ -103,17 +101,6 @@ fn parse() -> Result<Args, String> {
     Ok(a)
 }
 
-/// The voxel cloud the daemon would hold for these points, every statistic computed.
-fn voxelise(points: &[DVec3], p: &Params) -> (Vec<CloudPoint>, bool) {
-    let mut c = VoxelCloud::new(&p.cloud, p.detect.normal_radius_m, p.detect.min_neighbours);
-    for q in points {
-        c.insert(*q, 0);
-    }
-    c.end_line();
-    c.flush();
-    (c.points(), c.is_full())
-}
-
 fn text(r: &SweepResult, top: &[usize], at: bool) -> String {
     use std::fmt::Write as _;
     let mut s = String::new();
@@ -207,26 +194,21 @@ fn main() {
     if raw.is_empty() {
         fail(2, format!("{}: no points", a.cloud));
     }
-    let (points, full) = voxelise(&raw, &params);
-    if full {
+    let poses =
+        a.at.as_ref()
+            .map(|f| cloudfile::read_poses(f).unwrap_or_else(|e| fail(2, e)));
+    let eval::Scored {
+        points,
+        result,
+        top,
+        truncated,
+    } = eval::score(&raw, &params, poses.as_deref());
+    if truncated {
         eprintln!(
             "pile-eval: {}: more than scorer.cloud.max-voxels ({}) voxels; the rest are left out",
             a.cloud, params.cloud.max_voxels
         );
     }
-    let (result, top) = match &a.at {
-        Some(f) => {
-            let poses = cloudfile::read_poses(f).unwrap_or_else(|e| fail(2, e));
-            let r = score_poses(&points, &params, &poses);
-            let top = ranking(&r.candidates);
-            (r, top)
-        }
-        None => {
-            let r = score_cloud(&points, &params, None, Detail::All);
-            let top: Vec<usize> = (0..r.candidates.len().min(params.top_k)).collect();
-            (r, top)
-        }
-    };
     if let Some(out) = &a.export {
         let bytes = report::ply(
             &points,

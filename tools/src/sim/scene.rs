@@ -791,17 +791,32 @@ impl Scene {
         if self.scoops.iter().any(|s| s.at_s <= now_s && s.covers(xy)) {
             return self.ground.height_at(xy);
         }
-        let g = self.ground.height_at(xy);
-        let mut h: f64 = 0.0;
+        let mut z = self.ground.height_at(xy);
         for c in self.piles.iter().flat_map(|p| &p.cones).chain(&self.cones) {
+            // A cone's apex stands `height` above the ground below it, and its surface falls by
+            // height/radius per metre from there, whatever the ground does (as the ray caster has it).
+            let base = self.ground.height_at(DVec2::from(c.apex));
             let d = (xy - DVec2::from(c.apex)).length();
-            let mut ch = c.height * (1.0 - d / c.radius);
+            let mut cz = c.height * (1.0 - d / c.radius);
             if let Some(t) = c.top_height {
-                ch = ch.min(t);
+                cz = cz.min(t);
             }
-            h = h.max(ch);
+            z = z.max(base + cz);
         }
-        g + h
+        z
+    }
+}
+
+impl Cone {
+    /// Where the cone meets the ground along unit direction `u` from its axis: on level ground its
+    /// radius; on sloping ground nearer uphill and further downhill.
+    pub fn foot_radius(&self, ground: &Ground, u: DVec2) -> f64 {
+        let a = DVec2::from(self.apex);
+        let slope = DVec2::new(
+            ground.height_at(a + DVec2::X) - ground.height_at(a),
+            ground.height_at(a + DVec2::Y) - ground.height_at(a),
+        );
+        self.radius / (1.0 + self.radius / self.height * slope.dot(u))
     }
 }
 

@@ -9,21 +9,22 @@
 //!   "scanner": {...}, "device": "LMS111", "path": null | {...} }
 //! ```
 //!
-//! A pile's footprint is where its cones meet the ground: the outer boundary of the union of their base
-//! circles, sampled every 2° on each circle. A foot point on a circle's arc is convex in the horizontal
+//! A pile's footprint is where its cones meet the ground: the outer boundary of the union of their
+//! bases (circles on level ground; nearer uphill and further downhill on a slope), sampled every 2°
+//! round each cone. A foot point on a circle's arc is convex in the horizontal
 //! direction; where two circles meet the boundary has a reflex corner, and that foot point is concave
 //! (the foot of a hollow between cones, such as the one down the centre of `twin-cones`).
 
 use crate::sim::scanner::ScannerConfig;
-use crate::sim::scene::{Cone, Scene};
+use crate::sim::scene::{Cone, Ground, Scene};
 use glam::DVec2;
 use serde_json::{Value, json};
 
-fn inside_other(p: DVec2, cones: &[Cone], me: usize) -> bool {
-    cones
-        .iter()
-        .enumerate()
-        .any(|(j, c)| j != me && (p - DVec2::from(c.apex)).length() < c.radius - 1e-9)
+fn inside_other(p: DVec2, cones: &[Cone], me: usize, ground: &Ground) -> bool {
+    cones.iter().enumerate().any(|(j, c)| {
+        let d = p - DVec2::from(c.apex);
+        j != me && d.length() < c.foot_radius(ground, d.normalize_or(DVec2::X)) - 1e-9
+    })
 }
 
 /// Intersection points of two circles.
@@ -60,8 +61,9 @@ pub fn truth(scene: &Scene, scanner: &ScannerConfig, device: &str) -> Value {
         for (i, c) in p.cones.iter().enumerate() {
             for k in 0..180 {
                 let a = (k as f64 * 2.0).to_radians();
-                let q = DVec2::from(c.apex) + DVec2::new(a.cos(), a.sin()) * c.radius;
-                if !inside_other(q, &p.cones, i) {
+                let u = DVec2::new(a.cos(), a.sin());
+                let q = DVec2::from(c.apex) + u * c.foot_radius(g, u);
+                if !inside_other(q, &p.cones, i, g) {
                     foot.push(((q - center).to_angle(), q, "convex"));
                 }
             }

@@ -1,0 +1,633 @@
+//! The scorer through the whole chain: sick-sim on 127.0.0.1 → TCP → the driver → iceoryx2 scan
+//! lines → the scorer thread of a pileposed process → iceoryx2 candidates, read here and held
+//! against the simulator's truth; SIGUSR1 snapshots held against `pile-eval`'s engine on the same
+//! points.
+
+mod common;
+
+use common::*;
+use glam::{DVec2, DVec3};
+use iceoryx2::prelude::*;
+use pilepose_tools::sim::device::DeviceModel;
+use pilepose_tools::sim::scanner::{ScannerConfig, VehiclePath};
+use pilepose_tools::sim::scene::{Scene, Scoop};
+use pilepose_tools::sim::server::{self, SimConfig, SimHandle};
+use shm_types::{AttackCandidates, candidate_flags, quantity};
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+/// sick-sim's default scanner (20°/s nodding: a sweep every 2 s) on `scene`, optionally driving.
+fn scene_sim(
+    scene: &str,
+    approach: Option<(f64, f64, f64)>,
+    pose_prefix: Option<&str>,
+) -> (SimHandle, Scene, ScannerConfig) {
+    let scene = Scene::builtin(scene).unwrap();
+    let mut cfg = SimConfig::new(DeviceModel::parse("lms111").unwrap(), scene.clone());
+    cfg.listen = SocketAddr::from(([127, 0, 0, 1], 0));
+    if let Some((from, to, speed)) = approach {
+        cfg.path = Some(VehiclePath::approach(&scene, &cfg.scanner, from, to, speed).unwrap());
+    }
+    cfg.pose_prefix = pose_prefix.map(str::to_owned);
+    let scanner = cfg.scanner.clone();
+    (server::start(cfg).unwrap(), scene, scanner)
+}
+
+/// A daemon configured for the simulator's scanner, with snapshots into its own folder.
+fn scoring_daemon(name: &str, sim: &SimHandle, s: &ScannerConfig, extra: &str) -> Daemon {
+    let prefix = format!("ppt{}{name}_", std::process::id());
+    let text = scoring_config(sim.addr, &prefix, s, "") + extra;
+    start_daemon_text(name, &prefix, &text)
+}
+
+fn scoring_config(addr: SocketAddr, prefix: &str, s: &ScannerConfig, scorer: &str) -> String {
+    format!(
+        "[lidar]\naddress = \"{addr}\"\nbackoff-initial-s = 0.05\nbackoff-max-s = 0.3\n\
+         [tilt]\nsource = \"sick-encoder\"\nticks-per-rad = {}\noffset-ticks = {}\n\
+         [mount]\ntilt-axis-position = [{}, {}, {}]\ntilt-axis-rpy-deg = [0.0, 0.0, {}]\nlidar-position = [{}, {}, {}]\n\
+         [ipc]\nprefix = \"{prefix}\"\n[log]\nlevel = \"info\"\n{scorer}",
+        s.ticks_per_rad,
+        s.encoder_offset_ticks,
+        s.position[0],
+        s.position[1],
+        s.position[2],
+        s.yaw_deg,
+        s.mount_offset[0],
+        s.mount_offset[1],
+        s.mount_offset[2],
+    )
+}
+
+/// Starts pileposed on a config text; snapshots go to `DIR/snapshots`.
+fn start_daemon_text(name: &str, prefix: &str, text: &str) -> Daemon {
+    let dir = std::env::temp_dir().join(format!("pileposed-scoring-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let snaps = dir.join("snapshots");
+    let cfg = dir.join("pileposed.toml");
+    std::fs::write(
+        &cfg,
+        format!("{text}\n[debug]\nsnapshot-dir = \"{}\"\n", snaps.display()),
+    )
+    .unwrap();
+    spawn_daemon(dir, cfg, prefix)
+}
+
+fn candidate_sub(
+    prefix: &str,
+) -> (
+    Node<ipc::Service>,
+    iceoryx2::port::subscriber::Subscriber<ipc::Service, AttackCandidates, ()>,
+) {
+    let node = NodeBuilder::new()
+        .config(&ipc_config(prefix))
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .unwrap();
+    let svc = shm_types::open::candidates(&node, Default::default()).unwrap();
+    let sub = svc.subscriber_builder().buffer_size(8).create().unwrap();
+    (node, sub)
+}
+
+/// The next candidate sets, until `until` says stop or the deadline passes.
+fn sets_until(
+    sub: &iceoryx2::port::subscriber::Subscriber<ipc::Service, AttackCandidates, ()>,
+    deadline: Duration,
+    mut until: impl FnMut(&[AttackCandidates]) -> bool,
+) -> Vec<AttackCandidates> {
+    let end = Instant::now() + deadline;
+    let mut out = Vec::new();
+    while Instant::now() < end {
+        match sub.receive().unwrap() {
+            Some(s) => {
+                out.push(*s.payload());
+                if until(&out) {
+                    return out;
+                }
+            }
+            None => std::thread::sleep(Duration::from_millis(5)),
+        }
+    }
+    panic!("not there within {deadline:?}; got {} sets", out.len());
+}
+
+fn chosen(c: &AttackCandidates) -> Option<&shm_types::AttackCandidate> {
+    (c.chosen >= 0).then(|| &c.candidates[c.chosen as usize])
+}
+
+/// Distance from `xy` to the boundary of the union of the piles' cone bases, and the cone whose
+/// base it is nearest.
+fn foot_distance(scene: &Scene, xy: DVec2) -> (f64, DVec2) {
+    scene
+        .piles
+        .iter()
+        .flat_map(|p| &p.cones)
+        .map(|c| {
+            let a = DVec2::from(c.apex);
+            let d = xy - a;
+            (
+                d.length() - c.foot_radius(&scene.ground, d.normalize_or(DVec2::X)),
+                a,
+            )
+        })
+        .min_by(|a, b| a.0.abs().total_cmp(&b.0.abs()))
+        .map(|(d, a)| (d.abs(), a))
+        .unwrap()
+}
+
+/// Where two cone bases meet on the footprint's outline: the feet of hollows.
+fn concave_feet(scene: &Scene, scanner: &ScannerConfig) -> Vec<DVec2> {
+    let t = pilepose_tools::sim::truth::truth(scene, scanner, "LMS111");
+    t["piles"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|p| p["foot_points"].as_array().unwrap().clone())
+        .filter(|f| f["horizontal"] == "concave")
+        .map(|f| {
+            DVec2::new(
+                f["position"][0].as_f64().unwrap(),
+                f["position"][1].as_f64().unwrap(),
+            )
+        })
+        .collect()
+}
+
+fn angle_diff(a: f64, b: f64) -> f64 {
+    ((a - b + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI).abs()
+}
+
+/// Every published candidate sits on the pile's foot and heads into the pile; the chosen one is on
+/// a convex flank, never in a hollow.
+fn check_candidates(set: &AttackCandidates, scene: &Scene, scanner: &ScannerConfig) {
+    assert_eq!(set.flags & candidate_flags::NO_PILE, 0, "a pile is seen");
+    assert!(set.count >= 3, "{} candidates", set.count);
+    let hollows = concave_feet(scene, scanner);
+    for k in &set.candidates[..set.count as usize] {
+        let xy = DVec2::new(k.position[0], k.position[1]);
+        let (d, apex) = foot_distance(scene, xy);
+        assert!(d < 0.75, "candidate {xy} is {d:.2} m off the pile's foot");
+        // Away from a hollow the way in is towards the cone's axis (offsets of ±10° tried).
+        if hollows.iter().all(|h| (*h - xy).length() > 1.5) {
+            let into = (apex - xy).to_angle();
+            let off = angle_diff(k.heading_rad, into).to_degrees();
+            assert!(
+                off < 25.0,
+                "candidate {xy} heads {off:.0}° off the pile's axis"
+            );
+        }
+        assert!(k.quantities.iter().all(|q| q.is_finite()));
+        assert!(k.coverage >= 0.6 && k.volume_m3 > 0.0, "{k:?}");
+    }
+    let c = chosen(set).expect("a chosen pose");
+    let xy = DVec2::new(c.position[0], c.position[1]);
+    for h in &hollows {
+        assert!(
+            (*h - xy).length() > 1.25,
+            "the chosen pose {xy} is in the hollow at {h}"
+        );
+    }
+    assert!(
+        c.quantities[quantity::DC] > 0.0,
+        "the chosen face is convex: {c:?}"
+    );
+}
+
+/// The ground plane within 0.5° and 3 cm of the truth.
+fn check_ground(set: &AttackCandidates, scene: &Scene) {
+    let truth_n = DVec3::from(scene.ground.normal).normalize();
+    let n = DVec3::from(set.ground_normal);
+    let angle = n.angle_between(truth_n).to_degrees();
+    assert!(angle < 0.5, "ground normal {angle:.2}° off");
+    let p0 = DVec3::from(scene.ground.point);
+    let off = n.dot(p0) - set.ground_offset;
+    assert!(off.abs() < 0.03, "ground offset {off:.3} m off");
+}
+
+fn sigusr1(d: &Daemon) {
+    Command::new("kill")
+        .args(["-USR1", &d.child.id().to_string()])
+        .status()
+        .unwrap();
+}
+
+/// SIGUSR1, then the snapshot files of the next scored sweep.
+fn snapshot(d: &Daemon) -> (PathBuf, serde_json::Value) {
+    let dir = d.dir.join("snapshots");
+    sigusr1(d);
+    let end = Instant::now() + Duration::from_secs(30);
+    loop {
+        let found = std::fs::read_dir(&dir).ok().and_then(|r| {
+            r.flatten()
+                .map(|e| e.path())
+                .find(|p| p.extension().is_some_and(|x| x == "json"))
+        });
+        if let Some(json) = found {
+            // The JSON is written after the PLY; wait until it parses (it may be mid-write).
+            if let Ok(v) = serde_json::from_str(&std::fs::read_to_string(&json).unwrap_or_default())
+            {
+                return (json.with_extension("ply"), v);
+            }
+        }
+        assert!(Instant::now() < end, "no snapshot in {}", dir.display());
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Reads the snapshot PLY: points and classes.
+fn read_snapshot(ply: &Path) -> Vec<(DVec3, u8)> {
+    let b = std::fs::read(ply).unwrap();
+    let h = b.windows(11).position(|w| w == b"end_header\n").unwrap() + 11;
+    b[h..]
+        .chunks_exact(29)
+        .map(|r| {
+            let f = |i: usize| f64::from_le_bytes(r[i * 8..i * 8 + 8].try_into().unwrap());
+            (DVec3::new(f(0), f(1), f(2)), r[24])
+        })
+        .collect()
+}
+
+/// The pile mask against the truth: what is called pile lies on a pile, and most of each pile's
+/// flank (above its foot) is called pile. Returns (precision, recall).
+fn pile_mask(points: &[(DVec3, u8)], scene: &Scene) -> (f64, f64) {
+    let pile = 2u8;
+    let called: Vec<&(DVec3, u8)> = points.iter().filter(|p| p.1 == pile).collect();
+    // On the pile, or on the ground within the PCA radius (0.4 m) of its foot, where a point's
+    // neighbourhood reaches up the flank.
+    let right = called
+        .iter()
+        .filter(|p| {
+            let xy = p.0.truncate();
+            let outside = scene
+                .piles
+                .iter()
+                .flat_map(|k| &k.cones)
+                .map(|c| {
+                    let d = xy - DVec2::from(c.apex);
+                    d.length() - c.foot_radius(&scene.ground, d.normalize_or(DVec2::X))
+                })
+                .fold(f64::INFINITY, f64::min);
+            scene.on_pile(p.0, 0.15, 0.0)
+                || (outside <= 0.4 && (p.0.z - scene.ground.height_at(xy)).abs() < 0.15)
+        })
+        .count();
+    let flank: Vec<&(DVec3, u8)> = points
+        .iter()
+        .filter(|p| {
+            scene.on_pile(p.0, 0.05, 0.0)
+                && p.0.z - scene.ground.height_at(p.0.truncate()) > 0.5
+                && scene.pile_height_at(p.0.truncate()) - p.0.z < 0.05
+        })
+        .collect();
+    let found = flank.iter().filter(|p| p.1 == pile).count();
+    (
+        right as f64 / called.len().max(1) as f64,
+        found as f64 / flank.len().max(1) as f64,
+    )
+}
+
+/// pile-eval's engine on the snapshot's points finds the candidates the daemon published.
+fn check_same_as_pile_eval(ply: &Path, daemon: &serde_json::Value) {
+    let raw: Vec<DVec3> = read_snapshot(ply).into_iter().map(|p| p.0).collect();
+    let params = scorer::params::Params::default();
+    let offline = pilepose_tools::eval::score(&raw, &params, None);
+    assert_eq!(offline.points.len(), raw.len(), "the same voxels");
+    let published = daemon["candidates"].as_array().unwrap();
+    assert!(!published.is_empty());
+    for c in published {
+        let p = DVec3::new(
+            c["position"][0].as_f64().unwrap(),
+            c["position"][1].as_f64().unwrap(),
+            c["position"][2].as_f64().unwrap(),
+        );
+        let same = offline
+            .result
+            .candidates
+            .iter()
+            .find(|o| {
+                (o.position - p).length() < 1e-9
+                    && (o.heading.to_degrees() - c["heading_deg"].as_f64().unwrap()).abs() < 1e-9
+            })
+            .unwrap_or_else(|| {
+                panic!(
+                    "pile-eval has no candidate at {p} heading {}",
+                    c["heading_deg"]
+                )
+            });
+        for (name, v) in scorer::ranking::QUANTITY_NAMES.iter().zip(same.q.paper()) {
+            let d = c[*name].as_f64().unwrap();
+            assert!(
+                (d - v).abs() <= 1e-9 * (1.0 + v.abs()),
+                "{name}: daemon {d} pile-eval {v}"
+            );
+        }
+        assert!((c["score"].as_f64().unwrap() - same.score).abs() < 1e-12);
+    }
+    // And its best are the daemon's best (the daemon may hold its chosen one in the last place).
+    let best = &offline.result.candidates[0];
+    let d0 = &published[0];
+    assert!((best.position.x - d0["position"][0].as_f64().unwrap()).abs() < 1e-9);
+}
+
+fn run_scene(name: &str, scene: &str) {
+    let prefix = format!("ppt{}{name}_", std::process::id());
+    let (sim, truth, scanner) = scene_sim(scene, None, Some(&prefix));
+    let d = scoring_daemon(name, &sim, &scanner, "");
+    assert_eq!(d.prefix, prefix);
+    wait_notify(&d, "READY=1", Duration::from_secs(30));
+    let (_node, sub) = candidate_sub(&d.prefix);
+    // The first sweep may have begun before the daemon connected: judge the ones after it.
+    let sets = sets_until(&sub, Duration::from_secs(60), |s| s.len() >= 3);
+    for set in &sets[1..] {
+        check_ground(set, &truth);
+        check_candidates(set, &truth, &scanner);
+        assert_eq!(
+            set.flags & (candidate_flags::NO_POSE | candidate_flags::STALE_POSE),
+            0,
+            "the sim's localisation runs"
+        );
+        assert!(
+            set.pile_volume_m3 > 20.0 && set.cloud_points > 5000,
+            "{set:?}"
+        );
+        assert!(set.published_ns > set.last_line_ns && set.last_line_ns >= set.sweep_end_ns);
+    }
+    let (ply, json) = snapshot(&d);
+    let points = read_snapshot(&ply);
+    let (precision, recall) = pile_mask(&points, &truth);
+    assert!(
+        precision > 0.97,
+        "{name}: {:.1} % of pile points lie on the pile",
+        precision * 100.0
+    );
+    assert!(
+        recall > 0.6,
+        "{name}: {:.1} % of the pile's flank is called pile",
+        recall * 100.0
+    );
+    check_same_as_pile_eval(&ply, &json);
+    let status = latest_status(&d.prefix);
+    assert!(
+        status.sweeps_scored >= 3 && status.cloud_points > 5000 && status.cloud_evictions > 0,
+        "{status:?}"
+    );
+}
+
+#[test]
+fn twin_cones_give_candidates_on_the_convex_flanks() {
+    run_scene("twin", "twin-cones");
+}
+
+#[test]
+fn a_drivable_ramp_higher_than_the_pile_is_not_pile() {
+    let prefix = format!("ppt{}ramp_", std::process::id());
+    let (sim, truth, scanner) = scene_sim("pile-ramp", None, Some(&prefix));
+    let d = scoring_daemon("ramp", &sim, &scanner, "");
+    wait_notify(&d, "READY=1", Duration::from_secs(30));
+    let (_node, sub) = candidate_sub(&d.prefix);
+    let sets = sets_until(&sub, Duration::from_secs(60), |s| s.len() >= 3);
+    let r = truth.ramps[0];
+    let on_ramp = |xy: DVec2| {
+        let f = DVec2::from(r.foot);
+        xy.x >= f.x - 1.0
+            && xy.x <= f.x + r.length + 1.0
+            && (xy.y - f.y).abs() <= r.width / 2.0 + 1.0
+    };
+    for set in &sets[1..] {
+        check_ground(set, &truth);
+        check_candidates(set, &truth, &scanner);
+        assert_eq!(set.piles, 1, "one pile, not two");
+        for k in &set.candidates[..set.count as usize] {
+            assert!(
+                !on_ramp(DVec2::new(k.position[0], k.position[1])),
+                "a candidate on the ramp: {k:?}"
+            );
+        }
+    }
+    let (ply, _) = snapshot(&d);
+    let points = read_snapshot(&ply);
+    // The ramp's sloped face (1.5 m high at its end) is ground, never pile.
+    let ramp_top: Vec<&(DVec3, u8)> = points
+        .iter()
+        .filter(|p| {
+            let f = DVec2::from(r.foot);
+            let u = p.0.x - f.x;
+            u > 1.0
+                && u < r.length - 0.5
+                && (p.0.y - f.y).abs() < r.width / 2.0 - 0.5
+                && (p.0.z - r.height * u / r.length).abs() < 0.1
+        })
+        .collect();
+    assert!(
+        ramp_top.len() > 100,
+        "{} points on the ramp",
+        ramp_top.len()
+    );
+    let as_pile = ramp_top.iter().filter(|p| p.1 == 2).count();
+    let as_ground = ramp_top.iter().filter(|p| p.1 == 1).count();
+    assert_eq!(as_pile, 0, "ramp points called pile");
+    assert!(
+        as_ground as f64 > 0.8 * ramp_top.len() as f64,
+        "{as_ground} of {} ramp points are ground",
+        ramp_top.len()
+    );
+    let (precision, recall) = pile_mask(&points, &truth);
+    assert!(precision > 0.97 && recall > 0.6, "{precision} {recall}");
+}
+
+#[test]
+fn a_far_noisy_pile_is_found() {
+    run_scene("far", "far-pile");
+}
+
+#[test]
+fn tilted_ground_comes_out_tilted() {
+    run_scene("tilt", "tilted-ground");
+}
+
+#[test]
+fn on_an_approach_the_chosen_pose_never_jumps() {
+    let prefix = format!("ppt{}appr_", std::process::id());
+    let (sim, truth, scanner) = scene_sim("twin-cones", Some((20.0, 6.0, 1.0)), Some(&prefix));
+    let d = scoring_daemon("appr", &sim, &scanner, "");
+    wait_notify(&d, "READY=1", Duration::from_secs(30));
+    let (_node, sub) = candidate_sub(&d.prefix);
+    // Every sweep until the machine has stopped (14 s at 1 m/s) and one more.
+    let path_end = VehiclePath::approach(&truth, &scanner, 20.0, 6.0, 1.0)
+        .unwrap()
+        .end_s();
+    let sets = sets_until(&sub, Duration::from_secs(90), |_| {
+        sim.sim_time() > path_end + 2.5
+    });
+    let with_choice: Vec<&AttackCandidates> = sets.iter().filter(|s| s.chosen >= 0).collect();
+    assert!(
+        with_choice.len() >= 5,
+        "{} sweeps with a choice",
+        with_choice.len()
+    );
+    for w in with_choice.windows(2) {
+        let (a, b) = (chosen(w[0]).unwrap(), chosen(w[1]).unwrap());
+        let jump = (DVec2::new(a.position[0], a.position[1])
+            - DVec2::new(b.position[0], b.position[1]))
+        .length();
+        assert!(
+            jump <= 0.5,
+            "sweep {} → {}: the chosen pose jumped {jump:.2} m",
+            w[0].sweep_id,
+            w[1].sweep_id
+        );
+    }
+    for set in &sets {
+        assert_eq!(
+            set.flags & (candidate_flags::NO_POSE | candidate_flags::STALE_POSE),
+            0,
+            "poses arrive"
+        );
+    }
+    // Registered through the moving poses: the candidates still sit on the world's pile foot.
+    for set in &with_choice[1..] {
+        check_candidates(set, &truth, &scanner);
+    }
+}
+
+#[test]
+fn a_scooped_choice_is_replaced_within_two_sweeps() {
+    let prefix = format!("ppt{}scoop_", std::process::id());
+    let (sim, _truth, scanner) = scene_sim("twin-cones", None, Some(&prefix));
+    let d = scoring_daemon("scoop", &sim, &scanner, "");
+    wait_notify(&d, "READY=1", Duration::from_secs(30));
+    let (_node, sub) = candidate_sub(&d.prefix);
+    let sets = sets_until(&sub, Duration::from_secs(60), |s| {
+        s.len() >= 2 && s.last().unwrap().chosen >= 0
+    });
+    let before = *sets.last().unwrap();
+    let c = chosen(&before).unwrap();
+    let spot = DVec2::new(c.position[0], c.position[1]);
+    let scoop = sim.scoop(Scoop {
+        at_s: 0.0,
+        center: spot.to_array(),
+        heading_deg: c.heading_rad.to_degrees(),
+        width: 2.5,
+        depth: 1.5,
+        behind: 1.0,
+    });
+    let scooped_ns = shm_types::monotonic_ns();
+    assert!(scoop.at_s > 0.0);
+    // The sets of the sweep the scoop fell in and the next: one of them has a new choice elsewhere.
+    let after = sets_until(&sub, Duration::from_secs(30), |s| {
+        s.iter().filter(|x| x.sweep_end_ns > scooped_ns).count() >= 2
+    });
+    let within: Vec<&AttackCandidates> = after
+        .iter()
+        .filter(|x| x.sweep_end_ns > scooped_ns)
+        .take(2)
+        .collect();
+    let replaced = within
+        .iter()
+        .find(|x| x.flags & candidate_flags::NEW_CHOICE != 0)
+        .unwrap_or_else(|| {
+            panic!(
+                "no new choice within 2 sweeps of the scoop: {:?}",
+                within
+                    .iter()
+                    .map(|x| (x.sweep_id, x.flags, x.chosen_track))
+                    .collect::<Vec<_>>()
+            )
+        });
+    let now = chosen(replaced).unwrap();
+    let moved = (DVec2::new(now.position[0], now.position[1]) - spot).length();
+    assert!(
+        moved > 1.0,
+        "the new choice is {moved:.2} m from the scooped spot"
+    );
+    assert_ne!(replaced.chosen_track, before.chosen_track);
+    assert_ne!(replaced.flags & candidate_flags::CHOSEN_GONE, 0);
+}
+
+#[test]
+fn sighup_applies_every_scorer_key_and_poses_are_flagged() {
+    // No localisation: the vehicle stands at the origin, and the sets say so.
+    let prefix = format!("ppt{}shup_", std::process::id());
+    let (sim, truth, scanner) = scene_sim("twin-cones", None, None);
+    let d = scoring_daemon("shup", &sim, &scanner, "");
+    wait_notify(&d, "READY=1", Duration::from_secs(30));
+    let (node, sub) = candidate_sub(&d.prefix);
+    let sets = sets_until(&sub, Duration::from_secs(60), |s| s.len() >= 2);
+    assert_eq!(sets[1].method, shm_types::method::D);
+    assert_eq!(sets[1].count, 8);
+    assert_ne!(
+        sets[1].flags & candidate_flags::NO_POSE,
+        0,
+        "{:#x}",
+        sets[1].flags
+    );
+    check_candidates(&sets[1], &truth, &scanner);
+    // One pose, then silence: it is held and flagged stale from half a second on.
+    let poses = shm_types::open::vehicle_pose(&node, Default::default()).unwrap();
+    let publisher = poses.publisher_builder().create().unwrap();
+    publisher
+        .send_copy(shm_types::VehiclePose {
+            stamp_ns: shm_types::monotonic_ns(),
+            position: [0.0; 3],
+            orientation: [0.0, 0.0, 0.0, 1.0],
+            position_sigma_m: 0.0,
+            flags: shm_types::pose_flags::VALID,
+        })
+        .unwrap();
+    let stale = sets_until(&sub, Duration::from_secs(30), |s| {
+        s.iter().any(|x| {
+            x.flags & candidate_flags::STALE_POSE != 0 && x.flags & candidate_flags::NO_POSE == 0
+        })
+    });
+    check_candidates(stale.last().unwrap(), &truth, &scanner);
+    let text = scoring_config(
+        sim.addr,
+        &prefix,
+        &scanner,
+        "[scorer]\ntop-k = 3\n[scorer.ranking]\nmethod = \"C\"\n[scorer.cloud]\nvoxel-m = 0.15\n",
+    );
+    let cfg = d.dir.join("pileposed.toml");
+    let snaps = d.dir.join("snapshots");
+    std::fs::write(
+        &cfg,
+        format!("{text}\n[debug]\nsnapshot-dir = \"{}\"\n", snaps.display()),
+    )
+    .unwrap();
+    Command::new("kill")
+        .args(["-HUP", &d.child.id().to_string()])
+        .status()
+        .unwrap();
+    let after = sets_until(&sub, Duration::from_secs(30), |s| {
+        s.iter()
+            .filter(|x| x.method == shm_types::method::C)
+            .count()
+            >= 2
+    });
+    let last = after.last().unwrap();
+    assert_eq!(last.count, 3);
+    // 15 cm voxels: fewer points than 10 cm ones gave.
+    assert!(
+        last.cloud_points < sets[1].cloud_points * 9 / 10,
+        "{} vs {}",
+        last.cloud_points,
+        sets[1].cloud_points
+    );
+    assert!(d.child.id() > 0);
+}
+
+#[test]
+fn run_sim_publishes_candidates_from_its_first_sweep() {
+    // The README's main command, as a new user runs it.
+    let prefix = format!("ppt{}rsim_", std::process::id());
+    let dir = std::env::temp_dir().join(format!("pileposed-scoring-{}-rsim", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let d = spawn_sim_daemon(dir, &prefix, &["--scene", "builtin:twin-cones"]);
+    wait_notify(&d, "READY=1", Duration::from_secs(30));
+    let (_node, sub) = candidate_sub(&d.prefix);
+    let sets = sets_until(&sub, Duration::from_secs(60), |s| s.len() >= 2);
+    for set in &sets {
+        assert_eq!(set.flags & candidate_flags::NO_SCORER, 0);
+        assert!(set.count > 0 && set.chosen >= 0, "{set:?}");
+    }
+}
