@@ -478,11 +478,14 @@ fn on_an_approach_the_chosen_pose_never_jumps() {
             w[1].sweep_id
         );
     }
-    for set in &sets {
+    // (The first sweep may have begun before the first pose reached the daemon.)
+    for set in &sets[1..] {
         assert_eq!(
             set.flags & (candidate_flags::NO_POSE | candidate_flags::STALE_POSE),
             0,
-            "poses arrive"
+            "poses arrive: sweep {} flags {:#x}",
+            set.sweep_id,
+            set.flags
         );
     }
     // Registered through the moving poses: the candidates still sit on the world's pile foot.

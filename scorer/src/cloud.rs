@@ -246,12 +246,17 @@ impl VoxelCloud {
         if !p.is_finite() {
             return;
         }
-        // The first point fixes a local origin on a voxel corner, so sums stay small and the grid
-        // stays aligned with whole multiples of the voxel size in the world.
-        let voxel_m = self.params.voxel_m;
-        let origin = *self
-            .origin
-            .get_or_insert_with(|| (p * self.inv_voxel).floor() * voxel_m);
+        // A local origin keeps the sums small: the world's own for a site within 10 km of it (so
+        // p − origin and origin + mean are exact, and a cloud written out and read back lands
+        // in the very same voxels), else a multiple of 1024 m near the first point (site
+        // coordinates such as UTM). Voxel boundaries stay at whole multiples of the voxel size.
+        let origin = *self.origin.get_or_insert_with(|| {
+            if p.abs().max_element() < 1e4 {
+                DVec3::ZERO
+            } else {
+                (p / 1024.0).round() * 1024.0
+            }
+        });
         let rel = p - origin;
         let index = grid_index(rel, self.inv_voxel);
         let Some(key) = pack(index) else {
@@ -626,6 +631,40 @@ mod tests {
                 "window {window}"
             );
         }
+    }
+
+    #[test]
+    fn site_coordinates_lose_nothing() {
+        // A 20° slope at UTM-like coordinates: the normal comes out as near the origin.
+        let far = DVec3::new(512_345.6, 6_543_210.9, 120.0);
+        let mut c = VoxelCloud::new(&params(1), &detect(0.3, 5));
+        let n = DVec3::new(20f64.to_radians().sin(), 0.0, 20f64.to_radians().cos());
+        let (u, v) = (
+            n.any_orthonormal_vector(),
+            n.cross(n.any_orthonormal_vector()),
+        );
+        for i in -15..15 {
+            for j in -15..15 {
+                c.insert(
+                    far + u * (f64::from(i) * 0.07) + v * (f64::from(j) * 0.07),
+                    0,
+                );
+            }
+        }
+        c.end_line();
+        c.flush();
+        let pts = c.points();
+        let centre = pts
+            .iter()
+            .min_by(|a, b| {
+                (a.position - far)
+                    .length()
+                    .total_cmp(&(b.position - far).length())
+            })
+            .unwrap();
+        assert!((centre.position - far).length() < 0.1);
+        let f = centre.feature.unwrap();
+        assert!((f.normal().dot(n) - 1.0).abs() < 1e-9, "{:?}", f.normal);
     }
 
     #[test]

@@ -372,3 +372,147 @@ impl Scorer {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Rigid;
+    use glam::{DQuat, DVec3};
+
+    fn mount() -> MountParams {
+        MountParams {
+            tilt_axis_position: [0.0, 0.0, 3.0],
+            tilt_axis_rpy_deg: [0.0; 3],
+            tilt_axis_quaternion: None,
+            lidar_position: [0.0; 3],
+            lidar_rpy_deg: [0.0; 3],
+        }
+    }
+
+    /// One beam straight ahead, tilted 30° down, with the given echoes.
+    fn one_beam(
+        scorer: &mut Scorer,
+        sweep: u64,
+        t_ns: u64,
+        echoes: &[Echo],
+        ends: bool,
+    ) -> Option<SweepOutput> {
+        let meta = LineMeta {
+            sweep_id: sweep,
+            first_beam_ns: t_ns,
+            beam_interval_ns: 1000.0,
+            start_angle_rad: 0.0,
+            step_rad: 0.01,
+            beam_count: 1,
+            echo_count: echoes.len(),
+            ends_sweep: ends,
+        };
+        scorer.push_line(&meta, echoes)
+    }
+
+    fn echo(r: f32, rssi: u16) -> Echo {
+        Echo {
+            range_m: r,
+            tilt_rad: 30f32.to_radians(),
+            rssi,
+        }
+    }
+
+    #[test]
+    fn echo_choice_and_range_limits_pick_the_point() {
+        for (choice, want) in [
+            (EchoChoice::First, 4.0),
+            (EchoChoice::Last, 8.0),
+            (EchoChoice::Strongest, 6.0),
+        ] {
+            let mut s = Scorer::new(
+                Params {
+                    echo: choice,
+                    ..Params::default()
+                },
+                &mount(),
+            );
+            one_beam(
+                &mut s,
+                0,
+                1,
+                &[echo(4.0, 10), echo(6.0, 90), echo(8.0, 20), echo(0.0, 0)],
+                false,
+            );
+            let out = s.finish().unwrap();
+            assert_eq!(out.points.len(), 1, "{choice:?}");
+            // Ahead and down by 30° from 3 m up.
+            let p = out.points[0].position;
+            let expect = DVec3::new(
+                want * 30f64.to_radians().cos(),
+                0.0,
+                3.0 - want * 30f64.to_radians().sin(),
+            );
+            assert!((p - expect).length() < 0.1, "{choice:?}: {p} vs {expect}");
+        }
+        // Too near, too far, no echo at all: nothing.
+        let mut s = Scorer::new(Params::default(), &mount());
+        for r in [0.2, 45.0, 0.0] {
+            one_beam(&mut s, 0, 1, &[echo(r, 0)], false);
+        }
+        assert_eq!(s.finish().unwrap().points_in, 0);
+        // A line whose echo slice is short is skipped, not read past.
+        let meta = LineMeta {
+            beam_count: 10,
+            echo_count: 2,
+            ..LineMeta::default()
+        };
+        assert!(s.push_line(&meta, &[echo(5.0, 0); 3]).is_none());
+    }
+
+    #[test]
+    fn sweeps_end_at_a_new_id_a_reversal_or_too_long() {
+        let mut s = Scorer::new(Params::default(), &mount());
+        assert!(one_beam(&mut s, 7, 1, &[echo(5.0, 0)], false).is_none());
+        assert!(one_beam(&mut s, 7, 2, &[echo(5.0, 0)], false).is_none());
+        // A new sweep id ends sweep 7 (two lines).
+        let out = one_beam(&mut s, 8, 3, &[echo(5.0, 0)], false).unwrap();
+        assert_eq!((out.sweep_id, out.lines, out.cut), (7, 2, false));
+        // A line with the reversal in it ends its own sweep at once.
+        let out = one_beam(&mut s, 8, 4, &[echo(5.0, 0)], true).unwrap();
+        assert_eq!((out.sweep_id, out.lines), (8, 2));
+        // Longer than max-sweep-s (device time): cut.
+        one_beam(&mut s, 9, 5, &[echo(5.0, 0)], false);
+        let out = one_beam(&mut s, 9, 11_000_000_000, &[echo(5.0, 0)], false).unwrap();
+        assert!(out.cut && out.sweep_id == 9);
+        assert_eq!(s.sweeps_scored(), 3);
+    }
+
+    #[test]
+    fn each_beam_is_placed_with_the_pose_at_its_time() {
+        let mut s = Scorer::new(Params::default(), &mount());
+        // The vehicle turns 90° left and moves 10 m along x between t = 0 and t = 1 s.
+        for (t, x, yaw) in [(0u64, 0.0, 0.0), (1_000_000_000, 10.0, 90f64.to_radians())] {
+            s.push_pose(StampedPose {
+                stamp_ns: t,
+                pose: Rigid {
+                    rotation: DQuat::from_rotation_z(yaw),
+                    translation: DVec3::new(x, 0.0, 0.0),
+                },
+            });
+        }
+        one_beam(&mut s, 0, 500_000_000, &[echo(2.0, 0)], false);
+        let out = s.finish().unwrap();
+        // Half way: at x = 5, turned 45°: the beam lands 2·cos 30° ahead along 45°.
+        let ahead = 2.0 * 30f64.to_radians().cos();
+        let want = DVec3::new(
+            5.0 + ahead * 45f64.to_radians().cos(),
+            ahead * 45f64.to_radians().sin(),
+            3.0 - 1.0,
+        );
+        assert!(
+            (out.points[0].position - want).length() < 0.1,
+            "{} vs {want}",
+            out.points[0].position
+        );
+        assert!(!out.stale_pose && !out.no_pose);
+        // Two seconds later the newest pose is stale: held, and said so.
+        one_beam(&mut s, 1, 3_000_000_000, &[echo(2.0, 0)], false);
+        assert!(s.finish().unwrap().stale_pose);
+    }
+}

@@ -40,6 +40,31 @@ pub fn shared_data() -> Option<PathBuf> {
     None
 }
 
+/// A shared cloud file (`../shared/data/clouds/NAME`), or `None` (with a note) when it is not there.
+/// `PILEPOSE_REQUIRE_DATA=1` makes a missing file fail the test.
+pub fn shared_cloud(name: &str) -> Option<PathBuf> {
+    let sick = std::env::var_os("PILEPOSE_SHARED_DATA")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| {
+            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/sick")
+        });
+    let f = sick.join("../clouds").join(name);
+    if f.is_file() {
+        return Some(f);
+    }
+    if std::env::var("PILEPOSE_REQUIRE_DATA").is_ok_and(|v| v == "1") {
+        panic!(
+            "PILEPOSE_REQUIRE_DATA=1 but the shared cloud {} is missing",
+            f.display()
+        );
+    }
+    eprintln!(
+        "note: shared cloud {} not found; skipping this test",
+        f.display()
+    );
+    None
+}
+
 /// A recording's path, or `None` when the shared folder is missing.
 pub fn recording(name: &str) -> Option<PathBuf> {
     shared_data().map(|d| d.join(name))

@@ -18,4 +18,5 @@ pub mod rng;
 pub mod scanner;
 pub mod scene;
 pub mod server;
+pub mod sweep;
 pub mod truth;
