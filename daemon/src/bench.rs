@@ -1,5 +1,6 @@
-//! `pileposed bench`: the daemon's driver thread against the simulator in real time, with a
-//! subscriber measuring publish→receive latency, and the process's CPU share from /proc.
+//! `pileposed bench`: the daemon's driver and scorer threads against the simulator in real time,
+//! with a subscriber measuring publish→receive latency, the time from each sweep's last line to its
+//! candidates, and the process's CPU share from /proc.
 //!
 //! The subscriber waits on the scan-line event like any event-driven client, so the latency includes
 //! the wake-up. Everything runs in this process, so the CPU figure includes the simulator's ray casting;
@@ -7,7 +8,7 @@
 //! subtracted. CPU comes from /proc in 10 ms ticks: at these loads read it to ±0.2 % of a core. For
 //! the daemon process on its own, run `pileposed run` against `sick-sim` and read /proc/PID/stat.
 
-use crate::{driver, iox};
+use crate::{driver, iox, scoring};
 use pilepose_config::Config;
 use pilepose_tools::sim::device::DeviceModel;
 use pilepose_tools::sim::scene::Scene;
@@ -34,19 +35,27 @@ pub struct BenchResult {
     pub cpu_total_percent: f64,
     /// CPU of the simulator alone at the same rate, % of one core.
     pub cpu_sim_percent: f64,
+    /// Sweeps scored while measuring.
+    pub sweeps: usize,
+    /// From the scorer taking a sweep's last line to its candidates being published, ms:
+    /// median, p99 (the largest of few), max.
+    pub scoring_ms: [f64; 3],
 }
 
 impl BenchResult {
     /// One line of text.
     pub fn to_text(&self) -> String {
         format!(
-            "{} at {} Hz: {} lines; publish→receive latency median {:.0} µs, p99 {:.0} µs, max {:.0} µs; CPU {:.1}% of one core for the process, {:.1}% for the simulator with a bare session, so the daemon's share ≈ {:.1}%",
+            "{} at {} Hz: {} lines; publish→receive latency median {:.0} µs, p99 {:.0} µs, max {:.0} µs; {} sweeps scored, last line → candidates published median {:.1} ms, max {:.1} ms; CPU {:.1}% of one core for the process, {:.1}% for the simulator with a bare session, so the daemon's share (driver and scorer) ≈ {:.1}%",
             self.device,
             self.frequency_hz,
             self.lines,
             self.latency_us[0],
             self.latency_us[1],
             self.latency_us[2],
+            self.sweeps,
+            self.scoring_ms[0],
+            self.scoring_ms[2],
             self.cpu_total_percent,
             self.cpu_sim_percent,
             (self.cpu_total_percent - self.cpu_sim_percent).max(0.0)
@@ -56,13 +65,17 @@ impl BenchResult {
     /// One JSON object.
     pub fn to_json(&self) -> String {
         format!(
-            "{{\"device\":\"{}\",\"frequency_hz\":{},\"lines\":{},\"latency_median_us\":{:.1},\"latency_p99_us\":{:.1},\"latency_max_us\":{:.1},\"cpu_total_percent\":{:.2},\"cpu_sim_percent\":{:.2},\"cpu_daemon_percent\":{:.2}}}",
+            "{{\"device\":\"{}\",\"frequency_hz\":{},\"lines\":{},\"latency_median_us\":{:.1},\"latency_p99_us\":{:.1},\"latency_max_us\":{:.1},\"sweeps\":{},\"scoring_median_ms\":{:.2},\"scoring_p99_ms\":{:.2},\"scoring_max_ms\":{:.2},\"cpu_total_percent\":{:.2},\"cpu_sim_percent\":{:.2},\"cpu_daemon_percent\":{:.2}}}",
             self.device,
             self.frequency_hz,
             self.lines,
             self.latency_us[0],
             self.latency_us[1],
             self.latency_us[2],
+            self.sweeps,
+            self.scoring_ms[0],
+            self.scoring_ms[1],
+            self.scoring_ms[2],
             self.cpu_total_percent,
             self.cpu_sim_percent,
             (self.cpu_total_percent - self.cpu_sim_percent).max(0.0)
@@ -135,11 +148,23 @@ pub fn run(
             Some(f64::from(scan_config(&model, f).sectors[0].resolution) / 10_000.0);
     }
     cfg.ipc.prefix = prefix.clone();
+    // The simulated encoder and mount.
+    let scanner = pilepose_tools::sim::scanner::ScannerConfig::default();
+    cfg.tilt.ticks_per_rad = scanner.ticks_per_rad;
+    cfg.tilt.offset_ticks = scanner.encoder_offset_ticks;
+    cfg.tilt.direction = scanner.encoder_direction;
     let ipc_cfg = iox::config(&prefix)?;
     let stop = Arc::new(AtomicBool::new(false));
     let driver = {
         let (c, i, s) = (cfg.clone(), ipc_cfg.clone(), Arc::clone(&stop));
         std::thread::spawn(move || driver::run(&c, &i, &s))
+    };
+    let scorer = {
+        let (c, i, s) = (cfg.clone(), ipc_cfg.clone(), Arc::clone(&stop));
+        std::thread::spawn(move || {
+            let reload = scoring::Reload::default();
+            scoring::run(&c, &i, &s, &reload, &Arc::new(AtomicBool::new(false)))
+        })
     };
     let node = iox::node(&ipc_cfg, "pileposed-bench")?;
     let svc = iox::retry("scan lines", &ipc_cfg, || {
@@ -148,6 +173,13 @@ pub fn run(
     let sub = iox::retry("subscriber", &ipc_cfg, || svc.subscriber_builder().create())?;
     let ev = iox::retry("event", &ipc_cfg, || open::scan_line_event(&node))?;
     let listener = iox::retry("listener", &ipc_cfg, || ev.listener_builder().create())?;
+    let cand_svc = iox::retry("candidates", &ipc_cfg, || {
+        open::candidates(&node, iox::limits(&cfg))
+    })?;
+    let cands = iox::retry("candidate subscriber", &ipc_cfg, || {
+        cand_svc.subscriber_builder().create()
+    })?;
+    let mut scoring_ms = Vec::new();
     let mut latencies = Vec::new();
     let mut measuring: Option<(Instant, f64)> = None;
     let deadline = Instant::now() + period + Duration::from_secs(30);
@@ -162,6 +194,12 @@ pub fn run(
                 Some(_) => latencies.push(now.saturating_sub(published) as f64 / 1000.0),
             }
         }
+        while let Ok(Some(c)) = cands.receive() {
+            let c = c.payload();
+            if measuring.is_some() {
+                scoring_ms.push(c.published_ns.saturating_sub(c.last_line_ns) as f64 / 1e6);
+            }
+        }
         if let Some((t, c)) = measuring
             && t.elapsed() >= period
         {
@@ -171,12 +209,20 @@ pub fn run(
     }
     stop.store(true, Ordering::SeqCst);
     let _ = driver.join();
+    let _ = scorer.join();
     drop(sim);
     if latencies.is_empty() {
         return Err("no scan line arrived".into());
     }
     latencies.sort_by(f64::total_cmp);
     let pct = |p: f64| latencies[((latencies.len() - 1) as f64 * p).round() as usize];
+    scoring_ms.sort_by(f64::total_cmp);
+    let spct = |p: f64| {
+        scoring_ms
+            .get(((scoring_ms.len().max(1) - 1) as f64 * p).round() as usize)
+            .copied()
+            .unwrap_or(f64::NAN)
+    };
     Ok(BenchResult {
         device: format!("{:?}", model.kind),
         frequency_hz: frequency.unwrap_or(f64::from(model.default_mode.0) / 100.0),
@@ -184,6 +230,8 @@ pub fn run(
         latency_us: [pct(0.5), pct(0.99), pct(1.0)],
         cpu_total_percent: total,
         cpu_sim_percent,
+        sweeps: scoring_ms.len(),
+        scoring_ms: [spct(0.5), spct(0.99), spct(1.0)],
     })
 }
 

@@ -14,8 +14,10 @@
 //! 3×3×3 cells around it. When a voxel's point changes, its cell and the 26 around it are marked
 //! dirty with the current scan line; a dirty cell's voxels are recomputed once `defer_lines` lines
 //! have passed without a change near it (the scan stripe has moved on), and [`VoxelCloud::flush`]
-//! does the rest at the end of the sweep. The result is exactly what a batch computation on the same
-//! voxels gives, because every change re-dirties the voxels it can affect.
+//! does the rest at the end of the sweep. A voxel with too few neighbours within ρ (a distant face,
+//! sparsely scanned) takes them within 2ρ, over a second grid of cells twice as large with dirty
+//! marks of its own. The result is exactly what a batch computation on the same voxels gives,
+//! because every change re-dirties the voxels it can affect.
 
 use crate::features::{Feature, Moments};
 use crate::params::{CloudParams, DetectParams};
@@ -93,8 +95,14 @@ struct Voxel {
     /// Host ns of the latest observation.
     seen_ns: u64,
     feature: Option<Feature>,
+    /// Too few neighbours within ρ: its feature is taken within 2ρ.
+    sparse: bool,
+    /// Its fine cell and its place in it.
     cell: u32,
     slot: u32,
+    /// Its coarse cell (with widening) and its place in it.
+    coarse: u32,
+    cslot: u32,
 }
 
 #[derive(Debug, Clone)]
@@ -108,6 +116,165 @@ struct Cell {
     changed_line: u64,
 }
 
+/// Cells of `edge` voxels a side, each listing its voxels, with the dirty marks and the queue of
+/// cells waiting to be recomputed.
+#[derive(Debug, Clone)]
+struct Grid {
+    edge: i64,
+    map: KeyMap<u32>,
+    cells: Vec<Cell>,
+    free: Vec<u32>,
+    due: VecDeque<u32>,
+}
+
+impl Grid {
+    fn new(edge: i64) -> Self {
+        Grid {
+            edge: edge.max(1),
+            map: KeyMap::default(),
+            cells: Vec::new(),
+            free: Vec::new(),
+            due: VecDeque::new(),
+        }
+    }
+
+    fn clear(&mut self) {
+        *self = Grid::new(self.edge);
+    }
+
+    /// Adds voxel `v` (at voxel index `index`) to its cell; returns (cell, slot).
+    fn add(&mut self, index: [i64; 3], v: u32) -> (u32, u32) {
+        let key = pack(index.map(|i| i.div_euclid(self.edge))).unwrap_or(0);
+        let c = match self.map.get(&key) {
+            Some(&c) => c,
+            None => {
+                let fresh = Cell {
+                    key,
+                    voxels: Vec::new(),
+                    dirty_line: 0,
+                    queued: false,
+                    changed_line: 0,
+                };
+                let c = match self.free.pop() {
+                    Some(c) => {
+                        self.cells[c as usize] = fresh;
+                        c
+                    }
+                    None => {
+                        self.cells.push(fresh);
+                        (self.cells.len() - 1) as u32
+                    }
+                };
+                self.map.insert(key, c);
+                c
+            }
+        };
+        let slot = self.cells[c as usize].voxels.len() as u32;
+        self.cells[c as usize].voxels.push(v);
+        (c, slot)
+    }
+
+    /// Takes the voxel at `slot` out of cell `c`. Returns the voxel that took its slot, if any;
+    /// an emptied cell is freed.
+    fn remove(&mut self, c: u32, slot: u32) -> Option<u32> {
+        let members = &mut self.cells[c as usize].voxels;
+        members.swap_remove(slot as usize);
+        let moved = members.get(slot as usize).copied();
+        if members.is_empty() {
+            let cell = &mut self.cells[c as usize];
+            cell.queued = false;
+            let key = cell.key;
+            self.map.remove(&key);
+            self.free.push(c);
+        }
+        moved
+    }
+
+    /// Marks cell `c` and the 26 around it dirty at `line` (once per line for each cell).
+    fn changed(&mut self, c: u32, line: u64) {
+        let cell = &mut self.cells[c as usize];
+        if cell.changed_line == line {
+            return;
+        }
+        cell.changed_line = line;
+        let [x, y, z] = unpack(cell.key);
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    let Some(k) = pack([x + dx, y + dy, z + dz]) else {
+                        continue;
+                    };
+                    if let Some(&n) = self.map.get(&k) {
+                        let nc = &mut self.cells[n as usize];
+                        nc.dirty_line = line;
+                        if !nc.queued {
+                            nc.queued = true;
+                            self.due.push_back(n);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// The cells whose neighbourhood has been still for `defer` lines, taken off the queue.
+    fn take_due(&mut self, line: u64, defer: u64) -> Vec<u32> {
+        let mut out = Vec::new();
+        for _ in 0..self.due.len() {
+            let Some(c) = self.due.pop_front() else { break };
+            let cell = &mut self.cells[c as usize];
+            if !cell.queued {
+                continue; // computed already, or freed
+            }
+            if cell.dirty_line + defer > line {
+                self.due.push_back(c);
+                continue;
+            }
+            cell.queued = false;
+            cell.dirty_line = 0;
+            out.push(c);
+        }
+        out
+    }
+
+    /// Every queued cell, taken off the queue.
+    fn take_all(&mut self) -> Vec<u32> {
+        let mut out = Vec::new();
+        while let Some(c) = self.due.pop_front() {
+            let cell = &mut self.cells[c as usize];
+            if cell.queued {
+                cell.queued = false;
+                cell.dirty_line = 0;
+                out.push(c);
+            }
+        }
+        out
+    }
+
+    /// The points of cell `c` and the 26 around it, in a fixed order.
+    fn gather(&self, c: u32, voxels: &[Voxel], out: &mut Vec<DVec3>) {
+        out.clear();
+        let [x, y, z] = unpack(self.cells[c as usize].key);
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    let Some(k) = pack([x + dx, y + dy, z + dz]) else {
+                        continue;
+                    };
+                    if let Some(&n) = self.map.get(&k) {
+                        out.extend(
+                            self.cells[n as usize]
+                                .voxels
+                                .iter()
+                                .map(|&u| voxels[u as usize].point),
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// Counters over the cloud's life.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct CloudCounters {
@@ -119,6 +286,8 @@ pub struct CloudCounters {
     pub evicted: u64,
     /// Neighbourhood statistics computed.
     pub features_computed: u64,
+    /// Of which over the widened radius.
+    pub features_widened: u64,
     /// Points dropped because they lie more than ±2²⁰ voxels from the cloud's origin.
     pub out_of_range: u64,
 }
@@ -151,23 +320,22 @@ pub struct VoxelCloud {
     params: CloudParams,
     radius: f64,
     min_neighbours: u32,
-    /// Points with too few neighbours within ρ try 2ρ (sparse, distant surfaces).
+    /// Points with too few neighbours within ρ take 2ρ (sparse, distant surfaces).
     widen: bool,
     inv_voxel: f64,
-    /// Voxels along a cell's edge: cells are whole blocks of voxels, at least ρ wide, so a voxel
-    /// (and any point in it) lies in exactly one cell and its neighbours within ρ in the 27 around.
-    cell_voxels: i64,
     origin: Option<DVec3>,
     map: KeyMap<u32>,
     voxels: Vec<Voxel>,
-    cell_map: KeyMap<u32>,
-    cells: Vec<Cell>,
-    free_cells: Vec<u32>,
-    due: VecDeque<u32>,
+    /// Cells of edge ≥ ρ: a voxel (and any point in it) lies in exactly one, and its neighbours
+    /// within ρ in the 27 around it.
+    fine: Grid,
+    /// With widening, cells of twice that edge, for the neighbours within 2ρ of sparse voxels.
+    coarse: Grid,
     line: u64,
     sweep: u64,
     counters: CloudCounters,
     scratch: Vec<DVec3>,
+    scratch_wide: Vec<DVec3>,
 }
 
 impl VoxelCloud {
@@ -175,24 +343,23 @@ impl VoxelCloud {
     /// neighbour count, widening) of `detect`.
     pub fn new(params: &CloudParams, detect: &DetectParams) -> Self {
         let radius = detect.normal_radius_m.max(params.voxel_m);
+        let edge = ((radius / params.voxel_m) - 1e-9).ceil().max(1.0) as i64;
         VoxelCloud {
             params: params.clone(),
             radius,
             min_neighbours: detect.min_neighbours,
             widen: detect.widen_sparse,
             inv_voxel: 1.0 / params.voxel_m,
-            cell_voxels: ((radius / params.voxel_m) - 1e-9).ceil().max(1.0) as i64,
             origin: None,
             map: KeyMap::default(),
             voxels: Vec::new(),
-            cell_map: KeyMap::default(),
-            cells: Vec::new(),
-            free_cells: Vec::new(),
-            due: VecDeque::new(),
+            fine: Grid::new(edge),
+            coarse: Grid::new(2 * edge),
             line: 1,
             sweep: 0,
             counters: CloudCounters::default(),
             scratch: Vec::new(),
+            scratch_wide: Vec::new(),
         }
     }
 
@@ -284,39 +451,18 @@ impl VoxelCloud {
         v.point = v.sum / f64::from(v.n);
         v.sweep = sweep;
         v.seen_ns = t_ns;
-        let cell = v.cell;
-        self.changed(cell);
+        let (cell, coarse) = (v.cell, v.coarse);
+        self.changed(cell, coarse);
     }
 
     fn create_voxel(&mut self, key: u64, index: [i64; 3], rel: DVec3) -> usize {
-        let ck = pack(index.map(|i| i.div_euclid(self.cell_voxels))).unwrap_or(0);
-        let cell = match self.cell_map.get(&ck) {
-            Some(&c) => c,
-            None => {
-                let fresh = Cell {
-                    key: ck,
-                    voxels: Vec::new(),
-                    dirty_line: 0,
-                    queued: false,
-                    changed_line: 0,
-                };
-                let c = match self.free_cells.pop() {
-                    Some(c) => {
-                        self.cells[c as usize] = fresh;
-                        c
-                    }
-                    None => {
-                        self.cells.push(fresh);
-                        (self.cells.len() - 1) as u32
-                    }
-                };
-                self.cell_map.insert(ck, c);
-                c
-            }
+        let idx = self.voxels.len() as u32;
+        let (cell, slot) = self.fine.add(index, idx);
+        let (coarse, cslot) = if self.widen {
+            self.coarse.add(index, idx)
+        } else {
+            (0, 0)
         };
-        let idx = self.voxels.len();
-        let slot = self.cells[cell as usize].voxels.len() as u32;
-        self.cells[cell as usize].voxels.push(idx as u32);
         self.voxels.push(Voxel {
             key,
             sum: DVec3::ZERO,
@@ -325,46 +471,23 @@ impl VoxelCloud {
             sweep: self.sweep,
             seen_ns: 0,
             feature: None,
+            sparse: false,
             cell,
             slot,
+            coarse,
+            cslot,
         });
-        self.map.insert(key, idx as u32);
+        self.map.insert(key, idx);
         self.counters.created += 1;
-        idx
+        idx as usize
     }
 
-    /// Cells around a voxel's that its neighbourhood can reach: 1, or 2 with widening.
-    fn reach(&self) -> i64 {
-        if self.widen { 2 } else { 1 }
-    }
-
-    /// A voxel in `cell` changed: it and the cells around it whose voxels can reach it must be
-    /// recomputed.
-    fn changed(&mut self, cell: u32) {
-        let line = self.line;
-        let ring = self.reach();
-        let c = &mut self.cells[cell as usize];
-        if c.changed_line == line {
-            return;
-        }
-        c.changed_line = line;
-        let [x, y, z] = unpack(c.key);
-        for dx in -ring..=ring {
-            for dy in -ring..=ring {
-                for dz in -ring..=ring {
-                    let Some(k) = pack([x + dx, y + dy, z + dz]) else {
-                        continue;
-                    };
-                    if let Some(&n) = self.cell_map.get(&k) {
-                        let nc = &mut self.cells[n as usize];
-                        nc.dirty_line = line;
-                        if !nc.queued {
-                            nc.queued = true;
-                            self.due.push_back(n);
-                        }
-                    }
-                }
-            }
+    /// A voxel of fine cell `cell` and coarse cell `coarse` changed: the fine cells within one cell
+    /// of it, and with widening the coarse cells within one coarse cell, must be recomputed.
+    fn changed(&mut self, cell: u32, coarse: u32) {
+        self.fine.changed(cell, self.line);
+        if self.widen {
+            self.coarse.changed(coarse, self.line);
         }
     }
 
@@ -372,74 +495,81 @@ impl VoxelCloud {
     /// `defer_lines` lines.
     pub fn end_line(&mut self) {
         let defer = u64::from(self.params.defer_lines);
-        // The queue holds the cells changed in the last few lines; one pass over it.
-        for _ in 0..self.due.len() {
-            let Some(c) = self.due.pop_front() else { break };
-            let cell = &self.cells[c as usize];
-            if !cell.queued {
-                continue; // computed already, or freed
+        for c in self.fine.take_due(self.line, defer) {
+            self.compute_fine(c);
+        }
+        if self.widen {
+            for c in self.coarse.take_due(self.line, defer) {
+                self.compute_coarse(c);
             }
-            if cell.dirty_line + defer > self.line {
-                self.due.push_back(c);
-                continue;
-            }
-            self.compute_cell(c);
         }
         self.line += 1;
     }
 
-    fn compute_cell(&mut self, c: u32) {
-        let cell = &mut self.cells[c as usize];
-        cell.queued = false;
-        cell.dirty_line = 0;
-        // Gather the 27 cells' points once; every voxel of this cell takes its neighbours from them.
+    /// The features of a fine cell's voxels; a voxel with too few neighbours within ρ is marked
+    /// sparse and takes them within 2ρ.
+    fn compute_fine(&mut self, c: u32) {
         let mut near = std::mem::take(&mut self.scratch);
-        self.gather(c, 1, &mut near);
-        let mut wide: Vec<DVec3> = Vec::new();
-        let r = self.radius;
-        for k in 0..self.cells[c as usize].voxels.len() {
-            let v = self.cells[c as usize].voxels[k] as usize;
+        self.fine.gather(c, &self.voxels, &mut near);
+        let mut wide = std::mem::take(&mut self.scratch_wide);
+        wide.clear();
+        let mut wide_from = None;
+        for k in 0..self.fine.cells[c as usize].voxels.len() {
+            let v = self.fine.cells[c as usize].voxels[k] as usize;
             let q = self.voxels[v].point;
-            let mut m = moments_within(&near, q, r);
-            if m.n < self.min_neighbours && self.widen {
-                // Too sparse for ρ (a far surface): take 2ρ from the 125 cells around.
-                if wide.is_empty() {
-                    self.gather(c, 2, &mut wide);
-                }
-                m = moments_within(&wide, q, 2.0 * r);
-            }
-            self.voxels[v].feature = Feature::from_moments(&m, self.min_neighbours);
+            let m = moments_within(&near, q, self.radius);
+            let sparse = m.n < self.min_neighbours && self.widen;
+            self.voxels[v].sparse = sparse;
             self.counters.features_computed += 1;
+            self.voxels[v].feature = if sparse {
+                // The voxels of one fine cell share one coarse cell.
+                let cc = self.voxels[v].coarse;
+                if wide_from != Some(cc) {
+                    self.coarse.gather(cc, &self.voxels, &mut wide);
+                    wide_from = Some(cc);
+                }
+                self.counters.features_widened += 1;
+                Feature::from_moments(
+                    &moments_within(&wide, q, 2.0 * self.radius),
+                    self.min_neighbours,
+                )
+            } else {
+                Feature::from_moments(&m, self.min_neighbours)
+            };
         }
         self.scratch = near;
+        self.scratch_wide = wide;
     }
 
-    /// The points of the cells within `ring` of cell `c`, in a fixed order.
-    fn gather(&self, c: u32, ring: i64, out: &mut Vec<DVec3>) {
-        out.clear();
-        let [x, y, z] = unpack(self.cells[c as usize].key);
-        for dx in -ring..=ring {
-            for dy in -ring..=ring {
-                for dz in -ring..=ring {
-                    let Some(k) = pack([x + dx, y + dy, z + dz]) else {
-                        continue;
-                    };
-                    let Some(&n) = self.cell_map.get(&k) else {
-                        continue;
-                    };
-                    for &u in &self.cells[n as usize].voxels {
-                        out.push(self.voxels[u as usize].point);
-                    }
-                }
+    /// The widened features of a coarse cell's sparse voxels.
+    fn compute_coarse(&mut self, c: u32) {
+        let members = &self.coarse.cells[c as usize].voxels;
+        if !members.iter().any(|&v| self.voxels[v as usize].sparse) {
+            return;
+        }
+        let mut wide = std::mem::take(&mut self.scratch_wide);
+        self.coarse.gather(c, &self.voxels, &mut wide);
+        for k in 0..self.coarse.cells[c as usize].voxels.len() {
+            let v = self.coarse.cells[c as usize].voxels[k] as usize;
+            if self.voxels[v].sparse {
+                let q = self.voxels[v].point;
+                let m = moments_within(&wide, q, 2.0 * self.radius);
+                self.voxels[v].feature = Feature::from_moments(&m, self.min_neighbours);
+                self.counters.features_widened += 1;
             }
         }
+        self.scratch_wide = wide;
     }
 
-    /// Computes every pending neighbourhood now (the end of a sweep).
+    /// Computes every pending neighbourhood now (the end of a sweep): the fine cells first (they
+    /// decide which voxels are sparse), then the coarse ones.
     pub fn flush(&mut self) {
-        while let Some(c) = self.due.pop_front() {
-            if self.cells[c as usize].queued {
-                self.compute_cell(c);
+        for c in self.fine.take_all() {
+            self.compute_fine(c);
+        }
+        if self.widen {
+            for c in self.coarse.take_all() {
+                self.compute_coarse(c);
             }
         }
     }
@@ -495,45 +625,40 @@ impl VoxelCloud {
     }
 
     fn remove_voxel(&mut self, i: usize) {
-        let (key, cell, slot) = {
+        let (key, cell, slot, coarse, cslot) = {
             let v = &self.voxels[i];
-            (v.key, v.cell as usize, v.slot as usize)
+            (v.key, v.cell, v.slot, v.coarse, v.cslot)
         };
-        // Out of its cell (the cell's last member takes its slot).
-        let members = &mut self.cells[cell].voxels;
-        members.swap_remove(slot);
-        if let Some(&moved) = members.get(slot) {
-            self.voxels[moved as usize].slot = slot as u32;
+        // Its neighbours must be recomputed (before the cells may be freed).
+        self.changed(cell, coarse);
+        if let Some(moved) = self.fine.remove(cell, slot) {
+            self.voxels[moved as usize].slot = slot;
         }
-        let empty = members.is_empty();
-        // Out of the array (the last voxel takes its index).
+        if self.widen
+            && let Some(moved) = self.coarse.remove(coarse, cslot)
+        {
+            self.voxels[moved as usize].cslot = cslot;
+        }
+        // Out of the array: the last voxel takes its index.
         self.map.remove(&key);
         let last = self.voxels.len() - 1;
         self.voxels.swap_remove(i);
         if i != last {
             let m = &self.voxels[i];
             self.map.insert(m.key, i as u32);
-            let (mc, ms) = (m.cell as usize, m.slot as usize);
-            self.cells[mc].voxels[ms] = i as u32;
+            self.fine.cells[m.cell as usize].voxels[m.slot as usize] = i as u32;
+            if self.widen {
+                self.coarse.cells[m.coarse as usize].voxels[m.cslot as usize] = i as u32;
+            }
         }
         self.counters.evicted += 1;
-        self.changed(cell as u32);
-        if empty {
-            let c = &mut self.cells[cell];
-            c.queued = false;
-            let ck = c.key;
-            self.cell_map.remove(&ck);
-            self.free_cells.push(cell as u32);
-        }
     }
 
     fn clear_keep_counters(&mut self) {
         self.map.clear();
         self.voxels.clear();
-        self.cell_map.clear();
-        self.cells.clear();
-        self.free_cells.clear();
-        self.due.clear();
+        self.fine.clear();
+        self.coarse.clear();
     }
 
     /// Forgets everything (a parameter change that alters the grid).
@@ -565,19 +690,28 @@ mod tests {
         }
     }
 
-    /// A batch computation: every voxel's PCA from scratch, to compare the incremental one with.
+    /// A batch computation: every voxel's PCA from scratch (within 2ρ when fewer than `min`
+    /// within ρ), to compare the incremental one with.
     fn batch(points: &[CloudPoint], radius: f64, min: u32) -> Vec<Option<Feature>> {
+        let within = |q: DVec3, r: f64| {
+            let mut m = Moments::default();
+            for p in points {
+                let d = p.position - q;
+                if d.length_squared() <= r * r {
+                    m.add(d);
+                }
+            }
+            m
+        };
         points
             .iter()
             .map(|q| {
-                let mut m = Moments::default();
-                for p in points {
-                    let d = p.position - q.position;
-                    if d.length_squared() <= radius * radius {
-                        m.add(d);
-                    }
+                let m = within(q.position, radius);
+                if m.n >= min {
+                    Feature::from_moments(&m, min)
+                } else {
+                    Feature::from_moments(&within(q.position, 2.0 * radius), min)
                 }
-                Feature::from_moments(&m, min)
             })
             .collect()
     }
@@ -700,6 +834,10 @@ mod tests {
                         if (k + line + sweep as i32) % 7 == 0 {
                             continue; // dropouts that differ between sweeps
                         }
+                        // Far on one side the scan thins out: only every third point and line.
+                        if k > 45 && (k % 3 != 0 || line % 3 != 0) {
+                            continue;
+                        }
                         let x = f64::from(k) * 0.07;
                         let y = f64::from(line) * 0.06 + 0.01 * sweep as f64;
                         let z = 0.3 * x + 0.2 * (-(x - 2.0).powi(2) - (y - 1.2).powi(2)).exp();
@@ -732,6 +870,7 @@ mod tests {
                 }
             }
             assert!(c.counters().features_computed > 0);
+            assert!(c.counters().features_widened > 0, "the sparse side widens");
         }
     }
 }

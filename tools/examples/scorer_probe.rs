@@ -24,7 +24,9 @@ fn main() {
         lidar_position: scanner.mount_offset,
         lidar_rpy_deg: [0.0; 3],
     };
-    let mut s = Scorer::new(Params::default(), &mount);
+    let mut params = Params::default();
+    params.detect.widen_sparse = std::env::var("PROBE_NO_WIDEN").is_err();
+    let mut s = Scorer::new(params, &mount);
     let period = settings.period_s();
     let dt = 1.0 / settings.shot_rate_hz();
     let half = scanner.half_period_s();
