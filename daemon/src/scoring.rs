@@ -312,14 +312,21 @@ pub fn run(
                 log::debug!("candidates not sent: {e:?}");
             }
             log_choice(&out);
+            let t = &out.result.times;
             log::debug!(
-                "sweep {}: {} lines, {} voxels, {} piles, {} candidates, {:.1} ms to publish",
+                "sweep {}: {} lines, {} voxels, {} piles, {} candidates, {:.1} ms to publish (statistics {:.1}, classes {:.1}, ground {:.1}, clusters {:.1}, surfaces {:.1}, candidates {:.1})",
                 out.sweep_id,
                 out.lines,
                 out.voxels,
                 out.result.piles,
                 out.result.candidates.len(),
-                (msg.published_ns - took) as f64 / 1e6
+                (msg.published_ns - took) as f64 / 1e6,
+                out.flush_ms,
+                t.classify_ms,
+                t.ground_ms,
+                t.cluster_ms,
+                t.surface_ms,
+                t.candidates_ms
             );
             if snapshot_wanted.swap(false, Ordering::SeqCst) {
                 match &debug.snapshot_dir {
