@@ -238,6 +238,7 @@ pub fn run(
         pose_svc.subscriber_builder().create()
     })?;
     let mut params = cfg.scorer.clone();
+    let mut mount_now = cfg.mount.clone();
     let mut debug = cfg.debug.clone();
     let mut scorer = Scorer::new(params.clone(), &cfg.mount);
     let mut counters = Counters::default();
@@ -257,7 +258,11 @@ pub fn run(
                 params = p;
                 log::info!("scorer: new [scorer] settings applied");
             }
-            scorer.set_mount(&mount);
+            if mount != mount_now {
+                scorer.set_mount(&mount);
+                log::info!("scorer: new [mount] applied; the cloud starts over");
+                mount_now = mount;
+            }
             debug = d;
         }
         let mut got = false;

@@ -88,8 +88,6 @@ struct Voxel {
     /// Σ of the observations of its latest sweep, relative to the cloud's origin.
     sum: DVec3,
     n: u32,
-    /// Their mean: the voxel's point, relative to the origin.
-    point: DVec3,
     /// Internal sweep number of the latest observation.
     sweep: u64,
     /// Host ns of the latest observation.
@@ -139,7 +137,10 @@ impl Grid {
     }
 
     fn clear(&mut self) {
-        *self = Grid::new(self.edge);
+        self.map.clear();
+        self.cells.clear();
+        self.free.clear();
+        self.due.clear();
     }
 
     /// Adds voxel `v` (at voxel index `index`) to its cell; returns (cell, slot).
@@ -252,7 +253,7 @@ impl Grid {
     }
 
     /// The points of cell `c` and the 26 around it, in a fixed order.
-    fn gather(&self, c: u32, voxels: &[Voxel], out: &mut Vec<DVec3>) {
+    fn gather(&self, c: u32, points: &[DVec3], out: &mut Vec<DVec3>) {
         out.clear();
         let [x, y, z] = unpack(self.cells[c as usize].key);
         for dx in -1..=1 {
@@ -266,7 +267,7 @@ impl Grid {
                             self.cells[n as usize]
                                 .voxels
                                 .iter()
-                                .map(|&u| voxels[u as usize].point),
+                                .map(|&u| points[u as usize]),
                         );
                     }
                 }
@@ -326,6 +327,9 @@ pub struct VoxelCloud {
     origin: Option<DVec3>,
     map: KeyMap<u32>,
     voxels: Vec<Voxel>,
+    /// Each voxel's point (the mean of its latest sweep's observations, relative to the origin),
+    /// apart from the rest so the neighbour scans stay in cache.
+    points: Vec<DVec3>,
     /// Cells of edge ≥ ρ: a voxel (and any point in it) lies in exactly one, and its neighbours
     /// within ρ in the 27 around it.
     fine: Grid,
@@ -353,6 +357,7 @@ impl VoxelCloud {
             origin: None,
             map: KeyMap::default(),
             voxels: Vec::new(),
+            points: Vec::new(),
             fine: Grid::new(edge),
             coarse: Grid::new(2 * edge),
             line: 1,
@@ -448,7 +453,7 @@ impl VoxelCloud {
         }
         v.sum += rel;
         v.n += 1;
-        v.point = v.sum / f64::from(v.n);
+        self.points[idx] = v.sum / f64::from(v.n);
         v.sweep = sweep;
         v.seen_ns = t_ns;
         let (cell, coarse) = (v.cell, v.coarse);
@@ -467,7 +472,6 @@ impl VoxelCloud {
             key,
             sum: DVec3::ZERO,
             n: 0,
-            point: rel,
             sweep: self.sweep,
             seen_ns: 0,
             feature: None,
@@ -477,6 +481,7 @@ impl VoxelCloud {
             coarse,
             cslot,
         });
+        self.points.push(rel);
         self.map.insert(key, idx);
         self.counters.created += 1;
         idx as usize
@@ -510,13 +515,13 @@ impl VoxelCloud {
     /// sparse and takes them within 2ρ.
     fn compute_fine(&mut self, c: u32) {
         let mut near = std::mem::take(&mut self.scratch);
-        self.fine.gather(c, &self.voxels, &mut near);
+        self.fine.gather(c, &self.points, &mut near);
         let mut wide = std::mem::take(&mut self.scratch_wide);
         wide.clear();
         let mut wide_from = None;
         for k in 0..self.fine.cells[c as usize].voxels.len() {
             let v = self.fine.cells[c as usize].voxels[k] as usize;
-            let q = self.voxels[v].point;
+            let q = self.points[v];
             let m = moments_within(&near, q, self.radius);
             let sparse = m.n < self.min_neighbours && self.widen;
             self.voxels[v].sparse = sparse;
@@ -525,7 +530,7 @@ impl VoxelCloud {
                 // The voxels of one fine cell share one coarse cell.
                 let cc = self.voxels[v].coarse;
                 if wide_from != Some(cc) {
-                    self.coarse.gather(cc, &self.voxels, &mut wide);
+                    self.coarse.gather(cc, &self.points, &mut wide);
                     wide_from = Some(cc);
                 }
                 self.counters.features_widened += 1;
@@ -548,11 +553,11 @@ impl VoxelCloud {
             return;
         }
         let mut wide = std::mem::take(&mut self.scratch_wide);
-        self.coarse.gather(c, &self.voxels, &mut wide);
+        self.coarse.gather(c, &self.points, &mut wide);
         for k in 0..self.coarse.cells[c as usize].voxels.len() {
             let v = self.coarse.cells[c as usize].voxels[k] as usize;
             if self.voxels[v].sparse {
-                let q = self.voxels[v].point;
+                let q = self.points[v];
                 let m = moments_within(&wide, q, 2.0 * self.radius);
                 self.voxels[v].feature = Feature::from_moments(&m, self.min_neighbours);
                 self.counters.features_widened += 1;
@@ -587,12 +592,9 @@ impl VoxelCloud {
         order.sort_unstable_by_key(|e| e.0);
         order
             .into_iter()
-            .map(|(_, i)| {
-                let v = &self.voxels[i as usize];
-                CloudPoint {
-                    position: origin + v.point,
-                    feature: v.feature,
-                }
+            .map(|(_, i)| CloudPoint {
+                position: origin + self.points[i as usize],
+                feature: self.voxels[i as usize].feature,
             })
             .collect()
     }
@@ -643,6 +645,7 @@ impl VoxelCloud {
         self.map.remove(&key);
         let last = self.voxels.len() - 1;
         self.voxels.swap_remove(i);
+        self.points.swap_remove(i);
         if i != last {
             let m = &self.voxels[i];
             self.map.insert(m.key, i as u32);
@@ -655,8 +658,10 @@ impl VoxelCloud {
     }
 
     fn clear_keep_counters(&mut self) {
+        // In place: the next sweep needs about as much room again.
         self.map.clear();
         self.voxels.clear();
+        self.points.clear();
         self.fine.clear();
         self.coarse.clear();
     }

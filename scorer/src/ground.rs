@@ -63,7 +63,7 @@ pub struct GroundFit {
     pub inlier_fraction: f64,
     /// Hypotheses scored.
     pub hypotheses: u32,
-    /// Points with posterior inlier probability above ½.
+    /// Points of the refit sample with posterior inlier probability above ½.
     pub inliers: usize,
 }
 
@@ -145,8 +145,14 @@ pub fn fit_ground(points: &[DVec3], p: &GroundParams, max_tilt_deg: f64) -> Opti
         }
     }
     let (_, mut gamma, mut plane) = best?;
-    // Weighted TLS refits on all points, the weights the posterior inlier probabilities.
-    let rel: Vec<DVec3> = points.iter().map(|q| *q - centre).collect();
+    // Weighted TLS refits, the weights the posterior inlier probabilities, on up to four times the
+    // hypotheses' sample (evenly spread; more adds nothing to a plane's accuracy but time).
+    let refit_step = points.len().div_ceil(4 * p.sample_points.max(3));
+    let rel: Vec<DVec3> = points
+        .iter()
+        .step_by(refit_step)
+        .map(|q| *q - centre)
+        .collect();
     let mut weights = vec![0.0; rel.len()];
     let posterior = |plane: &Plane, gamma: f64, w: &mut [f64]| {
         for (wi, q) in w.iter_mut().zip(&rel) {

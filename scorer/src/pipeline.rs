@@ -268,11 +268,17 @@ pub fn prepare(points: &[CloudPoint], params: &Params, times: &mut StageTimes) -
         .collect();
     cells.sort_unstable_by_key(|c| (c.1, c.0));
     let tin = Tin::build(cells.into_iter().map(|c| c.2).collect(), 2.5 * b.tin_cell_m);
+    // The quadric's patches lie at the piles' feet: index the points near the piles only.
     let index_cell = 0.5;
     let mut index: KeyMap<Vec<u32>> = KeyMap::default();
     for (i, p) in g.iter().enumerate() {
+        let xy = p.truncate();
         if classes[i] != Class::Wall
-            && let Some(k) = cell2(p.truncate(), 1.0 / index_cell)
+            && xy.x >= lo.x
+            && xy.y >= lo.y
+            && xy.x <= hi.x
+            && xy.y <= hi.y
+            && let Some(k) = cell2(xy, 1.0 / index_cell)
         {
             index.entry(k).or_default().push(i as u32);
         }
