@@ -13,7 +13,6 @@
 //! by the cloud's spread), and the final refit is part of the estimator.
 
 use crate::eigen::eigen_sym3;
-use crate::features::Moments;
 use crate::params::GroundParams;
 use crate::rng::Rng;
 use glam::{DQuat, DVec3};
@@ -207,24 +206,6 @@ fn weighted_plane(points: &[DVec3], w: &[f64]) -> Option<Plane> {
     } else {
         e.smallest
     };
-    Some(Plane {
-        normal: n,
-        offset: n.dot(mean),
-    })
-}
-
-/// Total-least-squares plane of unweighted points (normal up), from their moments.
-pub fn tls_plane(m: &Moments, origin: DVec3) -> Option<Plane> {
-    if m.n < 3 {
-        return None;
-    }
-    let e = eigen_sym3(&m.covariance())?;
-    let n = if e.smallest.z < 0.0 {
-        -e.smallest
-    } else {
-        e.smallest
-    };
-    let mean = origin + m.sum / f64::from(m.n);
     Some(Plane {
         normal: n,
         offset: n.dot(mean),

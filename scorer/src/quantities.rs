@@ -102,6 +102,16 @@ pub fn column_moments(cols: &Columns, f: &AttackFrame, b: &BucketParams) -> Colu
     }
 }
 
+/// (left − right)/(left + right), 0 when both are nothing: a sideload with its sign.
+fn left_share(left: f64, right: f64) -> f64 {
+    let t = left + right;
+    if t < VOLUME_EPSILON {
+        0.0
+    } else {
+        (left - right) / t
+    }
+}
+
 /// The two-part bucket (B).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TwoPart {
@@ -121,12 +131,7 @@ impl TwoPart {
 
     /// Signed sideload (V_l − V_r)/(V_l + V_r); 0 for an empty bucket.
     pub fn side(&self) -> f64 {
-        let t = self.left + self.right;
-        if t < VOLUME_EPSILON {
-            0.0
-        } else {
-            (self.left - self.right) / t
-        }
+        left_share(self.left, self.right)
     }
 
     /// B_S = |V_l − V_r|/(V_l + V_r) (eq. 3).
@@ -202,12 +207,7 @@ impl ThreePart {
 
     /// Signed sideload (V_l − V_r)/(V_l + V_r).
     pub fn side(&self) -> f64 {
-        let t = self.left + self.right;
-        if t < VOLUME_EPSILON {
-            0.0
-        } else {
-            (self.left - self.right) / t
-        }
+        left_share(self.left, self.right)
     }
 
     /// C_S = |V_l − V_r|/(V_l + V_r) (eq. 5).
