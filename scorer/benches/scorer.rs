@@ -15,7 +15,10 @@ use scorer::surface::AttackFrame;
 use std::sync::OnceLock;
 
 fn main() {
-    stage_table();
+    // SCORER_BENCH_NO_TABLE=1 skips the stage table (for profiling one divan bench).
+    if std::env::var_os("SCORER_BENCH_NO_TABLE").is_none() {
+        stage_table();
+    }
     divan::main();
 }
 

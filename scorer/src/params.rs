@@ -248,7 +248,7 @@ impl Default for BucketParams {
             depth_m: 1.5,
             length_m: 1.0,
             column_m: 0.5,
-            tin_cell_m: 0.1,
+            tin_cell_m: 0.15,
         }
     }
 }
