@@ -207,10 +207,10 @@ fn reload(cfg: &mut Config, path: Option<&str>, notifier: &Notifier, to_scorer: 
                 .filter_map(|(k, c)| c.then_some(k))
                 .collect();
                 log::info!(
-                    "SIGHUP: [{}] applied (scorer settings now top-k {}, method {:?}, hysteresis margin {} over {} sweeps)",
+                    "SIGHUP: [{}] applied (scorer settings now top-k {}, ranking by {}, hysteresis margin {} over {} sweeps)",
                     changed.join("], ["),
                     new.scorer.top_k,
-                    new.scorer.ranking.method,
+                    scoring::weights_text(&new.scorer.ranking.weights),
                     new.scorer.hysteresis.margin,
                     new.scorer.hysteresis.sweeps
                 );

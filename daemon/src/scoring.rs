@@ -51,6 +51,19 @@ pub fn method_code(m: Method) -> u32 {
     }
 }
 
+/// The weighted methods, as a log line shows them (`D` or `0.5·C + 1·D`).
+pub fn weights_text(w: &scorer::params::MethodWeights) -> String {
+    let on: Vec<(Method, f64)> = w.all().into_iter().filter(|e| e.1 > 0.0).collect();
+    if on.len() == 1 {
+        return format!("method {}", method::name(method_code(on[0].0)));
+    }
+    let parts: Vec<String> = on
+        .iter()
+        .map(|(m, x)| format!("{x}·{}", method::name(method_code(*m))))
+        .collect();
+    format!("methods {}", parts.join(" + "))
+}
+
 /// Counters the thread keeps beside the scorer's own.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Counters {
@@ -126,7 +139,7 @@ pub fn message(
         chosen: out.chosen.map_or(-1, |c| c as i32),
         chosen_track: out.choice.track,
         flags,
-        method: method_code(params.ranking.method),
+        method: method_code(params.ranking.weights.main()),
         reserved: 0,
         candidates,
     }
@@ -245,8 +258,8 @@ pub fn run(
     let mut last_sequence: Option<u64> = None;
     let mut echoes: Vec<Echo> = Vec::new();
     log::info!(
-        "scorer: ranking by method {}, top {}, voxels of {} m over {} sweep(s)",
-        method::name(method_code(params.ranking.method)),
+        "scorer: ranking by {}, top {}, voxels of {} m over {} sweep(s)",
+        weights_text(&params.ranking.weights),
         params.top_k,
         params.cloud.voxel_m,
         params.cloud.window_sweeps

@@ -588,7 +588,7 @@ fn sighup_applies_every_scorer_key_and_poses_are_flagged() {
         sim.addr,
         &prefix,
         &scanner,
-        "[scorer]\ntop-k = 3\n[scorer.ranking]\nmethod = \"C\"\n[scorer.cloud]\nvoxel-m = 0.15\n",
+        "[scorer]\ntop-k = 3\n[scorer.cloud]\nvoxel-m = 0.15\n[scorer.ranking.weights]\nC = 1.0\nD = 0.0\n",
     );
     let cfg = d.dir.join("pileposed.toml");
     let snaps = d.dir.join("snapshots");

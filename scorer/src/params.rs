@@ -17,7 +17,7 @@ pub enum EchoChoice {
     Strongest,
 }
 
-/// Which quantities drive the ranking.
+/// One of the paper's methods (its convexity and sideload quantities).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 pub enum Method {
     /// Column moments with clipped columns (Sarata; eq. 1): convexity only.
@@ -253,13 +253,78 @@ impl Default for BucketParams {
     }
 }
 
-/// `[scorer.ranking]`: score = convexity-weight · convexity − sideload-weight · sideload −
-/// drive-cost-weight · drive cost, with each method's terms made dimensionless (see `ranking`).
+/// `[scorer.ranking.weights]`: how much each method counts in the score (0: not measured).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MethodWeights {
+    /// Column moments, clipped.
+    #[serde(rename = "A")]
+    pub a: f64,
+    /// Column moments, discrete.
+    #[serde(rename = "A-discrete")]
+    pub a_discrete: f64,
+    /// Two-part bucket.
+    #[serde(rename = "B")]
+    pub b: f64,
+    /// Three-part bucket.
+    #[serde(rename = "C")]
+    pub c: f64,
+    /// Quadric fit.
+    #[serde(rename = "D")]
+    pub d: f64,
+}
+
+impl Default for MethodWeights {
+    fn default() -> Self {
+        MethodWeights {
+            a: 0.0,
+            a_discrete: 0.0,
+            b: 0.0,
+            c: 0.0,
+            d: 1.0,
+        }
+    }
+}
+
+impl MethodWeights {
+    /// Every method with its weight.
+    pub fn all(&self) -> [(Method, f64); 5] {
+        [
+            (Method::A, self.a),
+            (Method::ADiscrete, self.a_discrete),
+            (Method::B, self.b),
+            (Method::C, self.c),
+            (Method::D, self.d),
+        ]
+    }
+
+    /// The weight of one method.
+    pub fn of(&self, m: Method) -> f64 {
+        self.all()
+            .iter()
+            .find(|(k, _)| *k == m)
+            .map_or(0.0, |e| e.1)
+    }
+
+    /// The method that counts most (the first of equals).
+    pub fn main(&self) -> Method {
+        self.all()
+            .iter()
+            .fold((Method::D, f64::NEG_INFINITY), |best, &(m, w)| {
+                if w > best.1 { (m, w) } else { best }
+            })
+            .0
+    }
+}
+
+/// `[scorer.ranking]`: score = Σ over methods of weight · (convexity-weight · convexity −
+/// sideload-weight · sideload) − drive-cost-weight · drive cost, each method's terms made
+/// dimensionless (see `ranking`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
 pub struct RankingParams {
-    /// The method whose quantities make the score.
-    pub method: Method,
+    /// Each method's weight (the paper's recommendation, D, alone by default).
+    pub weights: MethodWeights,
     /// Weight of convexity.
     pub convexity_weight: f64,
     /// Weight of sideload.
@@ -273,7 +338,7 @@ pub struct RankingParams {
 impl Default for RankingParams {
     fn default() -> Self {
         RankingParams {
-            method: Method::D,
+            weights: MethodWeights::default(),
             convexity_weight: 1.0,
             sideload_weight: 1.0,
             drive_cost_weight: 0.0,
@@ -546,6 +611,20 @@ impl Params {
                 format!("{x} is outside [0, 1000]"),
             );
         }
+        for (m, w) in q.weights.all() {
+            check(
+                &mut v,
+                r(w, 0.0, 1000.0),
+                "ranking.weights",
+                format!("{m:?}: {w} is outside [0, 1000]"),
+            );
+        }
+        check(
+            &mut v,
+            q.weights.all().iter().any(|e| e.1 > 0.0),
+            "ranking.weights",
+            "some method must count: give one a weight above 0",
+        );
         check(
             &mut v,
             r(q.drive_cost_scale_m, 0.1, 10_000.0),
@@ -622,13 +701,17 @@ mod tests {
     }
 
     #[test]
-    fn method_names_are_the_papers() {
-        #[derive(Deserialize)]
-        struct W {
-            m: Method,
-        }
-        let w: W = toml::from_str("m = \"A-discrete\"").unwrap();
-        assert_eq!(w.m, Method::ADiscrete);
-        assert!(toml::from_str::<W>("m = \"E\"").is_err());
+    fn method_weights_use_the_papers_names() {
+        let p: Params = toml::from_str("[ranking.weights]\nA-discrete = 2.0\nD = 0.5\n").unwrap();
+        assert_eq!(p.ranking.weights.of(Method::ADiscrete), 2.0);
+        assert_eq!(p.ranking.weights.of(Method::D), 0.5);
+        assert_eq!(p.ranking.weights.main(), Method::ADiscrete);
+        assert!(toml::from_str::<Params>("[ranking.weights]\nE = 1.0\n").is_err());
+        let none: Params = toml::from_str("[ranking.weights]\nD = 0.0\n").unwrap();
+        assert!(
+            none.validate()
+                .iter()
+                .any(|(k, _)| k == "scorer.ranking.weights")
+        );
     }
 }

@@ -45,7 +45,7 @@ pub struct Candidate {
     pub q: Quantities,
     /// Ranking score (higher is better).
     pub score: f64,
-    /// Every quantity is measured (else only those the ranking method needs, and A's coverage).
+    /// Every quantity is measured (else only those the weighted methods need, and A's coverage).
     pub complete: bool,
 }
 
@@ -406,15 +406,15 @@ pub fn measure(s: &Surfaces, f: &AttackFrame, params: &Params) -> Quantities {
     measure_some(s, f, params, None)
 }
 
-/// The quantities `only` needs (all when `None`), and A's, which give the coverage.
+/// The quantities of the methods `only` weighs (all when `None`), and A's, which give the coverage.
 fn measure_some(
     s: &Surfaces,
     f: &AttackFrame,
     params: &Params,
-    only: Option<Method>,
+    only: Option<&crate::params::MethodWeights>,
 ) -> Quantities {
     let b = &params.bucket;
-    let wants = |m: Method| only.is_none_or(|o| o == m);
+    let wants = |m: Method| only.is_none_or(|w| w.of(m) > 0.0);
     let cm = column_moments(&s.cols, f, b);
     let mut q = Quantities {
         ac: cm.clipped,
@@ -542,7 +542,7 @@ pub fn score_cloud(
         for &off in &params.candidates.heading_offsets_deg {
             let heading = foot.heading + off.to_radians();
             let f = AttackFrame::new(foot.at, heading);
-            let only = (detail == Detail::Ranking).then_some(params.ranking.method);
+            let only = (detail == Detail::Ranking).then_some(&params.ranking.weights);
             let q = measure_some(&prep.surfaces, &f, params, only);
             if q.coverage < params.candidates.min_coverage {
                 continue;

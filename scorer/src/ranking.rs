@@ -1,5 +1,6 @@
-//! The score of an attack pose: convexity − sideload − driving cost, with weights from config and
-//! each method's quantities turned into dimensionless terms of comparable size:
+//! The score of an attack pose: Σ over methods of weight · (convexity − sideload), minus the driving
+//! cost, with weights from config and each method's quantities turned into dimensionless terms of
+//! comparable size:
 //!
 //! | method | convexity term | sideload term |
 //! |---|---|---|
@@ -116,24 +117,27 @@ pub fn drive_cost(v: &VehicleAt, at: DVec2, heading: f64, r: &RankingParams) -> 
     (at - v.position).length() / r.drive_cost_scale_m + turn.abs() / std::f64::consts::PI
 }
 
-/// The score (higher is better), `None` when the method could not measure the pose.
+/// The score (higher is better), `None` when a weighted method could not measure the pose.
 pub fn score(
     q: &Quantities,
     b: &BucketParams,
     r: &RankingParams,
     drive: Option<f64>,
 ) -> Option<f64> {
-    let (conv, side) = terms(q, r.method, b)?;
-    Some(
-        r.convexity_weight * conv
-            - r.sideload_weight * side
-            - r.drive_cost_weight * drive.unwrap_or(0.0),
-    )
+    let mut s = -r.drive_cost_weight * drive.unwrap_or(0.0);
+    for (m, w) in r.weights.all() {
+        if w > 0.0 {
+            let (conv, side) = terms(q, m, b)?;
+            s += w * (r.convexity_weight * conv - r.sideload_weight * side);
+        }
+    }
+    Some(s)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::params::MethodWeights;
 
     #[test]
     fn a_flat_face_scores_zero_in_every_method_and_convex_more() {
@@ -177,6 +181,34 @@ mod tests {
         }
         // D needs a fit.
         assert!(terms(&Quantities::default(), Method::D, &b).is_none());
+    }
+
+    #[test]
+    fn weights_blend_the_methods() {
+        let b = BucketParams::default();
+        let q = Quantities {
+            cc: 0.4,
+            cs: 0.1,
+            dc: 0.1,
+            ds: 0.02,
+            d_points: 9,
+            ..Quantities::default()
+        };
+        let only = |c: f64, d: f64| RankingParams {
+            weights: MethodWeights {
+                c,
+                d,
+                ..MethodWeights::default()
+            },
+            ..RankingParams::default()
+        };
+        let (sc, sd) = (
+            score(&q, &b, &only(1.0, 0.0), None).unwrap(),
+            score(&q, &b, &only(0.0, 1.0), None).unwrap(),
+        );
+        assert!((sc - 0.3).abs() < 1e-12 && (sd - (0.1 * 1.25 - 0.02)).abs() < 1e-12);
+        let both = score(&q, &b, &only(0.5, 2.0), None).unwrap();
+        assert!((both - (0.5 * sc + 2.0 * sd)).abs() < 1e-12);
     }
 
     #[test]

@@ -318,7 +318,7 @@ pub struct AttackCandidates {
     pub chosen_track: u32,
     /// [`candidate_flags`].
     pub flags: u32,
-    /// The ranking method ([`method`]).
+    /// The ranking method that weighs most ([`method`]).
     pub method: u32,
     /// Reserved, zero.
     pub reserved: u32,
