@@ -2,17 +2,13 @@
 //! daemon status. Its only links to the other threads are iceoryx2 services.
 
 use crate::iox;
-use crate::tilt::{SweepDetector, TickScale, TiltTrack};
-use driver_sick::session::{
-    Session, SessionConfig, SessionCounters, SessionEvent, SessionState, StampedScan,
-};
-use driver_sick::{ChannelContent, Dialect, ScanConfig, ScanDataConfig, ScanOrder, Sector};
+use assembly::line::Assembler;
+use driver_sick::session::{Session, SessionConfig, SessionCounters, SessionEvent, SessionState};
+use driver_sick::{Dialect, ScanConfig, ScanDataConfig, Sector};
 use iceoryx2::prelude::*;
 use pilepose_config::{Config, DialectChoice, TiltSource};
 use shm_types::open;
-use shm_types::{
-    Beam, DaemonStatus, ScanLineHeader, TiltSample, daemon_state, line_flags, monotonic_ns,
-};
+use shm_types::{Beam, DaemonStatus, ScanLineHeader, TiltSample, daemon_state, monotonic_ns};
 use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -60,56 +56,28 @@ pub fn session_config(cfg: &Config) -> SessionConfig {
     s
 }
 
-/// A scan waiting for the tilt samples that follow its last beam.
-struct Pending {
-    scan: StampedScan,
-    arrived: Instant,
-    after_reconnect: bool,
-}
-
-/// Turns stamped scans into scan lines and publishes them.
+/// Scan lines out of the assembler into the scan-line service.
 struct LinePublisher {
-    cfg: Config,
-    scale: TickScale,
-    track: TiltTrack,
-    sweep: SweepDetector,
-    pending: VecDeque<Pending>,
+    assembler: Assembler,
+    beams: Vec<Beam>,
     sequence: u64,
     lines_published: u64,
     lines_dropped: u64,
-    reconnected: bool,
-    lost_before: u32,
 }
 
 impl LinePublisher {
     fn new(cfg: &Config) -> Self {
         LinePublisher {
-            cfg: cfg.clone(),
-            scale: TickScale::from_config(&cfg.tilt),
-            track: TiltTrack::new(4096),
-            sweep: SweepDetector::new(&cfg.tilt),
-            pending: VecDeque::new(),
+            assembler: Assembler::new(&cfg.tilt),
+            beams: Vec::with_capacity(shm_types::MAX_BEAMS_PER_LINE),
             sequence: 0,
             lines_published: 0,
             lines_dropped: 0,
-            reconnected: false,
-            lost_before: 0,
         }
     }
 
-    /// Whether a pending scan can go: the tilt is known past its last beam, or it waited too long.
-    fn ready(&self, p: &Pending) -> bool {
-        if self.cfg.tilt.source == TiltSource::None {
-            return true;
-        }
-        let s = &p.scan;
-        let n = s.scan.beam_count() as f64;
-        let last_us = s.timing.device_start_us + (n * 1e6 / s.scan.shot_rate_hz().max(1.0)) as u64;
-        let waited = p.arrived.elapsed().as_secs_f64();
-        let period = 1.0 / s.scan.scan_frequency_hz().max(1.0);
-        self.track.newest_us().is_some_and(|t| t >= last_us) || waited > 3.0 * period + 0.05
-    }
-
+    /// Publishes every line that is ready (every pending one with `force`), then wakes the
+    /// subscribers once.
     fn publish_ready(
         &mut self,
         lines: &iceoryx2::port::publisher::Publisher<ipc::Service, [Beam], ScanLineHeader>,
@@ -117,163 +85,33 @@ impl LinePublisher {
         force: bool,
     ) {
         let before = self.lines_published;
-        while let Some(p) = self.pending.front() {
-            if !force && !self.ready(p) {
-                break;
+        let now = Instant::now();
+        while let Some(header) = self.assembler.next_line(now, force, &mut self.beams) {
+            let sent = lines.loan_slice_uninit(self.beams.len()).map(|mut sample| {
+                *sample.user_header_mut() = ScanLineHeader {
+                    sequence: self.sequence,
+                    published_ns: monotonic_ns(),
+                    ..header
+                };
+                sample.write_from_slice(&self.beams).send()
+            });
+            match sent {
+                Ok(Ok(_)) => {
+                    self.lines_published += 1;
+                    self.sequence += 1;
+                }
+                Ok(Err(e)) => {
+                    self.lines_dropped += 1;
+                    log::warn!("scan line {} not sent: {e:?}", header.scan_counter);
+                }
+                Err(e) => {
+                    self.lines_dropped += 1;
+                    log::warn!("scan line {} not loaned: {e:?}", header.scan_counter);
+                }
             }
-            let Some(p) = self.pending.pop_front() else {
-                break;
-            };
-            self.publish(lines, &p);
         }
         if self.lines_published > before {
             let _ = wake.notify();
-        }
-    }
-
-    fn publish(
-        &mut self,
-        lines: &iceoryx2::port::publisher::Publisher<ipc::Service, [Beam], ScanLineHeader>,
-        p: &Pending,
-    ) {
-        let s = &p.scan.scan;
-        let t = &p.scan.timing;
-        let dists: Vec<_> = s
-            .channels_16bit
-            .iter()
-            .filter(|c| matches!(c.content, ChannelContent::Dist(_)))
-            .collect();
-        let Some(first) = dists.first() else { return };
-        let n = first.values.len();
-        let echoes = dists.len();
-        let beam_us = 1e6 / s.shot_rate_hz().max(1.0);
-        let fixed = self.cfg.tilt.fixed_deg.to_radians();
-        let mut flags = 0u32;
-        let mut tilts = Vec::with_capacity(n);
-        let sweep_before = self.sweep.sweep_id;
-        let mut line_sweep = None;
-        for i in 0..n {
-            let us = t.device_start_us + (i as f64 * beam_us) as u64;
-            let angle = match self.cfg.tilt.source {
-                TiltSource::None => {
-                    flags |= line_flags::TILT_FIXED;
-                    fixed
-                }
-                _ => match self.track.at(us) {
-                    Some(a) => {
-                        if a.extrapolated {
-                            flags |= line_flags::TILT_EXTRAPOLATED;
-                        }
-                        a.angle
-                    }
-                    None => {
-                        flags |= line_flags::TILT_EXTRAPOLATED;
-                        fixed
-                    }
-                },
-            };
-            if self.sweep.feed(angle) && i > 0 {
-                flags |= line_flags::TILT_REVERSAL;
-            }
-            if i == 0 {
-                line_sweep = Some(self.sweep.sweep_id);
-            }
-            tilts.push(angle);
-        }
-        let sweep_id = line_sweep.unwrap_or(self.sweep.sweep_id);
-        if sweep_id != sweep_before || self.sequence == 0 {
-            flags |= line_flags::SWEEP_START;
-        }
-        if self.lost_before > 0 {
-            flags |= line_flags::GAP_BEFORE;
-        }
-        if p.after_reconnect {
-            flags |= line_flags::AFTER_RECONNECT;
-        }
-        let rssi = |echo: u8| {
-            s.channels_16bit
-                .iter()
-                .find(|c| c.content == ChannelContent::Rssi(echo))
-                .map(|c| c.values.clone())
-                .or_else(|| {
-                    s.channels_8bit
-                        .iter()
-                        .find(|c| c.content == ChannelContent::Rssi(echo))
-                        .map(|c| c.values.iter().map(|&v| u16::from(v)).collect())
-                })
-        };
-        let rssis: Vec<Option<Vec<u16>>> = dists
-            .iter()
-            .map(|d| match d.content {
-                ChannelContent::Dist(e) => rssi(e),
-                _ => None,
-            })
-            .collect();
-        let header = ScanLineHeader {
-            first_beam_ns: t.host_start_ns,
-            beam_interval_ns: t.beam_interval_ns,
-            received_ns: t.host_receive_ns,
-            published_ns: 0,
-            device_start_us: t.device_start_us,
-            device_transmit_us: t.device_transmit_us,
-            sweep_id,
-            sequence: self.sequence,
-            serial: s.serial,
-            scan_counter: s.scan_counter,
-            telegram_counter: s.telegram_counter,
-            start_angle_rad: (first.start_angle_deg() - 90.0).to_radians() as f32,
-            step_rad: first.step_deg().to_radians() as f32,
-            beam_count: n as u32,
-            echo_count: echoes as u32,
-            tilt_first_rad: tilts.first().copied().unwrap_or(0.0) as f32,
-            tilt_last_rad: tilts.last().copied().unwrap_or(0.0) as f32,
-            scans_lost_before: self.lost_before,
-            flags,
-            scan_frequency_hz: s.scan_frequency_hz() as f32,
-            reserved: 0,
-        };
-        let len = n * echoes;
-        let sent = lines.loan_slice_uninit(len).map(|mut sample| {
-            *sample.user_header_mut() = ScanLineHeader {
-                published_ns: monotonic_ns(),
-                ..header
-            };
-            let sample = sample.write_from_fn(|k| {
-                let (i, e) = (k / echoes, k % echoes);
-                let d = &dists[e];
-                let raw = d.values.get(i).copied().unwrap_or(0);
-                let range_m = if raw == 0 {
-                    0.0
-                } else {
-                    (f32::from(raw) * d.scale + d.offset) / 1000.0
-                };
-                Beam {
-                    range_m,
-                    tilt_rad: tilts[i] as f32,
-                    rssi: rssis[e]
-                        .as_ref()
-                        .and_then(|r| r.get(i).copied())
-                        .unwrap_or(0),
-                    echo: e as u8,
-                    reserved: 0,
-                }
-            });
-            sample.send()
-        });
-        match sent {
-            Ok(Ok(_)) => {
-                self.lines_published += 1;
-                self.sequence += 1;
-                self.lost_before = 0;
-            }
-            Ok(Err(e)) => {
-                self.lines_dropped += 1;
-                log::warn!("scan line {} not sent: {e:?}", s.scan_counter);
-            }
-            Err(e) => {
-                self.lines_dropped += 1;
-                log::warn!("scan line {} not loaned: {e:?}", s.scan_counter);
-            }
         }
     }
 }
@@ -366,7 +204,7 @@ pub fn run(
             status.watchdog_trips = c.watchdog_trips;
             status.lines_published = p.lines_published;
             status.lines_dropped = p.lines_dropped;
-            status.sweep_id = p.sweep.sweep_id;
+            status.sweep_id = p.assembler.sweep_id();
             while let Ok(Some(c)) = cand_sub.receive() {
                 let c = c.payload();
                 status.sweeps_scored = c.sweeps_scored;
@@ -386,7 +224,7 @@ pub fn run(
         if let Some(sub) = &tilt_sub {
             while let Ok(Some(sample)) = sub.receive() {
                 let t: &TiltSample = sample.payload();
-                publisher.track.push(t.device_us, t.angle_rad);
+                publisher.assembler.push_tilt(t.device_us, t.angle_rad);
             }
         }
         match event {
@@ -400,28 +238,21 @@ pub fn run(
                     rate_window.pop_front();
                 }
                 status.scan_rate_hz = rate_window.len() as f32;
-                if let ScanOrder::Gap { lost } = s.order {
-                    publisher.lost_before += u32::from(lost);
-                }
-                if let (Some(enc), Some(tp)) = (s.scan.encoders.first(), &tilt_pub) {
-                    let angle = publisher.scale.angle(enc.position);
-                    publisher.track.push(s.timing.device_start_us, angle);
+                let ticks = s.scan.encoders.first().map(|e| e.position);
+                let device_us = s.timing.device_start_us;
+                let angle = publisher.assembler.push_scan((*s).clone(), now);
+                // The scan's encoder is published as a tilt sample for other processes.
+                if let (Some(angle), Some(ticks), Some(tp)) = (angle, ticks, &tilt_pub) {
                     let _ = tp.send_copy(TiltSample {
                         received_ns: monotonic_ns(),
-                        device_us: s.timing.device_start_us,
+                        device_us,
                         angle_rad: angle,
                         rate_rad_s: 0.0,
-                        ticks: enc.position,
+                        ticks,
                         source: 0,
-                        sweep_id: publisher.sweep.sweep_id,
+                        sweep_id: publisher.assembler.sweep_id(),
                     });
                 }
-                let after_reconnect = std::mem::take(&mut publisher.reconnected);
-                publisher.pending.push_back(Pending {
-                    scan: (*s).clone(),
-                    arrived: Instant::now(),
-                    after_reconnect,
-                });
                 publisher.publish_ready(&lines, &lines_notifier, false);
             }
             SessionEvent::State(st) => {
@@ -430,7 +261,7 @@ pub fn run(
                     log::info!("driver: streaming from {}", cfg.lidar.address);
                     was_streaming = true;
                 } else if was_streaming && *st == SessionState::Connecting {
-                    publisher.reconnected = true;
+                    publisher.assembler.reconnected();
                     publisher.publish_ready(&lines, &lines_notifier, true);
                 }
                 send_status(&mut status, counters, &publisher, true);

@@ -4,10 +4,10 @@
 //! reader (UDP encoders) and the scorer, joined only through iceoryx2 services, so any other process
 //! (pose-watch, the machine's planner, a logger) can subscribe to the same data:
 //!
-//! - [`driver`]: session → scan lines with per-beam tilt (zero-copy) and the daemon status;
+//! - [`driver`]: session → `assembly` (a tilt per beam, sweeps) → scan lines (zero-copy) and the
+//!   daemon status;
 //! - [`tilt_reader`]: UDP encoder datagrams → tilt samples;
 //! - [`scoring`]: scan lines and vehicle poses → the `scorer` crate → one candidate set per sweep;
-//! - [`tilt`]: ticks to angle, interpolation in device time, sweep boundaries (sans-IO);
 //! - [`app`]: the main loop with systemd notification, SIGHUP reload and SIGTERM shutdown;
 //! - [`bench`]: publish→receive latency and CPU share against the simulator.
 
@@ -18,5 +18,4 @@ pub mod iox;
 pub mod logging;
 pub mod notify;
 pub mod scoring;
-pub mod tilt;
 pub mod tilt_reader;

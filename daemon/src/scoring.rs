@@ -8,12 +8,12 @@ use glam::{DQuat, DVec3};
 use pilepose_config::{Config, Debug, Mount, Scorer as ScorerParams};
 use scorer::features::Class;
 use scorer::geometry::{Rigid, StampedPose};
-use scorer::incremental::{Echo, LineMeta, Scorer, SweepOutput};
+use scorer::incremental::{Echo, Scorer, SweepOutput};
 use scorer::params::Method;
 use shm_types::open;
 use shm_types::{
-    AttackCandidate, AttackCandidates, MAX_CANDIDATES, VehiclePose, candidate_flags, line_flags,
-    method, monotonic_ns, pose_flags,
+    AttackCandidate, AttackCandidates, MAX_CANDIDATES, VehiclePose, candidate_flags, method,
+    monotonic_ns, pose_flags,
 };
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -302,22 +302,8 @@ pub fn run(
                 );
             }
             last_sequence = Some(h.sequence);
-            let meta = LineMeta {
-                sweep_id: h.sweep_id,
-                first_beam_ns: h.first_beam_ns,
-                beam_interval_ns: h.beam_interval_ns,
-                start_angle_rad: f64::from(h.start_angle_rad),
-                step_rad: f64::from(h.step_rad),
-                beam_count: h.beam_count as usize,
-                echo_count: h.echo_count.max(1) as usize,
-                ends_sweep: h.flags & line_flags::TILT_REVERSAL != 0,
-            };
-            echoes.clear();
-            echoes.extend(sample.payload().iter().map(|b| Echo {
-                range_m: b.range_m,
-                tilt_rad: b.tilt_rad,
-                rssi: b.rssi,
-            }));
+            let meta = assembly::feed::line_meta(&h);
+            assembly::feed::echoes(sample.payload(), &mut echoes);
             drop(sample);
             let took = monotonic_ns();
             let Some(out) = scorer.push_line(&meta, &echoes) else {

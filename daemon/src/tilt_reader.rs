@@ -2,7 +2,7 @@
 //! [`TiltSample`]s out on the tilt service.
 
 use crate::iox;
-use crate::tilt::TickScale;
+use assembly::tilt::TickScale;
 use driver_sick::{EncoderDatagram, TickUnwrapper};
 use pilepose_config::Config;
 use shm_types::open;

@@ -1,0 +1,28 @@
+//! A scan line (the `SCAN_LINES` payload) as the scorer takes it.
+
+use scorer::incremental::{Echo, LineMeta};
+use shm_types::{Beam, ScanLineHeader, line_flags};
+
+/// The scorer's view of a line's header.
+pub fn line_meta(h: &ScanLineHeader) -> LineMeta {
+    LineMeta {
+        sweep_id: h.sweep_id,
+        first_beam_ns: h.first_beam_ns,
+        beam_interval_ns: h.beam_interval_ns,
+        start_angle_rad: f64::from(h.start_angle_rad),
+        step_rad: f64::from(h.step_rad),
+        beam_count: h.beam_count as usize,
+        echo_count: h.echo_count.max(1) as usize,
+        ends_sweep: h.flags & line_flags::TILT_REVERSAL != 0,
+    }
+}
+
+/// The line's echoes, into `out` (cleared first).
+pub fn echoes(beams: &[Beam], out: &mut Vec<Echo>) {
+    out.clear();
+    out.extend(beams.iter().map(|b| Echo {
+        range_m: b.range_m,
+        tilt_rad: b.tilt_rad,
+        rssi: b.rssi,
+    }));
+}
