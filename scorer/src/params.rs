@@ -237,8 +237,18 @@ pub struct BucketParams {
     pub length_m: f64,
     /// Column size of the column model (A_C, A'_C), m.
     pub column_m: f64,
+    /// Where the column grid's corners are: at this offset from whole multiples of `column-m` in
+    /// the ground frame, m.
+    pub column_origin_m: [f64; 2],
     /// Cell size the triangulated surface (B, C, volume) is thinned to, m.
     pub tin_cell_m: f64,
+    /// Triangulate the ground around the piles too, at height 0, so the surface meets the ground
+    /// at the pile's foot; false triangulates the pile points alone (the paper's semi-3D Delaunay
+    /// of the pile), whose hull then decides where the pile ends.
+    pub tin_ground: bool,
+    /// Leave holes instead of triangles with an edge longer than this, m (0: bridge every gap,
+    /// so occluded parts are interpolated).
+    pub tin_max_edge_m: f64,
 }
 
 impl Default for BucketParams {
@@ -248,7 +258,10 @@ impl Default for BucketParams {
             depth_m: 1.5,
             length_m: 1.0,
             column_m: 0.5,
+            column_origin_m: [0.0, 0.0],
             tin_cell_m: 0.15,
+            tin_ground: true,
+            tin_max_edge_m: 0.0,
         }
     }
 }
@@ -598,6 +611,18 @@ impl Params {
                 format!("{x} is outside [{lo}, {hi}] m"),
             );
         }
+        check(
+            &mut v,
+            r(b.tin_max_edge_m, 0.0, 100.0),
+            "bucket.tin-max-edge-m",
+            format!("{} is outside [0, 100] m", b.tin_max_edge_m),
+        );
+        check(
+            &mut v,
+            b.column_origin_m.iter().all(|x| r(*x, -1e4, 1e4)),
+            "bucket.column-origin-m",
+            "must be finite, within ±10 km",
+        );
         let q = &self.ranking;
         for (key, x) in [
             ("ranking.convexity-weight", q.convexity_weight),

@@ -244,6 +244,9 @@ pub fn prepare(points: &[CloudPoint], params: &Params, times: &mut StageTimes) -
             };
             let q = DVec3::new(p.x, p.y, h);
             surface.push(q);
+            if !b.tin_ground && classes[i] != Class::Pile {
+                continue; // the paper's way: the pile's own points alone
+            }
             let (map, inv) = if on_pile {
                 (&mut thin_fine, fine)
             } else {
@@ -256,7 +259,7 @@ pub fn prepare(points: &[CloudPoint], params: &Params, times: &mut StageTimes) -
             }
         }
     }
-    let cols = Columns::build(&surface, b.column_m);
+    let cols = Columns::build_at(&surface, b.column_m, DVec2::from(b.column_origin_m));
     let mut cells: Vec<(u64, bool, DVec3)> = thin_fine
         .into_iter()
         .map(|(k, (s, n))| (k, false, s / f64::from(n)))
@@ -267,7 +270,16 @@ pub fn prepare(points: &[CloudPoint], params: &Params, times: &mut StageTimes) -
         )
         .collect();
     cells.sort_unstable_by_key(|c| (c.1, c.0));
-    let tin = Tin::build(cells.into_iter().map(|c| c.2).collect(), 2.5 * b.tin_cell_m);
+    let max_edge = if b.tin_max_edge_m > 0.0 {
+        b.tin_max_edge_m
+    } else {
+        f64::INFINITY
+    };
+    let tin = Tin::build_with_holes(
+        cells.into_iter().map(|c| c.2).collect(),
+        2.5 * b.tin_cell_m,
+        max_edge,
+    );
     // The quadric's patches lie at the piles' feet: index the points near the piles only.
     let index_cell = 0.5;
     let mut index: KeyMap<Vec<u32>> = KeyMap::default();

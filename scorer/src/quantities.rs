@@ -61,13 +61,12 @@ pub fn column_moments(cols: &Columns, f: &AttackFrame, b: &BucketParams) -> Colu
     let left = Region { v0: 0.0, ..traj };
     let right = Region { v1: 0.0, ..traj };
     let (lo, hi) = f.bbox(&traj);
-    let s = cols.size();
     let mut scratch = [Vec::with_capacity(8), Vec::with_capacity(8)];
     let (mut clipped, mut discrete) = (0.0, 0.0);
     let (mut centred, mut seen) = (0u32, 0u32);
     let (mut heights, mut lateral) = (0.0, 0.0);
     cols.around(lo, hi, |i, j, h| {
-        let centre = f.local(DVec3::new((i as f64 + 0.5) * s, (j as f64 + 0.5) * s, 0.0));
+        let centre = f.local(cols.centre(i, j).extend(0.0));
         if traj.contains(centre.x, centre.y) {
             centred += 1;
             if let Some(h) = h {

@@ -114,6 +114,12 @@ impl Tin {
     /// Triangulates `vertices` (ground frame; z is the height) in xy, binning the triangles in
     /// squares of `bin` metres. Fewer than three distinct points give an empty surface.
     pub fn build(vertices: Vec<DVec3>, bin: f64) -> Tin {
+        Self::build_with_holes(vertices, bin, f64::INFINITY)
+    }
+
+    /// The same, leaving out triangles with an edge longer than `max_edge` (holes where the data
+    /// is missing, instead of a surface bridged across them).
+    pub fn build_with_holes(vertices: Vec<DVec3>, bin: f64, max_edge: f64) -> Tin {
         let input: Vec<TinVertex> = vertices
             .iter()
             .enumerate()
@@ -139,6 +145,10 @@ impl Tin {
                 vertices[b as usize],
                 vertices[c as usize],
             ];
+            let edge = |p: DVec3, q: DVec3| (p - q).truncate().length();
+            if edge(t[0], t[1]).max(edge(t[1], t[2])).max(edge(t[2], t[0])) > max_edge {
+                continue;
+            }
             let vol = volume(&t);
             let idx = tin.triangles.len() as u32;
             tin.triangles.push([a, b, c]);
@@ -345,22 +355,34 @@ impl Tin {
 #[derive(Debug, Clone, Default)]
 pub struct Columns {
     size: f64,
+    /// A corner of column (0, 0), ground frame.
+    origin: DVec2,
     cells: KeyMap<(f64, u32)>,
 }
 
 impl Columns {
-    /// Columns of edge `size` over `points` (ground frame, z = height).
+    /// Columns of edge `size` over `points` (ground frame, z = height), the grid's corners at
+    /// whole multiples of `size` from the ground frame's origin.
     pub fn build(points: &[DVec3], size: f64) -> Self {
+        Self::build_at(points, size, DVec2::ZERO)
+    }
+
+    /// The same with the grid's corners at `origin` + multiples of `size`.
+    pub fn build_at(points: &[DVec3], size: f64, origin: DVec2) -> Self {
         let mut cells: KeyMap<(f64, u32)> = KeyMap::default();
         let inv = 1.0 / size;
         for p in points {
-            if let Some(k) = bin_key(p.truncate(), inv) {
+            if let Some(k) = bin_key(p.truncate() - origin, inv) {
                 let e = cells.entry(k).or_insert((0.0, 0));
                 e.0 += p.z;
                 e.1 += 1;
             }
         }
-        Columns { size, cells }
+        Columns {
+            size,
+            origin,
+            cells,
+        }
     }
 
     /// Column edge, m.
@@ -378,6 +400,7 @@ impl Columns {
     /// Every column whose square meets the ground-frame box [lo, hi]: (i, j, height or None).
     pub fn around(&self, lo: DVec2, hi: DVec2, mut f: impl FnMut(i64, i64, Option<f64>)) {
         let inv = 1.0 / self.size;
+        let (lo, hi) = (lo - self.origin, hi - self.origin);
         for i in (lo.x * inv).floor() as i64..=(hi.x * inv).floor() as i64 {
             for j in (lo.y * inv).floor() as i64..=(hi.y * inv).floor() as i64 {
                 f(i, j, self.height(i, j));
@@ -385,10 +408,15 @@ impl Columns {
         }
     }
 
+    /// The centre of column (i, j), ground frame.
+    pub fn centre(&self, i: i64, j: i64) -> DVec2 {
+        self.origin + DVec2::new((i as f64 + 0.5) * self.size, (j as f64 + 0.5) * self.size)
+    }
+
     /// The square of column (i, j) as a ground-frame polygon at height z.
     pub fn square(&self, i: i64, j: i64, z: f64) -> [DVec3; 4] {
         let s = self.size;
-        let (x, y) = (i as f64 * s, j as f64 * s);
+        let (x, y) = (self.origin.x + i as f64 * s, self.origin.y + j as f64 * s);
         [
             DVec3::new(x, y, z),
             DVec3::new(x + s, y, z),
@@ -464,5 +492,10 @@ mod tests {
         assert_eq!(c.height(0, 0), Some(2.0));
         assert_eq!(c.height(-1, 0), Some(5.0));
         assert_eq!(c.height(3, 3), None);
+        // Shifted by 0.2 m, the grid splits the first two points.
+        let c = Columns::build_at(&pts, 0.5, DVec2::new(0.2, 0.0));
+        assert_eq!((c.height(-1, 0), c.height(0, 0)), (Some(3.0), Some(3.0)));
+        assert_eq!(c.centre(0, 0), DVec2::new(0.45, 0.25));
+        assert_eq!(c.square(0, 0, 1.0)[0], DVec3::new(0.2, 0.0, 1.0));
     }
 }

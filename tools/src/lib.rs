@@ -12,6 +12,8 @@ pub mod capture;
 pub mod cloudfile;
 pub mod dump;
 pub mod eval;
+pub mod experiments;
 pub mod logging;
+pub mod progress;
 pub mod render;
 pub mod sim;

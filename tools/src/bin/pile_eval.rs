@@ -1,5 +1,10 @@
-//! `pile-eval`: the daemon's scorer, offline, on point-cloud files.
+//! `pile-eval`: the daemon's scorer, offline: on point-cloud files, and the paper's experiments.
 
+use pilepose_tools::experiments::chain::Setup;
+use pilepose_tools::experiments::consistency::{self, Experiment};
+use pilepose_tools::experiments::{profile, regret, timing};
+use pilepose_tools::progress::Progress;
+use pilepose_tools::sim::scene::Scene;
 use pilepose_tools::{cloudfile, eval};
 use scorer::features::Class;
 use scorer::params::Params;
@@ -8,20 +13,24 @@ use scorer::ranking::QUANTITY_NAMES;
 use scorer::report;
 
 const HELP: &str = "\
-pile-eval: pilepose's scorer, offline: find the pile in a cloud file and rank attack poses
+pile-eval: pilepose's scorer, offline: rank attack poses in a cloud file, and run the paper's
+experiments on the simulator through the daemon's own code
 
 USAGE:
-    pile-eval score CLOUD [OPTIONS]
+    pile-eval score CLOUD [--config FILE] [--json] [--at POSES.csv] [--export FILE.ply]
+    pile-eval consistency [--experiment distance|view-angle|sweep-speed|noise|all] [--out DIR] [--json]
+    pile-eval profile [--out DIR]
+    pile-eval regret [--out DIR] [--json]
+    pile-eval bench [--repeats N] [--out DIR]
+    pile-eval all --out DIR
 
+score:
     CLOUD is PLY (ascii, binary little or big endian), PCD (ascii or binary) or XYZ text (x y z per
     line, comma or space separated); extra properties (labels, intensity) are ignored. The cloud
     goes through the very code the daemon runs at the end of a sweep: the same voxel grid, the
     per-point PCA, classes, MLESAC ground, RBNN clusters, foot points, the eight quantities and
     the ranking. Frames: everything is in the cloud's own frame, z up.
-
-OPTIONS:
-    --config FILE      take the [scorer] section of a pileposed TOML file (default: the defaults)
-    --json             print one JSON object: ground_plane {normal, offset}, counts per class,
+    --json             one JSON object: ground_plane {normal, offset}, counts per class,
                        volume_m3, candidates (position, position_ground, heading_deg, AC,
                        AC_discrete, BC, BS, CC, CS, DC, DS, score, ...) and top (best first)
     --at POSES.csv     score these attack poses instead of finding them: a CSV with a header
@@ -29,18 +38,54 @@ OPTIONS:
                        in the file's order and top ranks all of them
     --export FILE.ply  write the labelled cloud (double x y z, uchar class, int cluster) for any
                        point-cloud viewer (CloudCompare, MeshLab, Open3D)
+
+consistency (Table I):
+    Eight scans of the twin-cone pile per experiment, each through sick-sim's telegrams, the
+    driver's decoders, the assembly and the scorer: distance (6 to 20 m), view angle (0 to 70° on a
+    20 m arc, the right half only), sweep speed (0.1 to 0.7 rad/s), noise (0 to 10 cm). Prints the
+    normalised mean per-point standard deviation of AC, A'C, BC, BS, CC, CS, DC, DS beside the
+    paper's; --out writes consistency.md and consistency.json (every value at every edge point).
+    --seeds N          repeat with N noise seeds and report mean ± sd (default 3)
+    --grid-jitter      shift the column grid differently in every scan (a column model anchored
+                       to each scan's own data, as an elevation map often is)
+
+profile (Figs. 5 and 6):
+    The quantities along the pile's edge from one scan 10 m away, and the view-angle bands, as
+    SVG and CSV in --out (default .).
+
+regret:
+    In simulation the true surface is known: the fill and sideload a bucket would really get at
+    every candidate, on five scenes from three viewpoints each. Reports, for each ranking, the
+    useful fill (fill × (1 − sideload)) its choice loses against the best candidate.
+
+bench:
+    Time per pose of each method and per sweep of each stage on the standard scenes, beside the
+    paper's (A_C 1.8 ms, B 1.5 ms, C 5.5 ms, D 1.6 ms per pose).
+
+all:
+    Every experiment, its tables and figures into DIR (results.md, *.json, *.svg, *.csv).
+
+OPTIONS (every command):
+    --config FILE      take the [scorer] section of a pileposed TOML file (default: the defaults)
+    --device lms111|lms511, --resolution-deg R, --frequency-hz F
+                       the simulated scanner of the experiments (default an LMS111 at 50 Hz,
+                       0.5°; the paper's had 1°: --device lms511 --resolution-deg 1)
     -h, --help         this help
+    A progress bar shows on a terminal; piped, the commands are quiet.
 
 EXIT STATUS:
-    0 candidates found (or every --at pose scored); 1 no pile, so no candidates;
-    2 usage error, or the cloud or poses file cannot be read (the message names the file and the
-    line or byte offset)
+    0 done (score: candidates found); 1 score found no pile; 2 usage error, or an input cannot be
+    read (the message names the file and the line or byte offset); 3 an experiment failed
 
 EXAMPLES:
     pile-eval score ../shared/data/clouds/cone-14m.ply
     pile-eval score cloud.pcd --json | jq '.candidates[.top[0]]'
     pile-eval score cloud.ply --at poses.csv --json
     pile-eval score sweep-42.ply --config /etc/pilepose/pileposed.toml --export labelled.ply
+    pile-eval consistency --experiment distance
+    pile-eval consistency --experiment all --out results/
+    pile-eval profile --out docs/
+    pile-eval all --out docs/results
 ";
 
 fn fail(code: i32, msg: impl std::fmt::Display) -> ! {
@@ -48,38 +93,47 @@ fn fail(code: i32, msg: impl std::fmt::Display) -> ! {
     std::process::exit(code)
 }
 
+#[derive(Default)]
 struct Args {
+    command: String,
     cloud: String,
     config: Option<String>,
     json: bool,
     at: Option<String>,
     export: Option<String>,
+    experiment: Option<String>,
+    out: Option<String>,
+    repeats: usize,
+    device: String,
+    resolution: Option<f64>,
+    frequency: Option<f64>,
+    seeds: usize,
+    grid_jitter: bool,
 }
 
 fn parse() -> Result<Args, String> {
     use lexopt::prelude::*;
     let mut p = lexopt::Parser::from_env();
     let e = |e: lexopt::Error| e.to_string();
-    match p.next().map_err(e)? {
-        Some(Value(v)) if v == "score" => {}
-        Some(Value(v)) => {
-            return Err(format!(
-                "unknown command {:?} (score; see --help)",
-                v.to_string_lossy()
-            ));
-        }
+    let command = match p.next().map_err(e)? {
+        Some(Value(v)) => v.string().map_err(e)?,
         Some(Short('h') | Long("help")) | None => {
             print!("{HELP}");
             std::process::exit(0);
         }
         Some(other) => return Err(other.unexpected().to_string()),
+    };
+    if !["score", "consistency", "profile", "regret", "bench", "all"].contains(&command.as_str()) {
+        return Err(format!(
+            "unknown command {command:?} (score, consistency, profile, regret, bench, all; see --help)"
+        ));
     }
     let mut a = Args {
-        cloud: String::new(),
-        config: None,
-        json: false,
-        at: None,
-        export: None,
+        command,
+        repeats: 5,
+        device: "lms111".into(),
+        seeds: 3,
+        ..Args::default()
     };
     while let Some(arg) = p.next().map_err(e)? {
         match arg {
@@ -87,16 +141,31 @@ fn parse() -> Result<Args, String> {
             Long("json") => a.json = true,
             Long("at") => a.at = Some(p.value().map_err(e)?.string().map_err(e)?),
             Long("export") => a.export = Some(p.value().map_err(e)?.string().map_err(e)?),
+            Long("experiment") => a.experiment = Some(p.value().map_err(e)?.string().map_err(e)?),
+            Long("out") => a.out = Some(p.value().map_err(e)?.string().map_err(e)?),
+            Long("repeats") => a.repeats = p.value().map_err(e)?.parse().map_err(e)?,
+            Long("device") => a.device = p.value().map_err(e)?.string().map_err(e)?,
+            Long("seeds") => a.seeds = p.value().map_err(e)?.parse().map_err(e)?,
+            Long("grid-jitter") => a.grid_jitter = true,
+            Long("resolution-deg") => {
+                a.resolution = Some(p.value().map_err(e)?.parse().map_err(e)?)
+            }
+            Long("frequency-hz") => a.frequency = Some(p.value().map_err(e)?.parse().map_err(e)?),
             Short('h') | Long("help") => {
                 print!("{HELP}");
                 std::process::exit(0);
             }
-            Value(v) if a.cloud.is_empty() => a.cloud = v.string().map_err(e)?,
+            Value(v) if a.command == "score" && a.cloud.is_empty() => {
+                a.cloud = v.string().map_err(e)?
+            }
             other => return Err(other.unexpected().to_string()),
         }
     }
-    if a.cloud.is_empty() {
+    if a.command == "score" && a.cloud.is_empty() {
         return Err("score needs a CLOUD file (see --help)".into());
+    }
+    if a.command == "all" && a.out.is_none() {
+        return Err("all needs --out DIR".into());
     }
     Ok(a)
 }
@@ -180,16 +249,7 @@ fn text(r: &SweepResult, top: &[usize], at: bool) -> String {
     s
 }
 
-fn main() {
-    let a = parse().unwrap_or_else(|e| fail(2, e));
-    let params = match &a.config {
-        Some(f) => {
-            pilepose_config::load(f)
-                .unwrap_or_else(|e| fail(2, e))
-                .scorer
-        }
-        None => Params::default(),
-    };
+fn score(a: &Args, params: &Params) {
     let raw = cloudfile::read(&a.cloud).unwrap_or_else(|e| fail(2, e));
     if raw.is_empty() {
         fail(2, format!("{}: no points", a.cloud));
@@ -202,7 +262,7 @@ fn main() {
         result,
         top,
         truncated,
-    } = eval::score(&raw, &params, poses.as_deref());
+    } = eval::score(&raw, params, poses.as_deref());
     if truncated {
         eprintln!(
             "pile-eval: {}: more than scorer.cloud.max-voxels ({}) voxels; the rest are left out",
@@ -225,5 +285,194 @@ fn main() {
     }
     if result.candidates.is_empty() {
         std::process::exit(1);
+    }
+}
+
+fn out_dir(a: &Args) -> String {
+    let dir = a.out.clone().unwrap_or_else(|| ".".into());
+    std::fs::create_dir_all(&dir).unwrap_or_else(|e| fail(2, format!("{dir}: {e}")));
+    dir
+}
+
+fn write(path: &str, text: &str) {
+    std::fs::write(path, text).unwrap_or_else(|e| fail(3, format!("{path}: {e}")));
+}
+
+fn experiments(a: &Args) -> Vec<Experiment> {
+    match a.experiment.as_deref().unwrap_or("all") {
+        "all" => Experiment::ALL.to_vec(),
+        name => vec![Experiment::parse(name).unwrap_or_else(|| {
+            fail(
+                2,
+                format!(
+                    "--experiment {name:?} is not distance, view-angle, sweep-speed, noise or all"
+                ),
+            )
+        })],
+    }
+}
+
+fn twin_cones() -> Scene {
+    Scene::builtin("twin-cones").unwrap_or_else(|e| fail(3, e))
+}
+
+fn run_consistency(
+    list: &[Experiment],
+    setup: &Setup,
+    params: &Params,
+    options: consistency::Options,
+    progress: &mut Progress,
+) -> Vec<consistency::Measured> {
+    let scene = twin_cones();
+    list.iter()
+        .map(|e| {
+            consistency::run(*e, &scene, setup, params, options, progress)
+                .unwrap_or_else(|m| fail(3, m))
+        })
+        .collect()
+}
+
+fn main() {
+    let a = parse().unwrap_or_else(|e| fail(2, e));
+    let params = match &a.config {
+        Some(f) => {
+            pilepose_config::load(f)
+                .unwrap_or_else(|e| fail(2, e))
+                .scorer
+        }
+        None => Params::default(),
+    };
+    let setup = Setup::parse(&a.device, a.resolution, a.frequency).unwrap_or_else(|e| fail(2, e));
+    let options = consistency::Options {
+        seeds: a.seeds.max(1),
+        grid_jitter: a.grid_jitter,
+    };
+    match a.command.as_str() {
+        "score" => score(&a, &params),
+        "consistency" => {
+            let list = experiments(&a);
+            let mut progress = Progress::new(list.len() * 8 * options.seeds);
+            let results = run_consistency(&list, &setup, &params, options, &mut progress);
+            progress.finish();
+            let table = consistency::markdown(&results);
+            if let Some(dir) = &a.out {
+                std::fs::create_dir_all(dir).unwrap_or_else(|e| fail(2, format!("{dir}: {e}")));
+                write(&format!("{dir}/consistency.md"), &table);
+                write(
+                    &format!("{dir}/consistency.json"),
+                    &consistency::json(&results),
+                );
+            }
+            if a.json {
+                println!("{}", consistency::json(&results));
+            } else {
+                print!("{table}");
+            }
+        }
+        "profile" => {
+            let dir = out_dir(&a);
+            let mut progress = Progress::new(1 + 8 * options.seeds);
+            progress.set_message("Fig. 5");
+            let mut files = profile::fig5(&twin_cones(), &setup, &params, &dir)
+                .unwrap_or_else(|e| fail(3, e))
+                .files;
+            progress.step();
+            let view = run_consistency(
+                &[Experiment::ViewAngle],
+                &setup,
+                &params,
+                options,
+                &mut progress,
+            );
+            files.extend(
+                profile::fig6(&view[0], &dir)
+                    .unwrap_or_else(|e| fail(3, e))
+                    .files,
+            );
+            progress.finish();
+            for f in files {
+                println!("{f}");
+            }
+        }
+        "regret" => {
+            let mut progress = Progress::new(regret::views(&setup).len());
+            let r = regret::run(&setup, &params, &mut progress).unwrap_or_else(|e| fail(3, e));
+            progress.finish();
+            if let Some(dir) = &a.out {
+                std::fs::create_dir_all(dir).unwrap_or_else(|e| fail(2, format!("{dir}: {e}")));
+                write(&format!("{dir}/regret.md"), &r.markdown());
+                write(&format!("{dir}/regret.json"), &r.json());
+            }
+            if a.json {
+                println!("{}", r.json());
+            } else {
+                print!("{}", r.markdown());
+                if let Some(w) = r.winner() {
+                    println!("\nleast useful fill lost: {}", w.name);
+                }
+            }
+        }
+        "bench" => {
+            let mut progress = Progress::new(5);
+            let t = timing::run(&setup, &params, a.repeats, &mut progress)
+                .unwrap_or_else(|e| fail(3, e));
+            progress.finish();
+            let md = timing::markdown(&t);
+            if let Some(dir) = &a.out {
+                std::fs::create_dir_all(dir).unwrap_or_else(|e| fail(2, format!("{dir}: {e}")));
+                write(&format!("{dir}/bench.md"), &md);
+            }
+            print!("{md}");
+        }
+        _ => {
+            // all
+            let dir = out_dir(&a);
+            let started = std::time::Instant::now();
+            let mut progress =
+                Progress::new(4 * 8 * options.seeds + 1 + regret::views(&setup).len() + 5);
+            let results =
+                run_consistency(&Experiment::ALL, &setup, &params, options, &mut progress);
+            write(
+                &format!("{dir}/consistency.md"),
+                &consistency::markdown(&results),
+            );
+            write(
+                &format!("{dir}/consistency.json"),
+                &consistency::json(&results),
+            );
+            progress.set_message("Fig. 5");
+            let mut files = profile::fig5(&twin_cones(), &setup, &params, &dir)
+                .unwrap_or_else(|e| fail(3, e))
+                .files;
+            progress.step();
+            let view = results
+                .iter()
+                .find(|r| r.experiment == Experiment::ViewAngle)
+                .unwrap_or_else(|| fail(3, "no view-angle results"));
+            files.extend(
+                profile::fig6(view, &dir)
+                    .unwrap_or_else(|e| fail(3, e))
+                    .files,
+            );
+            let r = regret::run(&setup, &params, &mut progress).unwrap_or_else(|e| fail(3, e));
+            write(&format!("{dir}/regret.md"), &r.markdown());
+            write(&format!("{dir}/regret.json"), &r.json());
+            let t = timing::run(&setup, &params, a.repeats, &mut progress)
+                .unwrap_or_else(|e| fail(3, e));
+            write(&format!("{dir}/bench.md"), &timing::markdown(&t));
+            progress.finish();
+            let summary = format!(
+                "# pile-eval all\n\nScanner: {}.\n\n## Consistency (Table I)\n\n{}\n## Regret\n\n{}\nleast useful fill lost: {}\n\n## Timing\n\n{}\nFigures: {}\n\nAll of it in {:.0} s.\n",
+                setup.describe(),
+                consistency::markdown(&results),
+                r.markdown(),
+                r.winner().map_or("-", |w| w.name.as_str()),
+                timing::markdown(&t),
+                files.join(", "),
+                started.elapsed().as_secs_f64()
+            );
+            write(&format!("{dir}/results.md"), &summary);
+            print!("{summary}");
+        }
     }
 }

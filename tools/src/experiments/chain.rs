@@ -1,0 +1,246 @@
+//! One simulated sweep through the daemon's own code: sick-sim's scan generator → the CoLa B
+//! telegram bytes → the driver's frame decoder, telegram decoder, scan tracker and clock → the
+//! assembly (encoder tilt per beam, sweep cut) → the live scorer. Only the TCP socket and
+//! iceoryx2 are left out; the clouds the experiments score are the ones the daemon would.
+
+use crate::sim::device::DeviceModel;
+use crate::sim::scanner::{ScanGenerator, ScanSettings, ScanStamp, ScannerConfig};
+use crate::sim::scene::Scene;
+use assembly::line::Assembler;
+use driver_sick::session::StampedScan;
+use driver_sick::tracker::{ScanOrder, ScanTracker, fingerprint};
+use driver_sick::{Body, Dialect, FrameDecoder, ScanClock, Telegram};
+use pilepose_config::{SweepMode, Tilt, TiltSource};
+use scorer::geometry::MountParams;
+use scorer::incremental::{Scorer, SweepOutput};
+use scorer::params::Params;
+use std::time::{Duration, Instant};
+
+/// What one simulated scan of the experiments is.
+#[derive(Debug, Clone)]
+pub struct Shot {
+    /// The device.
+    pub model: DeviceModel,
+    /// The world.
+    pub scene: Scene,
+    /// The tilt unit: where it stands, how fast it nods, its noise.
+    pub scanner: ScannerConfig,
+    /// Noise seed.
+    pub seed: u64,
+    /// Scan frequency (1/100 Hz) and angular resolution (1/10 000°), if not the device's default.
+    pub mode: Option<(u32, u32)>,
+}
+
+/// The device every scan of a run uses, and its mode.
+#[derive(Debug, Clone)]
+pub struct Setup {
+    /// The device.
+    pub model: DeviceModel,
+    /// Scan frequency (1/100 Hz) and resolution (1/10 000°), if not the device's default.
+    pub mode: Option<(u32, u32)>,
+}
+
+impl Default for Setup {
+    fn default() -> Self {
+        Setup {
+            model: DeviceModel::parse("lms111").unwrap_or_else(|| unreachable!()),
+            mode: None,
+        }
+    }
+}
+
+impl Setup {
+    /// `lms111|lms511|tim781`, optionally at a resolution (degrees) and frequency (Hz) it allows.
+    pub fn parse(
+        device: &str,
+        resolution_deg: Option<f64>,
+        frequency_hz: Option<f64>,
+    ) -> Result<Self, String> {
+        let model = DeviceModel::parse(device)
+            .ok_or_else(|| format!("--device {device:?} is not lms111, lms511 or tim781"))?;
+        let mode = match (resolution_deg, frequency_hz) {
+            (None, None) => None,
+            (r, f) => {
+                let res = r.map_or(model.default_mode.1, |d| (d * 1e4).round() as u32);
+                let freq = f.map_or(model.default_mode.0, |h| (h * 100.0).round() as u32);
+                if !model.modes.contains(&(freq, res)) {
+                    let known: Vec<String> = model
+                        .modes
+                        .iter()
+                        .map(|m| format!("{} Hz/{}°", f64::from(m.0) / 100.0, f64::from(m.1) / 1e4))
+                        .collect();
+                    return Err(format!(
+                        "{device} has no such mode; it has {}",
+                        known.join(", ")
+                    ));
+                }
+                Some((freq, res))
+            }
+        };
+        Ok(Setup { model, mode })
+    }
+
+    /// A scan of `scene` by `scanner` with this device.
+    pub fn shot(&self, scene: &Scene, scanner: ScannerConfig, seed: u64) -> Shot {
+        Shot {
+            model: self.model.clone(),
+            scene: scene.clone(),
+            scanner,
+            seed,
+            mode: self.mode,
+        }
+    }
+
+    /// How a report names it.
+    pub fn describe(&self) -> String {
+        let (f, r) = self.mode.unwrap_or(self.model.default_mode);
+        format!(
+            "{} at {} Hz, {}°",
+            self.model.ident.0,
+            f64::from(f) / 100.0,
+            f64::from(r) / 1e4
+        )
+    }
+}
+
+/// The `[tilt]` settings that read this scanner's encoder.
+pub fn tilt_config(s: &ScannerConfig) -> Tilt {
+    Tilt {
+        source: TiltSource::SickEncoder,
+        ticks_per_rad: s.ticks_per_rad,
+        offset_ticks: s.encoder_offset_ticks,
+        direction: s.encoder_direction,
+        sweep: SweepMode::Reversal,
+        ..Tilt::default()
+    }
+}
+
+/// The `[mount]` that places this scanner.
+pub fn mount_config(s: &ScannerConfig) -> MountParams {
+    MountParams {
+        tilt_axis_position: s.position,
+        tilt_axis_rpy_deg: [0.0, 0.0, s.yaw_deg],
+        tilt_axis_quaternion: None,
+        lidar_position: s.mount_offset,
+        lidar_rpy_deg: [0.0; 3],
+    }
+}
+
+/// Scans one sweep (the tilt from its lower limit to its upper) and scores it. The host clock is
+/// the simulation's (sim seconds as ns, plus a fixed 0.2 ms of transport), so the stamps are exact.
+pub fn sweep(shot: &Shot, params: &Params) -> Result<SweepOutput, String> {
+    let mut settings = ScanSettings::defaults(&shot.model);
+    if let Some((frequency, resolution)) = shot.mode {
+        if !shot.model.modes.contains(&(frequency, resolution)) {
+            return Err(format!(
+                "{} has no mode {} Hz at {}°",
+                shot.model.ident.0,
+                f64::from(frequency) / 100.0,
+                f64::from(resolution) / 1e4
+            ));
+        }
+        settings.frequency = frequency;
+        settings.resolution = resolution;
+    }
+    // Ask for the encoder block, as the daemon's session does at start-up.
+    settings.content.encoder = [1, 0];
+    let mut generator = ScanGenerator::new(
+        shot.model.clone(),
+        &shot.scene,
+        shot.scanner.clone(),
+        shot.seed,
+    );
+    let mut decoder = FrameDecoder::new();
+    let mut tracker = ScanTracker::new();
+    let mut clock = ScanClock::new();
+    let mut assembler = Assembler::new(&tilt_config(&shot.scanner));
+    let mut scorer = Scorer::new(params.clone(), &mount_config(&shot.scanner));
+    let mut beams = Vec::new();
+    let mut echoes = Vec::new();
+    // An instant the assembler's "waited too long" never trips on: every scan is pushed in order.
+    let now = Instant::now();
+    let period = settings.period_s();
+    let half = shot.scanner.half_period_s();
+    if !half.is_finite() {
+        return Err("the scanner does not nod (sweep speed 0)".into());
+    }
+    let scans = (half / period).ceil() as u64 + 3;
+    let mut out = None;
+    for k in 0..scans {
+        let t = k as f64 * period;
+        let start_us = (t * 1e6).round() as u32;
+        let stamp = ScanStamp {
+            scan_counter: k as u16,
+            telegram_counter: k as u16,
+            start_us,
+            transmit_us: start_us.wrapping_add(shot.model.transmit_lead_us),
+        };
+        let (scan, _) = generator.scan(t, &settings, stamp);
+        decoder.push(&Telegram::scan_event(Dialect::B, scan).encode());
+        while let Some(item) = decoder.next_frame() {
+            let frame = item.map_err(|e| format!("frame: {e:?}"))?;
+            let telegram = Telegram::decode(&frame).map_err(|e| format!("telegram: {e}"))?;
+            let Body::Scan(scan) = telegram.body else {
+                continue;
+            };
+            let order = tracker.observe(scan.scan_counter, fingerprint(&frame.payload));
+            if order == ScanOrder::Duplicate {
+                continue;
+            }
+            let received_ns =
+                ((t * 1e9) as u64) + u64::from(shot.model.transmit_lead_us) * 1000 + 200_000;
+            let timing = clock.stamp(&scan, received_ns);
+            assembler.push_scan(
+                StampedScan {
+                    scan: *scan,
+                    timing,
+                    order,
+                    dialect: Dialect::B,
+                },
+                now,
+            );
+        }
+        // The last scans go without a later tilt sample (force), as at a reconnect.
+        let force = k + 1 == scans;
+        while let Some(h) = assembler.next_line(now + Duration::ZERO, force, &mut beams) {
+            assembly::feed::echoes(&beams, &mut echoes);
+            if let Some(o) = scorer.push_line(&assembly::feed::line_meta(&h), &echoes)
+                && out.is_none()
+            {
+                out = Some(o);
+            }
+        }
+    }
+    out.or_else(|| scorer.finish())
+        .ok_or_else(|| "no sweep was scored".to_owned())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_sweep_through_the_chain_sees_the_cone() {
+        let shot = Shot {
+            model: DeviceModel::parse("lms111").unwrap(),
+            scene: Scene::builtin("cone").unwrap(),
+            scanner: ScannerConfig::default(),
+            seed: 1,
+            mode: None,
+        };
+        let out = sweep(&shot, &Params::default()).unwrap();
+        // From −10° to 30° at 20°/s and 50 Hz: 100 lines, one sweep.
+        assert!((98..=102).contains(&out.lines), "{} lines", out.lines);
+        assert_eq!(out.result.piles, 1);
+        let g = out.result.ground.unwrap();
+        assert!(
+            g.plane.normal.z > 0.99999 && g.plane.offset.abs() < 0.01,
+            "{g:?}"
+        );
+        // Every candidate on the cone's foot (centre (12, 0), radius 5).
+        for c in &out.result.candidates {
+            let r = (c.position.truncate() - glam::DVec2::new(12.0, 0.0)).length();
+            assert!((r - 5.0).abs() < 0.6, "{r}");
+        }
+    }
+}

@@ -1,0 +1,434 @@
+//! Table I: how consistent each quantity is when the same pile is scanned from other distances,
+//! view angles, sweep speeds and noise levels (paper IV-B).
+//!
+//! Each experiment scans the twin-cone pile eight times, every scan through the daemon's code
+//! ([`chain`](super::chain)), all in the world frame (registered by construction), and scores the
+//! same fixed edge points ([`edge`](super::edge)) in each. Each quantity is normalised by its total
+//! mean and standard deviation over all edge points and scans; the table gives, per quantity, the
+//! mean over the edge points of the per-point standard deviation across the scans (lower is more
+//! consistent). A quadric with too few points to fit gives no value at that point and scan.
+
+use super::chain::{Setup, Shot, sweep};
+use super::edge::{EdgePoint, front_edge};
+use crate::progress::Progress;
+use crate::sim::scanner::ScannerConfig;
+use crate::sim::scene::Scene;
+use scorer::params::Params;
+use scorer::pipeline::score_poses;
+use scorer::ranking::QUANTITY_NAMES;
+use std::fmt::Write as _;
+
+/// One of Table I's simulated columns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Experiment {
+    /// 6 to 20 m from the pile's edge in 2 m steps, 3 m above the ground.
+    Distance,
+    /// 20 m from the hollow on an arc from 0° to 70°; the right half of the pile only.
+    ViewAngle,
+    /// Sweep speeds from 0.1 to 0.7 rad/s.
+    SweepSpeed,
+    /// Gaussian range noise from 0 to 10 cm.
+    Noise,
+}
+
+impl Experiment {
+    /// All four, in Table I's order.
+    pub const ALL: [Experiment; 4] = [
+        Experiment::Distance,
+        Experiment::ViewAngle,
+        Experiment::SweepSpeed,
+        Experiment::Noise,
+    ];
+
+    /// The command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Experiment::Distance => "distance",
+            Experiment::ViewAngle => "view-angle",
+            Experiment::SweepSpeed => "sweep-speed",
+            Experiment::Noise => "noise",
+        }
+    }
+
+    /// By command-line name.
+    pub fn parse(s: &str) -> Option<Experiment> {
+        Experiment::ALL.into_iter().find(|e| e.name() == s)
+    }
+
+    /// The paper's column for it in Table I.
+    fn paper_column(self) -> usize {
+        self as usize
+    }
+
+    /// The edge points it scores (y range).
+    pub fn y_range(self) -> (f64, f64) {
+        match self {
+            Experiment::ViewAngle => (-5.5, 0.0),
+            _ => (-6.0, 6.0),
+        }
+    }
+
+    /// Its eight scans: a label, the varied value, the scan.
+    pub fn shots(self, scene: &Scene, setup: &Setup) -> Vec<(String, f64, Shot)> {
+        let hollow = front_edge(scene, 0.0, 0.0, 1.0)
+            .first()
+            .map_or(8.0, |e| e.at.x);
+        let shot = |seed: u64, scanner: ScannerConfig| setup.shot(scene, scanner, seed);
+        // The sweep-speed and noise scans stand 10 m from the hollow.
+        let base = ScannerConfig {
+            position: [hollow - 10.0, 0.0, 3.0],
+            ..ScannerConfig::default()
+        };
+        (0..8)
+            .map(|k| {
+                let f = k as f64 / 7.0;
+                let seed = k as u64 + 1;
+                match self {
+                    Experiment::Distance => {
+                        let d = 6.0 + 2.0 * k as f64;
+                        let s = ScannerConfig {
+                            position: [hollow - d, 0.0, 3.0],
+                            ..base.clone()
+                        };
+                        (format!("{d:.0} m"), d, shot(seed, s))
+                    }
+                    Experiment::ViewAngle => {
+                        let a = 10.0 * k as f64;
+                        let r = a.to_radians();
+                        let s = ScannerConfig {
+                            position: [hollow - 20.0 * r.cos(), -20.0 * r.sin(), 3.0],
+                            yaw_deg: a,
+                            ..base.clone()
+                        };
+                        (format!("{a:.0}°"), a, shot(seed, s))
+                    }
+                    Experiment::SweepSpeed => {
+                        let w = 0.1 + 0.6 * f;
+                        let s = ScannerConfig {
+                            sweep_speed_deg_s: w.to_degrees(),
+                            ..base.clone()
+                        };
+                        (format!("{w:.3} rad/s"), w, shot(seed, s))
+                    }
+                    Experiment::Noise => {
+                        let n = 0.10 * f;
+                        let s = ScannerConfig {
+                            noise_m: n,
+                            ..base.clone()
+                        };
+                        (format!("{:.1} cm", n * 100.0), n, shot(seed, s))
+                    }
+                }
+            })
+            .collect()
+    }
+}
+
+/// The paper's Table I: rows AC, A'C, BC, BS, CC, CS, DC, DS; columns distance, view angle,
+/// sweep speed, sensor noise (simulated) and the real pile.
+pub const PAPER: [[f64; 5]; 8] = [
+    [0.789, 0.956, 0.724, 0.960, 0.35],
+    [0.954, 0.981, 0.861, 0.982, 0.43],
+    [0.150, 0.272, 0.100, 0.281, 0.29],
+    [1.250, 1.217, 1.025, 1.154, 1.24],
+    [0.137, 0.707, 0.156, 0.946, 0.52],
+    [0.163, 0.879, 0.280, 0.950, 0.64],
+    [0.088, 0.290, 0.094, 0.341, 0.21],
+    [0.176, 0.550, 0.173, 0.616, 0.26],
+];
+
+/// The paper's row names.
+pub const ROWS: [&str; 8] = ["AC", "A'C", "BC", "BS", "CC", "CS", "DC", "DS"];
+
+/// How an experiment is run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Options {
+    /// Independent repetitions (other noise seeds); the table gives their mean.
+    pub seeds: usize,
+    /// Shift the column model's grid by a different random offset in each scan, as a column model
+    /// anchored to each scan's own data would be (ours is anchored to the ground frame).
+    pub grid_jitter: bool,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            seeds: 3,
+            grid_jitter: false,
+        }
+    }
+}
+
+/// What one experiment measured.
+#[derive(Debug, Clone)]
+pub struct Measured {
+    /// Which.
+    pub experiment: Experiment,
+    /// The edge points.
+    pub edge: Vec<EdgePoint>,
+    /// Each scan's label and varied value.
+    pub scans: Vec<(String, f64)>,
+    /// `values[scan][point][quantity]` (NaN: not measurable there).
+    pub values: Vec<Vec<[f64; 8]>>,
+    /// Per quantity: the mean normalised per-point standard deviation (Table I's number), the
+    /// mean over the seeds.
+    pub consistency: [f64; 8],
+    /// Its standard deviation over the seeds (0 with one seed).
+    pub spread: [f64; 8],
+}
+
+/// Runs one experiment: `options.seeds` times eight scans. `values` are the first seed's.
+pub fn run(
+    e: Experiment,
+    scene: &Scene,
+    setup: &Setup,
+    params: &Params,
+    options: Options,
+    progress: &mut Progress,
+) -> Result<Measured, String> {
+    let (y0, y1) = e.y_range();
+    let edge = front_edge(scene, y0, y1, 0.25);
+    let poses: Vec<(glam::DVec2, f64)> = edge.iter().map(|p| (p.at, p.heading)).collect();
+    let mut scans = Vec::new();
+    let mut first_values = Vec::new();
+    let mut per_seed = Vec::new();
+    for seed in 0..options.seeds.max(1) {
+        let mut values = Vec::new();
+        for (k, (label, value, mut shot)) in e.shots(scene, setup).into_iter().enumerate() {
+            progress.set_message(&format!("{} {label}", e.name()));
+            shot.seed += 100 * seed as u64;
+            let mut p = params.clone();
+            if options.grid_jitter {
+                let mut rng = scorer::rng::Rng::new(shot.seed * 31 + k as u64);
+                let c = p.bucket.column_m;
+                let u =
+                    |r: &mut scorer::rng::Rng| (r.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+                p.bucket.column_origin_m = [u(&mut rng) * c, u(&mut rng) * c];
+            }
+            let out = sweep(&shot, &p).map_err(|m| format!("{} {label}: {m}", e.name()))?;
+            let r = score_poses(&out.points, &p, &poses);
+            values.push(
+                r.candidates
+                    .iter()
+                    .map(|c| {
+                        let mut q = c.q.paper();
+                        if c.q.d_points == 0 {
+                            q[6] = f64::NAN;
+                            q[7] = f64::NAN;
+                        }
+                        q
+                    })
+                    .collect::<Vec<_>>(),
+            );
+            if seed == 0 {
+                scans.push((label, value));
+            }
+            progress.step();
+        }
+        per_seed.push(normalised_deviation(&values));
+        if seed == 0 {
+            first_values = values;
+        }
+    }
+    let mut consistency = [0.0; 8];
+    let mut spread = [0.0; 8];
+    let n = per_seed.len() as f64;
+    for q in 0..8 {
+        let m = per_seed.iter().map(|c| c[q]).sum::<f64>() / n;
+        consistency[q] = m;
+        spread[q] = if per_seed.len() > 1 {
+            (per_seed.iter().map(|c| (c[q] - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+        } else {
+            0.0
+        };
+    }
+    Ok(Measured {
+        experiment: e,
+        edge,
+        scans,
+        values: first_values,
+        consistency,
+        spread,
+    })
+}
+
+/// Table I's statistic for each quantity of `values[scan][point][quantity]`.
+pub fn normalised_deviation(values: &[Vec<[f64; 8]>]) -> [f64; 8] {
+    let mut out = [f64::NAN; 8];
+    let points = values.first().map_or(0, Vec::len);
+    for (q, slot) in out.iter_mut().enumerate() {
+        let all: Vec<f64> = values
+            .iter()
+            .flat_map(|s| s.iter().map(move |p| p[q]))
+            .filter(|v| v.is_finite())
+            .collect();
+        if all.len() < 2 {
+            continue;
+        }
+        let mean = all.iter().sum::<f64>() / all.len() as f64;
+        let sd = (all.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / all.len() as f64).sqrt();
+        if sd <= 0.0 {
+            *slot = 0.0;
+            continue;
+        }
+        let mut per_point = Vec::new();
+        for p in 0..points {
+            let v: Vec<f64> = values
+                .iter()
+                .map(|s| (s[p][q] - mean) / sd)
+                .filter(|v| v.is_finite())
+                .collect();
+            if v.len() >= 2 {
+                let m = v.iter().sum::<f64>() / v.len() as f64;
+                let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64;
+                per_point.push(var.sqrt());
+            }
+        }
+        if !per_point.is_empty() {
+            *slot = per_point.iter().sum::<f64>() / per_point.len() as f64;
+        }
+    }
+    out
+}
+
+/// Table I as markdown: ours beside the paper's, per column.
+pub fn markdown(results: &[Measured]) -> String {
+    let mut s = String::from("| quantity |");
+    for r in results {
+        let _ = write!(
+            s,
+            " {} (ours) | {} (paper) |",
+            r.experiment.name(),
+            r.experiment.name()
+        );
+    }
+    s.push_str("\n|---|");
+    for _ in results {
+        s.push_str("---|---|");
+    }
+    s.push('\n');
+    for (q, row) in ROWS.iter().enumerate() {
+        let _ = write!(s, "| {row} |");
+        for r in results {
+            let _ = write!(
+                s,
+                " {:.3} ± {:.3} | {:.3} |",
+                r.consistency[q],
+                r.spread[q],
+                PAPER[q][r.experiment.paper_column()]
+            );
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// Everything as one JSON object: per experiment the scans, the table's numbers beside the paper's,
+/// and every value at every edge point.
+pub fn json(results: &[Measured]) -> String {
+    let num = scorer::report::num;
+    let mut s = String::from("{\"quantities\": [");
+    for (i, q) in QUANTITY_NAMES.iter().enumerate() {
+        let _ = write!(s, "{}\"{q}\"", if i > 0 { ", " } else { "" });
+    }
+    s.push_str("], \"experiments\": [");
+    for (i, r) in results.iter().enumerate() {
+        if i > 0 {
+            s.push_str(", ");
+        }
+        let _ = write!(s, "{{\"name\": \"{}\", \"scans\": [", r.experiment.name());
+        for (j, (label, v)) in r.scans.iter().enumerate() {
+            let _ = write!(
+                s,
+                "{}{{\"label\": \"{label}\", \"value\": {}}}",
+                if j > 0 { ", " } else { "" },
+                num(*v)
+            );
+        }
+        s.push_str("], \"consistency\": {");
+        for (q, row) in QUANTITY_NAMES.iter().enumerate() {
+            let _ = write!(
+                s,
+                "{}\"{row}\": {}",
+                if q > 0 { ", " } else { "" },
+                num(r.consistency[q])
+            );
+        }
+        s.push_str("}, \"spread\": {");
+        for (q, row) in QUANTITY_NAMES.iter().enumerate() {
+            let _ = write!(
+                s,
+                "{}\"{row}\": {}",
+                if q > 0 { ", " } else { "" },
+                num(r.spread[q])
+            );
+        }
+        s.push_str("}, \"paper\": {");
+        for (q, row) in QUANTITY_NAMES.iter().enumerate() {
+            let _ = write!(
+                s,
+                "{}\"{row}\": {}",
+                if q > 0 { ", " } else { "" },
+                num(PAPER[q][r.experiment.paper_column()])
+            );
+        }
+        s.push_str("}, \"edge_y\": [");
+        for (j, p) in r.edge.iter().enumerate() {
+            let _ = write!(s, "{}{}", if j > 0 { ", " } else { "" }, num(p.y));
+        }
+        s.push_str("], \"values\": [");
+        for (k, scan) in r.values.iter().enumerate() {
+            s.push_str(if k > 0 { ", [" } else { "[" });
+            for (j, p) in scan.iter().enumerate() {
+                let row: Vec<String> = p.iter().map(|v| num(*v)).collect();
+                let _ = write!(s, "{}[{}]", if j > 0 { ", " } else { "" }, row.join(", "));
+            }
+            s.push(']');
+        }
+        s.push_str("]}");
+    }
+    s.push_str("]}");
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_statistic_is_zero_when_scans_agree_and_grows_with_disagreement() {
+        // Two points, three scans, one quantity varying by point only: perfectly consistent.
+        let same: Vec<Vec<[f64; 8]>> = (0..3).map(|_| vec![[1.0; 8], [3.0; 8]]).collect();
+        assert_eq!(normalised_deviation(&same)[0], 0.0);
+        // Scans that swap the points' values: normalised (mean 2, sd 1), each point ±1.
+        let swap = vec![vec![[1.0; 8], [3.0; 8]], vec![[3.0; 8], [1.0; 8]]];
+        let d = normalised_deviation(&swap)[0];
+        assert!((d - 2f64.sqrt()).abs() < 1e-12, "{d}");
+        // Missing values are left out, not counted as zeros.
+        let mut holes = swap.clone();
+        holes[0][0][6] = f64::NAN;
+        assert!(normalised_deviation(&holes)[6].is_finite());
+    }
+
+    #[test]
+    fn shots_follow_the_paper() {
+        let scene = Scene::builtin("twin-cones").unwrap();
+        let setup = Setup::default();
+        let d = Experiment::Distance.shots(&scene, &setup);
+        let hollow = 14.0 - (36.0f64 - 4.84).sqrt();
+        assert_eq!(d.len(), 8);
+        assert!((d[0].2.scanner.position[0] - (hollow - 6.0)).abs() < 1e-9);
+        assert!((d[7].2.scanner.position[0] - (hollow - 20.0)).abs() < 1e-9);
+        assert_eq!(d[3].2.scanner.position[2], 3.0);
+        let v = Experiment::ViewAngle.shots(&scene, &setup);
+        let p = v[7].2.scanner.position;
+        assert!(
+            ((p[0] - hollow).hypot(p[1]) - 20.0).abs() < 1e-9 && v[7].2.scanner.yaw_deg == 70.0
+        );
+        let w = Experiment::SweepSpeed.shots(&scene, &setup);
+        assert!((w[0].2.scanner.sweep_speed_deg_s - 0.1f64.to_degrees()).abs() < 1e-9);
+        assert!((w[7].2.scanner.sweep_speed_deg_s - 0.7f64.to_degrees()).abs() < 1e-9);
+        let n = Experiment::Noise.shots(&scene, &setup);
+        assert_eq!((n[0].2.scanner.noise_m, n[7].2.scanner.noise_m), (0.0, 0.1));
+    }
+}
