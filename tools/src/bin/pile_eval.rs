@@ -19,6 +19,7 @@ experiments on the simulator through the daemon's own code
 USAGE:
     pile-eval score CLOUD [--config FILE] [--json] [--at POSES.csv] [--export FILE.ply]
     pile-eval consistency [--experiment distance|view-angle|sweep-speed|noise|all] [--out DIR] [--json]
+                          [--seeds N] [--grid-jitter] [--paper-setup]
     pile-eval profile [--out DIR]
     pile-eval regret [--out DIR] [--json]
     pile-eval bench [--repeats N] [--out DIR]
@@ -48,6 +49,10 @@ consistency (Table I):
     --seeds N          repeat with N noise seeds and report mean ± sd (default 3)
     --grid-jitter      shift the column grid differently in every scan (a column model anchored
                        to each scan's own data, as an elevation map often is)
+    --paper-setup      the setup closest to the paper's: 1° beams (an LMS5xx at 25 Hz), wider
+                       neighbourhoods to suit them, a triangulation with holes where points are
+                       more than 0.8 m apart, and --grid-jitter (overrides --device and friends)
+    After the table, each of the paper's four findings from Table I, held or not, per column.
 
 profile (Figs. 5 and 6):
     The quantities along the pile's edge from one scan 10 m away, and the view-angle bands, as
@@ -63,7 +68,8 @@ bench:
     paper's (A_C 1.8 ms, B 1.5 ms, C 5.5 ms, D 1.6 ms per pose).
 
 all:
-    Every experiment, its tables and figures into DIR (results.md, *.json, *.svg, *.csv).
+    Every experiment, its tables and figures into DIR (results.md, *.json, *.svg, *.csv); the
+    consistency tables both with the daemon's setup and with --paper-setup.
 
 OPTIONS (every command):
     --config FILE      take the [scorer] section of a pileposed TOML file (default: the defaults)
@@ -84,6 +90,7 @@ EXAMPLES:
     pile-eval score sweep-42.ply --config /etc/pilepose/pileposed.toml --export labelled.ply
     pile-eval consistency --experiment distance
     pile-eval consistency --experiment all --out results/
+    pile-eval consistency --paper-setup --seeds 1
     pile-eval profile --out docs/
     pile-eval all --out docs/results
 ";
@@ -109,6 +116,7 @@ struct Args {
     frequency: Option<f64>,
     seeds: usize,
     grid_jitter: bool,
+    paper_setup: bool,
 }
 
 fn parse() -> Result<Args, String> {
@@ -147,6 +155,7 @@ fn parse() -> Result<Args, String> {
             Long("device") => a.device = p.value().map_err(e)?.string().map_err(e)?,
             Long("seeds") => a.seeds = p.value().map_err(e)?.parse().map_err(e)?,
             Long("grid-jitter") => a.grid_jitter = true,
+            Long("paper-setup") => a.paper_setup = true,
             Long("resolution-deg") => {
                 a.resolution = Some(p.value().map_err(e)?.parse().map_err(e)?)
             }
@@ -351,10 +360,27 @@ fn main() {
         "score" => score(&a, &params),
         "consistency" => {
             let list = experiments(&a);
+            let (setup, params, options) = if a.paper_setup {
+                let (s, p, o) = consistency::paper_like(&params).unwrap_or_else(|e| fail(2, e));
+                (
+                    s,
+                    p,
+                    consistency::Options {
+                        seeds: options.seeds,
+                        ..o
+                    },
+                )
+            } else {
+                (setup, params, options)
+            };
             let mut progress = Progress::new(list.len() * 8 * options.seeds);
             let results = run_consistency(&list, &setup, &params, options, &mut progress);
             progress.finish();
-            let table = consistency::markdown(&results);
+            let table = format!(
+                "{}\n{}",
+                consistency::markdown(&results),
+                consistency::findings_markdown(&consistency::findings(&results))
+            );
             if let Some(dir) = &a.out {
                 std::fs::create_dir_all(dir).unwrap_or_else(|e| fail(2, format!("{dir}: {e}")));
                 write(&format!("{dir}/consistency.md"), &table);
@@ -429,16 +455,39 @@ fn main() {
             let dir = out_dir(&a);
             let started = std::time::Instant::now();
             let mut progress =
-                Progress::new(4 * 8 * options.seeds + 1 + regret::views(&setup).len() + 5);
+                Progress::new(2 * 4 * 8 * options.seeds + 1 + regret::views(&setup).len() + 5);
             let results =
                 run_consistency(&Experiment::ALL, &setup, &params, options, &mut progress);
+            let found = consistency::findings_markdown(&consistency::findings(&results));
             write(
                 &format!("{dir}/consistency.md"),
-                &consistency::markdown(&results),
+                &format!("{}\n{found}", consistency::markdown(&results)),
             );
             write(
                 &format!("{dir}/consistency.json"),
                 &consistency::json(&results),
+            );
+            let (paper_setup, paper_params, paper_options) =
+                consistency::paper_like(&params).unwrap_or_else(|e| fail(2, e));
+            let paper_options = consistency::Options {
+                seeds: options.seeds,
+                ..paper_options
+            };
+            let paper = run_consistency(
+                &Experiment::ALL,
+                &paper_setup,
+                &paper_params,
+                paper_options,
+                &mut progress,
+            );
+            let paper_found = consistency::findings_markdown(&consistency::findings(&paper));
+            write(
+                &format!("{dir}/consistency-paper-setup.md"),
+                &format!("{}\n{paper_found}", consistency::markdown(&paper)),
+            );
+            write(
+                &format!("{dir}/consistency-paper-setup.json"),
+                &consistency::json(&paper),
             );
             progress.set_message("Fig. 5");
             let mut files = profile::fig5(&twin_cones(), &setup, &params, &dir)
@@ -462,9 +511,13 @@ fn main() {
             write(&format!("{dir}/bench.md"), &timing::markdown(&t));
             progress.finish();
             let summary = format!(
-                "# pile-eval all\n\nScanner: {}.\n\n## Consistency (Table I)\n\n{}\n## Regret\n\n{}\nleast useful fill lost: {}\n\n## Timing\n\n{}\nFigures: {}\n\nAll of it in {:.0} s.\n",
+                "# pile-eval all\n\nScanner: {}.\n\n## Consistency (Table I)\n\n{}\n{}\n## Consistency, the paper's setup\n\n{}, a triangulation with holes where points are more than 0.8 m apart, a column grid anchored to each scan.\n\n{}\n{}\n## Regret\n\n{}\nleast useful fill lost: {}\n\n## Timing\n\n{}\nFigures: {}\n\nAll of it in {:.0} s.\n",
                 setup.describe(),
                 consistency::markdown(&results),
+                found,
+                paper_setup.describe(),
+                consistency::markdown(&paper),
+                paper_found,
                 r.markdown(),
                 r.winner().map_or("-", |w| w.name.as_str()),
                 timing::markdown(&t),

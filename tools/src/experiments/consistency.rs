@@ -324,7 +324,7 @@ pub fn markdown(results: &[Measured]) -> String {
 }
 
 /// Everything as one JSON object: per experiment the scans, the table's numbers beside the paper's,
-/// and every value at every edge point.
+/// and every value at every edge point; then the paper's findings checked on them.
 pub fn json(results: &[Measured]) -> String {
     let num = scorer::report::num;
     let mut s = String::from("{\"quantities\": [");
@@ -387,7 +387,129 @@ pub fn json(results: &[Measured]) -> String {
         }
         s.push_str("]}");
     }
+    s.push_str("], \"findings\": [");
+    for (i, f) in findings(results).iter().enumerate() {
+        // Claims and details are fixed ASCII text without quotes or backslashes.
+        let _ = write!(
+            s,
+            "{}{{\"claim\": \"{}\", \"holds\": {}, \"detail\": \"{}\"}}",
+            if i > 0 { ", " } else { "" },
+            f.claim,
+            f.holds,
+            f.detail
+        );
+    }
     s.push_str("]}");
+    s
+}
+
+/// The setup closest to the paper's section IV-B: its 1° beams (an LMS5xx at 25 Hz), neighbourhoods
+/// widened to hold about as many of those sparser points as the defaults hold at 0.5°, a
+/// triangulation that leaves holes where neighbouring points are more than 0.8 m apart (at
+/// occlusions and on the sparse far side) rather than bridging them as the daemon's default does,
+/// and a column grid anchored to each scan's own data. `params` gives everything else.
+pub fn paper_like(params: &Params) -> Result<(Setup, Params, Options), String> {
+    let setup = Setup::parse("lms511", Some(1.0), Some(25.0))?;
+    let mut p = params.clone();
+    p.detect.normal_radius_m = 0.6;
+    p.detect.cluster_radius_m = 0.8;
+    p.bucket.tin_max_edge_m = 0.8;
+    if let Some((key, why)) = p.validate().into_iter().next() {
+        return Err(format!("the paper-like setup breaks {key}: {why}"));
+    }
+    Ok((
+        setup,
+        p,
+        Options {
+            seeds: Options::default().seeds,
+            grid_jitter: true,
+        },
+    ))
+}
+
+/// One of the paper's findings (IV-B), checked on a set of results.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Finding {
+    /// The claim, in the paper's terms.
+    pub claim: &'static str,
+    /// Whether these results bear it out, in every column it is about that was run.
+    pub holds: bool,
+    /// The numbers behind the verdict, per column.
+    pub detail: String,
+}
+
+/// The convexity rows (AC, A'C, BC, CC, DC) and the sideload rows (BS, CS, DS) of [`ROWS`].
+const CONVEXITY: [usize; 5] = [0, 1, 2, 4, 6];
+const SIDELOAD: [usize; 3] = [3, 5, 7];
+const AC: usize = 0;
+const AC_DISCRETE: usize = 1;
+const BS: usize = 3;
+const DC: usize = 6;
+const DS: usize = 7;
+
+/// The four findings the paper draws from Table I's simulated columns: D_C is the most consistent
+/// convexity measure over distance and sweep speed; D_S is among the two most consistent sideload
+/// measures; B_S is the least consistent sideload measure; A'_C is less consistent than A_C.
+pub fn findings(results: &[Measured]) -> Vec<Finding> {
+    let rank_of = |r: &Measured, q: usize, group: &[usize]| {
+        group
+            .iter()
+            .filter(|&&o| r.consistency[o] < r.consistency[q])
+            .count()
+    };
+    let check = |claim, about: &dyn Fn(Experiment) -> bool, ok: &dyn Fn(&Measured) -> bool| {
+        let mut holds = true;
+        let mut detail = Vec::new();
+        for r in results.iter().filter(|r| about(r.experiment)) {
+            let good = ok(r);
+            holds &= good;
+            detail.push(format!(
+                "{} {}",
+                r.experiment.name(),
+                if good { "yes" } else { "no" }
+            ));
+        }
+        Finding {
+            claim,
+            holds: holds && !detail.is_empty(),
+            detail: detail.join(", "),
+        }
+    };
+    let near_and_speed = |e| matches!(e, Experiment::Distance | Experiment::SweepSpeed);
+    vec![
+        check(
+            "D_C is the most consistent convexity measure (distance, sweep speed)",
+            &near_and_speed,
+            &|r| rank_of(r, DC, &CONVEXITY) == 0,
+        ),
+        check(
+            "D_S is among the two most consistent sideload measures",
+            &|_| true,
+            &|r| rank_of(r, DS, &SIDELOAD) <= 1,
+        ),
+        check(
+            "B_S is the least consistent sideload measure",
+            &|_| true,
+            &|r| rank_of(r, BS, &SIDELOAD) == SIDELOAD.len() - 1,
+        ),
+        check("A'_C is less consistent than A_C", &|_| true, &|r| {
+            r.consistency[AC_DISCRETE] > r.consistency[AC]
+        }),
+    ]
+}
+
+/// The findings as a markdown list.
+pub fn findings_markdown(findings: &[Finding]) -> String {
+    let mut s = String::new();
+    for f in findings {
+        let _ = writeln!(
+            s,
+            "- {} {}: {}",
+            if f.holds { "✔" } else { "✘" },
+            f.claim,
+            f.detail
+        );
+    }
     s
 }
 
@@ -430,5 +552,43 @@ mod tests {
         assert!((w[7].2.scanner.sweep_speed_deg_s - 0.7f64.to_degrees()).abs() < 1e-9);
         let n = Experiment::Noise.shots(&scene, &setup);
         assert_eq!((n[0].2.scanner.noise_m, n[7].2.scanner.noise_m), (0.0, 0.1));
+    }
+
+    fn measured(e: Experiment, consistency: [f64; 8]) -> Measured {
+        Measured {
+            experiment: e,
+            edge: Vec::new(),
+            scans: Vec::new(),
+            values: Vec::new(),
+            consistency,
+            spread: [0.0; 8],
+        }
+    }
+
+    #[test]
+    fn the_papers_own_table_bears_out_its_findings_and_a_swapped_one_does_not() {
+        // Table I's simulated columns, rows AC, A'C, BC, BS, CC, CS, DC, DS.
+        let paper: Vec<Measured> = Experiment::ALL
+            .iter()
+            .map(|&e| measured(e, std::array::from_fn(|q| PAPER[q][e.paper_column()])))
+            .collect();
+        let f = findings(&paper);
+        assert_eq!(f.len(), 4);
+        assert!(f.iter().all(|f| f.holds), "{f:?}");
+        assert_eq!(f[0].detail, "distance yes, sweep-speed yes");
+        // Swap D and C (rows 4, 5 against 6, 7) in the distance column only: D_C is no longer
+        // the best there, D_S is still second of three, and nothing else changes.
+        let mut swapped = paper.clone();
+        swapped[0].consistency.swap(4, 6);
+        swapped[0].consistency.swap(5, 7);
+        let f = findings(&swapped);
+        assert!(!f[0].holds && f[0].detail == "distance no, sweep-speed yes");
+        assert!(f[1].holds && f[2].holds && f[3].holds);
+        // A'C better than AC in one column breaks the last finding.
+        let mut better = paper;
+        better[2].consistency[1] = 0.1;
+        assert!(!findings(&better)[3].holds);
+        // Nothing run: no finding holds by default.
+        assert!(findings(&[]).iter().all(|f| !f.holds));
     }
 }

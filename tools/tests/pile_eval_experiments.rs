@@ -1,0 +1,302 @@
+//! pile-eval's experiments as a user runs them: each command's files and JSON, the paper's findings
+//! in the paper-like setup, the regret ranking, quiet output when piped, and usage errors.
+
+use serde_json::Value;
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn eval(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_pile-eval"))
+        .args(args)
+        .output()
+        .expect("run pile-eval")
+}
+
+fn ok(out: &Output) -> &Output {
+    assert!(
+        out.status.success(),
+        "exit {:?}, stderr {}",
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // Piped: no progress bar, nothing on stderr.
+    assert!(
+        out.stderr.is_empty(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+fn json(out: &Output) -> Value {
+    serde_json::from_slice(&ok(out).stdout).unwrap_or_else(|e| {
+        panic!(
+            "{e}: stdout {:?}",
+            String::from_utf8_lossy(&out.stdout)
+                .chars()
+                .take(400)
+                .collect::<String>()
+        )
+    })
+}
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap_or_else(|| panic!("{v} is not a number"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("pile-eval-exp-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+const ROWS: [&str; 8] = ["AC", "AC_discrete", "BC", "BS", "CC", "CS", "DC", "DS"];
+
+#[test]
+fn the_distance_column_scores_the_fixed_edge_in_eight_registered_scans() {
+    let out = json(&eval(&[
+        "consistency",
+        "--experiment",
+        "distance",
+        "--seeds",
+        "1",
+        "--json",
+    ]));
+    let e = &out["experiments"][0];
+    assert_eq!(e["name"], "distance");
+    let scans = e["scans"].as_array().unwrap();
+    assert_eq!(scans.len(), 8);
+    // 6 to 20 m in 2 m steps.
+    for (i, s) in scans.iter().enumerate() {
+        assert!(
+            (f(&s["value"]) - (6.0 + 2.0 * i as f64)).abs() < 1e-9,
+            "{s}"
+        );
+    }
+    // 49 edge points from −6 to 6 m; a value for each (or null where no quadric fits) per scan.
+    let ys = e["edge_y"].as_array().unwrap();
+    assert_eq!(ys.len(), 49);
+    assert_eq!((f(&ys[0]), f(&ys[48])), (-6.0, 6.0));
+    let values = e["values"].as_array().unwrap();
+    assert_eq!(values.len(), 8);
+    let mut measured = 0;
+    for scan in values {
+        let scan = scan.as_array().unwrap();
+        assert_eq!(scan.len(), 49);
+        for p in scan {
+            let p = p.as_array().unwrap();
+            assert_eq!(p.len(), 8);
+            // A_C is measurable everywhere on the edge.
+            assert!(f(&p[0]).is_finite() && f(&p[0]) > 0.0, "{p:?}");
+            measured += p.iter().filter(|v| v.is_number()).count();
+        }
+    }
+    assert!(measured > 8 * 49 * 7, "{measured} values measured");
+    // The statistic is a normalised standard deviation: between 0 and a little over 1, never 0
+    // (the scans do differ), and D_C far more consistent than A_C over distance (0.05 against
+    // 0.16 when this was written; the paper 0.09 against 0.79).
+    let c = &e["consistency"];
+    for q in ROWS {
+        let v = f(&c[q]);
+        assert!(v > 0.0 && v < 1.5, "{q} {v}");
+        assert!(f(&e["paper"][q]) > 0.0);
+    }
+    assert!(f(&c["DC"]) < 0.5 * f(&c["AC"]), "{c}");
+    assert!((f(&e["paper"]["DC"]) - 0.088).abs() < 1e-12);
+    // Findings come with it; this one is about the sideload rows, and holds here.
+    let findings = out["findings"].as_array().unwrap();
+    assert_eq!(findings.len(), 4);
+    assert_eq!(
+        findings[2]["claim"],
+        "B_S is the least consistent sideload measure"
+    );
+    assert_eq!(findings[2]["holds"], true);
+}
+
+#[test]
+fn the_paper_like_setup_reproduces_all_four_findings() {
+    let out = ok(&eval(&["consistency", "--paper-setup", "--seeds", "1"])).clone();
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.starts_with("| quantity | distance (ours) | distance (paper) |"));
+    let verdicts: Vec<&str> = text.lines().filter(|l| l.starts_with("- ")).collect();
+    assert_eq!(verdicts.len(), 4, "{text}");
+    for v in verdicts {
+        assert!(v.starts_with("- ✔"), "{v}\n{text}");
+    }
+}
+
+#[test]
+fn profile_writes_the_figures_and_their_data() {
+    let dir = scratch("profile");
+    let out = ok(&eval(&[
+        "profile",
+        "--seeds",
+        "1",
+        "--out",
+        dir.to_str().unwrap(),
+    ]))
+    .clone();
+    let listed = String::from_utf8(out.stdout).unwrap();
+    for name in [
+        "fig5.csv",
+        "fig5-convexity.svg",
+        "fig5-sideload.svg",
+        "fig6.csv",
+        "fig6-view-angle-bands.svg",
+    ] {
+        let p = dir.join(name);
+        assert!(listed.contains(name), "{name} not listed in {listed}");
+        let text = std::fs::read_to_string(&p).unwrap();
+        if name.ends_with(".svg") {
+            assert!(text.contains("<svg") && text.trim_end().ends_with("</svg>"));
+            // Plotted lines, not an empty frame.
+            assert!(text.matches("<polyline").count() >= 3, "{name}");
+        }
+    }
+    // Fig. 5: y from −6 to 6 m, every quantity; the hollow (y = 0) is where D_C is lowest, i.e.
+    // least convex, and A_C highest.
+    let csv = std::fs::read_to_string(dir.join("fig5.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "y_m,AC,AC_discrete,BC,BS,CC,CS,DC,DS"
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| {
+            l.split(',')
+                .map(|v| v.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
+    assert_eq!(rows.len(), 49);
+    let lowest = |col: usize| {
+        rows.iter()
+            .filter(|r| r[col].is_finite())
+            .min_by(|a, b| a[col].total_cmp(&b[col]))
+            .unwrap()[0]
+    };
+    let highest = |col: usize| {
+        rows.iter()
+            .filter(|r| r[col].is_finite())
+            .max_by(|a, b| a[col].total_cmp(&b[col]))
+            .unwrap()[0]
+    };
+    assert_eq!(lowest(7), 0.0, "D_C");
+    assert_eq!(lowest(5), 0.0, "C_C");
+    assert_eq!(highest(1), 0.0, "A_C");
+    // Fig. 6: the right half (0 to −5.5 m), a band (min ≤ max) per convexity measure.
+    let bands = std::fs::read_to_string(dir.join("fig6.csv")).unwrap();
+    let mut lines = bands.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "y_m,AC_min,AC_max,BC_min,BC_max,CC_min,CC_max,DC_min,DC_max"
+    );
+    let mut n = 0;
+    for l in lines {
+        let v: Vec<f64> = l.split(',').map(|v| v.parse().unwrap()).collect();
+        assert!(v[0] <= 0.0 && v[0] >= -5.5, "{l}");
+        for k in 0..4 {
+            assert!(v[1 + 2 * k] <= v[2 + 2 * k], "{l}");
+        }
+        n += 1;
+    }
+    assert_eq!(n, 23);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn regret_ranks_a_below_d_and_names_a_winner() {
+    let dir = scratch("regret");
+    let out = json(&eval(&["regret", "--json", "--out", dir.to_str().unwrap()]));
+    let views = out["views"].as_array().unwrap();
+    assert_eq!(views.len(), 15);
+    for v in views {
+        // The best achievable useful fill is at most the fill, and a real load.
+        let (u, fill) = (f(&v["best_useful_fill_m3"]), f(&v["best_fill_m3"]));
+        assert!(u > 0.1 && u <= fill + 1e-12, "{v}");
+    }
+    let rankings = out["rankings"].as_array().unwrap();
+    let lost = |name: &str| {
+        let r = rankings
+            .iter()
+            .find(|r| r["ranking"] == name)
+            .unwrap_or_else(|| panic!("no ranking {name}"));
+        f(&r["useful_fill_lost_pct"])
+    };
+    for r in rankings {
+        let l = f(&r["useful_fill_lost_pct"]);
+        assert!((0.0..=100.0).contains(&l), "{r}");
+        assert!(r["best_picks"].as_u64().unwrap() <= 15);
+    }
+    // A balances lateral moment without regard to sideload; D with its sideload term does
+    // markedly better (18 % against 10 % lost when this was written).
+    assert!(
+        lost("A") > lost("D") + 3.0,
+        "A {} D {}",
+        lost("A"),
+        lost("D")
+    );
+    let winner = out["winner"].as_str().unwrap();
+    let best = rankings
+        .iter()
+        .map(|r| f(&r["useful_fill_lost_pct"]))
+        .fold(f64::INFINITY, f64::min);
+    assert_eq!(lost(winner), best);
+    // --out writes the same table as markdown and the JSON.
+    let md = std::fs::read_to_string(dir.join("regret.md")).unwrap();
+    assert!(md.contains("| ranking | useful fill lost |") && md.contains("| D |"));
+    let file: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("regret.json")).unwrap()).unwrap();
+    assert_eq!(file["winner"], out["winner"]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bench_times_every_method_on_every_scene() {
+    let out = ok(&eval(&["bench", "--repeats", "1"])).clone();
+    let text = String::from_utf8(out.stdout).unwrap();
+    for scene in [
+        "twin-cones",
+        "cone",
+        "pile-ramp",
+        "tilted-ground",
+        "far-pile",
+    ] {
+        let row = text
+            .lines()
+            .find(|l| l.starts_with(&format!("| {scene} |")))
+            .unwrap_or_else(|| panic!("no row for {scene} in {text}"));
+        let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+        // | scene | poses | A | B | C | D |: poses counted, every time positive.
+        assert!(cells[2].parse::<u32>().unwrap() > 10, "{row}");
+        for c in &cells[3..7] {
+            assert!(c.parse::<f64>().unwrap() > 0.0, "{row}");
+        }
+    }
+    assert!(text.contains("| paper | | 1800 | 1500 | 5500 | 1600 |"));
+}
+
+#[test]
+fn usage_errors_exit_2_and_say_what_is_wrong() {
+    let out = eval(&["consistency", "--experiment", "sideways"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--experiment \"sideways\""), "{err}");
+    let out = eval(&["all"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("all needs --out DIR"));
+    let out = eval(&["consistency", "--device", "lms999"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("lms999"));
+    let out = eval(&[
+        "consistency",
+        "--device",
+        "lms111",
+        "--resolution-deg",
+        "0.3",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let out = eval(&["regret", "--seeds", "many"]);
+    assert_eq!(out.status.code(), Some(2));
+}
