@@ -72,14 +72,34 @@ impl TiltTrack {
                 if self.samples.get(at).is_some_and(|&(t, _)| t == device_us) {
                     return;
                 }
+                if at == 0 && self.samples.len() >= self.capacity {
+                    // Older than everything kept, with no room: it would be the next evicted.
+                    return;
+                }
                 self.samples.insert(at, (device_us, angle));
+                self.evict();
                 return;
             }
         }
-        if self.samples.len() == self.capacity {
+        self.samples.push_back((device_us, angle));
+        self.evict();
+    }
+
+    /// Keeps the newest `capacity` samples, whichever way they came in.
+    fn evict(&mut self) {
+        while self.samples.len() > self.capacity {
             self.samples.pop_front();
         }
-        self.samples.push_back((device_us, angle));
+    }
+
+    /// How many samples are kept.
+    pub fn len(&self) -> usize {
+        self.samples.len()
+    }
+
+    /// Whether no sample is kept.
+    pub fn is_empty(&self) -> bool {
+        self.samples.is_empty()
     }
 
     /// Device µs of the newest sample.
@@ -238,6 +258,35 @@ mod tests {
         t.push(5_000_000, 0.3);
         t.push(10, 5.0); // more than a second back in time: a device restart
         assert_eq!(t.newest_us(), Some(10));
+    }
+
+    #[test]
+    fn late_samples_never_grow_the_track_past_its_capacity() {
+        // Regression: one out-of-order sample used to be inserted without eviction, and eviction
+        // tested len == capacity, so the track then grew by one sample per push, forever.
+        let mut t = TiltTrack::new(8);
+        for i in 0..8 {
+            t.push(1000 * (i + 1), i as f64);
+        }
+        t.push(4500, 3.5); // late, inside the kept span
+        t.push(10, -1.0); // late, older than everything kept, with the track full
+        assert_eq!(t.len(), 8);
+        for i in 8..10_000 {
+            t.push(1000 * (i + 1), i as f64);
+            if i % 7 == 0 {
+                t.push(1000 * (i + 1) - 500, i as f64 - 0.5);
+            }
+            assert!(t.len() <= 8, "{} samples after push {i}", t.len());
+        }
+        // The newest samples are the ones kept, in order.
+        assert_eq!(t.newest_us(), Some(10_000_000));
+        assert_eq!(
+            t.at(9_999_500),
+            Some(TiltAt {
+                angle: 9998.5,
+                extrapolated: false
+            })
+        );
     }
 
     #[test]
