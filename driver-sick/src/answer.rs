@@ -169,7 +169,7 @@ impl Answer {
     /// Reads an answer. Unknown names become [`Answer::Other`]; a known name with bad arguments is an error.
     pub fn read(kind: CommandType, name: &str, r: &mut dyn ArgReader) -> Result<Self, ArgError> {
         use CommandType::*;
-        Ok(match (kind, name) {
+        let read = match (kind, name) {
             (Sfa, _) => Answer::Error {
                 code: r.u16("error code")?,
             },
@@ -219,7 +219,9 @@ impl Answer {
                 name: name.to_owned(),
                 args: r.rest(),
             },
-        })
+        };
+        crate::wire::all_read(r)?;
+        Ok(read)
     }
 
     /// Writes the arguments.

@@ -54,6 +54,12 @@ pub struct CompactModule {
     pub distance_scale: f32,
     /// Availability byte.
     pub availability: u8,
+    /// Echo content bits: 1 distances, 2 RSSI.
+    pub echo_content: u8,
+    /// Beam content bits: 1 properties, 2 per-beam azimuth.
+    pub beam_content: u8,
+    /// The reserved byte after them, as sent.
+    pub reserved: u8,
     /// The layers.
     pub layers: Vec<CompactLayer>,
 }
@@ -82,6 +88,174 @@ impl CompactTelegram {
             .map(|l| l.distances.iter().map(Vec::len).sum::<usize>())
             .sum()
     }
+}
+
+/// Why a compact telegram cannot be written.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum CompactEncodeError {
+    /// A layer's vectors do not match the module's counts and content bits.
+    #[error(
+        "compact module {module} layer {layer}: `{field}` holds {found} values where the module's counts and content bits say {expected}"
+    )]
+    Shape {
+        /// Module index.
+        module: usize,
+        /// Layer index.
+        layer: usize,
+        /// Which vector.
+        field: &'static str,
+        /// How many it holds.
+        found: usize,
+        /// How many it should.
+        expected: usize,
+    },
+    /// A module too large for its u32 size field, or more layers than a device sends.
+    #[error("compact module {module} is too large to encode")]
+    TooLarge {
+        /// Module index.
+        module: usize,
+    },
+}
+
+impl CompactTelegram {
+    /// Encodes the telegram as a device sends it, CRC included: the inverse of [`Self::decode`]
+    /// (distances are divided by the module's scale and rounded to the u16 on the wire, per-beam
+    /// azimuths turned back into SICK's `value = rad · 5215 + 16384`).
+    pub fn encode(&self) -> Result<Vec<u8>, CompactEncodeError> {
+        let modules = self
+            .modules
+            .iter()
+            .enumerate()
+            .map(|(i, m)| encode_module(m, i))
+            .collect::<Result<Vec<_>, _>>()?;
+        // Each module's size as a u32 (checked in `encode_module`), and 0 after the last.
+        let sizes: Vec<u32> = modules.iter().map(|m| m.len() as u32).collect();
+        let size = |i: usize| Ok::<u32, CompactEncodeError>(sizes.get(i).copied().unwrap_or(0));
+        let mut out = Vec::with_capacity(36 + modules.iter().map(Vec::len).sum::<usize>());
+        out.extend_from_slice(&[2, 2, 2, 2]);
+        out.extend_from_slice(&self.command_id.to_le_bytes());
+        out.extend_from_slice(&self.telegram_counter.to_le_bytes());
+        out.extend_from_slice(&self.timestamp_transmit_us.to_le_bytes());
+        out.extend_from_slice(&self.version.to_le_bytes());
+        out.extend_from_slice(&size(0)?.to_le_bytes());
+        for (i, mut m) in modules.into_iter().enumerate() {
+            // Each module names the size of the next; it sits at a fixed place in its header.
+            let at = NEXT_SIZE_AT + LAYER_FIELDS_BYTES * self.modules[i].layers.len();
+            m[at..at + 4].copy_from_slice(&size(i + 1)?.to_le_bytes());
+            out.extend_from_slice(&m);
+        }
+        let crc = crc32fast::hash(&out);
+        out.extend_from_slice(&crc.to_le_bytes());
+        Ok(out)
+    }
+}
+
+/// Where a module's "next module size" sits, before the per-layer fields are counted: segment
+/// counter, frame number, sender id, layers, beams, echoes, then (per layer) two u64 and three f32,
+/// then the distance scale.
+const NEXT_SIZE_AT: usize = 8 + 8 + 4 + 4 + 4 + 4 + 4;
+const LAYER_FIELDS_BYTES: usize = 8 + 8 + 4 + 4 + 4;
+
+fn encode_module(m: &CompactModule, index: usize) -> Result<Vec<u8>, CompactEncodeError> {
+    let has_dist = m.echo_content & 1 != 0;
+    let has_rssi = m.echo_content & 2 != 0;
+    let has_props = m.beam_content & 1 != 0;
+    let has_theta = m.beam_content & 2 != 0;
+    let beams = m.beam_count as usize;
+    let echoes = m.echo_count as usize;
+    if m.layers.len() > 64 || echoes > 16 {
+        return Err(CompactEncodeError::TooLarge { module: index });
+    }
+    for (li, l) in m.layers.iter().enumerate() {
+        let shape = |field, found: usize, expected: usize| {
+            if found == expected {
+                Ok(())
+            } else {
+                Err(CompactEncodeError::Shape {
+                    module: index,
+                    layer: li,
+                    field,
+                    found,
+                    expected,
+                })
+            }
+        };
+        shape(
+            "distances",
+            l.distances.len(),
+            if has_dist { echoes } else { 0 },
+        )?;
+        for d in &l.distances {
+            shape("distances[echo]", d.len(), beams)?;
+        }
+        shape("rssi", l.rssi.len(), if has_rssi { echoes } else { 0 })?;
+        for r in &l.rssi {
+            shape("rssi[echo]", r.len(), beams)?;
+        }
+        shape(
+            "properties",
+            l.properties.len(),
+            if has_props { beams } else { 0 },
+        )?;
+        shape("theta", l.theta.len(), if has_theta { beams } else { 0 })?;
+    }
+    let mut out = Vec::new();
+    out.extend_from_slice(&m.segment_counter.to_le_bytes());
+    out.extend_from_slice(&m.frame_number.to_le_bytes());
+    out.extend_from_slice(&m.sender_id.to_le_bytes());
+    out.extend_from_slice(&(m.layers.len() as u32).to_le_bytes());
+    out.extend_from_slice(&m.beam_count.to_le_bytes());
+    out.extend_from_slice(&m.echo_count.to_le_bytes());
+    for l in &m.layers {
+        out.extend_from_slice(&l.timestamp_start_us.to_le_bytes());
+    }
+    for l in &m.layers {
+        out.extend_from_slice(&l.timestamp_stop_us.to_le_bytes());
+    }
+    for l in &m.layers {
+        out.extend_from_slice(&l.phi.to_le_bytes());
+    }
+    for l in &m.layers {
+        out.extend_from_slice(&l.theta_start.to_le_bytes());
+    }
+    for l in &m.layers {
+        out.extend_from_slice(&l.theta_stop.to_le_bytes());
+    }
+    out.extend_from_slice(&m.distance_scale.to_le_bytes());
+    out.extend_from_slice(&0u32.to_le_bytes()); // the next module's size, filled in by the caller
+    out.extend_from_slice(&[m.availability, m.echo_content, m.beam_content, m.reserved]);
+    let raw_distance = |d: f32| {
+        let raw = if m.distance_scale != 0.0 && m.distance_scale.is_finite() {
+            (d / m.distance_scale).round()
+        } else {
+            0.0
+        };
+        // `as` saturates; a distance that was decoded from a u16 always fits.
+        raw as u16
+    };
+    for b in 0..beams {
+        for l in &m.layers {
+            for e in 0..echoes {
+                if has_dist {
+                    out.extend_from_slice(&raw_distance(l.distances[e][b]).to_le_bytes());
+                }
+                if has_rssi {
+                    out.extend_from_slice(&l.rssi[e][b].to_le_bytes());
+                }
+            }
+            if has_props {
+                out.push(l.properties[b]);
+            }
+            if has_theta {
+                let v = (l.theta[b] * 5215.0 + 16384.0).round() as u16;
+                out.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+    }
+    if u32::try_from(out.len()).is_err() {
+        return Err(CompactEncodeError::TooLarge { module: index });
+    }
+    Ok(out)
 }
 
 /// Why a compact telegram cannot be read.
@@ -241,7 +415,7 @@ fn decode_module(b: &[u8], base: usize) -> Result<(CompactModule, u32), CompactE
     let availability = r.u8("availability")?;
     let echo_content = r.u8("echo content")?;
     let beam_content = r.u8("beam content")?;
-    let _reserved = r.u8("reserved")?;
+    let reserved = r.u8("reserved")?;
     let has_dist = echo_content & 1 != 0;
     let has_rssi = echo_content & 2 != 0;
     let has_props = beam_content & 1 != 0;
@@ -249,8 +423,10 @@ fn decode_module(b: &[u8], base: usize) -> Result<(CompactModule, u32), CompactE
     let per_beam = echoes * (2 * usize::from(has_dist) + 2 * usize::from(has_rssi))
         + usize::from(has_props)
         + 2 * usize::from(has_theta);
+    // Every beam must take bytes: a beam count with no layers, no echoes or no content would
+    // otherwise pass the size check below at any value and make the loop run 4·10⁹ times.
     let need = beams.saturating_mul(layers).saturating_mul(per_beam);
-    if need > b.len() - r.pos {
+    if (beams > 0 && need == 0) || need > b.len() - r.pos {
         return Err(impossible("number of beams", 24, beams));
     }
     for l in &mut ls {
@@ -292,6 +468,9 @@ fn decode_module(b: &[u8], base: usize) -> Result<(CompactModule, u32), CompactE
             echo_count: echoes as u32,
             distance_scale,
             availability,
+            echo_content,
+            beam_content,
+            reserved,
             layers: ls,
         },
         next,
@@ -310,5 +489,297 @@ impl fmt::Display for CompactTelegram {
             self.modules.len(),
             self.beam_count()
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A module with every field distinct, so a swapped or dropped field shows.
+    fn module(echo_content: u8, beam_content: u8, layers: usize, beams: usize) -> CompactModule {
+        let echoes = 2;
+        let scale = 0.25f32;
+        CompactModule {
+            segment_counter: 0x0102_0304_0506_0708,
+            frame_number: 77,
+            sender_id: 0xdead_beef,
+            beam_count: beams as u32,
+            echo_count: echoes,
+            distance_scale: scale,
+            availability: 1,
+            echo_content,
+            beam_content,
+            reserved: 0,
+            layers: (0..layers)
+                .map(|l| CompactLayer {
+                    timestamp_start_us: 1_000 + l as u64,
+                    timestamp_stop_us: 2_000 + l as u64,
+                    phi: -0.1 * l as f32,
+                    theta_start: -1.5,
+                    theta_stop: 1.5,
+                    distances: if echo_content & 1 != 0 {
+                        (0..echoes)
+                            .map(|e| {
+                                (0..beams)
+                                    .map(|b| (1000 + 10 * b + e as usize + l) as f32 * scale)
+                                    .collect()
+                            })
+                            .collect()
+                    } else {
+                        Vec::new()
+                    },
+                    rssi: if echo_content & 2 != 0 {
+                        (0..echoes)
+                            .map(|e| (0..beams).map(|b| (b * 3 + e as usize) as u16).collect())
+                            .collect()
+                    } else {
+                        Vec::new()
+                    },
+                    theta: if beam_content & 2 != 0 {
+                        // Values on the wire's grid: (v − 16384) / 5215.
+                        (0..beams)
+                            .map(|b| ((16384 + 100 * b) as f32 - 16384.0) / 5215.0)
+                            .collect()
+                    } else {
+                        Vec::new()
+                    },
+                    properties: if beam_content & 1 != 0 {
+                        (0..beams).map(|b| b as u8).collect()
+                    } else {
+                        Vec::new()
+                    },
+                })
+                .collect(),
+        }
+    }
+
+    fn telegram(modules: Vec<CompactModule>) -> CompactTelegram {
+        CompactTelegram {
+            command_id: 1,
+            telegram_counter: 123_456,
+            timestamp_transmit_us: 1_700_000_000_000_000,
+            version: 4,
+            modules,
+        }
+    }
+
+    /// Recomputes the CRC after a test changed bytes, so the decoder reads the change.
+    fn fix_crc(b: &mut [u8]) {
+        let n = b.len() - 4;
+        let crc = crc32fast::hash(&b[..n]);
+        b[n..].copy_from_slice(&crc.to_le_bytes());
+    }
+
+    #[test]
+    fn every_content_combination_encodes_and_decodes_to_itself() {
+        for echo_content in 0..4u8 {
+            for beam_content in 0..4u8 {
+                if echo_content == 0 && beam_content == 0 {
+                    continue; // beams with no content: rejected, see below
+                }
+                let t = telegram(vec![module(echo_content, beam_content, 3, 5)]);
+                let bytes = t.encode().unwrap();
+                assert_eq!(CompactTelegram::decode(&bytes), Ok(t.clone()));
+                // Size by hand: header 32, module header 36 + 28 per layer + 8, data, CRC 4.
+                let per_beam = 2
+                    * (2 * usize::from(echo_content & 1) + 2 * usize::from(echo_content >> 1))
+                    + usize::from(beam_content & 1)
+                    + 2 * usize::from(beam_content >> 1);
+                assert_eq!(bytes.len(), 32 + 36 + 28 * 3 + 8 + 5 * 3 * per_beam + 4);
+            }
+        }
+    }
+
+    #[test]
+    fn the_header_is_laid_out_as_the_device_sends_it() {
+        let t = telegram(vec![module(1, 0, 1, 2)]);
+        let b = t.encode().unwrap();
+        assert_eq!(&b[..4], &[2, 2, 2, 2]);
+        assert_eq!(u32::from_le_bytes(b[4..8].try_into().unwrap()), 1);
+        assert_eq!(u64::from_le_bytes(b[8..16].try_into().unwrap()), 123_456);
+        assert_eq!(
+            u64::from_le_bytes(b[16..24].try_into().unwrap()),
+            1_700_000_000_000_000
+        );
+        assert_eq!(u32::from_le_bytes(b[24..28].try_into().unwrap()), 4);
+        let module_size = u32::from_le_bytes(b[28..32].try_into().unwrap()) as usize;
+        assert_eq!(32 + module_size + 4, b.len());
+        // The first distance: 1000 · 0.25 mm on the wire as 1000, after the 36 + 28 + 8 header.
+        let d = 32 + 36 + 28 + 8;
+        assert_eq!(u16::from_le_bytes(b[d..d + 2].try_into().unwrap()), 1000);
+        let decoded = CompactTelegram::decode(&b).unwrap();
+        assert_eq!(decoded.modules[0].layers[0].distances[0][0], 250.0);
+        assert_eq!(decoded.beam_count(), 4, "2 beams × 2 echoes × 1 layer");
+    }
+
+    #[test]
+    fn modules_chain_through_their_next_size_fields() {
+        let t = telegram(vec![
+            module(3, 3, 2, 4),
+            module(1, 0, 1, 7),
+            module(2, 1, 4, 1),
+        ]);
+        let b = t.encode().unwrap();
+        let back = CompactTelegram::decode(&b).unwrap();
+        assert_eq!(back.modules.len(), 3);
+        assert_eq!(back, t);
+        // Distances only count: 2 layers × 4 beams × 2 echoes, 7 beams × 2 echoes, none in the third.
+        assert_eq!(back.beam_count(), 2 * 4 * 2 + 7 * 2);
+    }
+
+    #[test]
+    fn a_cut_short_telegram_is_an_error_never_a_panic() {
+        let mut b = telegram(vec![module(3, 3, 2, 4)]).encode().unwrap();
+        let whole = b.len();
+        for cut in (0..whole - 4).rev() {
+            b.truncate(cut + 4);
+            if b.len() >= 36 {
+                fix_crc(&mut b);
+            }
+            let e = CompactTelegram::decode(&b).unwrap_err();
+            match e {
+                CompactError::Truncated { offset, .. } => assert!(offset <= b.len(), "{e}"),
+                CompactError::Impossible { .. } | CompactError::NoMagic => {}
+                CompactError::BadCrc { .. } => panic!("CRC fixed, yet {e}"),
+            }
+        }
+    }
+
+    #[test]
+    fn magic_and_crc_are_checked() {
+        let t = telegram(vec![module(1, 0, 1, 3)]);
+        let mut b = t.encode().unwrap();
+        b[40] ^= 0x10;
+        assert!(matches!(
+            CompactTelegram::decode(&b),
+            Err(CompactError::BadCrc { .. })
+        ));
+        fix_crc(&mut b);
+        assert!(CompactTelegram::decode(&b).is_ok());
+        b[0] = 3;
+        fix_crc(&mut b);
+        assert_eq!(CompactTelegram::decode(&b), Err(CompactError::NoMagic));
+        assert!(matches!(
+            CompactTelegram::decode(&[2, 2, 2, 2]),
+            Err(CompactError::Truncated {
+                field: "header",
+                offset: 4
+            })
+        ));
+    }
+
+    /// Builds a one-module telegram by hand with the given counts, so the counts can be ones the
+    /// encoder would refuse.
+    fn raw(layers: u32, beams: u32, echoes: u32, echo_content: u8, beam_content: u8) -> Vec<u8> {
+        let mut m = Vec::new();
+        m.extend_from_slice(&[0u8; 20]);
+        m.extend_from_slice(&layers.to_le_bytes());
+        m.extend_from_slice(&beams.to_le_bytes());
+        m.extend_from_slice(&echoes.to_le_bytes());
+        m.extend(std::iter::repeat_n(0u8, 28 * layers.min(64) as usize));
+        m.extend_from_slice(&1f32.to_le_bytes());
+        m.extend_from_slice(&0u32.to_le_bytes());
+        m.extend_from_slice(&[0, echo_content, beam_content, 0]);
+        let mut b = vec![2, 2, 2, 2];
+        b.extend_from_slice(&[0u8; 24]);
+        b.extend_from_slice(&(m.len() as u32).to_le_bytes());
+        b.extend_from_slice(&m);
+        b.extend_from_slice(&[0u8; 4]);
+        fix_crc(&mut b);
+        b
+    }
+
+    #[test]
+    fn beams_that_take_no_bytes_are_rejected_at_once() {
+        // Regression: with 0 echoes (or 0 layers, or no content) every beam takes 0 bytes, so the
+        // size check passed for any beam count: a 108-byte telegram reserved up to 16 GiB and
+        // looped 4·10⁹ times.
+        let zero_echoes = raw(1, u32::MAX, 0, 1, 0);
+        assert_eq!(zero_echoes.len(), 108);
+        let impossible_beams = Err(CompactError::Impossible {
+            field: "number of beams",
+            offset: 32 + 24,
+            value: u64::from(u32::MAX),
+        });
+        assert_eq!(CompactTelegram::decode(&zero_echoes), impossible_beams);
+        assert_eq!(
+            CompactTelegram::decode(&raw(0, u32::MAX, 1, 1, 0)),
+            impossible_beams
+        );
+        assert_eq!(
+            CompactTelegram::decode(&raw(1, u32::MAX, 1, 0, 0)),
+            impossible_beams
+        );
+        // Zero beams are fine: an empty module.
+        let empty = CompactTelegram::decode(&raw(1, 0, 0, 1, 0)).unwrap();
+        assert_eq!(empty.modules[0].beam_count, 0);
+        // More beams than the bytes hold.
+        assert_eq!(
+            CompactTelegram::decode(&raw(1, 2, 1, 1, 0)),
+            Err(CompactError::Impossible {
+                field: "number of beams",
+                offset: 56,
+                value: 2
+            })
+        );
+        // Counts past what any device sends.
+        assert_eq!(
+            CompactTelegram::decode(&raw(65, 0, 1, 1, 0)),
+            Err(CompactError::Impossible {
+                field: "number of layers",
+                offset: 52,
+                value: 65
+            })
+        );
+        assert_eq!(
+            CompactTelegram::decode(&raw(1, 0, 17, 1, 0)),
+            Err(CompactError::Impossible {
+                field: "number of echoes",
+                offset: 60,
+                value: 17
+            })
+        );
+    }
+
+    #[test]
+    fn a_module_size_past_the_end_is_named() {
+        let mut b = telegram(vec![module(1, 0, 1, 3)]).encode().unwrap();
+        let n = b.len();
+        b[28..32].copy_from_slice(&((n - 32 - 4 + 1) as u32).to_le_bytes());
+        fix_crc(&mut b);
+        assert_eq!(
+            CompactTelegram::decode(&b),
+            Err(CompactError::Impossible {
+                field: "module size",
+                offset: 32,
+                value: (n - 32 - 3) as u64
+            })
+        );
+    }
+
+    #[test]
+    fn the_encoder_refuses_layers_that_do_not_match_the_counts() {
+        let mut m = module(1, 0, 2, 3);
+        m.layers[1].distances[0].pop();
+        assert_eq!(
+            telegram(vec![m]).encode(),
+            Err(CompactEncodeError::Shape {
+                module: 0,
+                layer: 1,
+                field: "distances[echo]",
+                found: 2,
+                expected: 3
+            })
+        );
+        let mut m = module(1, 1, 1, 3);
+        m.layers[0].properties.clear();
+        assert!(matches!(
+            telegram(vec![m]).encode(),
+            Err(CompactEncodeError::Shape {
+                field: "properties",
+                ..
+            })
+        ));
     }
 }

@@ -51,7 +51,7 @@ pub mod wire;
 
 pub use answer::{Answer, DeviceState, LmsStatus};
 pub use clock::{ClockFit, ClockMapping, ScanClock, ScanTiming, TickUnwrapper};
-pub use compact::{CompactError, CompactTelegram};
+pub use compact::{CompactEncodeError, CompactError, CompactLayer, CompactModule, CompactTelegram};
 pub use config_types::{
     OutputRange, ScanConfig, ScanDataConfig, Sector, set_scan_config_status_name,
 };

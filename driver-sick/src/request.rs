@@ -120,7 +120,7 @@ impl Request {
     /// Reads a request from its command type, name and arguments. Unknown names become [`Request::Other`].
     pub fn read(kind: CommandType, name: &str, r: &mut dyn ArgReader) -> Result<Self, ArgError> {
         use CommandType::*;
-        Ok(match (kind, name) {
+        let read = match (kind, name) {
             (Smn, "SetAccessMode") => Request::SetAccessMode {
                 level: r.u8("user level")?,
                 password_hash: r.u32("password hash")?,
@@ -145,6 +145,8 @@ impl Request {
                 name: name.to_owned(),
                 args: r.rest(),
             },
-        })
+        };
+        crate::wire::all_read(r)?;
+        Ok(read)
     }
 }

@@ -163,6 +163,13 @@ pub struct Telegram {
     pub name: String,
     /// Its contents.
     pub body: Body,
+    /// Whether a blank separates the name from empty arguments (or, in `sFA`, the type from the
+    /// code), where a device departs from its dialect's rule; `None` follows the rule (CoLa B
+    /// answers and events carry the blank, CoLa B requests and everything in CoLa A do not, `sFA`
+    /// never).
+    /// Seen: an MRS1104 answers `sWA SetActiveApplications` with no blank; some firmware sends
+    /// `sFA 00 03`. Kept so that a telegram encodes back to the bytes it was decoded from.
+    pub blank_after_name: Option<bool>,
 }
 
 /// Why a frame's payload is not a telegram the driver can read.
@@ -247,6 +254,12 @@ fn split(payload: &[u8], dialect: Dialect) -> Option<Parts<'_>> {
     })
 }
 
+/// Whether the dialect's rule puts a blank after a name with no arguments (or, in `sFA`, before
+/// the code).
+fn default_blank(dialect: Dialect, kind: CommandType) -> bool {
+    dialect == Dialect::B && kind != CommandType::Sfa && kind.direction() != Direction::Request
+}
+
 impl Telegram {
     /// Decodes a CoLa A or CoLa B frame.
     pub fn decode(frame: &Frame) -> Result<Self, TelegramError> {
@@ -315,11 +328,18 @@ impl Telegram {
             args_at: parts.args_at,
             source,
         })?;
+        // Only a telegram with nothing after its name can leave the blank out or put it in.
+        let blank = payload.get(parts.args_at.wrapping_sub(1)) == Some(&b' ');
+        let blank_after_name = (parts.args.is_empty() || parts.kind == CommandType::Sfa)
+            .then(|| blank != default_blank(dialect, parts.kind))
+            .and_then(|differs| differs.then_some(blank))
+            .filter(|_| payload.len() > 3);
         Ok(Telegram {
             dialect,
             kind: parts.kind,
             name,
             body,
+            blank_after_name,
         })
     }
 
@@ -331,6 +351,7 @@ impl Telegram {
             kind,
             name: name.to_owned(),
             body: Body::Request(request),
+            blank_after_name: None,
         }
     }
 
@@ -342,6 +363,7 @@ impl Telegram {
             kind,
             name: name.to_owned(),
             body: Body::Answer(answer),
+            blank_after_name: None,
         }
     }
 
@@ -352,6 +374,7 @@ impl Telegram {
             kind: CommandType::Ssn,
             name: "LMDscandata".to_owned(),
             body: Body::Scan(Box::new(scan)),
+            blank_after_name: None,
         }
     }
 
@@ -391,6 +414,9 @@ impl Telegram {
             }
         };
         if self.kind == CommandType::Sfa {
+            if self.blank_after_name == Some(true) {
+                out.push(b' ');
+            }
             out.extend_from_slice(&args);
             return out;
         }
@@ -399,11 +425,24 @@ impl Telegram {
             out.extend_from_slice(self.name.as_bytes());
         }
         match self.dialect {
-            Dialect::A => out.extend_from_slice(&args),
+            // CoLa A arguments each bring their own leading blank.
+            Dialect::A => {
+                if args.is_empty() && self.blank_after_name == Some(true) && !self.name.is_empty() {
+                    out.push(b' ');
+                }
+                out.extend_from_slice(&args);
+            }
             Dialect::B => {
-                // CoLa B answers always carry the blank after the name; requests only before arguments.
-                // A bare command type ("sXX", no name) has nothing to separate.
-                if (!is_request || !args.is_empty()) && !self.name.is_empty() {
+                // CoLa B puts the blank before arguments; with none, answers still carry it and
+                // requests do not, unless this device did otherwise. A bare command type ("sXX",
+                // no name) has nothing to separate.
+                let blank = if args.is_empty() {
+                    self.blank_after_name
+                        .unwrap_or_else(|| default_blank(self.dialect, self.kind))
+                } else {
+                    true
+                };
+                if blank && !self.name.is_empty() {
                     out.push(b' ');
                 }
                 out.extend_from_slice(&args);
@@ -593,5 +632,84 @@ mod tests {
         };
         assert_eq!(source.field, "device state");
         assert_eq!(offset, 19);
+    }
+
+    #[test]
+    fn a_blank_where_the_dialect_has_none_or_none_where_it_has_one_survives_a_round_trip() {
+        // CoLa B answers carry a blank after a name with no arguments: no deviation to keep.
+        let usual = decode_wire(&encode_cola_b(b"sWA EIHstCola "));
+        assert_eq!(usual.blank_after_name, None);
+        assert_eq!(usual.encode_payload(), b"sWA EIHstCola ");
+        // An MRS1104 leaves it out; the telegram remembers, and encodes the device's bytes.
+        let mrs = decode_wire(&encode_cola_b(b"sWA SetActiveApplications"));
+        assert_eq!(mrs.blank_after_name, Some(false));
+        assert_eq!(
+            mrs.body,
+            Body::Answer(Answer::WriteAck("SetActiveApplications".into()))
+        );
+        assert_eq!(mrs.encode_payload(), b"sWA SetActiveApplications");
+        // Some firmware puts a blank between sFA and its code.
+        let sfa = decode_wire(&encode_cola_b(b"sFA \x00\x03"));
+        assert_eq!(
+            (sfa.body.clone(), sfa.blank_after_name),
+            (Body::Answer(Answer::Error { code: 3 }), Some(true))
+        );
+        assert_eq!(sfa.encode_payload(), b"sFA \x00\x03");
+        // A CoLa B request with a trailing blank, and a CoLa A answer with one.
+        let req = decode_wire(&encode_cola_b(b"sRN FirmwareVersion "));
+        assert_eq!(req.blank_after_name, Some(true));
+        assert_eq!(req.encode_payload(), b"sRN FirmwareVersion ");
+        let a = decode_wire(b"\x02sWA LMPoutputRange \x03");
+        assert_eq!(a.blank_after_name, Some(true));
+        assert_eq!(a.encode(), b"\x02sWA LMPoutputRange \x03");
+        assert_eq!(
+            decode_wire(b"\x02sWA LMPoutputRange\x03").blank_after_name,
+            None
+        );
+    }
+
+    #[test]
+    fn arguments_past_a_commands_last_field_are_rejected_with_their_offset() {
+        // SetAccessMode answers with one byte; a second is not something this driver understands.
+        let frames = decode_all(&encode_cola_b(b"sAN SetAccessMode \x01\x07"));
+        let err = Telegram::decode(frames[0].as_ref().unwrap()).unwrap_err();
+        let TelegramError::BadArgument {
+            offset,
+            source,
+            name,
+            ..
+        } = err
+        else {
+            panic!("{err:?}")
+        };
+        assert_eq!(name, "SetAccessMode");
+        assert_eq!(source.kind, crate::wire::ArgErrorKind::LeftOver(1));
+        // 8 framing bytes, "sAN SetAccessMode " (18), then the byte read: the extra one at 27.
+        assert_eq!(offset, 8 + 18 + 1);
+        // In CoLa A: an extra token on a login request.
+        let frames = decode_all(b"\x02sMN SetAccessMode 3 F4724744 9\x03");
+        let err = Telegram::decode(frames[0].as_ref().unwrap()).unwrap_err();
+        assert!(
+            matches!(&err, TelegramError::BadArgument { source, .. } if source.kind == crate::wire::ArgErrorKind::LeftOver(2)),
+            "{err:?}"
+        );
+        // Blanks after the last field are not arguments.
+        assert!(
+            Telegram::decode(
+                decode_all(b"\x02sMN SetAccessMode 3 F4724744 \x03")[0]
+                    .as_ref()
+                    .unwrap()
+            )
+            .is_ok()
+        );
+        // Unknown commands keep whatever they carry.
+        assert!(
+            Telegram::decode(
+                decode_all(&encode_cola_b(b"sAN Whatever \x01\x07"))[0]
+                    .as_ref()
+                    .unwrap()
+            )
+            .is_ok()
+        );
     }
 }

@@ -21,6 +21,8 @@ pub enum ArgErrorKind {
     CountTooLarge(u32),
     /// A value the field does not allow.
     InvalidValue,
+    /// Bytes (CoLa B) or tokens (CoLa A) left over after the last field the command has.
+    LeftOver(usize),
 }
 
 impl fmt::Display for ArgErrorKind {
@@ -33,6 +35,9 @@ impl fmt::Display for ArgErrorKind {
                 write!(f, "count {n} is more than the rest of the telegram holds")
             }
             ArgErrorKind::InvalidValue => f.write_str("value not allowed here"),
+            ArgErrorKind::LeftOver(n) => {
+                write!(f, "{n} bytes left over after the command's last argument")
+            }
         }
     }
 }
@@ -47,6 +52,20 @@ pub struct ArgError {
     pub offset: usize,
     /// What was wrong.
     pub kind: ArgErrorKind,
+}
+
+/// Fails when arguments are left after the last field a command has: a telegram that says more
+/// than its command can is not one the driver understands, and is reported, not half-read.
+pub fn all_read(r: &dyn ArgReader) -> Result<(), ArgError> {
+    if r.at_end() {
+        Ok(())
+    } else {
+        Err(ArgError {
+            field: "end of arguments",
+            offset: r.offset(),
+            kind: ArgErrorKind::LeftOver(r.remaining()),
+        })
+    }
 }
 
 /// Reads typed arguments, in either dialect.

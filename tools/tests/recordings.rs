@@ -34,11 +34,32 @@ fn decode(name: &str) -> Option<Decoded> {
         while let Some(item) = decoders[seg.flow].next_frame() {
             match item {
                 Ok(f) if f.framing == Framing::Compact => {
-                    driver_sick::CompactTelegram::decode(&f.payload).expect("compact decodes");
+                    let t =
+                        driver_sick::CompactTelegram::decode(&f.payload).expect("compact decodes");
+                    // The encoder gives back the device's own bytes, CRC included.
+                    assert_eq!(
+                        t.encode().expect("compact encodes"),
+                        f.payload,
+                        "{name}: compact telegram {} re-encodes differently",
+                        out.compact
+                    );
                     out.compact += 1;
                 }
                 Ok(f) => {
                     let t = Telegram::decode(&f).unwrap_or_else(|e| panic!("{name}: {e}"));
+                    // Every request, answer and scan the device (or its client) sent encodes back
+                    // to the same bytes: the encoder checked against real devices, not only
+                    // against our decoder.
+                    if t.encode_payload() != f.payload {
+                        let show =
+                            |b: &[u8]| String::from_utf8_lossy(&b[..b.len().min(120)]).into_owned();
+                        panic!(
+                            "{name}: telegram {} re-encodes differently:\n recorded {:?}\n encoded  {:?}",
+                            out.telegrams,
+                            show(&f.payload),
+                            show(&t.encode_payload())
+                        );
+                    }
                     out.telegrams += 1;
                     if let Body::Scan(s) = t.body {
                         if tracker.observe(s.scan_counter, fingerprint(&f.payload))
