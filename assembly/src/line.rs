@@ -187,6 +187,9 @@ impl Assembler {
         if p.after_reconnect {
             flags |= line_flags::AFTER_RECONNECT;
         }
+        if p.scan.order == ScanOrder::Restart {
+            flags |= line_flags::DEVICE_RESTART;
+        }
         let rssi = |echo: u8| {
             s.channels_16bit
                 .iter()

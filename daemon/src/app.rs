@@ -82,6 +82,7 @@ pub fn run(cfg: Config, config_path: Option<&str>, signals: &Signals) -> Result<
     })?;
 
     let workers = Arc::new(AtomicBool::new(false));
+    let tilt_counters = Arc::new(tilt_reader::TiltCounters::default());
     let reloads = Arc::new(scoring::Reload::default());
     let mut threads = Vec::new();
     {
@@ -98,10 +99,11 @@ pub fn run(cfg: Config, config_path: Option<&str>, signals: &Signals) -> Result<
     }
     if cfg.tilt.source == TiltSource::Udp {
         let (c, i, s) = (cfg.clone(), ipc_cfg.clone(), Arc::clone(&workers));
+        let t = Arc::clone(&tilt_counters);
         threads.push(
             spawn(
                 "tilt",
-                move || tilt_reader::run(&c, &i, &s),
+                move || tilt_reader::run(&c, &i, &s, &t),
                 Arc::clone(&signals.stop),
             )
             .map_err(|e| e.to_string())?,
@@ -109,10 +111,11 @@ pub fn run(cfg: Config, config_path: Option<&str>, signals: &Signals) -> Result<
     }
     {
         let (c, i, s) = (cfg.clone(), ipc_cfg.clone(), Arc::clone(&workers));
+        let t = Arc::clone(&tilt_counters);
         threads.push(
             spawn(
                 "driver",
-                move || driver::run(&c, &i, &s),
+                move || driver::run(&c, &i, &s, &t),
                 Arc::clone(&signals.stop),
             )
             .map_err(|e| e.to_string())?,

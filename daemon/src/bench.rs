@@ -157,7 +157,9 @@ pub fn run(
     let stop = Arc::new(AtomicBool::new(false));
     let driver = {
         let (c, i, s) = (cfg.clone(), ipc_cfg.clone(), Arc::clone(&stop));
-        std::thread::spawn(move || driver::run(&c, &i, &s))
+        std::thread::spawn(move || {
+            driver::run(&c, &i, &s, &crate::tilt_reader::TiltCounters::default())
+        })
     };
     let scorer = {
         let (c, i, s) = (cfg.clone(), ipc_cfg.clone(), Arc::clone(&stop));

@@ -131,6 +131,7 @@ pub fn run(
     cfg: &Config,
     ipc_cfg: &iceoryx2::config::Config,
     stop: &AtomicBool,
+    tilt: &crate::tilt_reader::TiltCounters,
 ) -> Result<(), String> {
     let node = iox::node(ipc_cfg, "pileposed-driver")?;
     let limits = iox::limits(cfg);
@@ -202,6 +203,13 @@ pub fn run(
             status.scans_lost = c.scans_lost;
             status.duplicates = c.duplicates;
             status.watchdog_trips = c.watchdog_trips;
+            status.device_restarts = c.counter_restarts;
+            status.disconnects = c.disconnects;
+            status.connect_failures = c.connect_failures;
+            status.device_errors = c.device_errors;
+            status.tilt_datagrams = tilt.accepted.load(Ordering::Relaxed);
+            status.tilt_foreign = tilt.foreign.load(Ordering::Relaxed);
+            status.tilt_bad = tilt.bad.load(Ordering::Relaxed);
             status.lines_published = p.lines_published;
             status.lines_dropped = p.lines_dropped;
             status.sweep_id = p.assembler.sweep_id();

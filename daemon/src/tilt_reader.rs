@@ -8,7 +8,7 @@ use pilepose_config::Config;
 use shm_types::open;
 use shm_types::{TiltSample, monotonic_ns};
 use std::net::{IpAddr, SocketAddr, UdpSocket};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
 
 /// Whether a datagram's sender is the configured source (IP, or IP:port).
@@ -23,11 +23,23 @@ pub fn source_allowed(allowed: Option<&str>, from: SocketAddr) -> bool {
     }
 }
 
+/// What the tilt reader has seen, shared with the driver thread, which publishes it in the status.
+#[derive(Debug, Default)]
+pub struct TiltCounters {
+    /// Datagrams from the source that decoded and were published.
+    pub accepted: AtomicU64,
+    /// Datagrams from other senders than `tilt.udp-source`, dropped.
+    pub foreign: AtomicU64,
+    /// Datagrams from the source that did not decode.
+    pub bad: AtomicU64,
+}
+
 /// Runs until `stop`.
 pub fn run(
     cfg: &Config,
     ipc_cfg: &iceoryx2::config::Config,
     stop: &AtomicBool,
+    counters: &TiltCounters,
 ) -> Result<(), String> {
     let node = iox::node(ipc_cfg, "pileposed-tilt")?;
     let svc = iox::retry("the tilt service", ipc_cfg, || {
@@ -49,6 +61,11 @@ pub fn run(
         "tilt: listening for encoder datagrams on {}",
         cfg.tilt.udp_listen
     );
+    if cfg.tilt.udp_source.is_none() {
+        log::warn!(
+            "tilt: tilt.udp-source is not set, so datagrams from any sender are taken as the encoder's; set it to the encoder's address"
+        );
+    }
     while !stop.load(Ordering::Relaxed) {
         let (n, from) = match socket.recv_from(&mut buf) {
             Ok(r) => r,
@@ -64,6 +81,7 @@ pub fn run(
         };
         if !source_allowed(cfg.tilt.udp_source.as_deref(), from) {
             rejected += 1;
+            counters.foreign.fetch_add(1, Ordering::Relaxed);
             if rejected.is_power_of_two() {
                 log::warn!("tilt: ignored {rejected} datagram(s) from {from}, not tilt.udp-source");
             }
@@ -72,6 +90,7 @@ pub fn run(
         match EncoderDatagram::decode(&buf[..n]) {
             Ok(d) => {
                 accepted += 1;
+                counters.accepted.fetch_add(1, Ordering::Relaxed);
                 let sample = TiltSample {
                     received_ns: monotonic_ns(),
                     device_us: unwrap.unwrap(d.device_time_us),
@@ -86,7 +105,10 @@ pub fn run(
                     log::debug!("tilt sample not sent: {e:?}");
                 }
             }
-            Err(e) => log::warn!("tilt: datagram from {from}: {e}"),
+            Err(e) => {
+                counters.bad.fetch_add(1, Ordering::Relaxed);
+                log::warn!("tilt: datagram from {from}: {e}");
+            }
         }
     }
     log::info!("tilt: stopped ({accepted} datagrams, {rejected} from other sources)");

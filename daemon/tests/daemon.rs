@@ -302,6 +302,98 @@ fn udp_encoder_datagrams_give_the_tilt_per_beam() {
 }
 
 #[test]
+fn a_device_restart_is_flagged_on_the_next_line_and_counted_in_status() {
+    // The device's counter is past 32768 when it power-cycles: a restart, not 15 000 lost scans.
+    let mut cfg = SimConfig::new(
+        DeviceModel::parse("lms111").unwrap(),
+        Scene::builtin("twin-cones").unwrap(),
+    );
+    cfg.listen = SocketAddr::from(([127, 0, 0, 1], 0));
+    cfg.scanner = scanner();
+    cfg.scan_counter_start = 50_000;
+    cfg.faults = Faults {
+        power_cycle: Some((150, Duration::from_millis(300))),
+        ..Faults::default()
+    };
+    let s = server::start(cfg).unwrap();
+    let mut d = start_daemon("restartflag", s.addr, None);
+    wait_notify(&d, "READY=1", Duration::from_secs(20));
+    // Subscribed before the fault (150 scans is 3 s in): the flagged line is among these.
+    let lines = collect_lines(&d.prefix, 220);
+    let flagged: Vec<&Line> = lines
+        .iter()
+        .filter(|l| l.header.flags & line_flags::DEVICE_RESTART != 0)
+        .collect();
+    assert_eq!(flagged.len(), 1, "one line after one restart");
+    let f = flagged[0];
+    assert_ne!(f.header.flags & line_flags::AFTER_RECONNECT, 0);
+    assert_eq!(f.header.scans_lost_before, 0);
+    assert!(
+        f.header.scan_counter < 10,
+        "counter {}",
+        f.header.scan_counter
+    );
+    // The status counts it, and counts no loss for it.
+    let st = wait_status(&d.prefix, Duration::from_secs(10), |st| {
+        st.device_restarts >= 1
+    });
+    assert_eq!(st.device_restarts, 1, "{st:?}");
+    assert_eq!(st.scans_lost, 0, "a restart is not a loss: {st:?}");
+    assert_eq!((st.reconnects, st.disconnects), (1, 1), "{st:?}");
+    assert!(st.connect_failures >= 1, "refused while off: {st:?}");
+    let (code, _) = sigterm(&mut d);
+    assert_eq!(code, Some(0));
+}
+
+#[test]
+fn encoder_datagrams_from_another_sender_are_dropped_and_counted() {
+    let s = sim(Faults::default());
+    let source = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    let stranger = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    let port = std::net::UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let listen: SocketAddr = format!("127.0.0.1:{port}").parse().unwrap();
+    let tilt = format!(
+        "source = \"udp\"\nudp-listen = \"{listen}\"\nudp-source = \"{}\"",
+        source.local_addr().unwrap()
+    );
+    let mut d = start_daemon_with("foreign", s.addr, None, &tilt);
+    wait_notify(&d, "READY=1", Duration::from_secs(20));
+    let datagram = |i: u16| {
+        driver_sick::EncoderDatagram {
+            flags: 0,
+            sequence: i,
+            device_time_us: 1000 * u32::from(i),
+            position: 5000,
+            speed: 0,
+        }
+        .encode()
+    };
+    for i in 0..3 {
+        source.send_to(&datagram(i), listen).unwrap();
+    }
+    for _ in 0..2 {
+        source.send_to(b"not an encoder datagram", listen).unwrap();
+    }
+    for i in 0..4 {
+        stranger.send_to(&datagram(i), listen).unwrap();
+    }
+    let st = wait_status(&d.prefix, Duration::from_secs(20), |st| {
+        st.tilt_datagrams + st.tilt_bad + st.tilt_foreign >= 9
+    });
+    assert_eq!(
+        (st.tilt_datagrams, st.tilt_bad, st.tilt_foreign),
+        (3, 2, 4),
+        "{st:?}"
+    );
+    let (code, _) = sigterm(&mut d);
+    assert_eq!(code, Some(0));
+}
+
+#[test]
 fn sighup_applies_scorer_settings_reports_restart_keys_and_logs_to_journald() {
     let s = sim(Faults::default());
     let prefix = format!("ppt{}hup_", std::process::id());

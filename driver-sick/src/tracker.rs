@@ -14,7 +14,9 @@ pub enum ScanOrder {
     },
     /// The same scan again (same counter and same bytes): a retransmission to drop.
     Duplicate,
-    /// The counter went backwards or jumped by more than half its range: the device restarted.
+    /// The device restarted: its counter went backwards or jumped by more than half its range,
+    /// or (with [`ScanTracker::observe_timed`]) its clock went backwards, or the counter skipped far
+    /// more scans than the device's clock says could have been made.
     Restart,
 }
 
@@ -37,6 +39,12 @@ pub struct ScanCounts {
 #[derive(Debug, Clone, Default)]
 pub struct ScanTracker {
     last: Option<(u16, u64)>,
+    /// Device µs of the last scan, when known.
+    last_us: Option<u32>,
+    /// The shortest device µs between consecutive scans since the last restart: the fastest the
+    /// device makes them (multi-layer devices send some telegrams close together, so the
+    /// shortest step, not the last, bounds how fast a gap can pass).
+    period_us: Option<u32>,
     counts: ScanCounts,
 }
 
@@ -56,7 +64,47 @@ impl ScanTracker {
 
     /// Classifies the next scan by its counter and the fingerprint of its bytes.
     pub fn observe(&mut self, scan_counter: u16, print: u64) -> ScanOrder {
-        let order = match self.last {
+        self.last_us = None;
+        self.period_us = None;
+        let order = self.classify(scan_counter, print);
+        self.count(order, scan_counter, print)
+    }
+
+    /// Classifies the next scan by its counter, its fingerprint and the device's µs clock at the
+    /// scan (its time since start-up), which tells a restart from a gap: a device that restarts
+    /// while its u16 counter is above 32768 comes back with a counter that looks like a gap of up
+    /// to 32767 scans, but its clock went back to (near) zero. The clock wraps every 71.6 minutes;
+    /// a step is measured forwards modulo 2³², so a wrap is not a restart.
+    pub fn observe_timed(&mut self, scan_counter: u16, print: u64, device_us: u32) -> ScanOrder {
+        let mut order = self.classify(scan_counter, print);
+        if let (Some(last_us), ScanOrder::Next | ScanOrder::Gap { .. }) = (self.last_us, order) {
+            let elapsed = device_us.wrapping_sub(last_us);
+            let went_back = elapsed > u32::MAX / 2;
+            // Scans are made at a steady rate: a gap of n scans takes (n + 1) periods. Less than
+            // half of that on the device's own clock cannot be a gap.
+            let too_quick = match (order, self.period_us) {
+                (ScanOrder::Gap { lost }, Some(p)) => {
+                    u64::from(elapsed) * 2 < (u64::from(lost) + 1) * u64::from(p)
+                }
+                _ => false,
+            };
+            if went_back || too_quick {
+                order = ScanOrder::Restart;
+            } else if order == ScanOrder::Next {
+                self.period_us = Some(self.period_us.map_or(elapsed, |p| p.min(elapsed)));
+            }
+        }
+        if order == ScanOrder::Restart {
+            self.period_us = None;
+        }
+        if order != ScanOrder::Duplicate {
+            self.last_us = Some(device_us);
+        }
+        self.count(order, scan_counter, print)
+    }
+
+    fn classify(&self, scan_counter: u16, print: u64) -> ScanOrder {
+        match self.last {
             None => ScanOrder::First,
             Some((last, last_print)) => {
                 let step = scan_counter.wrapping_sub(last);
@@ -70,7 +118,10 @@ impl ScanTracker {
                     ScanOrder::Restart
                 }
             }
-        };
+        }
+    }
+
+    fn count(&mut self, order: ScanOrder, scan_counter: u16, print: u64) -> ScanOrder {
         match order {
             ScanOrder::Duplicate => self.counts.duplicates += 1,
             ScanOrder::Gap { lost } => {
@@ -87,9 +138,11 @@ impl ScanTracker {
         order
     }
 
-    /// Forgets the last counter (after a reconnect, where a gap is expected and counted elsewhere).
+    /// Forgets the last counter and clock (the next scan is [`ScanOrder::First`]).
     pub fn forget(&mut self) {
         self.last = None;
+        self.last_us = None;
+        self.period_us = None;
     }
 
     /// The counts so far.
@@ -116,5 +169,62 @@ mod tests {
             (c.scans, c.duplicates, c.lost, c.gaps, c.restarts),
             (5, 1, 2, 1, 1)
         );
+    }
+
+    #[test]
+    fn a_restart_above_32768_is_a_restart_not_32767_lost_scans() {
+        // Regression: the counter alone read this as a gap of 25 535 scans.
+        let mut t = ScanTracker::new();
+        let period = 20_000; // 50 Hz
+        let mut us = 700_000_000u32;
+        for c in 40_000u16..40_010 {
+            t.observe_timed(c, u64::from(c), us);
+            us += period;
+        }
+        // Power cycle: the counter and the clock start again.
+        assert_eq!(t.observe_timed(0, 1, 1_500_000), ScanOrder::Restart);
+        assert_eq!(t.observe_timed(1, 2, 1_520_000), ScanOrder::Next);
+        let c = t.counts();
+        assert_eq!((c.restarts, c.lost, c.gaps), (1, 0, 0));
+        // Without the clock the same scans read as a gap (why observe_timed exists).
+        let mut blind = ScanTracker::new();
+        blind.observe(40_009, 9);
+        assert_eq!(blind.observe(0, 1), ScanOrder::Gap { lost: 25_526 });
+    }
+
+    #[test]
+    fn real_gaps_and_clock_wraps_stay_gaps() {
+        let mut t = ScanTracker::new();
+        // Near the end of the u32 µs range: the clock wraps between these scans.
+        let mut us = u32::MAX - 50_000;
+        t.observe_timed(100, 1, us);
+        us = us.wrapping_add(20_000);
+        assert_eq!(t.observe_timed(101, 2, us), ScanOrder::Next);
+        us = us.wrapping_add(20_000);
+        assert_eq!(t.observe_timed(102, 3, us), ScanOrder::Next, "wrapped");
+        // Three scans lost: four periods on the device clock.
+        us = us.wrapping_add(80_000);
+        assert_eq!(t.observe_timed(106, 4, us), ScanOrder::Gap { lost: 3 });
+        // A jump of 5 000 scans in 1 s of device time cannot be a gap at 50 Hz.
+        us = us.wrapping_add(1_000_000);
+        assert_eq!(t.observe_timed(5_106, 5, us), ScanOrder::Restart);
+        // A long outage really is a long gap: 9 999 lost over 200 s.
+        us = us.wrapping_add(20_000);
+        assert_eq!(t.observe_timed(5_107, 6, us), ScanOrder::Next);
+        us = us.wrapping_add(200_000_000);
+        assert_eq!(
+            t.observe_timed(15_107, 7, us),
+            ScanOrder::Gap { lost: 9_999 }
+        );
+        // A duplicate neither moves the clock nor counts.
+        assert_eq!(t.observe_timed(15_107, 7, us), ScanOrder::Duplicate);
+        let c = t.counts();
+        assert_eq!(
+            (c.scans, c.lost, c.gaps, c.restarts, c.duplicates),
+            (7, 10_002, 2, 1, 1)
+        );
+        // After forget, the next scan is a first again.
+        t.forget();
+        assert_eq!(t.observe_timed(3, 8, 5), ScanOrder::First);
     }
 }

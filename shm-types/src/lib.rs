@@ -60,6 +60,9 @@ pub mod line_flags {
     pub const SWEEP_START: u32 = 1 << 4;
     /// First line after a (re)connect.
     pub const AFTER_RECONNECT: u32 = 1 << 5;
+    /// First line after the device restarted (a power cycle, or a restart under an open
+    /// connection): its counters and clock started again.
+    pub const DEVICE_RESTART: u32 = 1 << 6;
 }
 
 /// The user header of every scan-line sample; the payload is `[Beam]` of `beam_count × echo_count`
@@ -360,7 +363,7 @@ pub const ERROR_TEXT_LEN: usize = 160;
 
 /// The daemon's state and counters.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("pilepose::DaemonStatus.v2")]
+#[type_name("pilepose::DaemonStatus.v3")]
 #[repr(C)]
 pub struct DaemonStatus {
     /// Host time, ns.
@@ -395,6 +398,21 @@ pub struct DaemonStatus {
     pub cloud_evictions: u64,
     /// Voxels in the last scored cloud.
     pub cloud_points: u64,
+    /// Device restarts seen (the scan counter or the device clock went back; the line after one
+    /// carries [`line_flags::DEVICE_RESTART`]).
+    pub device_restarts: u64,
+    /// Connections that failed or closed while streaming.
+    pub disconnects: u64,
+    /// Connect attempts that failed (refused, unreachable, timed out).
+    pub connect_failures: u64,
+    /// `sFA` error answers from the device.
+    pub device_errors: u64,
+    /// Encoder datagrams accepted (`tilt.source = "udp"`).
+    pub tilt_datagrams: u64,
+    /// Encoder datagrams dropped because they came from another source than `tilt.udp-source`.
+    pub tilt_foreign: u64,
+    /// Encoder datagrams from the source that did not decode.
+    pub tilt_bad: u64,
     /// Scan rate over the last second, Hz.
     pub scan_rate_hz: f32,
     /// [`daemon_state`].
@@ -426,6 +444,13 @@ impl Default for DaemonStatus {
             sweeps_scored: 0,
             cloud_evictions: 0,
             cloud_points: 0,
+            device_restarts: 0,
+            disconnects: 0,
+            connect_failures: 0,
+            device_errors: 0,
+            tilt_datagrams: 0,
+            tilt_foreign: 0,
+            tilt_bad: 0,
             scan_rate_hz: 0.0,
             state: daemon_state::STARTING,
             last_error_len: 0,
@@ -461,7 +486,7 @@ const _: () = assert!(core::mem::size_of::<TiltSample>() == 48);
 const _: () = assert!(core::mem::size_of::<VehiclePose>() == 72);
 const _: () = assert!(core::mem::size_of::<AttackCandidate>() == 80);
 const _: () = assert!(core::mem::size_of::<AttackCandidates>() == 144 + 80 * MAX_CANDIDATES);
-const _: () = assert!(core::mem::size_of::<DaemonStatus>() == 128 + 16 + ERROR_TEXT_LEN);
+const _: () = assert!(core::mem::size_of::<DaemonStatus>() == 128 + 7 * 8 + 16 + ERROR_TEXT_LEN);
 
 #[cfg(test)]
 mod tests {

@@ -158,7 +158,11 @@ impl<'w> Dumper<'w> {
         tracker: &mut ScanTracker,
     ) {
         if let Some(scan) = t.scan() {
-            match tracker.observe(scan.scan_counter, fingerprint(payload)) {
+            match tracker.observe_timed(
+                scan.scan_counter,
+                fingerprint(payload),
+                scan.time_since_startup_us,
+            ) {
                 ScanOrder::Duplicate => {
                     self.summary.duplicates += 1;
                     if !self.opts.keep_duplicates {

@@ -62,10 +62,18 @@ fn decode(name: &str) -> Option<Decoded> {
                     }
                     out.telegrams += 1;
                     if let Body::Scan(s) = t.body {
-                        if tracker.observe(s.scan_counter, fingerprint(&f.payload))
-                            == driver_sick::ScanOrder::Duplicate
-                        {
-                            out.duplicates += 1;
+                        match tracker.observe_timed(
+                            s.scan_counter,
+                            fingerprint(&f.payload),
+                            s.time_since_startup_us,
+                        ) {
+                            driver_sick::ScanOrder::Duplicate => out.duplicates += 1,
+                            // No device in the recordings restarted: the clock check must not
+                            // invent one.
+                            driver_sick::ScanOrder::Restart => {
+                                panic!("{name}: scan {} read as a device restart", out.scans.len())
+                            }
+                            _ => {}
                         }
                         out.scans.push(*s);
                     }

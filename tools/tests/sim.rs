@@ -277,6 +277,36 @@ fn power_cycle_refuses_connections_and_the_device_restarts() {
 }
 
 #[test]
+fn a_restart_with_the_counter_above_32768_is_a_restart_not_a_loss() {
+    // Regression: the u16 counter alone made this restart (40 000 → 0) read as 25 536 lost scans.
+    let s = sim("lms511", "builtin:twin-cones", |c| {
+        c.scan_counter_start = 40_000;
+        c.clock_start_us = 900_000_000; // up for 15 minutes
+        c.faults = Faults {
+            power_cycle: Some((15, Duration::from_millis(800))),
+            ..Faults::default()
+        }
+    });
+    let (scans, counters) = stream(session_config(&s), 40);
+    assert_eq!(scans.len(), 40);
+    assert_eq!(scans[0].scan.scan_counter, 40_000);
+    assert_eq!(counters.counter_restarts, 1, "{counters:?}");
+    assert_eq!(
+        counters.scans_lost, 0,
+        "a restart loses nothing: {counters:?}"
+    );
+    let restart = scans
+        .iter()
+        .position(|x| x.order == ScanOrder::Restart)
+        .expect("one scan marks the restart");
+    assert!(
+        scans[restart].scan.scan_counter < 100,
+        "{}",
+        scans[restart].scan.scan_counter
+    );
+}
+
+#[test]
 fn fragmented_and_trickled_writes_lose_nothing() {
     for faults in [
         Faults {

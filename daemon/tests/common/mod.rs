@@ -231,6 +231,38 @@ pub fn latest_status(prefix: &str) -> DaemonStatus {
     last.expect("a status")
 }
 
+/// Waits for a status that satisfies `want`, taking each as it is published (every 0.5 s), and
+/// returns it; fails after `timeout` with the last one seen.
+pub fn wait_status(
+    prefix: &str,
+    timeout: Duration,
+    want: impl Fn(&DaemonStatus) -> bool,
+) -> DaemonStatus {
+    let cfg = ipc_config(prefix);
+    let node = NodeBuilder::new()
+        .config(&cfg)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .unwrap();
+    let svc = shm_types::open::status(&node, Default::default()).unwrap();
+    let sub = svc.subscriber_builder().create().unwrap();
+    let until = Instant::now() + timeout;
+    let mut last = None;
+    while Instant::now() < until {
+        match sub.receive() {
+            Ok(Some(s)) => {
+                let st = *s.payload();
+                if want(&st) {
+                    return st;
+                }
+                last = Some(st);
+            }
+            _ => std::thread::sleep(Duration::from_millis(10)),
+        }
+    }
+    panic!("no status as wanted within {timeout:?}; the last: {last:?}");
+}
+
 pub fn sigterm(d: &mut Daemon) -> (Option<i32>, Duration) {
     let t = Instant::now();
     Command::new("kill")

@@ -421,9 +421,11 @@ impl Session {
                 };
                 sink(&SessionEvent::Received(&t, &frame), &self.counters);
                 if let Body::Scan(scan) = &t.body {
-                    let order = self
-                        .tracker
-                        .observe(scan.scan_counter, fingerprint(&frame.payload));
+                    let order = self.tracker.observe_timed(
+                        scan.scan_counter,
+                        fingerprint(&frame.payload),
+                        scan.time_since_startup_us,
+                    );
                     match order {
                         ScanOrder::Duplicate => {
                             self.counters.duplicates += 1;

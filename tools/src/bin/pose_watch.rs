@@ -111,6 +111,7 @@ fn flag_names(flags: u32) -> String {
         (line_flags::TILT_FIXED, "fixed-tilt"),
         (line_flags::SWEEP_START, "sweep-start"),
         (line_flags::AFTER_RECONNECT, "after-reconnect"),
+        (line_flags::DEVICE_RESTART, "device-restart"),
     ];
     names
         .iter()
@@ -374,7 +375,7 @@ fn main() {
                 let st = *s.payload();
                 if a.json {
                     println!(
-                        "{{\"state\":\"{}\",\"connects\":{},\"reconnects\":{},\"frames\":{},\"checksum_errors\":{},\"resyncs\":{},\"scans\":{},\"scans_lost\":{},\"duplicates\":{},\"watchdog_trips\":{},\"lines_published\":{},\"lines_dropped\":{},\"sweep_id\":{},\"sweeps_scored\":{},\"cloud_points\":{},\"cloud_evictions\":{},\"scan_rate_hz\":{},\"last_error\":{:?}}}",
+                        "{{\"state\":\"{}\",\"connects\":{},\"reconnects\":{},\"frames\":{},\"checksum_errors\":{},\"resyncs\":{},\"scans\":{},\"scans_lost\":{},\"duplicates\":{},\"watchdog_trips\":{},\"lines_published\":{},\"lines_dropped\":{},\"sweep_id\":{},\"sweeps_scored\":{},\"cloud_points\":{},\"cloud_evictions\":{},\"device_restarts\":{},\"disconnects\":{},\"connect_failures\":{},\"device_errors\":{},\"tilt_datagrams\":{},\"tilt_foreign\":{},\"tilt_bad\":{},\"scan_rate_hz\":{},\"last_error\":{:?}}}",
                         daemon_state::name(st.state),
                         st.connects,
                         st.reconnects,
@@ -391,12 +392,19 @@ fn main() {
                         st.sweeps_scored,
                         st.cloud_points,
                         st.cloud_evictions,
+                        st.device_restarts,
+                        st.disconnects,
+                        st.connect_failures,
+                        st.device_errors,
+                        st.tilt_datagrams,
+                        st.tilt_foreign,
+                        st.tilt_bad,
                         st.scan_rate_hz,
                         st.error()
                     );
                 } else {
                     println!(
-                        "{:<11} scans {} ({:.0} Hz) lost {} dup {} | connects {} reconnects {} watchdog {} | checksum {} resyncs {} | lines {} dropped {} | sweep {} scored {} cloud {} evicted {}{}",
+                        "{:<11} scans {} ({:.0} Hz) lost {} dup {} | connects {} reconnects {} watchdog {} restarts {} | checksum {} resyncs {} | lines {} dropped {} | sweep {} scored {} cloud {} evicted {}{}{}",
                         daemon_state::name(st.state),
                         st.scans,
                         st.scan_rate_hz,
@@ -405,6 +413,7 @@ fn main() {
                         st.connects,
                         st.reconnects,
                         st.watchdog_trips,
+                        st.device_restarts,
                         st.checksum_errors,
                         st.resyncs,
                         st.lines_published,
@@ -413,6 +422,14 @@ fn main() {
                         st.sweeps_scored,
                         st.cloud_points,
                         st.cloud_evictions,
+                        if st.tilt_datagrams + st.tilt_foreign + st.tilt_bad > 0 {
+                            format!(
+                                " | tilt {} foreign {} bad {}",
+                                st.tilt_datagrams, st.tilt_foreign, st.tilt_bad
+                            )
+                        } else {
+                            String::new()
+                        },
                         if st.error().is_empty() {
                             String::new()
                         } else {

@@ -58,6 +58,9 @@ pub struct SimConfig {
     pub virtual_clock: bool,
     /// Device µs counter at power-on.
     pub clock_start_us: u32,
+    /// Scan counter of the first scan after the simulator starts (a device that has been up a
+    /// while); after a power cycle the counter starts again at 0 and the clock at 0 µs.
+    pub scan_counter_start: u16,
     /// Device clock drift against the host, ppm (positive: the device clock runs fast).
     pub clock_drift_ppm: f64,
     /// Faults.
@@ -87,6 +90,7 @@ impl SimConfig {
             listen: SocketAddr::from(([127, 0, 0, 1], 2112)),
             virtual_clock: false,
             clock_start_us: 0,
+            scan_counter_start: 0,
             clock_drift_ppm: 0.0,
             faults: Faults::default(),
             encoder_udp: None,
@@ -217,6 +221,8 @@ struct Device {
     next_scan_s: f64,
     scan_counter: u16,
     telegram_counter: u16,
+    /// Device µs at sim time 0 of this power-on.
+    clock_start_us: u32,
     /// Host instant of sim time 0 (real-time clock).
     origin: Instant,
     /// The same instant on CLOCK_MONOTONIC, ns.
@@ -245,16 +251,17 @@ impl Shared {
         self.device.lock().unwrap_or_else(|p| p.into_inner())
     }
 
-    fn device_us(&self, sim_s: f64) -> u32 {
+    /// The device clock at `sim_s` into a power-on whose clock started at `start_us`.
+    fn device_us(&self, start_us: u32, sim_s: f64) -> u32 {
         let us = sim_s * 1e6 * (1.0 + self.cfg.clock_drift_ppm * 1e-6);
-        self.cfg
-            .clock_start_us
-            .wrapping_add(us.round() as i64 as u32)
+        start_us.wrapping_add(us.round() as i64 as u32)
     }
 }
 
 impl Device {
-    fn new(cfg: &SimConfig) -> Self {
+    /// A device just powered on: the first time with the configured counter and clock, after a
+    /// power cycle with both at zero.
+    fn new(cfg: &SimConfig, first: bool) -> Self {
         let mut generator =
             ScanGenerator::new(cfg.model.clone(), &cfg.scene, cfg.scanner.clone(), cfg.seed);
         generator.path = cfg.path;
@@ -262,8 +269,9 @@ impl Device {
             state: DeviceState::new(cfg.model.clone()),
             generator,
             next_scan_s: 0.0,
-            scan_counter: 0,
+            scan_counter: if first { cfg.scan_counter_start } else { 0 },
             telegram_counter: 0,
+            clock_start_us: if first { cfg.clock_start_us } else { 0 },
             origin: Instant::now(),
             origin_ns: shm_types::monotonic_ns(),
             subscribers: Vec::new(),
@@ -278,7 +286,7 @@ impl Device {
 fn make_scan(shared: &Shared, dev: &mut Device) -> Option<(f64, Arc<ScanData>)> {
     let settings = dev.state.active;
     let t = dev.next_scan_s;
-    let start_us = shared.device_us(t);
+    let start_us = shared.device_us(dev.clock_start_us, t);
     let stamp = ScanStamp {
         scan_counter: dev.scan_counter,
         telegram_counter: dev.telegram_counter,
@@ -316,7 +324,7 @@ pub fn start(cfg: SimConfig) -> io::Result<SimHandle> {
     let stats = Arc::new(SimStats::default());
     let stop = Arc::new(AtomicBool::new(false));
     let shared = Arc::new(Shared {
-        device: Mutex::new(Device::new(&cfg)),
+        device: Mutex::new(Device::new(&cfg, true)),
         scoops: Mutex::new(Vec::new()),
         cfg,
         stats: Arc::clone(&stats),
@@ -372,7 +380,7 @@ fn accept_loop(mut listener: TcpListener, addr: SocketAddr, shared: &Arc<Shared>
                 // The off window passed before this loop saw it: power on without rebinding.
                 let mut dev = shared.device();
                 let generation = dev.generation;
-                *dev = Device::new(&shared.cfg);
+                *dev = Device::new(&shared.cfg, false);
                 dev.generation = generation;
             }
             (Some(until), false) if Instant::now() >= until => {
@@ -383,7 +391,7 @@ fn accept_loop(mut listener: TcpListener, addr: SocketAddr, shared: &Arc<Shared>
                     listening = true;
                     let mut dev = shared.device();
                     let generation = dev.generation;
-                    *dev = Device::new(&shared.cfg);
+                    *dev = Device::new(&shared.cfg, false);
                     dev.generation = generation;
                     log::info!("sick-sim: powered on again");
                 }
@@ -477,7 +485,7 @@ fn encoder_datagram(shared: &Shared, dev: &Device, sim_s: f64, sequence: u16) ->
     EncoderDatagram {
         flags: 0,
         sequence,
-        device_time_us: shared.device_us(sim_s),
+        device_time_us: shared.device_us(dev.clock_start_us, sim_s),
         position: s.ticks_for(tilt),
         speed: (s.tilt_rate_at(sim_s) * s.ticks_per_rad * f64::from(s.encoder_direction)).round()
             as i32,
