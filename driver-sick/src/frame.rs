@@ -433,6 +433,17 @@ impl FrameDecoder {
         }
         let total = 8 + len + 1;
         if avail.len() < total {
+            if !self.eof {
+                // A wrong length on a live stream would hold everything behind it until `len`
+                // bytes came (a file ends and recovers at once). A whole valid frame among the
+                // bytes already here says this one is broken: drop it now, as a file would.
+                let from = self.etx_scan_from.saturating_sub(self.pos).max(8);
+                let (inner, resume) = whole_frame_within(avail, from);
+                if let Some(i) = inner {
+                    return Step::Issue(FrameIssue::Truncated { offset, length: i }, 1);
+                }
+                self.etx_scan_from = self.pos + resume;
+            }
             return self.need_more_or_truncated(offset, avail.len());
         }
         let payload = &avail[8..8 + len];
@@ -690,6 +701,42 @@ fn straddling_start(after_header: &[u8], body_len: usize, no_more: bool) -> Stra
     Straddle::No
 }
 
+/// The first whole, valid frame (CoLa B with its checksum, or CoLa A) that starts at or after
+/// `from` in `b`, and where a later search may resume (the first start not yet decidable, or the
+/// end). Used while a CoLa B frame waits for its claimed length: real payloads never hold one.
+fn whole_frame_within(b: &[u8], from: usize) -> (Option<usize>, usize) {
+    let mut at = from;
+    while let Some(i) = b.get(at..).and_then(|r| r.iter().position(|&x| x == STX)) {
+        let i = at + i;
+        let rest = &b[i..];
+        if rest.len() < 12 {
+            return (None, i);
+        }
+        if rest[..4] == MAGIC && is_command_type(&rest[8..11]) {
+            let len = u32::from_be_bytes([rest[4], rest[5], rest[6], rest[7]]) as usize;
+            match rest.get(8..9 + len) {
+                Some(body) if len >= 3 => {
+                    let (inner, checksum) = body.split_at(len);
+                    if checksum[0] == inner.iter().fold(0u8, |a, &x| a ^ x) {
+                        return (Some(i), i);
+                    }
+                }
+                // Its end has not come yet: decide when it has.
+                _ if len >= 3 && len <= DEFAULT_MAX_FRAME_LEN => return (None, i),
+                _ => {}
+            }
+        } else if rest[1] == b's' && is_command_type(&rest[1..4]) && rest[4] == b' ' {
+            match rest[1..].iter().position(|&x| x == ETX || x == STX) {
+                Some(e) if rest[1 + e] == ETX => return (Some(i), i),
+                Some(_) => {}
+                None => return (None, i),
+            }
+        }
+        at = i + 1;
+    }
+    (None, b.len())
+}
+
 /// Whether fewer than 12 bytes are consistent with the start of a CoLa B header.
 fn could_begin_cola_b_header(b: &[u8]) -> bool {
     b.iter().enumerate().all(|(k, &v)| match k {
@@ -802,6 +849,59 @@ mod tests {
         wire.extend_from_slice(&good);
         let got = decode_all(&wire);
         assert_eq!(frames(&got).len(), 2);
+    }
+
+    #[test]
+    fn a_wrong_length_on_a_live_stream_costs_one_frame_not_a_stall() {
+        // Regression: a CoLa B frame whose length says 50 000 held every frame behind it until
+        // 50 kB had arrived (a watchdog reconnect on a live stream); a file recovered at once.
+        let scan = encode_cola_b(b"sSN LMDscandata \x00\x01\x02\x03");
+        let mut broken = scan.clone();
+        broken[4..8].copy_from_slice(&50_000u32.to_be_bytes());
+        let mut d = FrameDecoder::new();
+        d.push(&broken);
+        assert!(
+            d.next_frame().is_none(),
+            "nothing to say yet: it may be a long frame"
+        );
+        // The next frames arrive, byte by byte as a slow link would give them; no finish().
+        let mut got = Vec::new();
+        for k in 0..3 {
+            for b in &encode_cola_b(format!("sSN LMDscandata \x00{k}").as_bytes()) {
+                d.push(&[*b]);
+                while let Some(item) = d.next_frame() {
+                    got.push(item);
+                }
+            }
+        }
+        let frames: Vec<_> = got.iter().filter_map(|r| r.as_ref().ok()).collect();
+        // The first good frame may wait for the bytes that prove it whole: at least two are out,
+        // and the broken one is reported as truncated at offset 0.
+        assert!(frames.len() >= 2, "{got:?}");
+        assert_eq!(frames[0].payload, b"sSN LMDscandata \x000");
+        assert_eq!(frames[0].offset, broken.len() as u64);
+        assert!(
+            matches!(got[0], Err(FrameIssue::Truncated { offset: 0, length }) if length == broken.len()),
+            "{:?}",
+            got[0]
+        );
+        // An idle line settles the last one.
+        d.settle();
+        while let Some(item) = d.next_frame() {
+            got.push(item);
+        }
+        assert_eq!(got.iter().filter(|r| r.is_ok()).count(), 3, "{got:?}");
+        // A real long frame is not cut: its payload holds no whole frame.
+        let long = encode_cola_b(&[b"sSN LMDscandata ".as_slice(), &[0x02; 3000]].concat());
+        let mut d = FrameDecoder::new();
+        for chunk in long.chunks(100) {
+            d.push(chunk);
+            while let Some(item) = d.next_frame() {
+                assert!(item.is_ok(), "{item:?}");
+            }
+        }
+        d.settle();
+        assert_eq!(d.next_frame().map(|f| f.unwrap().payload.len()), Some(3016));
     }
 
     #[test]

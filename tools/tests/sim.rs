@@ -374,6 +374,37 @@ fn corrupted_telegrams_cost_only_themselves() {
 }
 
 #[test]
+fn a_wrong_length_on_a_live_stream_costs_one_scan_and_no_reconnect() {
+    // Regression: a CoLa B length 40 000 too large held the stream until the watchdog reconnected.
+    // Real time (not the virtual clock), so the decoder sees the bytes as a device sends them.
+    for dialect in [Dialect::B, Dialect::A] {
+        let s = sim("lms111", "builtin:twin-cones", |c| {
+            c.faults = Faults {
+                bad_length_every: Some(10),
+                ..Faults::default()
+            };
+        });
+        let mut cfg = session_config(&s);
+        cfg.dialect = Some(dialect);
+        let (scans, counters) = stream(cfg, 45);
+        assert_eq!(scans.len(), 45);
+        let steps = counter_steps(&scans);
+        assert!(
+            steps.iter().all(|&d| d == 1 || d == 2),
+            "{dialect:?} {steps:?}"
+        );
+        let lost = steps.iter().filter(|&&d| d == 2).count() as u64;
+        assert!(lost >= 4, "{dialect:?}: {lost} lost");
+        assert_eq!(counters.scans_lost, lost);
+        assert_eq!(
+            (counters.reconnects, counters.watchdog_trips),
+            (0, 0),
+            "{dialect:?}: {counters:?}"
+        );
+    }
+}
+
+#[test]
 fn encoder_datagrams_carry_device_time_and_tilt() {
     let rx = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
     rx.set_read_timeout(Some(Duration::from_secs(5))).unwrap();

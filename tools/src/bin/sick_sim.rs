@@ -89,6 +89,7 @@ FAULTS (each fires once, after the given number of scans sent in total, unless i
     --bad-checksum-every N          every N-th scan telegram has a bad checksum (CoLa A: a bad
                                     character)                            e.g. --bad-checksum-every 10
     --garbage-every N               garbage bytes after every N-th scan   e.g. --garbage-every 7
+    --bad-length-every N            a wrong length on every N-th scan     e.g. --bad-length-every 50
     --trickle BYTES                 write at most BYTES per write, pausing between writes
                                                                           e.g. --trickle 16
 
@@ -197,6 +198,9 @@ fn run() -> Result<(), (i32, String)> {
             }
             Long("garbage-every") => {
                 faults.garbage_every = Some(p.value().map_err(err)?.parse().map_err(err)?)
+            }
+            Long("bad-length-every") => {
+                faults.bad_length_every = Some(p.value().map_err(err)?.parse().map_err(err)?)
             }
             Long("trickle") => faults.trickle = Some(p.value().map_err(err)?.parse().map_err(err)?),
             Long(
@@ -342,12 +346,13 @@ fn run() -> Result<(), (i32, String)> {
     let st = &handle.stats;
     use std::sync::atomic::Ordering::Relaxed;
     eprintln!(
-        "sick-sim: {} connections, {} scans made, {} sent, {} dropped for slow clients, {} corrupted, {} faults fired",
+        "sick-sim: {} connections, {} scans made, {} sent, {} dropped for slow clients, {} corrupted, {} garbage runs, {} faults fired",
         st.connections.load(Relaxed),
         st.scans_made.load(Relaxed),
         st.scans_sent.load(Relaxed),
         st.scans_dropped.load(Relaxed),
         st.corrupted.load(Relaxed),
+        st.garbage_runs.load(Relaxed),
         st.faults_fired.load(Relaxed)
     );
     handle.stop();

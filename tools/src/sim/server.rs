@@ -37,6 +37,9 @@ pub struct Faults {
     pub bad_checksum_every: Option<u64>,
     /// Every n-th scan telegram is followed by random garbage bytes.
     pub garbage_every: Option<u64>,
+    /// Every n-th scan telegram gets a wrong length: 40 000 too many in its CoLa B length field,
+    /// or (CoLa A) no ETX.
+    pub bad_length_every: Option<u64>,
     /// Write at most this many bytes per write, with a pause between writes.
     pub trickle: Option<usize>,
 }
@@ -113,8 +116,10 @@ pub struct SimStats {
     pub scans_sent: AtomicU64,
     /// Scans a slow client did not get.
     pub scans_dropped: AtomicU64,
-    /// Telegrams corrupted on purpose.
+    /// Telegrams corrupted on purpose (each a scan the client cannot decode).
     pub corrupted: AtomicU64,
+    /// Runs of garbage written between telegrams (they destroy no scan).
+    pub garbage_runs: AtomicU64,
     /// One-shot faults that fired (close, silence, power cycle).
     pub faults_fired: AtomicU64,
     /// Encoder datagrams sent.
@@ -609,6 +614,18 @@ impl Writer {
                 let n = 1 + self.rng.below(40) as usize;
                 // Line noise without STX, so it cannot look like a frame start.
                 bytes.extend((0..n).map(|_| 3 + self.rng.below(253) as u8));
+                shared.stats.garbage_runs.fetch_add(1, Ordering::Relaxed);
+            }
+            if f.bad_length_every
+                .is_some_and(|n| n > 0 && self.scan_telegrams.is_multiple_of(n))
+                && bytes.len() > 20
+            {
+                if bytes[0..4] == [2, 2, 2, 2] {
+                    let len = u32::from_be_bytes([bytes[4], bytes[5], bytes[6], bytes[7]]);
+                    bytes[4..8].copy_from_slice(&(len + 40_000).to_be_bytes());
+                } else {
+                    bytes.pop(); // the ETX
+                }
                 shared.stats.corrupted.fetch_add(1, Ordering::Relaxed);
             }
         }
