@@ -722,7 +722,7 @@ fn whole_frame_within(b: &[u8], from: usize) -> (Option<usize>, usize) {
                     }
                 }
                 // Its end has not come yet: decide when it has.
-                _ if len >= 3 && len <= DEFAULT_MAX_FRAME_LEN => return (None, i),
+                _ if (3..=DEFAULT_MAX_FRAME_LEN).contains(&len) => return (None, i),
                 _ => {}
             }
         } else if rest[1] == b's' && is_command_type(&rest[1..4]) && rest[4] == b' ' {
