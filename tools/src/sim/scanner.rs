@@ -286,6 +286,15 @@ impl ScanSettings {
         }
     }
 
+    /// Angle of the first beam sent, 1/10000°: a device fires on a fixed grid from the start of its
+    /// field of view, and the output window takes the beam nearest its start. (An LMS111 reports
+    /// its window as −44.9997°, yet its scans start at −45°.)
+    pub fn first_beam(&self, fov_start: i32) -> i32 {
+        let res = f64::from(self.resolution.max(1));
+        let k = (f64::from(self.start - fov_start) / res).round().max(0.0);
+        fov_start + (k * res).round() as i32
+    }
+
     /// Beams per scan.
     pub fn beam_count(&self) -> usize {
         ((f64::from(self.stop - self.start) / f64::from(self.resolution)).round() as usize) + 1
@@ -397,7 +406,8 @@ impl ScanGenerator {
         for i in 0..n {
             let t = t_start + i as f64 * dt;
             let tilt = self.scanner.tilt_at(t);
-            let theta = (f64::from(settings.start) / 1e4 + i as f64 * step - 90.0).to_radians();
+            let first = settings.first_beam(self.model.fov.0);
+            let theta = (f64::from(first) / 1e4 + i as f64 * step - 90.0).to_radians();
             let (o, d) = self.beam_at(theta, tilt, t);
             let hit = self
                 .raycaster
@@ -473,7 +483,7 @@ impl ScanGenerator {
                 content,
                 1.0f32,
                 0.0f32,
-                settings.start,
+                settings.first_beam(m.fov.0),
                 settings.resolution as u16,
             )
         };
@@ -627,7 +637,8 @@ mod tests {
         assert_eq!(scan.measurement_frequency, 360);
         assert_eq!(truth.len(), 541);
         let d = scan.dist1().unwrap();
-        assert_eq!(d.start_angle, -449_997);
+        // As the real LMS111's scans say (its LMPoutputRange answer says −449 997).
+        assert_eq!(d.start_angle, -450_000);
         assert!(d.values.iter().filter(|&&v| v > 0).count() > 200);
         // Straight ahead (beam 270): ground at 3 m / sin(10°) ≈ 17.3 m, or the pile in front of it.
         let ahead = truth[270].range.unwrap();
