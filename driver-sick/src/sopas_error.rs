@@ -44,6 +44,16 @@ pub mod codes {
     pub const VARIABLE_UNKNOWN_INDEX: u16 = 0x03;
     /// Value out of range.
     pub const LOCAL_CONDITION_FAILED: u16 = 0x04;
+    /// More arguments than the command takes.
+    pub const BUFFER_OVERFLOW: u16 = 0x07;
+    /// The arguments end before the command's last one.
+    pub const BUFFER_UNDERFLOW: u16 = 0x08;
+    /// Not a command the device knows how to parse.
+    pub const UNKNOWN_COLA_COMMAND: u16 = 0x0C;
+    /// A CoLa A number too large for its field.
+    pub const COLA_A_VALUE_OVERFLOW: u16 = 0x10;
+    /// A CoLa A token that is not a number where one is needed.
+    pub const COLA_A_INVALID_CHARACTER: u16 = 0x11;
     /// The variable needs a higher user level.
     pub const VARIABLE_WRITE_ACCESS_DENIED: u16 = 0x0A;
     /// No event of that name.

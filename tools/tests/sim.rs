@@ -558,3 +558,89 @@ fn answers_the_recorded_sick_driver_start_up_like_the_real_device() {
         assert!(compared >= 40, "{file}: {compared} requests compared");
     }
 }
+
+/// Sends `wire` on `conn` and returns the next telegram the device answers, within 5 s.
+fn ask_raw(
+    conn: &mut std::net::TcpStream,
+    decoder: &mut driver_sick::FrameDecoder,
+    wire: &[u8],
+) -> driver_sick::Telegram {
+    use std::io::{Read, Write};
+    conn.write_all(wire).unwrap();
+    conn.set_read_timeout(Some(Duration::from_millis(100)))
+        .unwrap();
+    let until = Instant::now() + Duration::from_secs(5);
+    let mut buf = [0u8; 4096];
+    while Instant::now() < until {
+        if let Some(Ok(f)) = decoder.next_frame() {
+            return driver_sick::Telegram::decode(&f).expect("the device's answer decodes");
+        }
+        match conn.read(&mut buf) {
+            Ok(0) => panic!("the device closed the connection"),
+            Ok(n) => decoder.push(&buf[..n]),
+            Err(_) => decoder.settle(),
+        }
+    }
+    panic!(
+        "no answer within 5 s to {:?}",
+        String::from_utf8_lossy(wire)
+    );
+}
+
+#[test]
+fn every_malformed_request_gets_an_sfa_with_the_devices_code_in_both_dialects() {
+    use driver_sick::frame::{encode_cola_a, encode_cola_b};
+    use driver_sick::{Answer, Body};
+    let s = sim("lms111", "builtin:cone", |_| {});
+    let mut conn = std::net::TcpStream::connect(s.addr).unwrap();
+    let mut decoder = driver_sick::FrameDecoder::new();
+    let cases: Vec<(&str, Vec<u8>, u16)> = vec![
+        // CoLa B: the login without its password hash, and with a byte too many.
+        ("B, too short", encode_cola_b(b"sMN SetAccessMode \x03"), 0x08),
+        (
+            "B, too long",
+            encode_cola_b(b"sMN SetAccessMode \x03\xF4\x72\x47\x44\x00"),
+            0x07,
+        ),
+        // A command type glued to its name: no command header a device can split.
+        ("B, no command header", encode_cola_b(b"sRNSCdevicestate"), 0x0C),
+        // CoLa A: a token that is not hex, a number too large for a u8, an extra token.
+        ("A, not a number", encode_cola_a(b"sMN SetAccessMode 3 XYZ"), 0x11),
+        (
+            "A, too large",
+            encode_cola_a(b"sMN SetAccessMode 1FF F4724744"),
+            0x10,
+        ),
+        (
+            "A, too long",
+            encode_cola_a(b"sMN SetAccessMode 3 F4724744 9"),
+            0x07,
+        ),
+        ("A, too short", encode_cola_a(b"sMN SetAccessMode 3"), 0x08),
+        // What SICK's own driver sends in CoLa A: mLMPsetscancfg with binary arguments.
+        (
+            "A, binary arguments",
+            encode_cola_a(
+                b"sMN mLMPsetscancfg \x00\x00\x13\x88\x00\x01\x00\x00\x13\x88\xff\xf9\x22\x30\x00\x22\x55\x10",
+            ),
+            0x11,
+        ),
+    ];
+    for (what, wire, code) in cases {
+        let t = ask_raw(&mut conn, &mut decoder, &wire);
+        assert_eq!(t.body, Body::Answer(Answer::Error { code }), "{what}");
+        let want = if what.starts_with('A') {
+            Dialect::A
+        } else {
+            Dialect::B
+        };
+        assert_eq!(t.dialect, want, "{what}: answered in the request's dialect");
+        // The connection stays usable: a good request right after gets its answer.
+        let ok = ask_raw(
+            &mut conn,
+            &mut decoder,
+            &encode_cola_b(b"sRN SCdevicestate"),
+        );
+        assert_eq!(ok.name, "SCdevicestate", "{what}");
+    }
+}

@@ -7,6 +7,10 @@
 //! - configuration written (`mLMPsetscancfg`, `LMDscandatacfg`, `LMPoutputRange`) is read back at once
 //!   but only used for scans after `sMN Run`, which also logs out;
 //! - an unknown variable gets `sFA 03`, an unknown method `sFA 02`, an unknown event `sFA 0F`;
+//! - a request that cannot be read gets an `sFA` too, never silence (see [`refusal`]): arguments
+//!   that end early `sFA 08` (buffer underflow, as an LMS answers a malformed `mLMPsetscancfg`), too
+//!   many `sFA 07`, a CoLa A token that is not a number `sFA 11`, one too large for its field
+//!   `sFA 10`, a value out of range `sFA 04`, and a payload with no command header `sFA 0C`;
 //! - the start-up reads of SICK's own driver that pilepose does not model (`field000`…,
 //!   `LIDinputstate`) get the bytes the recorded device of that type answered (see [`recorded`]).
 //!
@@ -19,9 +23,40 @@ use crate::sim::recorded;
 use crate::sim::scanner::ScanSettings;
 use driver_sick::sopas_error::codes;
 use driver_sick::{
-    Answer, Body, CommandType, DeviceState as SopasState, Dialect, LmsStatus, OutputRange, Request,
-    ScanConfig, Sector, Telegram,
+    Answer, Body, CommandType, DeviceState as SopasState, Dialect, Frame, Framing, LmsStatus,
+    OutputRange, Request, ScanConfig, Sector, Telegram, TelegramError,
 };
+
+/// The answer a device gives to a frame that is not a request it can read: an `sFA` with the
+/// code for what was wrong, in the frame's dialect. `None` for what is not a CoLa request at all
+/// (a compact telegram, or something a client sends that looks like an answer).
+pub fn refusal(frame: &Frame, error: &TelegramError) -> Option<Telegram> {
+    use driver_sick::wire::ArgErrorKind as K;
+    let dialect = match frame.framing {
+        Framing::ColaA => Dialect::A,
+        Framing::ColaB => Dialect::B,
+        Framing::Compact => return None,
+    };
+    let code = match error {
+        TelegramError::NotCola { .. } => return None,
+        TelegramError::BadHeader { .. } => codes::UNKNOWN_COLA_COMMAND,
+        TelegramError::BadArgument { kind, source, .. } => {
+            if kind.direction() != driver_sick::Direction::Request {
+                return None;
+            }
+            match (source.kind, dialect) {
+                (K::UnexpectedEnd | K::CountTooLarge(_), _) => codes::BUFFER_UNDERFLOW,
+                (K::LeftOver(_), _) => codes::BUFFER_OVERFLOW,
+                (K::NotANumber, Dialect::A) => codes::COLA_A_INVALID_CHARACTER,
+                (K::OutOfRange, Dialect::A) => codes::COLA_A_VALUE_OVERFLOW,
+                (K::NotANumber | K::OutOfRange | K::InvalidValue, _) => {
+                    codes::LOCAL_CONDITION_FAILED
+                }
+            }
+        }
+    };
+    Some(Telegram::answer(dialect, Answer::Error { code }))
+}
 
 /// Device state shared by every connection.
 #[derive(Debug, Clone)]

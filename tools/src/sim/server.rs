@@ -8,7 +8,7 @@
 //! clock, which is meant for one client and streams exactly as fast as that client reads.
 
 use crate::sim::device::DeviceModel;
-use crate::sim::protocol::{DeviceState, Reply, Responder, raw_answer, recorded_events};
+use crate::sim::protocol::{DeviceState, Reply, Responder, raw_answer, recorded_events, refusal};
 use crate::sim::rng::Rng;
 use crate::sim::scanner::{ScanGenerator, ScanStamp, ScannerConfig, VehiclePath};
 use crate::sim::scene::{Scene, Scoop};
@@ -695,8 +695,17 @@ fn serve(stream: TcpStream, shared: &Arc<Shared>) -> io::Result<()> {
         }
         while let Some(item) = decoder.next_frame() {
             let Ok(frame) = item else { continue };
-            let Ok(t) = Telegram::decode(&frame) else {
-                continue;
+            let t = match Telegram::decode(&frame) {
+                Ok(t) => t,
+                Err(e) => {
+                    // A real device answers what it cannot read; silence makes a client wait for
+                    // its timeout (SICK's driver, 10 s) and start over.
+                    log::info!("sick-sim: cannot read a request: {e}");
+                    if let Some(answer) = refusal(&frame, &e) {
+                        writer.write(shared, answer.encode(), false)?;
+                    }
+                    continue;
+                }
             };
             dialect = t.dialect;
             let replies = {
