@@ -10,9 +10,9 @@
 
 use crate::{driver, iox, scoring};
 use pilepose_config::Config;
-use pilepose_tools::sim::device::DeviceModel;
-use pilepose_tools::sim::scene::Scene;
-use pilepose_tools::sim::server::{self, SimConfig};
+use pilepose_sim::device::DeviceModel;
+use pilepose_sim::scene::Scene;
+use pilepose_sim::server::{self, SimConfig};
 use shm_types::monotonic_ns;
 use shm_types::open;
 use std::net::SocketAddr;
@@ -107,6 +107,20 @@ fn start_sim(model: &DeviceModel, frequency: Option<f64>) -> Result<server::SimH
 
 /// Runs the benchmark.
 pub fn run(
+    device: &str,
+    frequency: Option<f64>,
+    seconds: f64,
+) -> Result<BenchResult, (i32, String)> {
+    let model = DeviceModel::parse(device).ok_or_else(|| {
+        (
+            2,
+            format!("--device {device:?} is not lms111, lms511 or tim781"),
+        )
+    })?;
+    measure(model, frequency, seconds).map_err(|e| (1, e))
+}
+
+fn measure(
     model: DeviceModel,
     frequency: Option<f64>,
     seconds: f64,
@@ -149,7 +163,7 @@ pub fn run(
     }
     cfg.ipc.prefix = prefix.clone();
     // The simulated encoder and mount.
-    let scanner = pilepose_tools::sim::scanner::ScannerConfig::default();
+    let scanner = pilepose_sim::scanner::ScannerConfig::default();
     cfg.tilt.ticks_per_rad = scanner.ticks_per_rad;
     cfg.tilt.offset_ticks = scanner.encoder_offset_ticks;
     cfg.tilt.direction = scanner.encoder_direction;

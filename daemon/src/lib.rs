@@ -9,13 +9,20 @@
 //! - [`tilt_reader`]: UDP encoder datagrams → tilt samples;
 //! - [`scoring`]: scan lines and vehicle poses → the `scorer` crate → one candidate set per sweep;
 //! - [`app`]: the main loop with systemd notification, SIGHUP reload and SIGTERM shutdown;
-//! - [`bench`]: publish→receive latency and CPU share against the simulator.
+//! - [`bench`]: publish→receive latency and CPU share against the simulator;
+//! - [`simulated`]: `run --sim`'s in-process simulator.
+//!
+//! `bench` and `simulated` (and the simulator crate) are in the build with the `sim` feature, the
+//! default; `cargo build -p pileposed --no-default-features` makes a daemon without them.
 
 pub mod app;
+#[cfg(feature = "sim")]
 pub mod bench;
 pub mod driver;
 pub mod iox;
 pub mod logging;
 pub mod notify;
 pub mod scoring;
+#[cfg(feature = "sim")]
+pub mod simulated;
 pub mod tilt_reader;

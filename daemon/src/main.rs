@@ -1,13 +1,6 @@
 //! `pileposed`: the pilepose daemon.
 
-use pilepose_config::{Config, TiltSource};
-use pilepose_tools::sim::cli;
-use pilepose_tools::sim::device::DeviceModel;
-use pilepose_tools::sim::scanner::VehiclePath;
-use pilepose_tools::sim::scene::{Scene, Scoop};
-use pilepose_tools::sim::server::{self, SimConfig};
-use pileposed::{app, bench, logging};
-use std::net::SocketAddr;
+use pileposed::{app, logging};
 
 const HELP: &str = "\
 pileposed: SICK lidar + tilt encoder into iceoryx2 scan lines, scored attack poses out
@@ -107,13 +100,9 @@ fn main() {
             }
             Long("json") => json = true,
             Long("approach") => {
-                let v: String = p.value().and_then(|v| v.string()).unwrap_or_else(bad);
-                approach = Some(cli::parse_approach(&v).unwrap_or_else(bad));
+                approach = Some(p.value().and_then(|v| v.string()).unwrap_or_else(bad))
             }
-            Long("scoop") => {
-                let v: String = p.value().and_then(|v| v.string()).unwrap_or_else(bad);
-                scoops.push(cli::parse_scoop(&v).unwrap_or_else(bad));
-            }
+            Long("scoop") => scoops.push(p.value().and_then(|v| v.string()).unwrap_or_else(bad)),
             Short('h') | Long("help") => {
                 print!("{HELP}");
                 return;
@@ -135,7 +124,7 @@ fn main() {
         "run" => {
             let (cfg, path, _sim) = if sim {
                 let (cfg, handle) =
-                    sim_config(&device, &scene, prefix.as_deref(), approach, scoops);
+                    simulated(&device, &scene, prefix.as_deref(), approach, &scoops);
                 (cfg, None, Some(handle))
             } else {
                 let path = config_path
@@ -150,19 +139,7 @@ fn main() {
                 fail(1, e);
             }
         }
-        "bench" => {
-            logging::init(log::LevelFilter::Warn);
-            let model = DeviceModel::parse(&device).unwrap_or_else(|| {
-                fail(
-                    2,
-                    format!("--device {device:?} is not lms111, lms511 or tim781"),
-                )
-            });
-            match bench::run(model, frequency, seconds) {
-                Ok(r) => println!("{}", if json { r.to_json() } else { r.to_text() }),
-                Err(e) => fail(1, e),
-            }
-        }
+        "bench" => bench(&device, frequency, seconds, json),
         other => fail(
             2,
             format!("unknown command {other:?} (run, check-config, bench; see --help)"),
@@ -170,62 +147,60 @@ fn main() {
     }
 }
 
-/// A configuration that drives a simulator started here, on a loopback port.
-fn sim_config(
+#[cfg(feature = "sim")]
+fn simulated(
     device: &str,
     scene: &str,
     prefix: Option<&str>,
-    approach: Option<(f64, f64, f64)>,
-    scoops: Vec<Scoop>,
-) -> (Config, server::SimHandle) {
-    let model = DeviceModel::parse(device).unwrap_or_else(|| {
-        fail(
-            2,
-            format!("--device {device:?} is not lms111, lms511 or tim781"),
-        )
-    });
-    let mut scene = Scene::load(scene).unwrap_or_else(|e| fail(2, e));
-    scene.scoops.extend(scoops);
-    let mut sc = SimConfig::new(model, scene);
-    sc.listen = SocketAddr::from(([127, 0, 0, 1], 0));
-    if let Some((from, to, speed)) = approach {
-        sc.path = Some(
-            VehiclePath::approach(&sc.scene, &sc.scanner, from, to, speed)
-                .unwrap_or_else(|| fail(2, "--approach: no pile ahead of the scanner")),
-        );
-    }
-    // The simulated machine's localisation publishes where the daemon listens.
-    sc.pose_prefix = Some(prefix.unwrap_or("iox2_").to_owned());
-    let fixed_mount = device.starts_with("tim");
-    if fixed_mount {
-        // A TiM has no encoder inputs: simulate a fixed mount, pitched 15° down, and tell the daemon.
-        sc.scanner.sweep_speed_deg_s = 0.0;
-        sc.scanner.tilt_min_deg = 15.0;
-        sc.scanner.tilt_max_deg = 16.0;
-    }
-    let scanner = sc.scanner.clone();
-    let handle =
-        server::start(sc).unwrap_or_else(|e| fail(1, format!("cannot start the simulator: {e}")));
-    let mut cfg = Config::default();
-    cfg.lidar.address = handle.addr.to_string();
-    if fixed_mount {
-        cfg.lidar.password_hash = "6FD62C05".into();
-        cfg.tilt.source = TiltSource::None;
-        cfg.tilt.fixed_deg = scanner.tilt_min_deg;
-    }
-    // The simulated tilt unit is mounted where the scanner config puts it.
-    cfg.mount.tilt_axis_position = scanner.position;
-    cfg.mount.tilt_axis_rpy_deg = [0.0, 0.0, scanner.yaw_deg];
-    cfg.mount.lidar_position = scanner.mount_offset;
-    cfg.tilt.ticks_per_rad = scanner.ticks_per_rad;
-    cfg.tilt.offset_ticks = scanner.encoder_offset_ticks;
-    cfg.tilt.direction = scanner.encoder_direction;
-    if let Some(p) = prefix {
-        cfg.ipc.prefix = p.to_owned();
-    }
+    approach: Option<String>,
+    scoops: &[String],
+) -> (pilepose_config::Config, pileposed::simulated::Handle) {
+    use pileposed::simulated;
+    let approach = approach.map(|a| simulated::parse_approach(&a).unwrap_or_else(bad));
+    let scoops = scoops
+        .iter()
+        .map(|s| simulated::parse_scoop(s).unwrap_or_else(bad))
+        .collect();
+    let (cfg, handle) = simulated::start(device, scene, prefix, approach, scoops)
+        .unwrap_or_else(|(code, e)| fail(code, e));
     eprintln!(
         "pileposed: simulated {device} on {} (pose-watch lines / status / candidates to watch)",
         handle.addr
     );
     (cfg, handle)
+}
+
+#[cfg(not(feature = "sim"))]
+fn simulated(
+    _: &str,
+    _: &str,
+    _: Option<&str>,
+    _: Option<String>,
+    _: &[String],
+) -> (pilepose_config::Config, ()) {
+    no_sim("run --sim")
+}
+
+#[cfg(feature = "sim")]
+fn bench(device: &str, frequency: Option<f64>, seconds: f64, json: bool) {
+    logging::init(log::LevelFilter::Warn);
+    match pileposed::bench::run(device, frequency, seconds) {
+        Ok(r) => println!("{}", if json { r.to_json() } else { r.to_text() }),
+        Err((code, e)) => fail(code, e),
+    }
+}
+
+#[cfg(not(feature = "sim"))]
+fn bench(_: &str, _: Option<f64>, _: f64, _: bool) {
+    no_sim("bench")
+}
+
+#[cfg(not(feature = "sim"))]
+fn no_sim(what: &str) -> ! {
+    fail(
+        2,
+        format!(
+            "{what} needs the simulator, and this pileposed was built without it (cargo feature `sim`)"
+        ),
+    )
 }

@@ -5,9 +5,9 @@ mod common;
 
 use common::*;
 use iceoryx2::prelude::*;
-use pilepose_tools::sim::device::DeviceModel;
-use pilepose_tools::sim::scene::Scene;
-use pilepose_tools::sim::server::{self, Faults, SimConfig};
+use pilepose_sim::device::DeviceModel;
+use pilepose_sim::scene::Scene;
+use pilepose_sim::server::{self, Faults, SimConfig};
 use shm_types::line_flags;
 use std::net::SocketAddr;
 use std::os::unix::net::UnixDatagram;

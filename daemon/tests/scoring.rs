@@ -8,10 +8,10 @@ mod common;
 use common::*;
 use glam::{DVec2, DVec3};
 use iceoryx2::prelude::*;
-use pilepose_tools::sim::device::DeviceModel;
-use pilepose_tools::sim::scanner::{ScannerConfig, VehiclePath};
-use pilepose_tools::sim::scene::{Scene, Scoop};
-use pilepose_tools::sim::server::{self, SimConfig, SimHandle};
+use pilepose_sim::device::DeviceModel;
+use pilepose_sim::scanner::{ScannerConfig, VehiclePath};
+use pilepose_sim::scene::{Scene, Scoop};
+use pilepose_sim::server::{self, SimConfig, SimHandle};
 use shm_types::{AttackCandidates, candidate_flags, quantity};
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
@@ -138,7 +138,7 @@ fn foot_distance(scene: &Scene, xy: DVec2) -> (f64, DVec2) {
 
 /// Where two cone bases meet on the footprint's outline: the feet of hollows.
 fn concave_feet(scene: &Scene, scanner: &ScannerConfig) -> Vec<DVec2> {
-    let t = pilepose_tools::sim::truth::truth(scene, scanner, "LMS111");
+    let t = pilepose_sim::truth::truth(scene, scanner, "LMS111");
     t["piles"]
         .as_array()
         .unwrap()

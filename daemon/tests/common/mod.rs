@@ -3,10 +3,10 @@
 #![allow(dead_code)]
 
 use iceoryx2::prelude::*;
-use pilepose_tools::sim::device::DeviceModel;
-use pilepose_tools::sim::scanner::ScannerConfig;
-use pilepose_tools::sim::scene::Scene;
-use pilepose_tools::sim::server::{self, Faults, SimConfig, SimHandle};
+use pilepose_sim::device::DeviceModel;
+use pilepose_sim::scanner::ScannerConfig;
+use pilepose_sim::scene::Scene;
+use pilepose_sim::server::{self, Faults, SimConfig, SimHandle};
 use shm_types::{Beam, DaemonStatus, ScanLineHeader};
 use std::net::SocketAddr;
 use std::os::unix::net::UnixDatagram;

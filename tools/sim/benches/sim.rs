@@ -1,11 +1,11 @@
 //! How fast the simulator generates scans: ray casting every beam of a scan of `twin-cones` and
-//! building the telegram, per device model (`cargo bench -p pilepose-tools --bench sim`). Items are
+//! building the telegram, per device model (`cargo bench -p pilepose-sim --bench sim`). Items are
 //! scans; compare with the device rates (LMS111 50/s, LMS511 up to 100/s, TiM781 15/s).
 
 use divan::counter::ItemsCount;
-use pilepose_tools::sim::device::DeviceModel;
-use pilepose_tools::sim::scanner::{ScanGenerator, ScanSettings, ScanStamp, ScannerConfig};
-use pilepose_tools::sim::scene::Scene;
+use pilepose_sim::device::DeviceModel;
+use pilepose_sim::scanner::{ScanGenerator, ScanSettings, ScanStamp, ScannerConfig};
+use pilepose_sim::scene::Scene;
 
 fn main() {
     divan::main();

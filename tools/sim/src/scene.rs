@@ -219,7 +219,7 @@ pub struct Scene {
     pub scoops: Vec<Scoop>,
     /// The scanner, if the file sets it (command-line flags override it).
     #[serde(default)]
-    pub scanner: Option<crate::sim::scanner::ScannerConfig>,
+    pub scanner: Option<crate::scanner::ScannerConfig>,
 }
 
 /// Why a scene cannot be used.
@@ -653,9 +653,9 @@ impl Scene {
                     name: "twin-cones".into(),
                     cones: vec![cone(26.0, -2.2, 3.0, 6.0), cone(26.0, 2.2, 3.0, 6.0)],
                 }],
-                scanner: Some(crate::sim::scanner::ScannerConfig {
+                scanner: Some(crate::scanner::ScannerConfig {
                     noise_m: 0.05,
-                    ..crate::sim::scanner::ScannerConfig::default()
+                    ..crate::scanner::ScannerConfig::default()
                 }),
                 ..Scene::default()
             },

@@ -16,11 +16,11 @@
 //!
 //! Answers go back in the dialect the request came in.
 //!
-//! [`recorded`]: crate::sim::recorded
+//! [`recorded`]: crate::recorded
 
-use crate::sim::device::{DeviceKind, DeviceModel};
-use crate::sim::recorded;
-use crate::sim::scanner::ScanSettings;
+use crate::device::{DeviceKind, DeviceModel};
+use crate::recorded;
+use crate::scanner::ScanSettings;
 use driver_sick::sopas_error::codes;
 use driver_sick::{
     Answer, Body, CommandType, DeviceState as SopasState, Dialect, Frame, Framing, LmsStatus,
@@ -402,7 +402,7 @@ impl Responder {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::device::DeviceKind;
+    use crate::device::DeviceKind;
 
     fn ask(r: &mut Responder, dev: &mut DeviceState, req: Request) -> Answer {
         match r.handle(dev, &Telegram::request(Dialect::B, req)).pop() {

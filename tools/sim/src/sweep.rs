@@ -1,9 +1,9 @@
 //! A whole tilt sweep of a scene as world points, straight from the scan generator: for tests and
 //! offline experiments that want a cloud without the wire (the wire path is the daemon's).
 
-use crate::sim::device::DeviceModel;
-use crate::sim::scanner::{ScanGenerator, ScanSettings, ScanStamp, ScannerConfig};
-use crate::sim::scene::Scene;
+use crate::device::DeviceModel;
+use crate::scanner::{ScanGenerator, ScanSettings, ScanStamp, ScannerConfig};
+use crate::scene::Scene;
 use glam::DVec3;
 
 /// The points of one sweep (from the lower tilt limit to the upper) of `scene`, as the device's

@@ -10,9 +10,9 @@
 //! Beam i of a scan fires at `start + i / shot rate`, and the tilt keeps moving while the mirror
 //! turns, so each beam gets its own φ: the geometry is per beam, not per scan.
 
-use crate::sim::device::DeviceModel;
-use crate::sim::rng::Rng;
-use crate::sim::scene::{Ground, Raycaster, Scene};
+use crate::device::DeviceModel;
+use crate::rng::Rng;
+use crate::scene::{Ground, Raycaster, Scene};
 use driver_sick::{Channel, ChannelContent, DeviceTime, Encoder, ScanData, ScanDataConfig};
 use glam::{DMat3, DVec2, DVec3};
 use serde::{Deserialize, Serialize};
@@ -372,7 +372,7 @@ impl ScanGenerator {
     }
 
     /// A bucket takes a bite out of the piles (at `s.at_s`).
-    pub fn add_scoop(&mut self, s: &crate::sim::scene::Scoop) {
+    pub fn add_scoop(&mut self, s: &crate::scene::Scoop) {
         self.raycaster.add_scoop(s);
     }
 
@@ -593,7 +593,7 @@ impl ScanGenerator {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::device::{DeviceKind, DeviceModel};
+    use crate::device::{DeviceKind, DeviceModel};
 
     #[test]
     fn triangular_tilt_reverses_at_the_limits() {

@@ -15,8 +15,8 @@
 //! direction; where two circles meet the boundary has a reflex corner, and that foot point is concave
 //! (the foot of a hollow between cones, such as the one down the centre of `twin-cones`).
 
-use crate::sim::scanner::ScannerConfig;
-use crate::sim::scene::{Cone, Ground, Scene};
+use crate::scanner::ScannerConfig;
+use crate::scene::{Cone, Ground, Scene};
 use glam::DVec2;
 use serde_json::{Value, json};
 

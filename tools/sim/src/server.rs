@@ -1,5 +1,5 @@
 //! The simulator on the wire: a TCP listener speaking CoLa A and B, a device clock, the scan stream,
-//! encoder datagrams and fault injection. The protocol itself is [`crate::sim::protocol`].
+//! encoder datagrams and fault injection. The protocol itself is [`crate::protocol`].
 //!
 //! Several clients: each connection has its own login state and subscriptions and they share one
 //! device (one configuration, one scan counter), as on a real LMS: a second client while one streams
@@ -7,11 +7,11 @@
 //! (counted in [`SimStats::scans_dropped`]); the device never waits for it, except with the virtual
 //! clock, which is meant for one client and streams exactly as fast as that client reads.
 
-use crate::sim::device::DeviceModel;
-use crate::sim::protocol::{DeviceState, Reply, Responder, raw_answer, recorded_events, refusal};
-use crate::sim::rng::Rng;
-use crate::sim::scanner::{ScanGenerator, ScanStamp, ScannerConfig, VehiclePath};
-use crate::sim::scene::{Scene, Scoop};
+use crate::device::DeviceModel;
+use crate::protocol::{DeviceState, Reply, Responder, raw_answer, recorded_events, refusal};
+use crate::rng::Rng;
+use crate::scanner::{ScanGenerator, ScanStamp, ScannerConfig, VehiclePath};
+use crate::scene::{Scene, Scoop};
 use driver_sick::{CommandType, Dialect, EncoderDatagram, FrameDecoder, ScanData, Telegram};
 use std::io::{self, Read, Write};
 use std::net::{SocketAddr, TcpListener, TcpStream, UdpSocket};

@@ -1,6 +1,6 @@
 //! Command-line values shared by `sick-sim` and `pileposed run --sim`.
 
-use crate::sim::scene::Scoop;
+use crate::scene::Scoop;
 
 fn numbers(s: &str, what: &str, min: usize, max: usize) -> Result<Vec<f64>, String> {
     let v: Vec<f64> = s

@@ -1,0 +1,74 @@
+//! `pileposed run --sim`: a simulated SICK device (the `pilepose-sim` crate) started in-process on
+//! a loopback port, and the configuration that drives the daemon against it. Only in builds with
+//! the `sim` feature (the default); a packaged daemon can leave the simulator out.
+
+use pilepose_config::{Config, TiltSource};
+use pilepose_sim::device::DeviceModel;
+use pilepose_sim::scanner::VehiclePath;
+use pilepose_sim::scene::{Scene, Scoop};
+use pilepose_sim::server::{self, SimConfig};
+use std::net::SocketAddr;
+
+/// A running simulator; dropping it stops it.
+pub type Handle = server::SimHandle;
+
+pub use pilepose_sim::cli::{parse_approach, parse_scoop};
+
+/// Why the simulator could not start: the exit status it deserves (2: a bad option, 1: the
+/// simulator failed) and what to say.
+pub type StartError = (i32, String);
+
+/// Starts a simulator on a loopback port and returns the configuration that drives it.
+pub fn start(
+    device: &str,
+    scene: &str,
+    prefix: Option<&str>,
+    approach: Option<(f64, f64, f64)>,
+    scoops: Vec<Scoop>,
+) -> Result<(Config, Handle), StartError> {
+    let model = DeviceModel::parse(device).ok_or_else(|| {
+        (
+            2,
+            format!("--device {device:?} is not lms111, lms511 or tim781"),
+        )
+    })?;
+    let mut scene = Scene::load(scene).map_err(|e| (2, e.to_string()))?;
+    scene.scoops.extend(scoops);
+    let mut sc = SimConfig::new(model, scene);
+    sc.listen = SocketAddr::from(([127, 0, 0, 1], 0));
+    if let Some((from, to, speed)) = approach {
+        sc.path = Some(
+            VehiclePath::approach(&sc.scene, &sc.scanner, from, to, speed)
+                .ok_or((2, "--approach: no pile ahead of the scanner".to_owned()))?,
+        );
+    }
+    // The simulated machine's localisation publishes where the daemon listens.
+    sc.pose_prefix = Some(prefix.unwrap_or("iox2_").to_owned());
+    let fixed_mount = device.starts_with("tim");
+    if fixed_mount {
+        // A TiM has no encoder inputs: simulate a fixed mount, pitched 15° down, and tell the daemon.
+        sc.scanner.sweep_speed_deg_s = 0.0;
+        sc.scanner.tilt_min_deg = 15.0;
+        sc.scanner.tilt_max_deg = 16.0;
+    }
+    let scanner = sc.scanner.clone();
+    let handle = server::start(sc).map_err(|e| (1, format!("cannot start the simulator: {e}")))?;
+    let mut cfg = Config::default();
+    cfg.lidar.address = handle.addr.to_string();
+    if fixed_mount {
+        cfg.lidar.password_hash = "6FD62C05".into();
+        cfg.tilt.source = TiltSource::None;
+        cfg.tilt.fixed_deg = scanner.tilt_min_deg;
+    }
+    // The simulated tilt unit is mounted where the scanner config puts it.
+    cfg.mount.tilt_axis_position = scanner.position;
+    cfg.mount.tilt_axis_rpy_deg = [0.0, 0.0, scanner.yaw_deg];
+    cfg.mount.lidar_position = scanner.mount_offset;
+    cfg.tilt.ticks_per_rad = scanner.ticks_per_rad;
+    cfg.tilt.offset_ticks = scanner.encoder_offset_ticks;
+    cfg.tilt.direction = scanner.encoder_direction;
+    if let Some(p) = prefix {
+        cfg.ipc.prefix = p.to_owned();
+    }
+    Ok((cfg, handle))
+}
