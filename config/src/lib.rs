@@ -109,10 +109,10 @@ impl Default for Lidar {
             rssi: false,
             echo_filter: None,
             watchdog_scan_periods: 10,
-            connect_timeout_s: 3.0,
+            connect_timeout_s: 1.0,
             request_timeout_s: 5.0,
             backoff_initial_s: 0.2,
-            backoff_max_s: 10.0,
+            backoff_max_s: 1.0,
         }
     }
 }

@@ -644,3 +644,108 @@ fn every_malformed_request_gets_an_sfa_with_the_devices_code_in_both_dialects() 
         assert_eq!(ok.name, "SCdevicestate", "{what}");
     }
 }
+
+/// Writes a note straight to stderr, past the test harness's capture, so it shows in `cargo test`.
+fn note(text: &str) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr().lock(), "{text}");
+}
+
+#[test]
+fn a_hundred_disconnects_refusals_and_stalls_give_a_hundred_recoveries_within_2_s() {
+    use pilepose_sim::server::{FaultKind, FaultPlan};
+    let s = sim("lms111", "builtin:twin-cones", |c| {
+        c.virtual_clock = true;
+        c.faults = Faults {
+            plan: Some(FaultPlan {
+                every_scans: 20,
+                kinds: vec![FaultKind::Close, FaultKind::Stall, FaultKind::PowerCycle],
+                outage: Duration::from_millis(300),
+                limit: Some(100),
+            }),
+            ..Faults::default()
+        };
+    });
+    // The daemon's own reconnect settings (backoff 0.2 s doubling to 1 s, connect timeout 1 s,
+    // watchdog at least 0.5 s): the distribution below is what a machine would see.
+    let cfg = SessionConfig::new(s.addr.to_string());
+    let stop = AtomicBool::new(false);
+    let mut received: Vec<u64> = Vec::new();
+    let mut session = Session::new(cfg);
+    let deadline = Instant::now() + Duration::from_secs(240);
+    let stats = std::sync::Arc::clone(&s.stats);
+    session.run(&stop, &mut |event, _| {
+        if let SessionEvent::Scan(_) = event {
+            received.push(shm_types::monotonic_ns());
+        }
+        let recoveries = stats.recoveries.lock().unwrap();
+        // Done once all 100 faults are behind and 20 scans have come after the last one.
+        let done = recoveries.len() >= 100
+            && recoveries
+                .last()
+                .is_some_and(|last| received.iter().filter(|&&t| t > last.back_ns).count() >= 20);
+        if done || Instant::now() > deadline {
+            stop.store(true, Ordering::SeqCst);
+        }
+    });
+    let c = session.counters();
+    let recoveries = s.stats.recoveries.lock().unwrap().clone();
+    assert_eq!(recoveries.len(), 100, "{c:?}");
+    let fired: u64 = [FaultKind::Close, FaultKind::Stall, FaultKind::PowerCycle]
+        .iter()
+        .map(|&k| s.stats.fired(k))
+        .sum();
+    assert_eq!(fired, 100);
+    // A hundred faults, a hundred recoveries: one reconnect each, nothing else.
+    assert_eq!(c.reconnects, 100, "{c:?}");
+    assert_eq!(
+        c.counter_restarts,
+        s.stats.fired(FaultKind::PowerCycle),
+        "{c:?}"
+    );
+    // Exact accounting: every scan the client counts lost is one a fault destroyed.
+    assert_eq!(
+        c.scans_lost,
+        s.stats.destroyed.load(Ordering::SeqCst),
+        "{c:?}"
+    );
+    assert_eq!(c.duplicates, 0);
+    // Time to resume: from the device being available again to the next scan in.
+    let mut by_kind: std::collections::BTreeMap<&str, Vec<f64>> = Default::default();
+    for r in &recoveries {
+        let next = received
+            .iter()
+            .find(|&&t| t > r.back_ns)
+            .expect("a scan after every recovery");
+        by_kind
+            .entry(r.kind.name())
+            .or_default()
+            .push((next - r.back_ns) as f64 / 1e6);
+    }
+    let mut all: Vec<f64> = by_kind.values().flatten().copied().collect();
+    all.sort_by(f64::total_cmp);
+    let pct = |v: &[f64], p: f64| v[((v.len() - 1) as f64 * p).round() as usize];
+    for (kind, v) in &mut by_kind {
+        v.sort_by(f64::total_cmp);
+        note(&format!(
+            "campaign: {kind:<12} {:>3} recoveries, time to resume ms: median {:.0}, p90 {:.0}, max {:.0}",
+            v.len(),
+            pct(v, 0.5),
+            pct(v, 0.9),
+            v[v.len() - 1]
+        ));
+    }
+    note(&format!(
+        "campaign: all          {:>3} recoveries, time to resume ms: median {:.0}, p90 {:.0}, max {:.0}; {} scans lost = {} destroyed",
+        all.len(),
+        pct(&all, 0.5),
+        pct(&all, 0.9),
+        all[all.len() - 1],
+        c.scans_lost,
+        s.stats.destroyed.load(Ordering::SeqCst)
+    ));
+    assert!(
+        all[all.len() - 1] <= 2000.0,
+        "every recovery within 2 s of the device being back: {all:?}"
+    );
+}

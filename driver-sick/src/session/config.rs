@@ -37,9 +37,12 @@ pub struct SessionConfig {
     /// How long the first scan may take after `sEN LMDscandata 1` (a re-configured device can take
     /// about 30 s).
     pub first_scan_timeout: Duration,
-    /// First reconnect delay; doubles on each failure.
+    /// Time between the first reconnect attempts, measured from the start of one attempt to the
+    /// start of the next (a connect that timed out has waited already); doubles on each failure.
     pub backoff_initial: Duration,
-    /// Reconnect delay cap.
+    /// The cap on that time. A lidar on the machine's LAN is cheap to probe, and a short outage
+    /// should cost a short gap: at 1 s, streaming resumes within about a second of the device
+    /// listening again, however long it was away.
     pub backoff_max: Duration,
     /// TCP keepalive idle time.
     pub keepalive: Duration,
@@ -57,14 +60,15 @@ impl SessionConfig {
             scan_data_config: None,
             echo_filter: None,
             output_range: None,
-            connect_timeout: Duration::from_secs(3),
+            // A device on the LAN answers a SYN in well under a millisecond.
+            connect_timeout: Duration::from_secs(1),
             request_timeout: Duration::from_secs(5),
             dialect_probe_timeout: Duration::from_secs(1),
             watchdog_scan_periods: 10,
             watchdog_min: Duration::from_millis(500),
             first_scan_timeout: Duration::from_secs(35),
             backoff_initial: Duration::from_millis(200),
-            backoff_max: Duration::from_secs(10),
+            backoff_max: Duration::from_secs(1),
             keepalive: Duration::from_secs(5),
         }
     }

@@ -316,8 +316,11 @@ impl Session {
     /// Runs until `stop` is raised: connects, starts streaming, and reconnects after any failure.
     pub fn run(&mut self, stop: &AtomicBool, sink: &mut Sink<'_>) {
         let mut backoff = self.cfg.backoff_initial;
+        let mut failed_attempts = 0u64;
+        let mut outage_since: Option<Instant> = None;
         while !stop.load(Ordering::Relaxed) {
             self.set_state(SessionState::Connecting, sink);
+            let attempt = Instant::now();
             let stream = match link::connect(
                 &self.cfg.address,
                 self.cfg.connect_timeout,
@@ -326,15 +329,37 @@ impl Session {
                 Ok(s) => s,
                 Err(source) => {
                     self.counters.connect_failures += 1;
+                    failed_attempts += 1;
+                    outage_since.get_or_insert(attempt);
                     let e = SessionError::Connect {
                         address: self.cfg.address.clone(),
                         source,
                     };
-                    self.problem(&e, sink);
-                    self.wait_backoff(&mut backoff, stop, sink);
+                    // An unreachable device is tried every second or so: say so on the first
+                    // failure and then at 2, 4, 8… so the log stays readable through a long outage.
+                    if failed_attempts.is_power_of_two() {
+                        if failed_attempts > 1 {
+                            log::warn!(
+                                "{}: still unreachable after {failed_attempts} attempts",
+                                self.cfg.address
+                            );
+                        }
+                        self.problem(&e, sink);
+                    } else {
+                        sink(&SessionEvent::Problem(&e), &self.counters);
+                    }
+                    self.wait_backoff(attempt, &mut backoff, stop, sink);
                     continue;
                 }
             };
+            if let Some(since) = outage_since.take() {
+                log::info!(
+                    "{}: reachable again after {failed_attempts} failed attempts ({:.1} s)",
+                    self.cfg.address,
+                    since.elapsed().as_secs_f64()
+                );
+            }
+            failed_attempts = 0;
             self.counters.connects += 1;
             if self.counters.connects > 1 {
                 self.counters.reconnects += 1;
@@ -372,7 +397,7 @@ impl Session {
                     }
                     self.problem(&e, sink);
                     link.close();
-                    self.wait_backoff(&mut backoff, stop, sink);
+                    self.wait_backoff(Instant::now(), &mut backoff, stop, sink);
                 }
             }
         }
@@ -386,9 +411,16 @@ impl Session {
         self.counters.dropped_bytes += s.dropped_bytes;
     }
 
-    fn wait_backoff(&mut self, backoff: &mut Duration, stop: &AtomicBool, sink: &mut Sink<'_>) {
+    /// Waits until `backoff` after `from` (the start of the attempt that failed), then doubles it.
+    fn wait_backoff(
+        &mut self,
+        from: Instant,
+        backoff: &mut Duration,
+        stop: &AtomicBool,
+        sink: &mut Sink<'_>,
+    ) {
         self.set_state(SessionState::Backoff, sink);
-        let until = Instant::now() + *backoff;
+        let until = from + *backoff;
         while !stop.load(Ordering::Relaxed) && Instant::now() < until {
             std::thread::sleep(
                 Duration::from_millis(20).min(until.saturating_duration_since(Instant::now())),

@@ -42,6 +42,85 @@ pub struct Faults {
     pub bad_length_every: Option<u64>,
     /// Write at most this many bytes per write, with a pause between writes.
     pub trickle: Option<usize>,
+    /// Faults drawn at random again and again, for soaks and fault campaigns.
+    pub plan: Option<FaultPlan>,
+}
+
+/// One kind of fault a [`FaultPlan`] draws.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum FaultKind {
+    /// The device closes the connection between two telegrams.
+    Close,
+    /// The device stops sending and answering for the plan's outage, then resets the connection.
+    Stall,
+    /// Power cycle: every connection dropped, connections refused for the outage, then a fresh
+    /// clock, counters and configuration.
+    PowerCycle,
+    /// One scan telegram with a bad checksum (CoLa B) or a bad character (CoLa A).
+    BadChecksum,
+    /// One scan telegram with a wrong length (CoLa B) or no ETX (CoLa A).
+    BadLength,
+    /// Garbage bytes after one scan telegram.
+    Garbage,
+    /// One scan telegram written in random fragments.
+    Fragment,
+}
+
+impl FaultKind {
+    /// Every kind, in a fixed order.
+    pub const ALL: [FaultKind; 7] = [
+        FaultKind::Close,
+        FaultKind::Stall,
+        FaultKind::PowerCycle,
+        FaultKind::BadChecksum,
+        FaultKind::BadLength,
+        FaultKind::Garbage,
+        FaultKind::Fragment,
+    ];
+
+    /// Its name in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            FaultKind::Close => "close",
+            FaultKind::Stall => "stall",
+            FaultKind::PowerCycle => "power-cycle",
+            FaultKind::BadChecksum => "bad-checksum",
+            FaultKind::BadLength => "bad-length",
+            FaultKind::Garbage => "garbage",
+            FaultKind::Fragment => "fragment",
+        }
+    }
+
+    /// Whether the client must reconnect after it.
+    pub fn costs_the_connection(self) -> bool {
+        matches!(
+            self,
+            FaultKind::Close | FaultKind::Stall | FaultKind::PowerCycle
+        )
+    }
+}
+
+/// Faults drawn again and again: after every `every_scans` scans sent (on average; each gap is
+/// drawn from half to one and a half times it), one of `kinds`, equally likely.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FaultPlan {
+    /// Mean scans between faults.
+    pub every_scans: u64,
+    /// What to draw from.
+    pub kinds: Vec<FaultKind>,
+    /// How long stalls and power-offs last.
+    pub outage: Duration,
+    /// At most this many faults (None: no end).
+    pub limit: Option<u64>,
+}
+
+/// When the device was available again after a fault that cost the connection.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Recovery {
+    /// The fault.
+    pub kind: FaultKind,
+    /// CLOCK_MONOTONIC ns when the device listened and answered again.
+    pub back_ns: u64,
 }
 
 /// Everything the simulator needs.
@@ -59,6 +138,9 @@ pub struct SimConfig {
     pub listen: SocketAddr,
     /// Stream as fast as the client reads, with consistent timestamps, instead of in real time.
     pub virtual_clock: bool,
+    /// With the virtual clock: at most this many times real time (None: as fast as the client
+    /// reads). A soak runs an hour of scanning in minutes at a steady, realistic load.
+    pub speed: Option<f64>,
     /// Device µs counter at power-on.
     pub clock_start_us: u32,
     /// Scan counter of the first scan after the simulator starts (a device that has been up a
@@ -92,6 +174,7 @@ impl SimConfig {
             seed: 1,
             listen: SocketAddr::from(([127, 0, 0, 1], 2112)),
             virtual_clock: false,
+            speed: None,
             clock_start_us: 0,
             scan_counter_start: 0,
             clock_drift_ppm: 0.0,
@@ -128,6 +211,55 @@ pub struct SimStats {
     pub poses_published: AtomicU64,
     /// Scoops taken.
     pub scoops: AtomicU64,
+    /// Simulated µs of scanning over every power-on (the sum of the scans' periods).
+    pub sim_us: AtomicU64,
+    /// Scans the faults destroyed that a client can see as lost: made but never written whole
+    /// (dropped at a close or stall, or corrupted), followed by a scan that was written.
+    pub destroyed: AtomicU64,
+    /// Scans destroyed that no client can count: the last ones before a power cycle (the counter
+    /// starts again), or before the end.
+    pub destroyed_unseen: AtomicU64,
+    /// Destroyed since the last scan written; becomes `destroyed` or `destroyed_unseen`.
+    destroyed_pending: AtomicU64,
+    /// Plan faults fired, by [`FaultKind::ALL`] index.
+    pub plan_fired: [AtomicU64; 7],
+    /// When the device was back after each plan fault that cost the connection.
+    pub recoveries: Mutex<Vec<Recovery>>,
+}
+
+impl SimStats {
+    /// Plan faults fired of one kind.
+    pub fn fired(&self, kind: FaultKind) -> u64 {
+        let i = FaultKind::ALL.iter().position(|k| *k == kind).unwrap_or(0);
+        self.plan_fired[i].load(Ordering::Relaxed)
+    }
+
+    /// Scans destroyed since the last one written, counted as unseen (at the end of a run).
+    pub fn destroyed_pending(&self) -> u64 {
+        self.destroyed_pending.load(Ordering::Relaxed)
+    }
+
+    fn destroy_one(&self) {
+        self.destroyed_pending.fetch_add(1, Ordering::Relaxed);
+    }
+
+    fn written_one(&self) {
+        let n = self.destroyed_pending.swap(0, Ordering::Relaxed);
+        self.destroyed.fetch_add(n, Ordering::Relaxed);
+    }
+
+    fn restarted(&self) {
+        let n = self.destroyed_pending.swap(0, Ordering::Relaxed);
+        self.destroyed_unseen.fetch_add(n, Ordering::Relaxed);
+    }
+
+    fn recovered(&self, kind: FaultKind) {
+        let back_ns = shm_types::monotonic_ns();
+        self.recoveries
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .push(Recovery { kind, back_ns });
+    }
 }
 
 /// A running simulator. Dropping it stops it.
@@ -249,6 +381,8 @@ struct Shared {
     fired_close: AtomicBool,
     fired_silent: AtomicBool,
     fired_power: AtomicBool,
+    /// The plan's next fault (at this many scans sent) and its random draws.
+    plan: Mutex<(u64, Rng)>,
 }
 
 impl Shared {
@@ -318,11 +452,24 @@ fn make_scan(shared: &Shared, dev: &mut Device) -> Option<(f64, Arc<ScanData>)> 
     dev.scan_counter = dev.scan_counter.wrapping_add(1);
     dev.telegram_counter = dev.telegram_counter.wrapping_add(1);
     shared.stats.scans_made.fetch_add(1, Ordering::Relaxed);
+    shared.stats.sim_us.fetch_add(
+        ((dev.next_scan_s - t) * 1e6).round().max(0.0) as u64,
+        Ordering::Relaxed,
+    );
     Some((t, Arc::new(scan)))
 }
 
 /// Starts the simulator.
 pub fn start(cfg: SimConfig) -> io::Result<SimHandle> {
+    let plan = {
+        let mut rng = Rng::new(cfg.seed ^ 0x5eed_fa17);
+        let first = cfg
+            .faults
+            .plan
+            .as_ref()
+            .map_or(u64::MAX, |p| plan_gap(p, &mut rng));
+        (first, rng)
+    };
     let listener = TcpListener::bind(cfg.listen)?;
     let addr = listener.local_addr()?;
     listener.set_nonblocking(true)?;
@@ -337,6 +484,7 @@ pub fn start(cfg: SimConfig) -> io::Result<SimHandle> {
         fired_close: AtomicBool::new(false),
         fired_silent: AtomicBool::new(false),
         fired_power: AtomicBool::new(false),
+        plan: Mutex::new(plan),
     });
     let mut threads = Vec::new();
     {
@@ -387,6 +535,7 @@ fn accept_loop(mut listener: TcpListener, addr: SocketAddr, shared: &Arc<Shared>
                 let generation = dev.generation;
                 *dev = Device::new(&shared.cfg, false);
                 dev.generation = generation;
+                shared.stats.recovered(FaultKind::PowerCycle);
             }
             (Some(until), false) if Instant::now() >= until => {
                 if let Ok(l) = TcpListener::bind(addr)
@@ -398,6 +547,7 @@ fn accept_loop(mut listener: TcpListener, addr: SocketAddr, shared: &Arc<Shared>
                     let generation = dev.generation;
                     *dev = Device::new(&shared.cfg, false);
                     dev.generation = generation;
+                    shared.stats.recovered(FaultKind::PowerCycle);
                     log::info!("sick-sim: powered on again");
                 }
             }
@@ -589,17 +739,25 @@ struct Writer {
     stream: TcpStream,
     rng: Rng,
     scan_telegrams: u64,
+    /// A wire fault the plan wants on the next scan telegram.
+    force: Option<FaultKind>,
 }
 
 impl Writer {
-    fn write(&mut self, shared: &Shared, mut bytes: Vec<u8>, is_scan: bool) -> io::Result<()> {
+    /// Writes one telegram with the wire faults due; `Ok(false)`: a scan went out corrupted.
+    fn write(&mut self, shared: &Shared, mut bytes: Vec<u8>, is_scan: bool) -> io::Result<bool> {
         let f = &shared.cfg.faults;
+        let mut intact = true;
+        let force = if is_scan { self.force.take() } else { None };
+        let mut fragment = f.fragment;
         if is_scan {
             self.scan_telegrams += 1;
-            if f.bad_checksum_every
-                .is_some_and(|n| n > 0 && self.scan_telegrams.is_multiple_of(n))
-                && bytes.len() > 20
-            {
+            let due = |every: Option<u64>, kind: FaultKind| {
+                force == Some(kind)
+                    || every.is_some_and(|n| n > 0 && self.scan_telegrams.is_multiple_of(n))
+            };
+            fragment |= force == Some(FaultKind::Fragment);
+            if due(f.bad_checksum_every, FaultKind::BadChecksum) && bytes.len() > 20 {
                 let last = bytes.len() - 1;
                 if bytes[0..4] == [2, 2, 2, 2] {
                     bytes[last] ^= 0xA5;
@@ -607,19 +765,15 @@ impl Writer {
                     bytes[last / 2] = b'Z';
                 }
                 shared.stats.corrupted.fetch_add(1, Ordering::Relaxed);
+                intact = false;
             }
-            if f.garbage_every
-                .is_some_and(|n| n > 0 && self.scan_telegrams.is_multiple_of(n))
-            {
+            if due(f.garbage_every, FaultKind::Garbage) {
                 let n = 1 + self.rng.below(40) as usize;
                 // Line noise without STX, so it cannot look like a frame start.
                 bytes.extend((0..n).map(|_| 3 + self.rng.below(253) as u8));
                 shared.stats.garbage_runs.fetch_add(1, Ordering::Relaxed);
             }
-            if f.bad_length_every
-                .is_some_and(|n| n > 0 && self.scan_telegrams.is_multiple_of(n))
-                && bytes.len() > 20
-            {
+            if due(f.bad_length_every, FaultKind::BadLength) && bytes.len() > 20 {
                 if bytes[0..4] == [2, 2, 2, 2] {
                     let len = u32::from_be_bytes([bytes[4], bytes[5], bytes[6], bytes[7]]);
                     bytes[4..8].copy_from_slice(&(len + 40_000).to_be_bytes());
@@ -627,6 +781,7 @@ impl Writer {
                     bytes.pop(); // the ETX
                 }
                 shared.stats.corrupted.fetch_add(1, Ordering::Relaxed);
+                intact = false;
             }
         }
         if let Some(n) = f.trickle {
@@ -634,9 +789,9 @@ impl Writer {
                 self.stream.write_all(chunk)?;
                 std::thread::sleep(Duration::from_micros(200));
             }
-            return Ok(());
+            return Ok(intact);
         }
-        if f.fragment {
+        if fragment {
             let mut at = 0;
             while at < bytes.len() {
                 let n = (1 + self.rng.below(64) as usize).min(bytes.len() - at);
@@ -646,9 +801,10 @@ impl Writer {
                     std::thread::sleep(Duration::from_micros(300));
                 }
             }
-            return Ok(());
+            return Ok(intact);
         }
-        self.stream.write_all(&bytes)
+        self.stream.write_all(&bytes)?;
+        Ok(intact)
     }
 }
 
@@ -662,6 +818,7 @@ fn serve(stream: TcpStream, shared: &Arc<Shared>) -> io::Result<()> {
         stream,
         rng: Rng::new(shared.cfg.seed ^ shared.stats.connections.load(Ordering::Relaxed)),
         scan_telegrams: 0,
+        force: None,
     };
     let mut decoder = FrameDecoder::new();
     let mut responder = Responder::new();
@@ -670,6 +827,7 @@ fn serve(stream: TcpStream, shared: &Arc<Shared>) -> io::Result<()> {
     let mut dialect = Dialect::B;
     let mut last_events = Instant::now();
     let mut encoder_socket: Option<(UdpSocket, SocketAddr, u16)> = None;
+    let mut pace: Option<(Instant, f64)> = None;
     loop {
         if shared.stop.load(Ordering::SeqCst) {
             return Ok(());
@@ -724,7 +882,9 @@ fn serve(stream: TcpStream, shared: &Arc<Shared>) -> io::Result<()> {
             }
             for r in replies {
                 match r {
-                    Reply::Send(answer) => writer.write(shared, answer.encode(), false)?,
+                    Reply::Send(answer) => {
+                        writer.write(shared, answer.encode(), false)?;
+                    }
                     Reply::PollScan => {
                         let scan = {
                             let mut dev = shared.device();
@@ -766,6 +926,16 @@ fn serve(stream: TcpStream, shared: &Arc<Shared>) -> io::Result<()> {
                 }
             };
             if let Some((t, scan, period)) = made {
+                if let Some(speed) = shared.cfg.speed.filter(|s| *s > 0.0) {
+                    // Paced from this connection's first scan: sim second t goes out (t − t₀) /
+                    // speed after it, so an outage does not come back as a burst.
+                    let (wall0, t0) = *pace.get_or_insert((Instant::now(), t));
+                    let due = wall0 + Duration::from_secs_f64((t - t0).max(0.0) / speed);
+                    let now = Instant::now();
+                    if due > now {
+                        std::thread::sleep(due - now);
+                    }
+                }
                 if let Some(target) = shared.cfg.encoder_udp {
                     send_virtual_encoder(shared, &mut encoder_socket, target, t, period);
                 }
@@ -824,12 +994,53 @@ fn deliver(
 ) -> io::Result<bool> {
     let f = &shared.cfg.faults;
     let sent = shared.stats.scans_sent.load(Ordering::Relaxed);
-    if let Some(n) = f.close_after
-        && sent >= n
-        && !shared.fired_close.swap(true, Ordering::SeqCst)
+    let planned = f.plan.as_ref().and_then(|plan| {
+        let mut g = shared.plan.lock().unwrap_or_else(|p| p.into_inner());
+        let (next_at, rng) = &mut *g;
+        let fired: u64 = shared
+            .stats
+            .plan_fired
+            .iter()
+            .map(|n| n.load(Ordering::Relaxed))
+            .sum();
+        if sent < *next_at || plan.kinds.is_empty() || plan.limit.is_some_and(|l| fired >= l) {
+            return None;
+        }
+        let kind = plan.kinds[rng.below(plan.kinds.len() as u64) as usize];
+        *next_at = sent + plan_gap(plan, rng);
+        let i = FaultKind::ALL.iter().position(|k| *k == kind).unwrap_or(0);
+        shared.stats.plan_fired[i].fetch_add(1, Ordering::Relaxed);
+        Some((kind, plan.outage))
+    });
+    if let Some((kind, _)) = planned {
+        log::info!(
+            "sick-sim: planned fault after {sent} scans: {}",
+            kind.name()
+        );
+    }
+    let close = planned.is_some_and(|(k, _)| k == FaultKind::Close);
+    if close
+        || (f.close_after.is_some_and(|n| sent >= n)
+            && !shared.fired_close.swap(true, Ordering::SeqCst))
     {
-        shared.stats.faults_fired.fetch_add(1, Ordering::Relaxed);
-        log::info!("sick-sim: fault: closing the connection after {sent} scans");
+        if !close {
+            shared.stats.faults_fired.fetch_add(1, Ordering::Relaxed);
+            log::info!("sick-sim: fault: closing the connection after {sent} scans");
+        }
+        // Between telegrams: the scan just made never goes out.
+        shared.stats.destroy_one();
+        let _ = writer.stream.shutdown(std::net::Shutdown::Both);
+        if close {
+            shared.stats.recovered(FaultKind::Close);
+        }
+        return Ok(false);
+    }
+    if let Some((FaultKind::Stall, outage)) = planned {
+        // Nothing for the outage, then the connection is reset: the scan held back never goes
+        // out, so no byte of it can reach a client that gave up waiting.
+        std::thread::sleep(outage);
+        shared.stats.destroy_one();
+        shared.stats.recovered(FaultKind::Stall);
         let _ = writer.stream.shutdown(std::net::Shutdown::Both);
         return Ok(false);
     }
@@ -840,14 +1051,24 @@ fn deliver(
         shared.stats.faults_fired.fetch_add(1, Ordering::Relaxed);
         log::info!("sick-sim: fault: silent for {how_long:?}");
         std::thread::sleep(how_long);
+        shared.stats.destroy_one();
         return Ok(true);
     }
-    if let Some((n, how_long)) = f.power_cycle
-        && sent >= n
-        && !shared.fired_power.swap(true, Ordering::SeqCst)
-    {
-        shared.stats.faults_fired.fetch_add(1, Ordering::Relaxed);
+    let power = planned.and_then(|(k, outage)| (k == FaultKind::PowerCycle).then_some(outage));
+    let power = power.or_else(|| {
+        f.power_cycle
+            .filter(|(n, _)| sent >= *n && !shared.fired_power.swap(true, Ordering::SeqCst))
+            .map(|(_, d)| {
+                shared.stats.faults_fired.fetch_add(1, Ordering::Relaxed);
+                d
+            })
+    });
+    if let Some(how_long) = power {
         log::info!("sick-sim: fault: power cycle, off for {how_long:?}");
+        // The scan just made, and any destroyed since the last one written, are followed by a
+        // counter that starts again: no client can count them.
+        shared.stats.destroy_one();
+        shared.stats.restarted();
         let mut dev = shared.device();
         dev.power_off_until = Some(Instant::now() + how_long);
         dev.generation += 1;
@@ -855,11 +1076,23 @@ fn deliver(
         let _ = writer.stream.shutdown(std::net::Shutdown::Both);
         return Ok(false);
     }
-    writer.write(
+    writer.force = planned.map(|(k, _)| k);
+    let intact = writer.write(
         shared,
         Telegram::scan_event(dialect, scan.clone()).encode(),
         true,
     )?;
+    if intact {
+        shared.stats.written_one();
+    } else {
+        shared.stats.destroy_one();
+    }
     shared.stats.scans_sent.fetch_add(1, Ordering::Relaxed);
     Ok(true)
+}
+
+/// Scans until the plan's next fault: from half to one and a half times its mean.
+fn plan_gap(plan: &FaultPlan, rng: &mut Rng) -> u64 {
+    let mean = plan.every_scans.max(1);
+    mean / 2 + rng.below(mean + 1)
 }
