@@ -148,19 +148,35 @@ fn disconnect_refusal_and_stall_are_ridden_through_with_true_counters() {
 }
 
 #[test]
-fn kill_9_then_restart_works() {
+fn kill_9_and_restart_20_times_starts_clean_every_time() {
     let s = sim(Faults::default());
-    let mut d = start_daemon("kill9", s.addr, None);
-    wait_notify(&d, "READY=1", Duration::from_secs(20));
-    d.child.kill().unwrap(); // SIGKILL: nothing is cleaned up
-    d.child.wait().unwrap();
-    let prefix = d.prefix.clone();
-    let mut again = start_daemon("kill9b", s.addr, Some(&prefix));
-    wait_notify(&again, "READY=1", Duration::from_secs(20));
+    let prefix = format!("ppt{}kill9_", std::process::id());
+    let mut files_after_first = None;
+    for round in 0..20 {
+        let mut d = start_daemon(&format!("kill9r{round}"), s.addr, Some(&prefix));
+        wait_notify(&d, "READY=1", Duration::from_secs(20));
+        assert_eq!(collect_lines(&prefix, 5).len(), 5, "round {round}");
+        let st = wait_status(&prefix, Duration::from_secs(10), |st| {
+            st.state == shm_types::daemon_state::STREAMING
+        });
+        assert_eq!(st.lines_dropped, 0, "round {round}");
+        // The dead predecessors' resources were removed: nothing piles up in /dev/shm.
+        let files = iceoryx2_files(&prefix);
+        let first = *files_after_first.get_or_insert(files);
+        assert!(
+            files <= first + 2,
+            "round {round}: {files} iceoryx2 files, {first} after the first start"
+        );
+        d.child.kill().unwrap(); // SIGKILL: nothing is cleaned up
+        d.child.wait().unwrap();
+        // Keep the prefix's files for the next round; only the temp folder goes.
+        d.prefix = String::from("none-to-remove");
+    }
+    let mut last = start_daemon("kill9last", s.addr, Some(&prefix));
+    wait_notify(&last, "READY=1", Duration::from_secs(20));
     assert_eq!(collect_lines(&prefix, 10).len(), 10);
-    let (code, _) = sigterm(&mut again);
+    let (code, _) = sigterm(&mut last);
     assert_eq!(code, Some(0));
-    drop(d);
 }
 
 #[test]
@@ -482,15 +498,11 @@ fn a_subscriber_that_does_not_read_never_blocks_the_driver() {
         .unwrap();
     let svc = shm_types::open::scan_lines(&node, Default::default()).unwrap();
     let stalled = svc.subscriber_builder().buffer_size(4).create().unwrap();
-    let before = latest_status(&d.prefix).lines_published;
-    std::thread::sleep(Duration::from_millis(1500)); // the subscriber reads nothing
-    let after = latest_status(&d.prefix);
-    assert!(
-        after.lines_published >= before + 60,
-        "{} → {}",
-        before,
-        after.lines_published
-    );
+    let before = wait_status(&d.prefix, Duration::from_secs(10), |_| true);
+    // The subscriber reads nothing while the daemon publishes 60 more lines and scores on.
+    let after = wait_status(&d.prefix, Duration::from_secs(20), |st| {
+        st.lines_published >= before.lines_published + 60 && st.sweeps_scored > before.sweeps_scored
+    });
     assert_eq!(after.lines_dropped, 0);
     assert_eq!(after.scans_lost, 0, "the driver kept up with the device");
     // The stalled subscriber holds only the newest 4 lines, with a gap it can see in the sequence.
@@ -500,9 +512,85 @@ fn a_subscriber_that_does_not_read_never_blocks_the_driver() {
     }
     assert_eq!(seqs.len(), 4);
     assert!(
-        seqs[0] > before + 10,
+        seqs[0] > before.lines_published + 10,
         "old lines were overwritten: {seqs:?}"
     );
+    let (code, _) = sigterm(&mut d);
+    assert_eq!(code, Some(0));
+}
+
+/// Run only as a child of `a_crashed_subscriber_changes_nothing_for_the_driver_or_the_scorer`:
+/// subscribes to every service, holds what it receives, says so on stdout, and waits to be killed.
+#[test]
+#[ignore = "a helper process, started by another test"]
+fn subscriber_child_process() {
+    let Ok(prefix) = std::env::var("PILEPOSE_TEST_CHILD_PREFIX") else {
+        return;
+    };
+    let cfg = ipc_config(&prefix);
+    let node = NodeBuilder::new()
+        .config(&cfg)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .unwrap();
+    let lines = shm_types::open::scan_lines(&node, Default::default()).unwrap();
+    let lines = lines.subscriber_builder().buffer_size(8).create().unwrap();
+    let cands = shm_types::open::candidates(&node, Default::default()).unwrap();
+    let cands = cands.subscriber_builder().create().unwrap();
+    let mut held = Vec::new();
+    let until = Instant::now() + Duration::from_secs(60);
+    while held.len() < 2 && Instant::now() < until {
+        if let Ok(Some(x)) = lines.receive() {
+            held.push(x); // keep the samples borrowed, as a crashing reader would
+        } else {
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+    let _c = cands.receive();
+    println!("HOLDING {}", held.len());
+    std::thread::sleep(Duration::from_secs(120));
+}
+
+#[test]
+fn a_crashed_subscriber_changes_nothing_for_the_driver_or_the_scorer() {
+    use std::io::BufRead;
+    let s = sim(Faults::default());
+    let mut d = start_daemon("crashsub", s.addr, None);
+    wait_notify(&d, "READY=1", Duration::from_secs(20));
+    let mut child = Command::new(std::env::current_exe().unwrap())
+        .args([
+            "--exact",
+            "subscriber_child_process",
+            "--ignored",
+            "--nocapture",
+        ])
+        .env("PILEPOSE_TEST_CHILD_PREFIX", &d.prefix)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut out = std::io::BufReader::new(child.stdout.take().unwrap());
+    let mut line = String::new();
+    while !line.starts_with("HOLDING") {
+        line.clear();
+        assert!(
+            out.read_line(&mut line).unwrap() > 0,
+            "the child ended early"
+        );
+    }
+    assert_eq!(line.trim(), "HOLDING 2");
+    child.kill().unwrap(); // SIGKILL while it holds borrowed samples
+    child.wait().unwrap();
+    let before = wait_status(&d.prefix, Duration::from_secs(10), |_| true);
+    let after = wait_status(&d.prefix, Duration::from_secs(30), |st| {
+        st.lines_published >= before.lines_published + 150
+            && st.sweeps_scored >= before.sweeps_scored + 3
+    });
+    assert_eq!(after.lines_dropped, 0, "{after:?}");
+    assert_eq!(after.scans_lost, 0, "{after:?}");
+    assert_eq!(after.state, shm_types::daemon_state::STREAMING);
+    // A new subscriber gets lines as before.
+    assert_eq!(collect_lines(&d.prefix, 20).len(), 20);
     let (code, _) = sigterm(&mut d);
     assert_eq!(code, Some(0));
 }

@@ -52,6 +52,21 @@ impl Drop for Daemon {
     }
 }
 
+/// How many iceoryx2 files (and node folders) this prefix has in /dev/shm and /tmp/iceoryx2.
+pub fn iceoryx2_files(prefix: &str) -> usize {
+    let mut n = 0;
+    for dir in ["/dev/shm", "/tmp/iceoryx2", "/tmp/iceoryx2/nodes"] {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            continue;
+        };
+        n += entries
+            .flatten()
+            .filter(|e| e.file_name().to_string_lossy().starts_with(prefix))
+            .count();
+    }
+    n
+}
+
 /// Removes this test's iceoryx2 files from /dev/shm and /tmp/iceoryx2 (node folders included).
 pub fn remove_iceoryx2_files(prefix: &str) {
     for dir in ["/dev/shm", "/tmp/iceoryx2"] {
