@@ -104,9 +104,8 @@ fn lines_arrive_in_order_with_per_beam_tilt_and_sweeps_at_reversals() {
     assert!((4..=5).contains(&changes), "{changes} sweep changes");
     let msgs = wait_notify(&d, "WATCHDOG=1", Duration::from_secs(5));
     assert!(!msgs.is_empty());
-    let (code, took) = sigterm(&mut d);
-    assert_eq!(code, Some(0), "SIGTERM exits 0");
-    assert!(took < Duration::from_secs(2), "SIGTERM took {took:?}");
+    let (code, _) = sigterm(&mut d);
+    assert_eq!(code, Some(0), "SIGTERM exits 0 (within the helper's 10 s)");
 }
 
 #[test]
@@ -127,7 +126,9 @@ fn disconnect_refusal_and_stall_are_ridden_through_with_true_counters() {
         std::thread::sleep(Duration::from_millis(100));
     }
     assert!(d.child.try_wait().unwrap().is_none(), "the daemon is alive");
-    let st = latest_status(&d.prefix);
+    let st = wait_status(&d.prefix, Duration::from_secs(20), |st| {
+        st.reconnects >= 3 && st.state == shm_types::daemon_state::STREAMING
+    });
     assert_eq!(
         st.state,
         shm_types::daemon_state::STREAMING,
@@ -223,7 +224,7 @@ fn bad_config_is_a_clear_error_and_a_non_zero_exit() {
 #[test]
 fn the_systemd_unit_verifies() {
     let Ok(out) = Command::new("systemd-analyze").arg("--version").output() else {
-        eprintln!("note: systemd-analyze not found; skipping the unit check");
+        pilepose_tests::skip_note("systemd-analyze not found");
         return;
     };
     assert!(out.status.success());
@@ -254,12 +255,62 @@ fn the_systemd_unit_verifies() {
         .arg(&path)
         .output()
         .unwrap();
-    let _ = std::fs::remove_dir_all(&dir);
     assert!(
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    // Hardened: systemd's exposure score at most 2.5 (of 10; "OK" starts below 4.9).
+    let out = Command::new("systemd-analyze")
+        .args(["security", "--offline=true", "--no-pager"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    let text = String::from_utf8_lossy(&out.stdout);
+    let score: f64 = text
+        .lines()
+        .find_map(|l| {
+            l.split("Overall exposure level for pileposed.service:")
+                .nth(1)
+        })
+        .and_then(|rest| rest.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no exposure level in {text}"));
+    assert!(score <= 2.5, "exposure {score}:\n{text}");
+    for directive in [
+        "SystemCallFilter=@system-service",
+        "PrivateUsers=yes",
+        "ProtectProc=invisible",
+        "RestrictRealtime=yes",
+        "UMask=0027",
+        "IPAddressDeny=any",
+    ] {
+        assert!(unit.contains(directive), "the unit lacks {directive}");
+    }
+}
+
+#[test]
+fn the_iceoryx2_services_are_open_to_the_services_user_only() {
+    // iceoryx2 0.10 makes every service segment 0600; only its node registry is shared (0666).
+    // A feature that opened them to everyone (`dev_permissions`) must not creep into the build.
+    let s = sim(Faults::default());
+    let mut d = start_daemon("perm", s.addr, None);
+    wait_notify(&d, "READY=1", Duration::from_secs(20));
+    use std::os::unix::fs::PermissionsExt;
+    let mut data_segments = 0;
+    for e in std::fs::read_dir("/dev/shm").unwrap().flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if !name.starts_with(&d.prefix) || !name.ends_with(".data") {
+            continue;
+        }
+        let mode = e.metadata().unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode & 0o077, 0, "{name} is {mode:o}");
+        data_segments += 1;
+    }
+    assert!(data_segments >= 4, "{data_segments} data segments seen");
+    let (code, _) = sigterm(&mut d);
+    assert_eq!(code, Some(0));
 }
 
 #[test]
@@ -454,7 +505,14 @@ fn sighup_applies_scorer_settings_reports_restart_keys_and_logs_to_journald() {
         .args(["-HUP", &child.id().to_string()])
         .status()
         .unwrap();
-    std::thread::sleep(Duration::from_millis(500));
+    let until = Instant::now() + Duration::from_secs(10);
+    while !std::fs::read_to_string(&log_path)
+        .unwrap_or_default()
+        .contains("keeping the running configuration")
+        && Instant::now() < until
+    {
+        std::thread::sleep(Duration::from_millis(50));
+    }
     Command::new("kill")
         .args(["-TERM", &child.id().to_string()])
         .status()

@@ -367,11 +367,10 @@ fn run_scene(name: &str, scene: &str) {
         recall * 100.0
     );
     check_same_as_pile_eval(&ply, &json);
-    let status = latest_status(&d.prefix);
-    assert!(
-        status.sweeps_scored >= 3 && status.cloud_points > 5000 && status.cloud_evictions > 0,
-        "{status:?}"
-    );
+    let status = wait_status(&d.prefix, Duration::from_secs(20), |st| {
+        st.sweeps_scored >= 3 && st.cloud_points > 5000 && st.cloud_evictions > 0
+    });
+    assert!(status.cloud_points < 200_000, "{status:?}");
 }
 
 #[test]

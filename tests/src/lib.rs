@@ -33,11 +33,19 @@ pub fn shared_data() -> Option<PathBuf> {
             dir.display()
         );
     }
-    eprintln!(
-        "note: shared recordings not found at {}; skipping this test",
-        dir.display()
-    );
+    skip_note(&format!("shared recordings not found at {}", dir.display()));
     None
+}
+
+/// Says that a test skips, and why, where `cargo test` shows it: straight to the process's stderr
+/// (`eprintln!` goes to the harness's capture, which a passing test never prints).
+pub fn skip_note(why: &str) {
+    use std::io::Write;
+    let test = std::thread::current().name().unwrap_or("a test").to_owned();
+    let _ = writeln!(
+        std::io::stderr().lock(),
+        "SKIPPED {test}: {why} (set PILEPOSE_SHARED_DATA, or PILEPOSE_REQUIRE_DATA=1 to make this fail)"
+    );
 }
 
 /// A shared cloud file (`../shared/data/clouds/NAME`), or `None` (with a note) when it is not there.
@@ -58,10 +66,7 @@ pub fn shared_cloud(name: &str) -> Option<PathBuf> {
             f.display()
         );
     }
-    eprintln!(
-        "note: shared cloud {} not found; skipping this test",
-        f.display()
-    );
+    skip_note(&format!("shared cloud {} not found", f.display()));
     None
 }
 

@@ -103,17 +103,19 @@ fn session_streams_from_every_model_in_both_dialects() {
 #[test]
 fn detection_and_real_time_streaming_at_the_device_rate() {
     let s = sim("lms111", "builtin:twin-cones", |_| {});
-    let started = Instant::now();
     let (scans, _) = stream(session_config(&s), 50);
-    let elapsed = started.elapsed().as_secs_f64();
     assert_eq!(scans.len(), 50);
     assert_eq!(scans[0].dialect, Dialect::B, "detected CoLa B");
     // 50 scans at 50 Hz is one second of device time (this is a sanity bound, not a timing test).
     let dt = scans[49].timing.device_start_us - scans[0].timing.device_start_us;
     assert_eq!(dt, 49 * 20_000);
+    // Real time: no scan is made before its time on the device's clock (the sim's time since
+    // power-on), which a virtual clock would outrun. Load can only make the clock run further.
+    let last_start_s = scans[49].timing.device_start_us as f64 / 1e6;
     assert!(
-        elapsed > 0.9,
-        "real-time clock streamed too fast: {elapsed} s"
+        s.sim_time() >= last_start_s,
+        "scan at {last_start_s} s made at sim time {} s",
+        s.sim_time()
     );
 }
 
@@ -439,7 +441,11 @@ fn a_second_client_is_served_while_one_streams() {
     let s = sim("lms111", "builtin:twin-cones", |_| {});
     let (cfg1, cfg2) = (session_config(&s), session_config(&s));
     let a = std::thread::spawn(move || stream(cfg1, 30));
-    std::thread::sleep(Duration::from_millis(200));
+    // The first client streams before the second connects.
+    let until = Instant::now() + Duration::from_secs(20);
+    while s.stats.scans_sent.load(Ordering::SeqCst) == 0 && Instant::now() < until {
+        std::thread::sleep(Duration::from_millis(5));
+    }
     let (b_scans, _) = stream(cfg2, 10);
     let (a_scans, _) = a.join().unwrap();
     assert_eq!((a_scans.len(), b_scans.len()), (30, 10));

@@ -219,33 +219,6 @@ pub fn collect_lines(prefix: &str, n: usize) -> Vec<Line> {
     out
 }
 
-pub fn latest_status(prefix: &str) -> DaemonStatus {
-    let cfg = ipc_config(prefix);
-    let node = NodeBuilder::new()
-        .config(&cfg)
-        .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<ipc::Service>()
-        .unwrap();
-    let svc = shm_types::open::status(&node, Default::default()).unwrap();
-    let sub = svc.subscriber_builder().create().unwrap();
-    let until = Instant::now() + Duration::from_secs(5);
-    let mut last = None;
-    while Instant::now() < until {
-        while let Ok(Some(s)) = sub.receive() {
-            last = Some(*s.payload());
-        }
-        if last.is_some() {
-            std::thread::sleep(Duration::from_millis(700));
-            while let Ok(Some(s)) = sub.receive() {
-                last = Some(*s.payload());
-            }
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    last.expect("a status")
-}
-
 /// Waits for a status that satisfies `want`, taking each as it is published (every 0.5 s), and
 /// returns it; fails after `timeout` with the last one seen.
 pub fn wait_status(
