@@ -12,6 +12,7 @@
 //! # Ok::<(), pilepose_config::ConfigError>(())
 //! ```
 
+mod locate;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::net::SocketAddr;
@@ -229,6 +230,8 @@ pub struct Violation {
     pub key: String,
     /// What is wrong.
     pub message: String,
+    /// The 1-based line of the file that sets the key (or its table), when it is in the file.
+    pub line: Option<usize>,
 }
 
 /// Why a configuration cannot be used.
@@ -261,10 +264,7 @@ pub enum ConfigError {
 }
 
 fn fmt_violations(v: &[Violation]) -> String {
-    let lines: Vec<String> = v
-        .iter()
-        .map(|x| format!("{}: {}", x.key, x.message))
-        .collect();
+    let lines: Vec<String> = v.iter().map(Violation::to_string).collect();
     if lines.len() == 1 {
         lines[0].clone()
     } else {
@@ -274,7 +274,14 @@ fn fmt_violations(v: &[Violation]) -> String {
 
 impl fmt::Display for Violation {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}: {}", self.key, self.message)
+        match self.line {
+            Some(line) => write!(f, "line {line}: {}: {}", self.key, self.message),
+            None => write!(
+                f,
+                "{}: {} (not set in the file: the default)",
+                self.key, self.message
+            ),
+        }
     }
 }
 
@@ -289,7 +296,10 @@ pub fn parse(text: &str, path: &str) -> Result<Config, ConfigError> {
 /// Parses and validates TOML text.
 pub fn load_str(text: &str, path: &str) -> Result<Config, ConfigError> {
     let cfg = parse(text, path)?;
-    let violations = cfg.validate();
+    let mut violations = cfg.validate();
+    for v in &mut violations {
+        v.line = locate::line_of(text, &v.key);
+    }
     if violations.is_empty() {
         Ok(cfg)
     } else {
@@ -302,9 +312,20 @@ pub fn load_str(text: &str, path: &str) -> Result<Config, ConfigError> {
 
 /// Reads, parses and validates a file.
 pub fn load(path: &str) -> Result<Config, ConfigError> {
-    let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Read {
+    let bytes = std::fs::read(path).map_err(|e| ConfigError::Read {
         path: path.to_owned(),
         message: e.to_string(),
+    })?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let line = 1 + e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count();
+        ConfigError::Syntax {
+            path: path.to_owned(),
+            message: format!(
+                "not UTF-8 text: byte offset {at} (line {line}) is {:#04x}; a TOML file is UTF-8",
+                e.as_bytes()[at]
+            ),
+        }
     })?;
     load_str(&text, path)
 }
@@ -325,6 +346,7 @@ impl Config {
             v.push(Violation {
                 key: key.to_owned(),
                 message,
+                line: None,
             })
         };
         let l = &self.lidar;
