@@ -12,6 +12,7 @@
 //! # Ok::<(), pilepose_config::ConfigError>(())
 //! ```
 
+pub mod fuzzing;
 mod locate;
 use serde::{Deserialize, Serialize};
 use std::fmt;

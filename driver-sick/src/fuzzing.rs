@@ -5,8 +5,93 @@
 #![allow(clippy::panic)]
 
 use crate::compact::CompactTelegram;
-use crate::frame::{Frame, FrameDecoder, Framing};
+use crate::encoder_datagram::{ENCODER_DATAGRAM_LEN, EncoderDatagram};
+use crate::frame::{Frame, FrameDecoder, Framing, decode_all, encode_cola_a, encode_cola_b};
 use crate::telegram::Telegram;
+
+/// CoLa B: `data` becomes the payload of a frame with the right length and checksum, so every
+/// input reaches the telegram decoder (a mutated checksum would stop almost all of them at the
+/// framing). The frame must come out whole and the telegram, if it decodes, round-trips.
+pub fn exercise_cola_b(data: &[u8]) {
+    if data.len() < 3 || data.len() > 1 << 16 {
+        return;
+    }
+    let wire = encode_cola_b(data);
+    exercise_whole_frame(&wire, Framing::ColaB, data);
+}
+
+/// CoLa A: `data` without STX and ETX becomes the text between them.
+pub fn exercise_cola_a(data: &[u8]) {
+    let payload: Vec<u8> = data
+        .iter()
+        .copied()
+        .filter(|&b| b != 0x02 && b != 0x03)
+        .collect();
+    if payload.len() < 3 || payload.len() > 1 << 16 {
+        return;
+    }
+    let wire = encode_cola_a(&payload);
+    exercise_whole_frame(&wire, Framing::ColaA, &payload);
+}
+
+fn exercise_whole_frame(wire: &[u8], framing: Framing, payload: &[u8]) {
+    let items = decode_all(wire);
+    // A payload that does not begin with a command type is not a frame; anything that does is
+    // one whole frame (its own bytes may not be split or glued).
+    let frames: Vec<&Frame> = items.iter().filter_map(|i| i.as_ref().ok()).collect();
+    if let [frame] = frames.as_slice()
+        && frame.offset == 0
+        && frame.wire_len == wire.len()
+    {
+        assert_eq!(frame.framing, framing);
+        assert_eq!(frame.payload, payload);
+        exercise_frame(frame);
+    }
+}
+
+/// Compact: `data` gets the magic and a correct CRC-32, so the module walk is what is tested. A
+/// telegram that decodes encodes, and one round later encodes the same again.
+pub fn exercise_compact(data: &[u8]) {
+    if data.len() < 36 || data.len() > 1 << 20 {
+        return;
+    }
+    let mut b = data.to_vec();
+    b[..4].copy_from_slice(&[2, 2, 2, 2]);
+    let n = b.len() - 4;
+    let crc = crc32fast::hash(&b[..n]);
+    b[n..].copy_from_slice(&crc.to_le_bytes());
+    let Ok(t) = CompactTelegram::decode(&b) else {
+        return;
+    };
+    let Ok(once) = t.encode() else {
+        panic!("a decoded compact telegram does not encode: {t:?}")
+    };
+    let again = CompactTelegram::decode(&once).expect("its own encoding decodes");
+    assert_eq!(
+        again.encode().expect("encodes"),
+        once,
+        "encoding is not stable"
+    );
+}
+
+/// Encoder datagrams: 20 bytes of fields get a correct CRC (and half the time the magic and
+/// version), and a datagram that decodes encodes to exactly its bytes.
+pub fn exercise_encoder_datagram(data: &[u8]) {
+    if data.len() < 20 {
+        let _ = EncoderDatagram::decode(data);
+        return;
+    }
+    let mut b = [0u8; ENCODER_DATAGRAM_LEN];
+    b[..20].copy_from_slice(&data[..20]);
+    if data.len() % 2 == 0 {
+        b[..5].copy_from_slice(b"TENC\x01");
+    }
+    let crc = crc32fast::hash(&b[..20]);
+    b[20..].copy_from_slice(&crc.to_be_bytes());
+    if let Ok(d) = EncoderDatagram::decode(&b) {
+        assert_eq!(d.encode(), b, "an encoder datagram does not round-trip");
+    }
+}
 
 /// Feeds `data` to a decoder in chunks chosen by the data itself, decodes every frame, and checks:
 /// - the same frames come out as when it is fed whole (chunking never changes the result);

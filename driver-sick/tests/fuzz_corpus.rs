@@ -2,7 +2,7 @@
 
 #[test]
 fn seed_corpus_passes_the_fuzz_invariants() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/corpus/stream");
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../fuzz/corpus/stream");
     let mut n = 0;
     for entry in std::fs::read_dir(&dir).expect("corpus folder") {
         let data = std::fs::read(entry.expect("entry").path()).expect("read seed");
@@ -14,7 +14,7 @@ fn seed_corpus_passes_the_fuzz_invariants() {
 
 #[test]
 fn seeds_decode_to_the_telegrams_they_were_written_as() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/corpus/stream");
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../fuzz/corpus/stream");
     let scan = std::fs::read(dir.join("cola_a_scan")).expect("seed");
     let frames = driver_sick::frame::decode_all(&scan);
     let t = driver_sick::Telegram::decode(frames[0].as_ref().expect("frame")).expect("telegram");

@@ -12,6 +12,7 @@ pub mod cloudfile;
 pub mod dump;
 pub mod eval;
 pub mod experiments;
+pub mod fuzzing;
 pub mod logging;
 pub mod progress;
 pub mod render;
