@@ -1,6 +1,6 @@
 //! The fuzz target's entry point (`fuzz/fuzz_targets/config.rs`), replayed over its corpus by
 //! `cargo test`. It panics on purpose when an invariant breaks.
-#![allow(clippy::panic)]
+#![allow(clippy::panic, clippy::expect_used)]
 
 use crate::{ConfigError, load_str};
 

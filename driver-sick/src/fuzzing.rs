@@ -2,7 +2,7 @@
 //!
 //! Each checks an invariant, not only "no panic": these functions panic on purpose when an invariant
 //! breaks, which is how a fuzzer or a test learns of it. Nothing else calls them.
-#![allow(clippy::panic)]
+#![allow(clippy::panic, clippy::expect_used)]
 
 use crate::compact::CompactTelegram;
 use crate::encoder_datagram::{ENCODER_DATAGRAM_LEN, EncoderDatagram};

@@ -1,6 +1,6 @@
 //! The fuzz target's entry point for pile-eval's cloud readers (`fuzz/fuzz_targets/cloud.rs`),
 //! replayed over its corpus by `cargo test`. It panics on purpose when an invariant breaks.
-#![allow(clippy::panic)]
+#![allow(clippy::panic, clippy::expect_used)]
 
 use crate::cloudfile;
 
