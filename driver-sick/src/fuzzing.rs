@@ -83,7 +83,7 @@ pub fn exercise_encoder_datagram(data: &[u8]) {
     }
     let mut b = [0u8; ENCODER_DATAGRAM_LEN];
     b[..20].copy_from_slice(&data[..20]);
-    if data.len() % 2 == 0 {
+    if data.len().is_multiple_of(2) {
         b[..5].copy_from_slice(b"TENC\x01");
     }
     let crc = crc32fast::hash(&b[..20]);
