@@ -204,7 +204,7 @@ fn telegrams() -> Vec<(&'static str, Telegram)> {
             (*n, t)
         })
         .collect();
-    out.extend(a.into_iter().map(|(n, t)| (n, t)));
+    out.extend(a);
     out
 }
 
