@@ -205,6 +205,8 @@ pub struct FrameDecoder {
     quiet_garbage: bool,
     /// The transport said no more bytes are coming for now (see [`FrameDecoder::settle`]).
     settled: bool,
+    /// Where the last [`FrameDecoder::spare`] slice begins, until it is committed.
+    spare_from: Option<usize>,
     stats: FrameStats,
 }
 
@@ -232,21 +234,50 @@ impl FrameDecoder {
             garbage: None,
             quiet_garbage: false,
             settled: false,
+            spare_from: None,
             stats: FrameStats::default(),
         }
     }
 
     /// Appends bytes as they came from the transport.
     pub fn push(&mut self, bytes: &[u8]) {
+        self.compact_consumed();
+        self.buf.extend_from_slice(bytes);
+        self.eof = false;
+        self.settled = false;
+    }
+
+    /// `n` writable bytes at the end of the buffer, for a transport to read into directly (no copy
+    /// through a buffer of its own); then [`filled`](Self::filled) says how many it wrote. Bytes
+    /// not committed are dropped at the next call.
+    pub fn spare(&mut self, n: usize) -> &mut [u8] {
+        self.compact_consumed();
+        let len = self.buf.len();
+        self.buf.resize(len + n, 0);
+        self.spare_from = Some(len);
+        &mut self.buf[len..]
+    }
+
+    /// Commits `k` bytes written into the last [`spare`](Self::spare) slice, as [`push`](Self::push)
+    /// would append them.
+    pub fn filled(&mut self, k: usize) {
+        if let Some(from) = self.spare_from.take() {
+            self.buf.truncate(from + k.min(self.buf.len() - from));
+            self.eof = false;
+            self.settled = false;
+        }
+    }
+
+    fn compact_consumed(&mut self) {
+        if let Some(from) = self.spare_from.take() {
+            self.buf.truncate(from);
+        }
         if self.pos > 0 && (self.pos == self.buf.len() || self.pos >= 64 * 1024) {
             self.buf.drain(..self.pos);
             self.base += self.pos as u64;
             self.etx_scan_from = self.etx_scan_from.saturating_sub(self.pos);
             self.pos = 0;
         }
-        self.buf.extend_from_slice(bytes);
-        self.eof = false;
-        self.settled = false;
     }
 
     /// Tells the decoder that the line is idle for now (a read timed out). A frame whose end looks
@@ -264,6 +295,9 @@ impl FrameDecoder {
     /// Forgets buffered bytes, e.g. after a TCP gap or a reconnect, so no frame is glued across it.
     /// Returns the number of bytes dropped.
     pub fn reset(&mut self, skip_to_offset: Option<u64>) -> usize {
+        if let Some(from) = self.spare_from.take() {
+            self.buf.truncate(from);
+        }
         let dropped = self.buf.len() - self.pos;
         self.base += self.buf.len() as u64;
         if let Some(offset) = skip_to_offset {
@@ -298,13 +332,16 @@ impl FrameDecoder {
     /// The next frame or damage report, or `None` when more input is needed (or, after
     /// [`finish`](Self::finish), when everything is used up).
     pub fn next_frame(&mut self) -> Option<Result<Frame, FrameIssue>> {
+        if let Some(from) = self.spare_from.take() {
+            self.buf.truncate(from); // a spare slice never committed holds no input
+        }
         loop {
             let avail = &self.buf[self.pos..];
             if avail.is_empty() {
                 return self.take_garbage().map(Err);
             }
             if avail[0] != STX {
-                let run = avail.iter().position(|&b| b == STX).unwrap_or(avail.len());
+                let run = memchr::memchr(STX, avail).unwrap_or(avail.len());
                 self.skip_garbage(run);
                 continue;
             }
@@ -658,13 +695,10 @@ enum Straddle {
 /// whose frame would end beyond them; `after_header` may extend past the body (lookahead).
 fn straddling_start(after_header: &[u8], body_len: usize, no_more: bool) -> Straddle {
     let body = &after_header[..body_len.min(after_header.len())];
-    let mut from = 0;
-    while let Some(i) = body[from..]
-        .iter()
-        .position(|&b| b == STX)
-        .map(|i| i + from)
-    {
-        from = i + 1;
+    // Whether an ETX follows a position is one comparison with the last ETX, not a search from
+    // every STX (payloads hold many 02 bytes: ranges of 512–767 mm, for one).
+    let last_etx = memchr::memrchr(ETX, body);
+    for i in memchr::memchr_iter(STX, body) {
         let rest = &after_header[i..];
         let in_body = body_len - i;
         // CoLa B: a whole header (12 bytes) decides; fewer bytes that still fit one mean "not yet".
@@ -688,7 +722,7 @@ fn straddling_start(after_header: &[u8], body_len: usize, no_more: bool) -> Stra
             return Straddle::Undecided;
         }
         // CoLa A: `STX sXX ` with no ETX before the frame's end.
-        if !body[i..].contains(&ETX) {
+        if last_etx.is_none_or(|e| e < i) {
             if rest.len() >= 5 {
                 if rest[1] == b's' && is_command_type(&rest[1..4]) && rest[4] == b' ' {
                     return Straddle::Yes(i);
@@ -701,35 +735,31 @@ fn straddling_start(after_header: &[u8], body_len: usize, no_more: bool) -> Stra
     Straddle::No
 }
 
-/// The first whole, valid frame (CoLa B with its checksum, or CoLa A) that starts at or after
-/// `from` in `b`, and where a later search may resume (the first start not yet decidable, or the
-/// end). Used while a CoLa B frame waits for its claimed length: real payloads never hold one.
+/// The first whole, valid CoLa B frame (header, blank after the command type, checksum) that
+/// starts at or after `from` in `b`, and where a later search may resume (the first start not yet
+/// decidable, or the end). Used while a CoLa B frame waits for its claimed length: real payloads
+/// never hold one. It is the same test [`straddling_start`] applies once the frame is whole, so a
+/// frame is judged the same whether its bytes come at once or in pieces.
 fn whole_frame_within(b: &[u8], from: usize) -> (Option<usize>, usize) {
     let mut at = from;
-    while let Some(i) = b.get(at..).and_then(|r| r.iter().position(|&x| x == STX)) {
+    while let Some(i) = b.get(at..).and_then(|r| memchr::memchr(STX, r)) {
         let i = at + i;
         let rest = &b[i..];
         if rest.len() < 12 {
             return (None, i);
         }
-        if rest[..4] == MAGIC && is_command_type(&rest[8..11]) {
+        if rest[..4] == MAGIC && is_command_type(&rest[8..11]) && rest[11] == b' ' {
             let len = u32::from_be_bytes([rest[4], rest[5], rest[6], rest[7]]) as usize;
             match rest.get(8..9 + len) {
-                Some(body) if len >= 3 => {
+                Some(body) => {
                     let (inner, checksum) = body.split_at(len);
                     if checksum[0] == inner.iter().fold(0u8, |a, &x| a ^ x) {
                         return (Some(i), i);
                     }
                 }
                 // Its end has not come yet: decide when it has.
-                _ if (3..=DEFAULT_MAX_FRAME_LEN).contains(&len) => return (None, i),
-                _ => {}
-            }
-        } else if rest[1] == b's' && is_command_type(&rest[1..4]) && rest[4] == b' ' {
-            match rest[1..].iter().position(|&x| x == ETX || x == STX) {
-                Some(e) if rest[1 + e] == ETX => return (Some(i), i),
-                Some(_) => {}
-                None => return (None, i),
+                None if len <= DEFAULT_MAX_FRAME_LEN => return (None, i),
+                None => {}
             }
         }
         at = i + 1;
@@ -902,6 +932,29 @@ mod tests {
         }
         d.settle();
         assert_eq!(d.next_frame().map(|f| f.unwrap().payload.len()), Some(3016));
+    }
+
+    #[test]
+    fn reading_into_the_spare_slice_is_the_same_as_pushing() {
+        let mut wire = encode_cola_b(b"sRA A \x01");
+        wire.extend_from_slice(&encode_cola_b(b"sRA B \x02"));
+        let mut d = FrameDecoder::new();
+        let mut got = Vec::new();
+        for chunk in wire.chunks(5) {
+            let spare = d.spare(64);
+            spare[..chunk.len()].copy_from_slice(chunk);
+            d.filled(chunk.len());
+            while let Some(item) = d.next_frame() {
+                got.push(item.unwrap().payload);
+            }
+        }
+        assert_eq!(got, [b"sRA A \x01".to_vec(), b"sRA B \x02".to_vec()]);
+        // A spare slice never committed is not input.
+        let s = d.spare(8);
+        s.copy_from_slice(&[2; 8]);
+        assert!(d.next_frame().is_none());
+        assert_eq!(d.pending(), 0);
+        assert_eq!(d.stream_offset(), wire.len() as u64);
     }
 
     #[test]

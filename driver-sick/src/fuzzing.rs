@@ -106,31 +106,44 @@ pub fn exercise_stream(data: &[u8]) {
     }
 }
 
-/// Decodes one frame; if it is a telegram, checks the encode → decode round trip.
+/// Decodes one frame; if it is a telegram, checks the encode → decode round trip: its payload
+/// decodes to a telegram that encodes the same, and, where nothing in it can look like a frame
+/// start, the framed bytes come back as exactly one frame. (A payload may spell a CoLa B header
+/// that runs past its own end; the decoder's safety check then refuses the frame, by design, so
+/// such re-encodings are checked at the payload level only.)
 pub fn exercise_frame(frame: &Frame) {
     match frame.framing {
         Framing::Compact => {
             let _ = CompactTelegram::decode(&frame.payload);
         }
         Framing::ColaA | Framing::ColaB => {
-            if let Ok(t) = Telegram::decode(frame) {
-                let payload = t.encode_payload();
-                // CoLa A has no escaping: a string holding STX or ETX cannot be framed again, on any
-                // device. Such telegrams are decoded (checked above) but not round-tripped.
-                if t.dialect == crate::Dialect::A && payload.iter().any(|&b| b == 0x02 || b == 0x03)
-                {
-                    return;
-                }
-                let again = crate::frame::decode_all(&t.encode());
-                let Some(Ok(f2)) = again.first() else {
-                    panic!("re-encoded telegram does not frame: {t:?}")
-                };
-                let t2 = Telegram::decode(f2);
+            let Ok(t) = Telegram::decode(frame) else {
+                return;
+            };
+            let payload = t.encode_payload();
+            // CoLa A has no escaping: a string holding STX or ETX cannot be framed again, on any
+            // device. Such telegrams are decoded (checked above) but not round-tripped.
+            if t.dialect == crate::Dialect::A && payload.iter().any(|&b| b == 0x02 || b == 0x03) {
+                return;
+            }
+            let again = Frame {
+                framing: frame.framing,
+                offset: 0,
+                wire_len: payload.len(),
+                payload: payload.clone(),
+            };
+            match Telegram::decode(&again) {
                 // NaN floats never compare equal; compare their encodings instead.
-                match t2 {
-                    Ok(t2) => assert_eq!(t2.encode(), t.encode(), "round trip changed {t:?}"),
-                    Err(e) => panic!("re-encoded telegram does not decode: {e} ({t:?})"),
-                }
+                Ok(t2) => assert_eq!(t2.encode(), t.encode(), "round trip changed {t:?}"),
+                Err(e) => panic!("a re-encoded telegram does not decode: {e} ({t:?})"),
+            }
+            if !payload.contains(&0x02) {
+                let framed = decode_all(&t.encode());
+                let frames: Vec<&Frame> = framed.iter().filter_map(|f| f.as_ref().ok()).collect();
+                assert!(
+                    frames.len() == 1 && frames[0].payload == payload,
+                    "a re-encoded telegram does not frame: {t:?}"
+                );
             }
         }
     }

@@ -249,17 +249,21 @@ impl ScanData {
         }
         let n = r.count("number of 16-bit channels", 21 * 8)?;
         for _ in 0..n {
-            s.channels_16bit
-                .push(read_channel(r, "number of data (16-bit)", 16, |r| {
-                    r.u16("16-bit data")
-                })?);
+            s.channels_16bit.push(read_channel(
+                r,
+                "number of data (16-bit)",
+                16,
+                |r, n, out| r.u16_values("16-bit data", n, out),
+            )?);
         }
         let n = r.count("number of 8-bit channels", 21 * 8)?;
         for _ in 0..n {
-            s.channels_8bit
-                .push(read_channel(r, "number of data (8-bit)", 8, |r| {
-                    r.u8("8-bit data")
-                })?);
+            s.channels_8bit.push(read_channel(
+                r,
+                "number of data (8-bit)",
+                8,
+                |r, n, out| r.u8_values("8-bit data", n, out),
+            )?);
         }
         if flag(r, "position flag")? {
             s.position = Some(PositionBlock {
@@ -378,12 +382,12 @@ impl ScanData {
     }
 }
 
-/// One channel: the 21-byte header, the count, then `count` values read by `value`.
+/// One channel: the 21-byte header, the count, then `count` values read by `values` in one go.
 fn read_channel<T>(
     r: &mut dyn ArgReader,
     count_field: &'static str,
     value_bits: u32,
-    value: impl Fn(&mut dyn ArgReader) -> Result<T, ArgError>,
+    values: impl Fn(&mut dyn ArgReader, usize, &mut Vec<T>) -> Result<(), ArgError>,
 ) -> Result<Channel<T>, ArgError> {
     let content = ChannelContent::from_name(&r.fixed("channel content", 5)?);
     let scale = r.f32("scale factor")?;
@@ -391,10 +395,9 @@ fn read_channel<T>(
     let start_angle = r.i32("start angle")?;
     let step = r.u16("angular step")?;
     let count = r.count(count_field, value_bits)?;
-    let mut values = Vec::with_capacity(count);
-    for _ in 0..count {
-        values.push(value(r)?);
-    }
+    let mut out = Vec::with_capacity(count);
+    values(r, count, &mut out)?;
+    let values = out;
     Ok(Channel {
         content,
         scale,

@@ -48,12 +48,25 @@ pub struct ScanTracker {
     counts: ScanCounts,
 }
 
-/// A cheap fingerprint of a scan's bytes, to tell a retransmission from a new scan with a reused counter.
+/// A cheap fingerprint of a scan's bytes, to tell a retransmission (the same bytes again) from a
+/// new scan with a reused counter (a restarted device). Two scans with one counter differ in their
+/// first bytes (the device clock: time since start-up and of transmission, within the first 50
+/// bytes of every LMDscandata payload) or at least in their length or last bytes, so the length
+/// and the first and last 64 bytes decide; hashing whole scans cost a fifth of a dump.
 pub fn fingerprint(bytes: &[u8]) -> u64 {
-    // FNV-1a: stable and fast enough for a few KB per scan.
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
-    })
+    let head = &bytes[..bytes.len().min(64)];
+    let tail = &bytes[bytes.len().saturating_sub(64)..];
+    // Eight bytes at a time, each word multiplied in and rotated (an FxHash-like mix); the last
+    // partial word is zero-padded, and the length goes in first so padding cannot collide.
+    let mix = |h: u64, w: u64| (h.rotate_left(5) ^ w).wrapping_mul(0x517c_c1b7_2722_0a95);
+    let words = |h: u64, part: &[u8]| {
+        part.chunks(8).fold(h, |h, c| {
+            let mut w = [0u8; 8];
+            w[..c.len()].copy_from_slice(c);
+            mix(h, u64::from_le_bytes(w))
+        })
+    };
+    words(words(mix(0, bytes.len() as u64), head), tail)
 }
 
 impl ScanTracker {

@@ -99,6 +99,30 @@ pub trait ArgReader {
     fn u16(&mut self, field: &'static str) -> Result<u16, ArgError> {
         self.unsigned(field, 16).map(|v| v as u16)
     }
+    /// `n` `u16` values, appended to `out` (a scan's channel; CoLa B reads them in one go).
+    fn u16_values(
+        &mut self,
+        field: &'static str,
+        n: usize,
+        out: &mut Vec<u16>,
+    ) -> Result<(), ArgError> {
+        for _ in 0..n {
+            out.push(self.u16(field)?);
+        }
+        Ok(())
+    }
+    /// `n` `u8` values, appended to `out`.
+    fn u8_values(
+        &mut self,
+        field: &'static str,
+        n: usize,
+        out: &mut Vec<u8>,
+    ) -> Result<(), ArgError> {
+        for _ in 0..n {
+            out.push(self.u8(field)?);
+        }
+        Ok(())
+    }
     /// `u32`.
     fn u32(&mut self, field: &'static str) -> Result<u32, ArgError> {
         self.unsigned(field, 32).map(|v| v as u32)
@@ -162,6 +186,29 @@ fn be(bytes: &[u8]) -> u64 {
 }
 
 impl ArgReader for BinReader<'_> {
+    fn u16_values(
+        &mut self,
+        field: &'static str,
+        n: usize,
+        out: &mut Vec<u16>,
+    ) -> Result<(), ArgError> {
+        let bytes = self.take(field, n.saturating_mul(2))?;
+        out.extend(
+            bytes
+                .chunks_exact(2)
+                .map(|b| u16::from_be_bytes([b[0], b[1]])),
+        );
+        Ok(())
+    }
+    fn u8_values(
+        &mut self,
+        field: &'static str,
+        n: usize,
+        out: &mut Vec<u8>,
+    ) -> Result<(), ArgError> {
+        out.extend_from_slice(self.take(field, n)?);
+        Ok(())
+    }
     fn offset(&self) -> usize {
         self.pos
     }
@@ -245,11 +292,31 @@ impl<'a> AsciiReader<'a> {
         if digits.is_empty() || digits.len() > 20 {
             return Err(bad);
         }
-        let mut v: i128 = 0;
+        // u64 arithmetic (i128 and char::to_digit made this the slowest step of a CoLa A scan):
+        // 16 hex digits always fit; a longer decimal that overflows is out of range anyway.
+        let mut v: u64 = 0;
         for &c in digits {
-            let d = (c as char).to_digit(radix).ok_or(bad)?;
-            v = v * i128::from(radix) + i128::from(d);
+            let d = match c {
+                b'0'..=b'9' => c - b'0',
+                b'A'..=b'F' if radix == 16 => c - b'A' + 10,
+                b'a'..=b'f' if radix == 16 => c - b'a' + 10,
+                _ => return Err(bad),
+            };
+            v = match v
+                .checked_mul(radix)
+                .and_then(|v| v.checked_add(u64::from(d)))
+            {
+                Some(v) => v,
+                None => {
+                    return Err(ArgError {
+                        field,
+                        offset,
+                        kind: ArgErrorKind::OutOfRange,
+                    });
+                }
+            };
         }
+        let v = i128::from(v);
         Ok((offset, if neg { -v } else { v }, signed))
     }
 }

@@ -178,17 +178,35 @@ impl<'w> Dumper<'w> {
             }
         }
         self.summary.telegrams += 1;
-        *self
-            .summary
-            .per_command
-            .entry(format!("{} {}", t.kind, t.name).trim_end().to_owned())
-            .or_default() += 1;
+        self.count_command(t);
+        if self.opts.summary_only {
+            return; // nothing rendered that would be thrown away
+        }
         let text = if self.opts.json {
             render::telegram_json(t, meta).to_string()
         } else {
             render::telegram_text(t, meta)
         };
         self.line(&text);
+    }
+
+    /// Counts a telegram under "type name", allocating the key only the first time it is seen.
+    fn count_command(&mut self, t: &Telegram) {
+        let kind = t.kind.as_bytes();
+        let hit = self
+            .summary
+            .per_command
+            .iter_mut()
+            .find(|(k, _)| {
+                k.as_bytes().get(..3) == Some(kind.as_slice())
+                    && k.get(3..).is_some_and(|rest| rest.trim_start() == t.name)
+            })
+            .map(|(_, n)| *n += 1)
+            .is_some();
+        if !hit {
+            let key = format!("{} {}", t.kind, t.name).trim_end().to_owned();
+            *self.summary.per_command.entry(key).or_default() += 1;
+        }
     }
 
     /// Prints one compact telegram.
@@ -199,6 +217,9 @@ impl<'w> Dumper<'w> {
             .per_command
             .entry("compact".into())
             .or_default() += 1;
+        if self.opts.summary_only {
+            return;
+        }
         let text = if self.opts.json {
             render::compact_json(t, meta).to_string()
         } else {
@@ -334,6 +355,46 @@ impl<'w> Dumper<'w> {
             };
             self.item(item, meta, tracker);
         }
+    }
+
+    /// Dumps a raw byte stream read from `r` in chunks, so a long capture is never held whole in
+    /// memory (the other formats are containers that are read whole). `first` holds the bytes
+    /// already read to detect the format.
+    pub fn raw_stream(&mut self, first: &[u8], r: &mut dyn std::io::Read) -> std::io::Result<()> {
+        let mut decoder = FrameDecoder::new();
+        let mut tracker = ScanTracker::new();
+        decoder.push(first);
+        loop {
+            while let Some(item) = decoder.next_frame() {
+                self.raw_item(item, &mut tracker);
+            }
+            // Straight into the decoder's buffer: one copy from the page cache, no other.
+            let n = match r.read(decoder.spare(1 << 20)) {
+                Ok(0) => break,
+                Ok(n) => n,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                Err(e) => return Err(e),
+            };
+            decoder.filled(n);
+        }
+        decoder.finish();
+        while let Some(item) = decoder.next_frame() {
+            self.raw_item(item, &mut tracker);
+        }
+        self.summary.add_stats(decoder.stats());
+        Ok(())
+    }
+
+    fn raw_item(&mut self, item: Result<Frame, FrameIssue>, tracker: &mut ScanTracker) {
+        let meta = Meta {
+            offset: item
+                .as_ref()
+                .map(|f| f.offset)
+                .unwrap_or_else(|i| i.offset()),
+            time_s: None,
+            flow: None,
+        };
+        self.item(item, meta, tracker);
     }
 
     /// Dumps a file's bytes (format detected from content).

@@ -56,10 +56,16 @@ fn every_corpus_passes_its_targets_invariants() {
 #[test]
 fn the_seeds_reach_past_the_checksums_into_the_decoders() {
     use driver_sick::frame::{decode_all, encode_cola_a, encode_cola_b};
+    // The seeds write_seeds made (the fuzzers' finds and regressions are only replayed above).
     let seeds = |target: &str| -> Vec<Vec<u8>> {
         std::fs::read_dir(corpus(target))
             .unwrap()
-            .map(|e| std::fs::read(e.unwrap().path()).unwrap())
+            .map(|e| e.unwrap().path())
+            .filter(|p| {
+                let name = p.file_name().unwrap().to_string_lossy();
+                name.len() < 40 && !name.starts_with("regression")
+            })
+            .map(|p| std::fs::read(p).unwrap())
             .collect()
     };
     for (target, framing) in [

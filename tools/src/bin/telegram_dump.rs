@@ -55,6 +55,30 @@ EXAMPLES:
 Set PILEPOSE_LOG=debug for the session's log on stderr.
 ";
 
+/// Dumps one file: a raw stream is read in chunks as it is decoded; a container (pcap, pcapng,
+/// JSON, hex lines) is read whole first.
+fn dump_file(dumper: &mut Dumper<'_>, path: &str) -> std::io::Result<()> {
+    use std::io::Read;
+    let mut f = std::fs::File::open(path)?;
+    let mut first = vec![0u8; 64 * 1024];
+    let mut n = 0;
+    while n < first.len() {
+        match f.read(&mut first[n..])? {
+            0 => break,
+            k => n += k,
+        }
+    }
+    first.truncate(n);
+    let format = pilepose_tools::capture::detect(&first);
+    log::info!("{path}: read as {}", format.label());
+    if format == pilepose_tools::capture::Format::Raw {
+        return dumper.raw_stream(&first, &mut f);
+    }
+    f.read_to_end(&mut first)?;
+    dumper.file_bytes(&first);
+    Ok(())
+}
+
 struct Args {
     opts: Options,
     inputs: Vec<String>,
@@ -147,15 +171,9 @@ fn main() {
                 unreadable = true;
             }
         } else {
-            match std::fs::read(input) {
-                Ok(data) => {
-                    let format = dumper.file_bytes(&data);
-                    log::info!("{input}: read as {}", format.label());
-                }
-                Err(e) => {
-                    dumper.problem(&format!("cannot read: {e}"));
-                    unreadable = true;
-                }
+            if let Err(e) = dump_file(&mut dumper, input) {
+                dumper.problem(&format!("cannot read: {e}"));
+                unreadable = true;
             }
         }
     }
