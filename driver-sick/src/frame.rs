@@ -698,7 +698,7 @@ fn straddling_start(after_header: &[u8], body_len: usize, no_more: bool) -> Stra
     // Whether an ETX follows a position is one comparison with the last ETX, not a search from
     // every STX (payloads hold many 02 bytes: ranges of 512–767 mm, for one).
     let last_etx = memchr::memrchr(ETX, body);
-    for i in memchr::memchr_iter(STX, body) {
+    for i in frame_start_candidates(after_header, body.len()) {
         let rest = &after_header[i..];
         let in_body = body_len - i;
         // CoLa B: a whole header (12 bytes) decides; fewer bytes that still fit one mean "not yet".
@@ -765,6 +765,28 @@ fn whole_frame_within(b: &[u8], from: usize) -> (Option<usize>, usize) {
         at = i + 1;
     }
     (None, b.len())
+}
+
+/// The positions below `body_len` where a frame could start: an STX followed by another STX (a
+/// CoLa B magic) or by `s` (CoLa A), or an STX that is the last byte there is. Every other STX
+/// is decided "no" by [`straddling_start`]'s tests, so only these are looked at: two SIMD
+/// searches for a pair of bytes, instead of a stop at every 02 byte (ranges of 512–767 mm).
+fn frame_start_candidates(bytes: &[u8], body_len: usize) -> impl Iterator<Item = usize> + '_ {
+    let hay = &bytes[..(body_len + 1).min(bytes.len())];
+    let mut magic = memchr::memmem::find_iter(hay, &[STX, STX]).peekable();
+    let mut cola_a = memchr::memmem::find_iter(hay, &[STX, b's']).peekable();
+    let last = (bytes.len() == body_len && bytes.last() == Some(&STX)).then(|| body_len - 1);
+    let mut last = last.into_iter();
+    std::iter::from_fn(move || {
+        let next = match (magic.peek().copied(), cola_a.peek().copied()) {
+            (Some(m), Some(a)) if m <= a => magic.next(),
+            (Some(_), Some(_)) => cola_a.next(),
+            (Some(_), None) => magic.next(),
+            (None, Some(_)) => cola_a.next(),
+            (None, None) => last.next(),
+        };
+        next.filter(|&i| i < body_len)
+    })
 }
 
 /// Whether fewer than 12 bytes are consistent with the start of a CoLa B header.

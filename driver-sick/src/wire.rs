@@ -326,7 +326,89 @@ fn sign_extend(raw: u64, bits: u32) -> i64 {
     ((raw << shift) as i64) >> shift
 }
 
+/// The value of each byte as a hex digit, 16 and up for what is not one.
+const HEX_DIGIT: [u8; 256] = {
+    let mut t = [0xFFu8; 256];
+    let mut i = 0;
+    while i < 10 {
+        t[b'0' as usize + i] = i as u8;
+        i += 1;
+    }
+    let mut i = 0;
+    while i < 6 {
+        t[b'A' as usize + i] = 10 + i as u8;
+        t[b'a' as usize + i] = 10 + i as u8;
+        i += 1;
+    }
+    t
+};
+
+impl AsciiReader<'_> {
+    /// One unsigned hex token of at most `bits` bits: the tight loop behind the channel data of a
+    /// CoLa A scan (a general token, `+`/`-` decimal included, goes through [`Self::number`]).
+    fn hex_value(&mut self, field: &'static str, bits: u32) -> Result<u64, ArgError> {
+        let d = self.data;
+        let mut p = self.pos;
+        while p < d.len() && d[p] == b' ' {
+            p += 1;
+        }
+        let start = p;
+        let mut v: u64 = 0;
+        for &c in &d[start..] {
+            if c == b' ' {
+                break;
+            }
+            let digit = HEX_DIGIT[usize::from(c)];
+            if digit > 15 || p - start >= 16 {
+                // Not plain hex (a signed decimal, or garbage): the general reader decides.
+                self.pos = start;
+                return self.unsigned(field, bits);
+            }
+            v = (v << 4) | u64::from(digit);
+            p += 1;
+        }
+        if p == start {
+            return Err(ArgError {
+                field,
+                offset: start,
+                kind: ArgErrorKind::UnexpectedEnd,
+            });
+        }
+        if v >> bits != 0 {
+            return Err(ArgError {
+                field,
+                offset: start,
+                kind: ArgErrorKind::OutOfRange,
+            });
+        }
+        self.pos = p;
+        Ok(v)
+    }
+}
+
 impl ArgReader for AsciiReader<'_> {
+    fn u16_values(
+        &mut self,
+        field: &'static str,
+        n: usize,
+        out: &mut Vec<u16>,
+    ) -> Result<(), ArgError> {
+        for _ in 0..n {
+            out.push(self.hex_value(field, 16)? as u16);
+        }
+        Ok(())
+    }
+    fn u8_values(
+        &mut self,
+        field: &'static str,
+        n: usize,
+        out: &mut Vec<u8>,
+    ) -> Result<(), ArgError> {
+        for _ in 0..n {
+            out.push(self.hex_value(field, 8)? as u8);
+        }
+        Ok(())
+    }
     fn offset(&self) -> usize {
         self.pos
     }
@@ -612,5 +694,38 @@ mod tests {
                 assert!(r.at_end());
             }
         }
+    }
+
+    #[test]
+    fn channel_values_in_cola_a_read_fast_and_fall_back_for_anything_else() {
+        let mut out = Vec::new();
+        let mut r = AsciiReader::new(b" 0 ff FFFF +12 a0B1");
+        r.u16_values("v", 5, &mut out).unwrap();
+        assert_eq!(out, [0, 0xFF, 0xFFFF, 12, 0xA0B1]);
+        assert!(r.at_end());
+        // Too large for 16 bits, not a number, missing: each named with its offset.
+        let err = |text: &[u8], n| {
+            let mut out = Vec::new();
+            AsciiReader::new(text)
+                .u16_values("v", n, &mut out)
+                .unwrap_err()
+        };
+        assert_eq!(err(b" 1 10000", 2).kind, ArgErrorKind::OutOfRange);
+        assert_eq!(err(b" 1 10000", 2).offset, 3);
+        assert_eq!(err(b" 1 1G", 2).kind, ArgErrorKind::NotANumber);
+        assert_eq!(err(b" 1 ", 2).kind, ArgErrorKind::UnexpectedEnd);
+        assert_eq!(err(b" 12345678901234567", 1).kind, ArgErrorKind::OutOfRange);
+        let mut bytes = Vec::new();
+        AsciiReader::new(b" 7F 80 FF")
+            .u8_values("b", 3, &mut bytes)
+            .unwrap();
+        assert_eq!(bytes, [0x7F, 0x80, 0xFF]);
+        assert_eq!(
+            AsciiReader::new(b" 100")
+                .u8_values("b", 1, &mut bytes)
+                .unwrap_err()
+                .kind,
+            ArgErrorKind::OutOfRange
+        );
     }
 }
