@@ -279,6 +279,12 @@ impl SimHandle {
         self.shutdown();
     }
 
+    /// The fault plan fires no more (the device goes on streaming), so a run can end with its
+    /// accounting settled.
+    pub fn stop_faults(&self) {
+        self.shared.plan_off.store(true, Ordering::SeqCst);
+    }
+
     fn shutdown(&mut self) {
         self.stop.store(true, Ordering::SeqCst);
         for t in self.threads.drain(..) {
@@ -383,6 +389,8 @@ struct Shared {
     fired_power: AtomicBool,
     /// The plan's next fault (at this many scans sent) and its random draws.
     plan: Mutex<(u64, Rng)>,
+    /// Set by [`SimHandle::stop_faults`]: the plan fires no more.
+    plan_off: AtomicBool,
 }
 
 impl Shared {
@@ -485,6 +493,7 @@ pub fn start(cfg: SimConfig) -> io::Result<SimHandle> {
         fired_silent: AtomicBool::new(false),
         fired_power: AtomicBool::new(false),
         plan: Mutex::new(plan),
+        plan_off: AtomicBool::new(false),
     });
     let mut threads = Vec::new();
     {
@@ -828,6 +837,7 @@ fn serve(stream: TcpStream, shared: &Arc<Shared>) -> io::Result<()> {
     let mut last_events = Instant::now();
     let mut encoder_socket: Option<(UdpSocket, SocketAddr, u16)> = None;
     let mut pace: Option<(Instant, f64)> = None;
+    let mut nonblocking = false;
     loop {
         if shared.stop.load(Ordering::SeqCst) {
             return Ok(());
@@ -837,6 +847,13 @@ fn serve(stream: TcpStream, shared: &Arc<Shared>) -> io::Result<()> {
             if dev.generation != generation || dev.power_off_until.is_some() {
                 return Ok(()); // power cycle: the connection dies with the device
             }
+        }
+        // Streaming on the virtual clock, scans are the clock: a read must not wait (a 2 ms read
+        // timeout rounds up to a scheduler tick and held the stream to ~120 scans/s).
+        let free_running = shared.cfg.virtual_clock && responder.streaming;
+        if free_running != nonblocking {
+            reader.set_nonblocking(free_running)?;
+            nonblocking = free_running;
         }
         match reader.read(&mut buf) {
             Ok(0) => return Ok(()),
@@ -1003,7 +1020,11 @@ fn deliver(
             .iter()
             .map(|n| n.load(Ordering::Relaxed))
             .sum();
-        if sent < *next_at || plan.kinds.is_empty() || plan.limit.is_some_and(|l| fired >= l) {
+        if sent < *next_at
+            || plan.kinds.is_empty()
+            || plan.limit.is_some_and(|l| fired >= l)
+            || shared.plan_off.load(Ordering::SeqCst)
+        {
             return None;
         }
         let kind = plan.kinds[rng.below(plan.kinds.len() as u64) as usize];
