@@ -15,6 +15,7 @@ use pilepose_sim::scene::Scene;
 use pilepose_sim::server::{self, SimConfig};
 use shm_types::monotonic_ns;
 use shm_types::open;
+use shm_types::wait::{WaitMode, Waiter};
 use std::net::SocketAddr;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -27,6 +28,10 @@ pub struct BenchResult {
     pub device: String,
     /// Scan frequency, Hz.
     pub frequency_hz: f64,
+    /// How the subscriber waited.
+    pub wait: String,
+    /// The subscriber's CPU while waiting, % of one core (its thread's, from /proc).
+    pub cpu_subscriber_percent: f64,
     /// Lines received.
     pub lines: usize,
     /// Latency percentiles, µs.
@@ -46,10 +51,12 @@ impl BenchResult {
     /// One line of text.
     pub fn to_text(&self) -> String {
         format!(
-            "{} at {} Hz: {} lines; publish→receive latency median {:.0} µs, p99 {:.0} µs, max {:.0} µs; {} sweeps scored, last line → candidates published median {:.1} ms, max {:.1} ms; CPU {:.1}% of one core for the process, {:.1}% for the simulator with a bare session, so the daemon's share (driver and scorer) ≈ {:.1}%",
+            "{} at {} Hz: {} lines; publish→receive latency ({} wait, subscriber {:.1}% of a core) median {:.0} µs, p99 {:.0} µs, max {:.0} µs; {} sweeps scored, last line → candidates published median {:.1} ms, max {:.1} ms; CPU {:.1}% of one core for the process, {:.1}% for the simulator with a bare session, so the daemon's share (driver and scorer) ≈ {:.1}%",
             self.device,
             self.frequency_hz,
             self.lines,
+            self.wait,
+            self.cpu_subscriber_percent,
             self.latency_us[0],
             self.latency_us[1],
             self.latency_us[2],
@@ -65,9 +72,11 @@ impl BenchResult {
     /// One JSON object.
     pub fn to_json(&self) -> String {
         format!(
-            "{{\"device\":\"{}\",\"frequency_hz\":{},\"lines\":{},\"latency_median_us\":{:.1},\"latency_p99_us\":{:.1},\"latency_max_us\":{:.1},\"sweeps\":{},\"scoring_median_ms\":{:.2},\"scoring_p99_ms\":{:.2},\"scoring_max_ms\":{:.2},\"cpu_total_percent\":{:.2},\"cpu_sim_percent\":{:.2},\"cpu_daemon_percent\":{:.2}}}",
+            "{{\"device\":\"{}\",\"frequency_hz\":{},\"wait\":\"{}\",\"subscriber_cpu_percent\":{:.2},\"lines\":{},\"latency_median_us\":{:.1},\"latency_p99_us\":{:.1},\"latency_max_us\":{:.1},\"sweeps\":{},\"scoring_median_ms\":{:.2},\"scoring_p99_ms\":{:.2},\"scoring_max_ms\":{:.2},\"cpu_total_percent\":{:.2},\"cpu_sim_percent\":{:.2},\"cpu_daemon_percent\":{:.2}}}",
             self.device,
             self.frequency_hz,
+            self.wait,
+            self.cpu_subscriber_percent,
             self.lines,
             self.latency_us[0],
             self.latency_us[1],
@@ -85,7 +94,16 @@ impl BenchResult {
 
 /// CPU seconds this process used (user + system), from /proc/self/stat.
 fn cpu_seconds() -> f64 {
-    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+    cpu_seconds_of("/proc/self/stat")
+}
+
+/// CPU seconds the calling thread used.
+fn thread_cpu_seconds() -> f64 {
+    cpu_seconds_of("/proc/thread-self/stat")
+}
+
+fn cpu_seconds_of(path: &str) -> f64 {
+    let Ok(stat) = std::fs::read_to_string(path) else {
         return 0.0;
     };
     let after = stat.rsplit_once(')').map(|(_, r)| r).unwrap_or("");
@@ -110,20 +128,29 @@ pub fn run(
     device: &str,
     frequency: Option<f64>,
     seconds: f64,
+    wait: &str,
 ) -> Result<BenchResult, (i32, String)> {
+    let mode = WaitMode::parse(wait).ok_or_else(|| {
+        (
+            2,
+            format!("--wait {wait:?} is not event, spin, predict or predict:MICROS"),
+        )
+    })?;
     let model = DeviceModel::parse(device).ok_or_else(|| {
         (
             2,
             format!("--device {device:?} is not lms111, lms511 or tim781"),
         )
     })?;
-    measure(model, frequency, seconds).map_err(|e| (1, e))
+    measure(model, frequency, seconds, mode, wait).map_err(|e| (1, e))
 }
 
 fn measure(
     model: DeviceModel,
     frequency: Option<f64>,
     seconds: f64,
+    mode: WaitMode,
+    wait_name: &str,
 ) -> Result<BenchResult, String> {
     let period = Duration::from_secs_f64(seconds.max(1.0));
     // 1. The simulator alone, streaming to a plain client, for its share of the CPU.
@@ -197,29 +224,42 @@ fn measure(
     })?;
     let mut scoring_ms = Vec::new();
     let mut latencies = Vec::new();
-    let mut measuring: Option<(Instant, f64)> = None;
+    let mut measuring: Option<(Instant, f64, f64)> = None;
     let deadline = Instant::now() + period + Duration::from_secs(30);
-    let mut total = 0.0;
+    let (mut total, mut subscriber) = (0.0, 0.0);
+    let mut waiter = Waiter::new(mode);
     while Instant::now() < deadline {
-        let _ = listener.timed_wait(|_| {}, Duration::from_millis(100));
-        while let Ok(Some(s)) = sub.receive() {
-            let now = monotonic_ns();
-            let published = s.user_header().published_ns;
-            match measuring {
-                None => measuring = Some((Instant::now(), cpu_seconds())),
-                Some(_) => latencies.push(now.saturating_sub(published) as f64 / 1000.0),
-            }
-        }
+        waiter.wait(
+            &listener,
+            || {
+                let mut got = false;
+                while let Ok(Some(s)) = sub.receive() {
+                    let now = monotonic_ns();
+                    let published = s.user_header().published_ns;
+                    match measuring {
+                        None => {
+                            measuring = Some((Instant::now(), cpu_seconds(), thread_cpu_seconds()))
+                        }
+                        Some(_) => latencies.push(now.saturating_sub(published) as f64 / 1000.0),
+                    }
+                    got = true;
+                }
+                got
+            },
+            Duration::from_millis(100),
+        );
         while let Ok(Some(c)) = cands.receive() {
             let c = c.payload();
             if measuring.is_some() {
                 scoring_ms.push(c.published_ns.saturating_sub(c.last_line_ns) as f64 / 1e6);
             }
         }
-        if let Some((t, c)) = measuring
+        if let Some((t, c, own)) = measuring
             && t.elapsed() >= period
         {
-            total = (cpu_seconds() - c) / t.elapsed().as_secs_f64() * 100.0;
+            let dt = t.elapsed().as_secs_f64();
+            total = (cpu_seconds() - c) / dt * 100.0;
+            subscriber = (thread_cpu_seconds() - own) / dt * 100.0;
             break;
         }
     }
@@ -242,6 +282,8 @@ fn measure(
     Ok(BenchResult {
         device: format!("{:?}", model.kind),
         frequency_hz: frequency.unwrap_or(f64::from(model.default_mode.0) / 100.0),
+        wait: wait_name.to_owned(),
+        cpu_subscriber_percent: subscriber,
         lines: latencies.len(),
         latency_us: [pct(0.5), pct(0.99), pct(1.0)],
         cpu_total_percent: total,

@@ -535,6 +535,8 @@ mod tests {
     }
 }
 
+pub mod wait;
+
 /// Opening the services with the QoS every pilepose process uses, so that whoever comes first
 /// creates them as the others expect (`open_or_create` treats an existing service's settings as
 /// minimum requirements).
