@@ -10,7 +10,8 @@
 //! - [`scoring`]: scan lines and vehicle poses → the `scorer` crate → one candidate set per sweep;
 //! - [`app`]: the main loop with systemd notification, SIGHUP reload and SIGTERM shutdown;
 //! - [`bench`]: publish→receive latency and CPU share against the simulator;
-//! - [`simulated`]: `run --sim`'s in-process simulator.
+//! - [`simulated`]: `run --sim`'s in-process simulator;
+//! - [`soak`]: hours of faults against the daemon process, with exact accounting.
 //!
 //! `bench` and `simulated` (and the simulator crate) are in the build with the `sim` feature, the
 //! default; `cargo build -p pileposed --no-default-features` makes a daemon without them.
@@ -25,4 +26,6 @@ pub mod notify;
 pub mod scoring;
 #[cfg(feature = "sim")]
 pub mod simulated;
+#[cfg(feature = "sim")]
+pub mod soak;
 pub mod tilt_reader;

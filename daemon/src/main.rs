@@ -11,6 +11,8 @@ USAGE:
                                       started in-process on a loopback port, driven over real TCP
     pileposed check-config FILE       validate FILE; exit 0, or 2 with every problem listed
     pileposed bench [OPTIONS]         measure publish→receive latency and CPU share (see below)
+    pileposed soak [OPTIONS]          hours of faults of every kind against the daemon process,
+                                      on sick-sim's accelerated clock, with exact accounting
     pileposed --help | --version
 
 RUN --sim OPTIONS:
@@ -24,10 +26,26 @@ RUN --sim OPTIONS:
                                       entering at (X, Y) heading HEADING degrees (repeatable)
     --prefix NAME                     iceoryx2 prefix (default iox2_, as the tools use)
 
+SOAK OPTIONS:
+    --sim-minutes M                   simulated time to run (default 60)
+    --minutes M                       stop after M minutes of wall-clock time even if short
+    --speed X                         times real time (default 60: an hour of scanning in a minute)
+    --fault-every S                   mean simulated seconds between faults (default 10)
+    --outage-ms MS                    how long stalls and power-offs last (default 300; a stall
+                                      longer than the watchdog, 10 scan periods and at least
+                                      0.5 s, is seen by the watchdog, a shorter one as a reset)
+    --seed N                          the faults' random draws (default 1)
+    --json                            the report as one JSON object
+  Exit 0 when every check holds (scans lost = scans destroyed, one reconnect per connection fault,
+  one restart per power cycle, memory flat, no exit, no panic), 1 otherwise.
+
 BENCH OPTIONS:
     --device lms111|lms511            simulated device (default lms111)
     --frequency-hz F                  scan frequency (default: the device's; lms511 up to 100)
     --seconds S                       how long to measure (default 10)
+    --wait event|spin|predict[:US]    how the measuring subscriber waits for lines: on the event
+                                      (default), polling, or asleep until US µs (default 1000)
+                                      before the next line is due, then polling (shm_types::wait)
     --json                            print the result as one JSON object
 
 Logs go to journald under systemd (JOURNAL_STREAM set), to stderr otherwise; PILEPOSE_LOG=debug
@@ -47,6 +65,9 @@ EXAMPLES:
     pileposed run --config /etc/pilepose/pileposed.toml
     pileposed check-config config/example.toml
     pileposed bench --device lms511 --frequency-hz 100 --seconds 10
+    pileposed bench --wait predict:500
+    pileposed soak --sim-minutes 60                (an hour of faults, about 3 minutes)
+    pileposed soak --sim-minutes 480 --json > soak.json
     pose-watch lines --count 5        (in another terminal)
 ";
 
@@ -83,6 +104,8 @@ fn main() {
     let mut seconds = 10.0f64;
     let mut frequency: Option<f64> = None;
     let mut json = false;
+    let mut wait = "event".to_owned();
+    let mut soak_opts = SoakArgs::default();
     let mut approach = None;
     let mut scoops = Vec::new();
     while let Some(arg) = p.next().unwrap_or_else(bad) {
@@ -99,6 +122,23 @@ fn main() {
                 frequency = Some(p.value().and_then(|v| v.parse()).unwrap_or_else(bad))
             }
             Long("json") => json = true,
+            Long("wait") => wait = p.value().and_then(|v| v.string()).unwrap_or_else(bad),
+            Long("sim-minutes") => {
+                soak_opts.sim_minutes = p.value().and_then(|v| v.parse()).unwrap_or_else(bad)
+            }
+            Long("minutes") => {
+                soak_opts.minutes = Some(p.value().and_then(|v| v.parse()).unwrap_or_else(bad))
+            }
+            Long("speed") => {
+                soak_opts.speed = p.value().and_then(|v| v.parse()).unwrap_or_else(bad)
+            }
+            Long("fault-every") => {
+                soak_opts.fault_every = p.value().and_then(|v| v.parse()).unwrap_or_else(bad)
+            }
+            Long("seed") => soak_opts.seed = p.value().and_then(|v| v.parse()).unwrap_or_else(bad),
+            Long("outage-ms") => {
+                soak_opts.outage_ms = p.value().and_then(|v| v.parse()).unwrap_or_else(bad)
+            }
             Long("approach") => {
                 approach = Some(p.value().and_then(|v| v.string()).unwrap_or_else(bad))
             }
@@ -139,10 +179,11 @@ fn main() {
                 fail(1, e);
             }
         }
-        "bench" => bench(&device, frequency, seconds, json),
+        "bench" => bench(&device, frequency, seconds, json, &wait),
+        "soak" => soak(&soak_opts, json),
         other => fail(
             2,
-            format!("unknown command {other:?} (run, check-config, bench; see --help)"),
+            format!("unknown command {other:?} (run, check-config, bench, soak; see --help)"),
         ),
     }
 }
@@ -182,16 +223,16 @@ fn simulated(
 }
 
 #[cfg(feature = "sim")]
-fn bench(device: &str, frequency: Option<f64>, seconds: f64, json: bool) {
+fn bench(device: &str, frequency: Option<f64>, seconds: f64, json: bool, wait: &str) {
     logging::init(log::LevelFilter::Warn);
-    match pileposed::bench::run(device, frequency, seconds) {
+    match pileposed::bench::run(device, frequency, seconds, wait) {
         Ok(r) => println!("{}", if json { r.to_json() } else { r.to_text() }),
         Err((code, e)) => fail(code, e),
     }
 }
 
 #[cfg(not(feature = "sim"))]
-fn bench(_: &str, _: Option<f64>, _: f64, _: bool) {
+fn bench(_: &str, _: Option<f64>, _: f64, _: bool, _: &str) {
     no_sim("bench")
 }
 
@@ -203,4 +244,60 @@ fn no_sim(what: &str) -> ! {
             "{what} needs the simulator, and this pileposed was built without it (cargo feature `sim`)"
         ),
     )
+}
+
+/// `soak`'s options as parsed.
+struct SoakArgs {
+    sim_minutes: f64,
+    minutes: Option<f64>,
+    speed: f64,
+    fault_every: f64,
+    seed: u64,
+    outage_ms: u64,
+}
+
+impl Default for SoakArgs {
+    fn default() -> Self {
+        SoakArgs {
+            sim_minutes: 60.0,
+            minutes: None,
+            speed: 60.0,
+            fault_every: 10.0,
+            seed: 1,
+            outage_ms: 300,
+        }
+    }
+}
+
+#[cfg(feature = "sim")]
+fn soak(a: &SoakArgs, json: bool) {
+    use std::io::IsTerminal;
+    logging::init(log::LevelFilter::Warn);
+    if !(a.speed > 0.0 && a.sim_minutes > 0.0 && a.fault_every > 0.0) {
+        fail(
+            2,
+            "--speed, --sim-minutes and --fault-every must be positive",
+        );
+    }
+    let opts = pileposed::soak::SoakOptions {
+        sim_seconds: a.sim_minutes * 60.0,
+        wall_limit: std::time::Duration::from_secs_f64(a.minutes.unwrap_or(1e6) * 60.0),
+        speed: a.speed,
+        fault_every_s: a.fault_every,
+        outage: std::time::Duration::from_millis(a.outage_ms),
+        seed: a.seed,
+        progress: std::io::stderr().is_terminal() || !json,
+    };
+    match pileposed::soak::run(&opts) {
+        Ok(r) => {
+            println!("{}", if json { r.to_json() } else { r.to_text() });
+            std::process::exit(if r.passed() { 0 } else { 1 });
+        }
+        Err(e) => fail(1, e),
+    }
+}
+
+#[cfg(not(feature = "sim"))]
+fn soak(_: &SoakArgs, _: bool) {
+    no_sim("soak")
 }
