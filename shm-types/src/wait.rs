@@ -93,11 +93,12 @@ impl Waiter {
                     (Some(last), Some(period)) => {
                         let due = last + period;
                         let wake = due.checked_sub(margin).unwrap_or(start).min(end);
-                        if wake > start {
-                            let _ = listener.timed_wait(|_| {}, wake - start);
-                        }
-                        // Poll from just before it is due until a period late, then sleep again.
-                        poll()
+                        // The samples taken by polling left their notifications pending; they
+                        // would end the sleep at once and make this a spin (a whole core).
+                        let _ = listener.try_wait(|_| {});
+                        // Sleep until just before it is due (or until it comes early), then poll
+                        // until a period late, then sleep on the event again.
+                        sleep_until(listener, &mut poll, wake)
                             || spin_until(&mut poll, (due + period).min(end))
                             || wait_event(listener, &mut poll, end)
                     }
@@ -143,6 +144,36 @@ fn spin_until(poll: &mut impl FnMut() -> bool, end: Instant) -> bool {
     }
     false
 }
+
+/// Sleeps until `wake`; true as soon as a notification brings a sample before then.
+///
+/// The event's timeout runs on scheduler ticks (a 19 ms wait on this machine's 250 Hz kernel
+/// ends at 20 ms, after the sample it was meant to precede), so it sleeps on the event only to a
+/// tick before `wake`, and the rest on a high-resolution sleep.
+fn sleep_until(
+    listener: &Listener<ipc::Service>,
+    poll: &mut impl FnMut() -> bool,
+    wake: Instant,
+) -> bool {
+    loop {
+        let now = Instant::now();
+        if now >= wake {
+            return false;
+        }
+        let left = wake - now;
+        if left <= EVENT_TIMEOUT_SLACK {
+            std::thread::sleep(left);
+            return poll();
+        }
+        let _ = listener.timed_wait(|_| {}, left - EVENT_TIMEOUT_SLACK);
+        if poll() {
+            return true;
+        }
+    }
+}
+
+/// How late an event wait's timeout can end: more than a scheduler tick (4 ms at 250 Hz).
+const EVENT_TIMEOUT_SLACK: Duration = Duration::from_millis(5);
 
 fn wait_event(
     listener: &Listener<ipc::Service>,

@@ -16,7 +16,7 @@ use driver_sick::{CommandType, Dialect, EncoderDatagram, FrameDecoder, ScanData,
 use std::io::{self, Read, Write};
 use std::net::{SocketAddr, TcpListener, TcpStream, UdpSocket};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TrySendError, sync_channel};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -601,6 +601,9 @@ fn placeholder_listener() -> TcpListener {
     })
 }
 
+/// How long before a scan is due the real-time clock starts making it.
+const SCAN_PREPARATION: Duration = Duration::from_millis(4);
+
 /// Real-time clock: makes a scan every period and hands it to every subscriber.
 fn device_loop(shared: &Arc<Shared>) {
     while !shared.stop.load(Ordering::SeqCst) {
@@ -612,25 +615,35 @@ fn device_loop(shared: &Arc<Shared>) {
                 dev.power_off_until.is_some(),
             )
         };
+        // The scan is made a little ahead and sent when due, as a device's are: ray casting takes
+        // a varying millisecond or two, which would otherwise jitter the send times.
         let now = Instant::now();
-        if now < due {
-            std::thread::sleep((due - now).min(Duration::from_millis(20)));
+        if now + SCAN_PREPARATION < due {
+            std::thread::sleep((due - SCAN_PREPARATION - now).min(Duration::from_millis(20)));
             continue;
         }
         if powered_off {
             std::thread::sleep(Duration::from_millis(10));
             continue;
         }
-        let mut dev = shared.device();
-        if !dev.state.measuring {
-            dev.next_scan_s += dev.state.active.period_s();
-            continue;
-        }
-        let Some((_, scan)) = make_scan(shared, &mut dev) else {
-            // End of a replay: the device goes quiet.
-            dev.next_scan_s += 1.0;
-            continue;
+        let scan = {
+            let mut dev = shared.device();
+            if !dev.state.measuring {
+                dev.next_scan_s += dev.state.active.period_s();
+                continue;
+            }
+            let Some((_, scan)) = make_scan(shared, &mut dev) else {
+                // End of a replay: the device goes quiet.
+                dev.next_scan_s += 1.0;
+                continue;
+            };
+            scan
         };
+        let now = Instant::now();
+        if now < due {
+            std::thread::sleep(due - now);
+        }
+        let mut dev = shared.device();
         dev.subscribers
             .retain(|tx| match tx.try_send(Arc::clone(&scan)) {
                 Ok(()) => true,
@@ -848,12 +861,14 @@ fn serve(stream: TcpStream, shared: &Arc<Shared>) -> io::Result<()> {
                 return Ok(()); // power cycle: the connection dies with the device
             }
         }
-        // Streaming on the virtual clock, scans are the clock: a read must not wait (a 2 ms read
-        // timeout rounds up to a scheduler tick and held the stream to ~120 scans/s).
-        let free_running = shared.cfg.virtual_clock && responder.streaming;
-        if free_running != nonblocking {
-            reader.set_nonblocking(free_running)?;
-            nonblocking = free_running;
+        // While streaming a read must not wait: a 2 ms read timeout rounds up to a scheduler tick
+        // (4 ms here). On the virtual clock it held the stream to ~120 scans/s; in real time it
+        // delayed each scan by up to a tick, so lines reached the daemon with ±4 ms of jitter a
+        // device does not have. Streaming, this loop waits on the scans instead (below).
+        let streaming_wait = responder.streaming && (shared.cfg.virtual_clock || scans.is_some());
+        if streaming_wait != nonblocking {
+            reader.set_nonblocking(streaming_wait)?;
+            nonblocking = streaming_wait;
         }
         match reader.read(&mut buf) {
             Ok(0) => return Ok(()),
@@ -964,7 +979,18 @@ fn serve(stream: TcpStream, shared: &Arc<Shared>) -> io::Result<()> {
         }
         if let Some((rx, d)) = &scans {
             let d = *d;
-            while let Ok(scan) = rx.try_recv() {
+            // Sent the moment the device clock makes it; requests are read between scans.
+            let first = match rx.recv_timeout(Duration::from_millis(2)) {
+                Ok(scan) => Some(scan),
+                Err(RecvTimeoutError::Timeout) => None,
+                Err(RecvTimeoutError::Disconnected) => {
+                    scans = None;
+                    None
+                }
+            };
+            for scan in first.into_iter().chain(std::iter::from_fn(|| {
+                scans.as_ref().and_then(|(rx, _)| rx.try_recv().ok())
+            })) {
                 if !deliver(shared, &mut writer, &scan, d)? {
                     return Ok(());
                 }
