@@ -759,6 +759,72 @@ mod tests {
     }
 
     #[test]
+    fn the_largest_counts_a_device_sends_pass_and_one_more_is_refused() {
+        // 64 layers and 16 echoes are the limits, both ways.
+        let mut m = module(1, 0, 64, 1);
+        m.echo_count = 16;
+        for l in &mut m.layers {
+            l.distances = vec![vec![250.0]; 16];
+        }
+        let at_limit = telegram(vec![m.clone()]);
+        let bytes = at_limit.encode().unwrap();
+        assert_eq!(CompactTelegram::decode(&bytes), Ok(at_limit));
+        let mut more_echoes = m.clone();
+        more_echoes.echo_count = 17;
+        for l in &mut more_echoes.layers {
+            l.distances.push(vec![250.0]);
+        }
+        assert_eq!(
+            telegram(vec![more_echoes]).encode(),
+            Err(CompactEncodeError::TooLarge { module: 0 })
+        );
+        let mut more_layers = m;
+        more_layers.layers.push(more_layers.layers[0].clone());
+        assert_eq!(
+            telegram(vec![more_layers]).encode(),
+            Err(CompactEncodeError::TooLarge { module: 0 })
+        );
+        // The decoder's side of the same limits: exactly 64 layers, exactly 16 echoes.
+        assert!(CompactTelegram::decode(&raw(64, 0, 1, 1, 0)).is_ok());
+        assert!(CompactTelegram::decode(&raw(1, 0, 16, 1, 0)).is_ok());
+    }
+
+    #[test]
+    fn a_telegram_of_only_a_header_has_no_modules() {
+        let t = telegram(Vec::new());
+        let b = t.encode().unwrap();
+        assert_eq!(b.len(), 36, "32 header bytes, module size 0, CRC");
+        assert_eq!(CompactTelegram::decode(&b), Ok(t));
+        assert_eq!(
+            CompactTelegram::decode(&b[..35]),
+            Err(CompactError::Truncated {
+                field: "header",
+                offset: 35
+            })
+        );
+    }
+
+    #[test]
+    fn a_zero_or_broken_scale_encodes_distances_as_zero() {
+        for scale in [0.0, f32::NAN, f32::INFINITY] {
+            let mut m = module(1, 0, 1, 2);
+            m.distance_scale = scale;
+            let b = telegram(vec![m]).encode().unwrap();
+            let d = 32 + 36 + 28 + 8;
+            assert_eq!(&b[d..d + 8], &[0; 8], "scale {scale}");
+        }
+    }
+
+    #[test]
+    fn display_names_the_counters_and_the_beams() {
+        let t = telegram(vec![module(1, 0, 1, 2)]);
+        assert_eq!(
+            t.to_string(),
+            "compact cmd=1 tel=123456 t=1700000000000000µs v4 modules=1 beams=4"
+        );
+    }
+
+    #[test]
     fn the_encoder_refuses_layers_that_do_not_match_the_counts() {
         let mut m = module(1, 0, 2, 3);
         m.layers[1].distances[0].pop();
