@@ -268,3 +268,117 @@ impl Answer {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    use crate::frame::decode_all;
+    use crate::telegram::{Body, Telegram};
+
+    fn answer(cola_a: &[u8]) -> Answer {
+        let mut wire = vec![2];
+        wire.extend_from_slice(cola_a);
+        wire.push(3);
+        let frame = decode_all(&wire).remove(0).unwrap();
+        let t = Telegram::decode(&frame).unwrap();
+        assert_eq!(t.encode(), wire, "writes back to its bytes");
+        match t.body {
+            Body::Answer(a) => a,
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn documented_answers_read_as_their_types() {
+        // The LMS500 manual's status answer: measuring, temperature fine, LEDs off.
+        assert_eq!(
+            answer(b"sRA STlms 7 0 8 00:00:00 8 01.01.06 0 0 0"),
+            Answer::LmsStatus(LmsStatus {
+                status: 7,
+                temperature_out_of_range: false,
+                time: b"00:00:00".to_vec(),
+                date: b"01.01.06".to_vec(),
+                leds: [0, 0, 0],
+            })
+        );
+        let Answer::LmsStatus(hot) = answer(b"sRA STlms 3 1 8 12:00:00 8 01.01.06 1 0 2") else {
+            panic!()
+        };
+        assert!(hot.temperature_out_of_range);
+        assert_eq!(hot.leds, [1, 0, 2]);
+        // 50 Hz, one sector, 0.5° from −45° to 225°.
+        let Answer::ScanConfig(c) = answer(b"sRA LMPscancfg 1388 1 1388 FFF92230 225510") else {
+            panic!()
+        };
+        assert_eq!(c.frequency, 5000);
+        assert_eq!(c.sectors.len(), 1);
+        assert_eq!(
+            (
+                c.sectors[0].resolution,
+                c.sectors[0].start,
+                c.sectors[0].stop
+            ),
+            (5000, -450_000, 2_250_000)
+        );
+        assert_eq!(
+            answer(b"sAN LMCstopmeas 0"),
+            Answer::StopMeasurement { status: 0 }
+        );
+        assert_eq!(
+            answer(b"sAN LMCstartmeas 1"),
+            Answer::StartMeasurement { status: 1 }
+        );
+        assert_eq!(answer(b"sAN Run 0"), Answer::Run { ok: false });
+        assert_eq!(
+            answer(b"sAN SetAccessMode 0"),
+            Answer::AccessMode { granted: false }
+        );
+        assert_eq!(
+            answer(b"sRA FirmwareVersion 5 V3.13"),
+            Answer::FirmwareVersion(b"V3.13".to_vec())
+        );
+        assert_eq!(
+            answer(b"sEA LMDscandata 0"),
+            Answer::EventSubscription {
+                event: "LMDscandata".into(),
+                on: false
+            }
+        );
+    }
+
+    #[test]
+    fn acks_and_subscriptions_of_an_unexpected_shape_are_kept_raw() {
+        // A write acknowledgement carries nothing; one with arguments is something else.
+        assert_eq!(
+            answer(b"sWA EIHstCola "),
+            Answer::WriteAck("EIHstCola".into())
+        );
+        assert!(matches!(
+            answer(b"sWA EIHstCola 1"),
+            Answer::Other {
+                kind: CommandType::Swa,
+                ..
+            }
+        ));
+        // A subscription answer says on or off; one without is something else.
+        assert!(matches!(
+            answer(b"sEA LMDscandata "),
+            Answer::Other {
+                kind: CommandType::Sea,
+                ..
+            }
+        ));
+    }
+
+    #[test]
+    fn device_states_keep_their_wire_values() {
+        assert_eq!(DeviceState::from(0), DeviceState::Busy);
+        assert_eq!(DeviceState::from(1), DeviceState::Ready);
+        assert_eq!(DeviceState::from(2), DeviceState::Error);
+        assert_eq!(DeviceState::from(7), DeviceState::Other(7));
+        for v in 0..=u8::MAX {
+            assert_eq!(DeviceState::from(v).code(), v);
+        }
+    }
+}
