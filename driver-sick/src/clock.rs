@@ -342,4 +342,167 @@ mod tests {
         assert!((t2.beam_interval_ns - 1e9 / 36_000.0).abs() < 1e-6);
         assert_eq!(t2.beam_ns(36), t2.host_start_ns + 1_000_000);
     }
+    #[test]
+    fn a_wrap_is_a_step_back_of_more_than_half_the_range() {
+        let half = u32::MAX / 2;
+        // Exactly half back: out of order, not a wrap.
+        let mut sut = TickUnwrapper::new();
+        sut.unwrap(half + 10);
+        assert_eq!(sut.unwrap(10), 10);
+        // One more: a wrap.
+        let mut sut = TickUnwrapper::new();
+        sut.unwrap(half + 11);
+        assert_eq!(sut.unwrap(10), (1 << 32) + 10);
+        // A step forward of more than half the range before any wrap is just forward.
+        let mut sut = TickUnwrapper::new();
+        sut.unwrap(10);
+        assert_eq!(sut.unwrap(half + 20), u64::from(half + 20));
+        // After a wrap, a late stamp exactly half the range ahead is still in this epoch; one more
+        // is from the last.
+        let mut sut = TickUnwrapper::new();
+        sut.unwrap(u32::MAX);
+        sut.unwrap(5);
+        assert_eq!(sut.unwrap(5 + half), (1 << 32) + u64::from(5 + half));
+        let mut sut = TickUnwrapper::new();
+        sut.unwrap(u32::MAX);
+        sut.unwrap(5);
+        assert_eq!(sut.unwrap(6 + half), u64::from(6 + half));
+        // A late stamp leaves the last value where it was: the next one is judged against 5.
+        assert_eq!(sut.unwrap(7), (1 << 32) + 7);
+        // Equal stamps are equal.
+        assert_eq!(sut.unwrap(7), (1 << 32) + 7);
+    }
+
+    #[test]
+    fn reset_forgets_the_epoch() {
+        let mut sut = TickUnwrapper::new();
+        sut.unwrap(u32::MAX);
+        assert_eq!(sut.unwrap(3), (1 << 32) + 3);
+        sut.reset();
+        assert_eq!(sut.unwrap(2), 2);
+        assert_eq!(sut.unwrap(u32::MAX - 1), u64::from(u32::MAX - 1));
+    }
+
+    #[test]
+    fn the_window_counts_slides_and_resets() {
+        let mut fit = ClockFit::new(3);
+        assert!(fit.is_empty());
+        assert_eq!(fit.len(), 0);
+        for i in 0..5u64 {
+            fit.add(i * 1_000_000, 7_000 + i * 1_000_000_000);
+            assert!(!fit.is_empty());
+        }
+        assert_eq!(fit.len(), 3, "capacity 3");
+        // The oldest went: the offset comes from the three left (all with the same delay).
+        let m = fit.mapping();
+        assert_eq!(m.reference_us, 4_000_000);
+        assert!(
+            (m.host_ns(4_000_000) - 4_000_007_000.0).abs() < 1e-3,
+            "{m:?}"
+        );
+        fit.reset();
+        assert!(fit.is_empty());
+        assert_eq!(fit.mapping().rate, 1000.0);
+        assert_eq!(ClockFit::new(0).capacity, 2, "at least 2");
+    }
+
+    #[test]
+    fn the_rate_needs_a_second_of_spread_and_stays_within_2000_ppm() {
+        // Under a second apart: the nominal rate, whatever the samples say.
+        let mut fit = ClockFit::new(64);
+        fit.add(0, 0);
+        let m = fit.add(999_999, 2_000_000_000);
+        assert_eq!(m.rate, 1000.0);
+        // A second apart, 1 % fast: clamped to 2000 ppm.
+        let mut fit = ClockFit::new(64);
+        fit.add(0, 0);
+        let m = fit.add(1_000_000, 1_010_000_000);
+        assert!((m.rate - 1002.0).abs() < 1e-9, "{}", m.rate);
+        assert!((m.drift_ppm() - 2000.0).abs() < 1e-6);
+        let mut fit = ClockFit::new(64);
+        fit.add(0, 1_000_000_000);
+        let m = fit.add(1_000_000, 1_990_000_000);
+        assert!((m.rate - 998.0).abs() < 1e-9, "{}", m.rate);
+        // 100 ppm over a few seconds, no jitter: exact, and the line goes through the samples.
+        let mut fit = ClockFit::new(64);
+        let mut m = fit.mapping();
+        for i in 0..40u64 {
+            m = fit.add(i * 100_000, 3_000_000 + i * 100_010_000);
+        }
+        assert!((m.drift_ppm() - 100.0).abs() < 1e-6, "{}", m.drift_ppm());
+        assert!((m.host_ns(0) - 3_000_000.0).abs() < 1.0, "{m:?}");
+        assert!((m.host_ns(3_900_000) - (3_000_000.0 + 39.0 * 100_010_000.0)).abs() < 1.0);
+    }
+
+    #[test]
+    fn the_line_runs_under_the_least_delayed_sample() {
+        let mut fit = ClockFit::new(16);
+        // 1 ms of delay on all but one, which took 0.1 ms.
+        for i in 0..10u64 {
+            let delay = if i == 6 { 100_000 } else { 1_000_000 };
+            fit.add(i * 20_000, 50_000_000 + i * 20_000_000 + delay);
+        }
+        let m = fit.mapping();
+        assert_eq!(m.rate, 1000.0, "0.2 s of spread keeps the nominal rate");
+        assert!((m.host_ns(0) - 50_100_000.0).abs() < 1e-3, "{m:?}");
+    }
+
+    #[test]
+    fn beams_without_a_shot_rate_are_spaced_by_the_angle_step() {
+        let mut sut = ScanClock::new();
+        let mut scan = ScanData {
+            time_since_startup_us: 1000,
+            time_of_transmission_us: 5000,
+            measurement_frequency: 0,
+            scan_frequency: 5000,
+            ..ScanData::default()
+        };
+        scan.channels_16bit.push(crate::scan::Channel {
+            content: crate::scan::ChannelContent::Dist(1),
+            scale: 1.0,
+            offset: 0.0,
+            start_angle: -450_000,
+            step: 5000,
+            values: vec![0; 541],
+        });
+        let t = sut.stamp(&scan, 1_000_000_000);
+        // 0.5° of 360° at 50 Hz: 27.78 µs a beam.
+        assert!(
+            (t.beam_interval_ns - 0.5 / 360.0 / 50.0 * 1e9).abs() < 1e-6,
+            "{}",
+            t.beam_interval_ns
+        );
+        assert_eq!(t.device_start_us, 1000);
+        assert_eq!(t.host_start_ns, 1_000_000_000 - 4_000_000);
+        // No shot rate and no frequency: no spacing to be had.
+        scan.scan_frequency = 0;
+        assert_eq!(sut.stamp(&scan, 1_000_020_000).beam_interval_ns, 0.0);
+        // A start stamp "after" the transmission (more than 2³¹ µs ahead, mod 2³²) is not believed.
+        let odd = ScanData {
+            time_since_startup_us: 9000,
+            time_of_transmission_us: 8000,
+            measurement_frequency: 360,
+            ..ScanData::default()
+        };
+        let t = sut.stamp(&odd, 1_000_040_000);
+        assert_eq!(t.device_start_us, t.device_transmit_us);
+    }
+
+    #[test]
+    fn a_scan_clock_reset_keeps_the_unwrapping_and_forgets_the_fit() {
+        let mut sut = ScanClock::new();
+        let scan = |tx: u32| ScanData {
+            time_since_startup_us: tx.wrapping_sub(100),
+            time_of_transmission_us: tx,
+            measurement_frequency: 360,
+            ..ScanData::default()
+        };
+        sut.stamp(&scan(u32::MAX - 50), 1_000_000_000);
+        sut.stamp(&scan(1000), 1_000_001_051);
+        sut.reset();
+        // Still in the second epoch, and stamped from the new sample alone (delay 0 there).
+        let t = sut.stamp(&scan(2000), 9_000_000_000);
+        assert_eq!(t.device_transmit_us, (1 << 32) + 2000);
+        assert_eq!(t.host_start_ns, 9_000_000_000 - 100_000);
+    }
 }
