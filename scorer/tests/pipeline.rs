@@ -1,0 +1,196 @@
+//! The whole end-of-sweep pipeline (`score_cloud`, `score_poses`) on heightfields whose answers
+//! are known in closed form: a cone (h 3 m, r 6 m: volume π r² h / 3, feet on a circle, every flank
+//! convex), the paper's twin cones (the hollow between them concave), and the cone on ground tilted
+//! by 4° about y. Points every 0.1 m with 1 cm of noise, through the daemon's voxel cloud.
+
+use glam::{DQuat, DVec2, DVec3};
+use scorer::cloud::{CloudPoint, VoxelCloud};
+use scorer::features::Class;
+use scorer::params::Params;
+use scorer::pipeline::{Detail, SweepResult, ranking, score_cloud, score_poses};
+use scorer::rng::Rng;
+
+const H: f64 = 3.0;
+const R: f64 = 6.0;
+
+fn cone(x: f64, y: f64, cx: f64, cy: f64) -> f64 {
+    (H * (1.0 - ((x - cx).powi(2) + (y - cy).powi(2)).sqrt() / R)).max(0.0)
+}
+
+/// A heightfield sampled every 0.1 m over `half` m around the origin, rotated by `tilt`.
+fn cloud(height: impl Fn(f64, f64) -> f64, half: f64, tilt: DQuat) -> Vec<CloudPoint> {
+    let params = Params::default();
+    let mut c = VoxelCloud::new(&params.cloud, &params.detect);
+    let mut rng = Rng::new(11);
+    let k = (2.0 * half / 0.1) as i32;
+    for i in 0..k {
+        for j in 0..k {
+            let (x, y) = (
+                -half + 0.013 + f64::from(i) * 0.1,
+                -half + 0.017 + f64::from(j) * 0.1,
+            );
+            let noise = ((rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.02;
+            c.insert(tilt * DVec3::new(x, y, height(x, y) + noise), 0);
+        }
+        c.end_line();
+    }
+    c.flush();
+    c.points()
+}
+
+fn score(points: &[CloudPoint]) -> SweepResult {
+    score_cloud(points, &Params::default(), None, Detail::All)
+}
+
+fn count(r: &SweepResult, c: Class) -> usize {
+    r.counts[c as usize]
+}
+
+#[test]
+fn a_cone_on_flat_ground() {
+    let pts = cloud(|x, y| cone(x, y, 0.0, 0.0), 12.0, DQuat::IDENTITY);
+    let r = score(&pts);
+    let g = r.ground.expect("a ground plane").plane;
+    assert!(g.normal.angle_between(DVec3::Z).to_degrees() < 0.3, "{g:?}");
+    assert!(g.offset.abs() < 0.01, "{g:?}");
+    assert_eq!(r.piles, 1);
+    let truth = std::f64::consts::PI * R * R * H / 3.0;
+    assert!(
+        (r.pile_volume - truth).abs() < 0.08 * truth,
+        "volume {} against {truth}",
+        r.pile_volume
+    );
+    // 24 m × 24 m at 0.1 m: 57 600 points, 11 300 of them over the cone's footprint.
+    let footprint = std::f64::consts::PI * R * R / 0.01;
+    let pile = count(&r, Class::Pile) as f64;
+    assert!(
+        pile > 0.7 * footprint && pile < 1.05 * footprint,
+        "{pile} pile points against {footprint}"
+    );
+    assert!(count(&r, Class::Ground) as f64 > 0.9 * (57_600.0 - footprint));
+    assert_eq!(count(&r, Class::Wall), 0);
+    // Feet on the circle, heading into the pile; every flank is convex and balanced.
+    assert!(r.feet > 50, "{} feet", r.feet);
+    assert!(!r.candidates.is_empty());
+    for c in &r.candidates {
+        let xy = c.position.truncate();
+        assert!((xy.length() - R).abs() < 0.7, "foot at {xy}");
+        let inward = (-xy).to_angle();
+        let off = (c.heading - c.offset_deg.to_radians() - inward + std::f64::consts::PI)
+            .rem_euclid(std::f64::consts::TAU)
+            - std::f64::consts::PI;
+        assert!(off.to_degrees().abs() < 12.0, "heading off by {off}");
+        assert!(c.q.dc > 0.0, "D_C {} at {xy}", c.q.dc);
+        assert!(c.q.volume > 0.0);
+        assert!(c.score.is_finite());
+        assert!(c.position.z.abs() < 0.4, "{}", c.position);
+    }
+    // Best first, and `ranking` agrees.
+    assert!(
+        r.candidates.windows(2).all(|w| w[0].score >= w[1].score),
+        "not sorted"
+    );
+    assert_eq!(
+        ranking(&r.candidates),
+        (0..r.candidates.len()).collect::<Vec<_>>()
+    );
+}
+
+#[test]
+fn twin_cones_the_best_is_on_a_flank_never_in_the_hollow() {
+    let twin = |x: f64, y: f64| cone(x, y, 0.0, 2.2).max(cone(x, y, 0.0, -2.2));
+    let pts = cloud(twin, 13.0, DQuat::IDENTITY);
+    let r = score(&pts);
+    assert_eq!(r.piles, 1, "the cones overlap into one pile");
+    // The hollow's feet: where the two circles meet, at x = ±√(6² − 2.2²).
+    let saddle = (R * R - 2.2 * 2.2).sqrt();
+    let in_hollow = |c: &scorer::pipeline::Candidate| {
+        let p = c.position.truncate();
+        p.y.abs() < 0.6 && (p.x.abs() - saddle).abs() < 1.0
+    };
+    let hollow: Vec<_> = r
+        .candidates
+        .iter()
+        .filter(|c| in_hollow(c) && c.offset_deg == 0.0)
+        .collect();
+    assert!(!hollow.is_empty(), "a candidate at the hollow");
+    for c in &hollow {
+        assert!(
+            c.q.dc < 0.0,
+            "D_C {} in the hollow at {}",
+            c.q.dc,
+            c.position
+        );
+    }
+    let top = &r.candidates[0];
+    assert!(!in_hollow(top), "top at {}", top.position);
+    assert!(top.position.y.abs() > 1.0, "top at {}", top.position);
+    assert!(top.q.dc > 0.0);
+    // Two cones side by side hold less than two whole ones.
+    let one = std::f64::consts::PI * R * R * H / 3.0;
+    assert!(
+        r.pile_volume > one && r.pile_volume < 2.0 * one,
+        "{}",
+        r.pile_volume
+    );
+}
+
+#[test]
+fn a_cone_on_ground_tilted_by_four_degrees() {
+    let tilt = DQuat::from_rotation_y(4f64.to_radians());
+    let pts = cloud(|x, y| cone(x, y, 0.0, 0.0), 12.0, tilt);
+    let r = score(&pts);
+    let g = r.ground.expect("a ground plane").plane;
+    let up = tilt * DVec3::Z;
+    assert!(
+        g.normal.angle_between(up).to_degrees() < 0.3,
+        "{:?} against {up}",
+        g.normal
+    );
+    // Tilted about y: the normal leans to +x (a sign error shows as −x).
+    assert!(g.normal.x > 0.06, "{:?}", g.normal);
+    let truth = std::f64::consts::PI * R * R * H / 3.0;
+    assert!(
+        (r.pile_volume - truth).abs() < 0.08 * truth,
+        "{}",
+        r.pile_volume
+    );
+    // Positions come back in the cloud's frame, on the tilted ground.
+    for c in &r.candidates {
+        let height = c.position.dot(up);
+        assert!(height.abs() < 0.4, "{} above the ground", height);
+        assert!(c.position_ground.z.abs() < 0.4);
+    }
+}
+
+#[test]
+fn given_poses_come_back_in_their_order_and_facing_away_gets_nothing() {
+    let pts = cloud(|x, y| cone(x, y, 0.0, 0.0), 12.0, DQuat::IDENTITY);
+    let into = (DVec2::new(-R, 0.0), 0.0);
+    let away = (DVec2::new(-R, 0.0), std::f64::consts::PI);
+    let beside = (DVec2::new(0.0, -R), std::f64::consts::FRAC_PI_2);
+    let r = score_poses(&pts, &Params::default(), &[away, into, beside]);
+    assert_eq!(r.candidates.len(), 3);
+    let (a, i, b) = (&r.candidates[0], &r.candidates[1], &r.candidates[2]);
+    // Headings as given (±π is the same heading).
+    assert!((a.heading.cos() + 1.0).abs() < 1e-9, "{}", a.heading);
+    assert!(i.heading.abs() < 1e-6);
+    assert!((b.heading - std::f64::consts::FRAC_PI_2).abs() < 1e-6);
+    assert!((a.position.x + R).abs() < 1e-6 && a.position.z.abs() < 0.05);
+    assert!(
+        i.q.volume > 5.0 * a.q.volume.max(1e-3),
+        "{} vs {}",
+        i.q.volume,
+        a.q.volume
+    );
+    // Into the flank from two sides of a cone: the same shape, the same numbers.
+    assert!(
+        (i.q.dc - b.q.dc).abs() < 0.2 * i.q.dc.abs(),
+        "{} vs {}",
+        i.q.dc,
+        b.q.dc
+    );
+    assert!((i.q.volume - b.q.volume).abs() < 0.1 * i.q.volume);
+    let order = ranking(&r.candidates);
+    assert_eq!(order.last(), Some(&0), "facing away ranks last: {order:?}");
+}
