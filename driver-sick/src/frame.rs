@@ -1091,4 +1091,179 @@ mod tests {
         let wire = encode_cola_b(&payload);
         assert_eq!(frames(&decode_all(&wire)), vec![payload]);
     }
+    #[test]
+    fn labels_offsets_and_messages_name_what_and_where() {
+        assert_eq!(Framing::ColaA.label(), "A");
+        assert_eq!(Framing::ColaB.label(), "B");
+        assert_eq!(Framing::Compact.label(), "compact");
+        let issues = [
+            FrameIssue::BadChecksum {
+                offset: 11,
+                length: 5,
+                found: 0x12,
+                computed: 0x34,
+            },
+            FrameIssue::BadCrc {
+                offset: 12,
+                length: 6,
+                found: 0xdead_beef,
+                computed: 1,
+            },
+            FrameIssue::ImpossibleLength {
+                offset: 13,
+                length: 7,
+            },
+            FrameIssue::Truncated {
+                offset: 14,
+                length: 8,
+            },
+            FrameIssue::Garbage {
+                offset: 15,
+                length: 9,
+            },
+        ];
+        let offsets: Vec<u64> = issues.iter().map(FrameIssue::offset).collect();
+        assert_eq!(offsets, [11, 12, 13, 14, 15]);
+        let text: Vec<String> = issues.iter().map(ToString::to_string).collect();
+        assert_eq!(
+            text[0],
+            "CoLa B frame at byte offset 11 (payload 5 bytes): checksum 0x12 on the wire, 0x34 computed; frame dropped"
+        );
+        assert_eq!(
+            text[1],
+            "compact telegram at byte offset 12 (6 bytes): CRC-32 0xdeadbeef on the wire, 0x00000001 computed; telegram dropped"
+        );
+        assert_eq!(
+            text[2],
+            "frame start at byte offset 13 claims an impossible length (7); resynchronising"
+        );
+        assert_eq!(
+            text[3],
+            "frame at byte offset 14 is truncated after 8 bytes; dropped"
+        );
+        assert_eq!(
+            text[4],
+            "9 bytes outside any frame at byte offset 15; skipped"
+        );
+    }
+
+    #[test]
+    fn the_buffer_stays_small_however_long_the_stream() {
+        let mut payload = b"sSN LMDscandata ".to_vec();
+        payload.resize(200, 0x41);
+        let frame = encode_cola_b(&payload);
+        let mut d = FrameDecoder::new();
+        for i in 0..2_000u64 {
+            // Half a frame, then the rest: the decoder holds at most what is not yet a frame
+            // plus what it may keep before compacting (64 KiB).
+            d.push(&frame[..100]);
+            assert_eq!(d.next_frame(), None, "frame {i}");
+            assert_eq!(d.pending(), 100);
+            let spare = d.spare(frame.len());
+            spare[..frame.len() - 100].copy_from_slice(&frame[100..]);
+            d.filled(frame.len() - 100);
+            let f = d.next_frame().unwrap().unwrap();
+            assert_eq!(f.offset, i * frame.len() as u64);
+            assert_eq!(d.pending(), 0);
+            assert_eq!(d.stream_offset(), (i + 1) * frame.len() as u64);
+            assert!(
+                d.buf.len() <= 64 * 1024 + frame.len(),
+                "{} buffered",
+                d.buf.len()
+            );
+        }
+        let st = d.stats();
+        assert_eq!(
+            (st.frames, st.frame_bytes),
+            (2_000, 2_000 * frame.len() as u64)
+        );
+        assert_eq!((st.dropped_bytes, st.resyncs), (0, 0));
+    }
+
+    #[test]
+    fn filled_commits_what_was_written_and_no_more() {
+        let frame = encode_cola_b(b"sRA x");
+        let mut d = FrameDecoder::new();
+        let spare = d.spare(64);
+        spare[..frame.len()].copy_from_slice(&frame);
+        d.filled(frame.len());
+        assert_eq!(d.pending(), frame.len());
+        assert_eq!(d.next_frame().unwrap().unwrap().payload, b"sRA x");
+        // More than the slice holds is clamped to it; an uncommitted slice leaves nothing behind.
+        let spare = d.spare(4);
+        spare.copy_from_slice(b"\x02\x02\x02\x02");
+        d.filled(99);
+        assert_eq!(d.pending(), 4);
+        let _ = d.spare(100);
+        assert_eq!(d.next_frame(), None);
+        assert_eq!(d.pending(), 4);
+        d.push(&frame[4..]);
+        let f = d.next_frame().unwrap().unwrap();
+        assert_eq!(
+            (f.offset, f.payload.as_slice()),
+            (frame.len() as u64, &b"sRA x"[..])
+        );
+    }
+
+    #[test]
+    fn reset_drops_what_is_buffered_counts_it_and_moves_the_offsets() {
+        let frame = encode_cola_b(b"sSN LMDscandata 1");
+        let mut d = FrameDecoder::new();
+        d.push(&frame);
+        d.push(&frame[..7]);
+        assert!(d.next_frame().unwrap().is_ok());
+        assert_eq!(d.pending(), 7);
+        assert_eq!(d.reset(None), 7);
+        assert_eq!(d.pending(), 0);
+        let st = d.stats();
+        assert_eq!((st.dropped_bytes, st.resyncs), (7, 1));
+        // The next bytes continue the stream's offsets.
+        d.push(&frame);
+        let f = d.next_frame().unwrap().unwrap();
+        assert_eq!(f.offset, frame.len() as u64 + 7);
+        // Nothing buffered: nothing dropped, no resync counted.
+        assert_eq!(d.reset(None), 0);
+        assert_eq!(d.stats().resyncs, 1);
+        // A gap in a capture: the offsets jump to where the next bytes really are.
+        assert_eq!(d.reset(Some(10_000)), 0);
+        d.push(&frame);
+        assert_eq!(d.next_frame().unwrap().unwrap().offset, 10_000);
+        // A reset with an uncommitted spare slice drops the slice, not input.
+        d.push(&frame[..3]);
+        let _ = d.spare(50);
+        assert_eq!(d.reset(None), 3);
+    }
+
+    #[test]
+    fn stats_count_each_kind_of_damage_once() {
+        let good = encode_cola_b(b"sRA FirmwareVersion");
+        let mut bad = encode_cola_b(b"sRA SerialNumber");
+        let n = bad.len();
+        bad[n - 1] ^= 0xFF;
+        let mut stream = Vec::new();
+        stream.extend_from_slice(&good);
+        stream.extend_from_slice(&bad);
+        stream.extend_from_slice(b"zz"); // garbage after the damage belongs to its resync
+        stream.extend_from_slice(&good);
+        stream.extend_from_slice(&[0x02, 0x02, 0x02, 0x02, 0xFF, 0xFF, 0xFF, 0xFF]);
+        stream.extend_from_slice(&good);
+        stream.extend_from_slice(&good[..10]);
+        let mut d = FrameDecoder::new();
+        d.push(&stream);
+        d.finish();
+        let items: Vec<_> = std::iter::from_fn(|| d.next_frame()).collect();
+        assert_eq!(frames(&items).len(), 3, "{items:?}");
+        let st = d.stats();
+        assert_eq!(st.frames, 3);
+        assert_eq!(st.frame_bytes, 3 * good.len() as u64);
+        assert_eq!(st.checksum_errors, 1);
+        assert_eq!(st.length_errors, 1);
+        assert_eq!(st.truncated, 1);
+        assert_eq!(
+            st.dropped_bytes,
+            (stream.len() - 3 * good.len()) as u64,
+            "every byte not in a good frame"
+        );
+        assert!(st.resyncs >= 3, "{st:?}");
+    }
 }
