@@ -185,3 +185,72 @@ pub fn set_scan_config_status_name(status: u8) -> &'static str {
         _ => "unknown status",
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::answer::Answer;
+    use crate::frame::{decode_all, encode_cola_a};
+    use crate::telegram::{Body, Telegram};
+
+    fn wire(sectors: usize) -> Vec<u8> {
+        let mut text = format!("sRA LMPoutputRange {sectors:X}");
+        for _ in 0..sectors {
+            text.push_str(" 1388 FFF92230 225510");
+        }
+        encode_cola_a(text.as_bytes())
+    }
+
+    fn output_range(sectors: usize) -> Result<Telegram, crate::TelegramError> {
+        let frame = decode_all(&wire(sectors)).remove(0).unwrap();
+        Telegram::decode(&frame)
+    }
+
+    #[test]
+    fn up_to_16_sectors_are_read_and_written_back() {
+        for n in [0, 1, 4, 16] {
+            let t = output_range(n).unwrap();
+            let Body::Answer(Answer::OutputRange(r)) = &t.body else {
+                panic!("{t:?}")
+            };
+            assert_eq!(r.sectors.len(), n);
+            assert!(r.sectors.iter().all(|s| *s
+                == Sector {
+                    resolution: 5000,
+                    start: -450_000,
+                    stop: 2_250_000
+                }));
+            assert_eq!(t.encode(), wire(n), "written back to its bytes");
+        }
+        let e = output_range(17).unwrap_err().to_string();
+        assert!(e.contains("number of sectors"), "{e}");
+        assert!(e.contains("17"), "{e}");
+    }
+
+    #[test]
+    fn the_encoder_block_is_on_when_either_byte_is_set() {
+        let mut c = ScanDataConfig::default();
+        assert!(!c.encoder_enabled());
+        c.encoder = [1, 0];
+        assert!(c.encoder_enabled());
+        c.encoder = [0, 1];
+        assert!(c.encoder_enabled());
+    }
+
+    #[test]
+    fn set_scan_config_statuses_have_their_names() {
+        let names: Vec<&str> = (0..=6).map(set_scan_config_status_name).collect();
+        assert_eq!(
+            names,
+            [
+                "ok",
+                "frequency error",
+                "resolution error",
+                "resolution and scan area error",
+                "scan area error",
+                "other error",
+                "unknown status"
+            ]
+        );
+    }
+}
