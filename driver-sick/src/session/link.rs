@@ -57,6 +57,8 @@ pub(crate) struct Link {
     stream: TcpStream,
     decoder: FrameDecoder,
     buf: Vec<u8>,
+    /// How the stream ended, once it has: returned after the frames before it.
+    ended: Option<io::Error>,
 }
 
 impl Link {
@@ -65,6 +67,7 @@ impl Link {
             stream,
             decoder: FrameDecoder::new(),
             buf: vec![0; 64 * 1024],
+            ended: None,
         }
     }
 
@@ -77,7 +80,9 @@ impl Link {
         &self.decoder
     }
 
-    /// The next frame or issue, waiting at most until `deadline`.
+    /// The next frame or issue, waiting at most until `deadline`. When the stream ends, every
+    /// frame that came before the end is returned first (a frame held for lookahead, waiting to see
+    /// whether its last bytes begin another, is decided then), and the error after them.
     pub(crate) fn recv(&mut self, deadline: Instant, stop: &AtomicBool) -> io::Result<Received> {
         loop {
             if let Some(item) = self.decoder.next_frame() {
@@ -85,6 +90,11 @@ impl Link {
                     Ok(f) => Received::Frame(f),
                     Err(i) => Received::Issue(i),
                 });
+            }
+            if let Some(e) = self.ended.take() {
+                // Once more if called again: the stream stays ended.
+                self.ended = Some(io::Error::new(e.kind(), e.to_string()));
+                return Err(e);
             }
             if stop.load(Ordering::Relaxed) {
                 return Ok(Received::Stopped);
@@ -102,12 +112,10 @@ impl Link {
             self.stream
                 .set_read_timeout(Some((deadline - now).clamp(Duration::from_millis(1), poll)))?;
             match self.stream.read(&mut self.buf) {
-                Ok(0) => {
-                    return Err(io::Error::new(
-                        io::ErrorKind::UnexpectedEof,
-                        "device closed the connection",
-                    ));
-                }
+                Ok(0) => self.end(io::Error::new(
+                    io::ErrorKind::UnexpectedEof,
+                    "device closed the connection",
+                )),
                 Ok(n) => self.decoder.push(&self.buf[..n]),
                 Err(e)
                     if matches!(
@@ -119,12 +127,92 @@ impl Link {
                 {
                     self.decoder.settle()
                 }
-                Err(e) => return Err(e),
+                Err(e) => self.end(e),
             }
         }
     }
 
+    /// No more bytes will come: what is buffered is decided now, the error after it.
+    fn end(&mut self, e: io::Error) {
+        self.decoder.finish();
+        self.ended = Some(e);
+    }
+
     pub(crate) fn close(&mut self) {
         let _ = self.stream.shutdown(Shutdown::Both);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::frame::encode_cola_b;
+    use std::net::TcpListener;
+
+    /// A device that sends `bytes` and closes the connection before the client reads anything.
+    fn device_that_sends_and_closes(bytes: Vec<u8>) -> TcpStream {
+        let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+        let addr = listener.local_addr().unwrap();
+        let device = std::thread::spawn(move || {
+            let (mut s, _) = listener.accept().unwrap();
+            s.write_all(&bytes).unwrap();
+            s.shutdown(Shutdown::Both).unwrap();
+        });
+        let client = TcpStream::connect(addr).unwrap();
+        device.join().unwrap();
+        client
+    }
+
+    fn recv_all(link: &mut Link) -> (Vec<Vec<u8>>, Vec<FrameIssue>, io::Error) {
+        let stop = AtomicBool::new(false);
+        let deadline = Instant::now() + Duration::from_secs(20);
+        let (mut frames, mut issues) = (Vec::new(), Vec::new());
+        loop {
+            match link.recv(deadline, &stop) {
+                Ok(Received::Frame(f)) => frames.push(f.payload),
+                Ok(Received::Issue(i)) => issues.push(i),
+                Ok(Received::Timeout | Received::Stopped) => panic!("no end of stream"),
+                Err(e) => return (frames, issues, e),
+            }
+        }
+    }
+
+    #[test]
+    fn a_frame_held_for_lookahead_is_delivered_when_the_device_closes() {
+        // Regression (found by the 8-hour soak: 1 scan in ~1000 closes): a frame whose last bytes
+        // could begin a header waits for the next read or an idle poll; when the next read was the
+        // end of the stream, the frame was dropped with the connection.
+        // A payload ending 02 02 02 whose checksum is 02: the frame ends in what could be a magic.
+        let mut payload = b"sSN LMDscandata ".to_vec();
+        payload.push(payload.iter().fold(0, |a, &b| a ^ b));
+        payload.extend_from_slice(&[2, 2, 2]);
+        let held = encode_cola_b(&payload);
+        assert_eq!(held[held.len() - 4..], [2, 2, 2, 2]);
+        let mut wire = encode_cola_b(b"sRA FirmwareVersion \x00\x01V");
+        wire.extend_from_slice(&held);
+        let mut link = Link::new(device_that_sends_and_closes(wire));
+        let (frames, issues, e) = recv_all(&mut link);
+        assert_eq!(frames, [b"sRA FirmwareVersion \x00\x01V".to_vec(), payload]);
+        assert!(issues.is_empty(), "{issues:?}");
+        assert_eq!(e.kind(), io::ErrorKind::UnexpectedEof);
+        assert_eq!(e.to_string(), "device closed the connection");
+    }
+
+    #[test]
+    fn a_frame_cut_by_the_close_is_reported_truncated() {
+        let whole = encode_cola_b(b"sRA A \x01");
+        let mut wire = whole.clone();
+        wire.extend_from_slice(&encode_cola_b(b"sSN LMDscandata 123456")[..12]);
+        let mut link = Link::new(device_that_sends_and_closes(wire));
+        let (frames, issues, e) = recv_all(&mut link);
+        assert_eq!(frames, [b"sRA A \x01".to_vec()]);
+        assert_eq!(
+            issues,
+            [FrameIssue::Truncated {
+                offset: whole.len() as u64,
+                length: 12
+            }]
+        );
+        assert_eq!(e.kind(), io::ErrorKind::UnexpectedEof);
     }
 }
