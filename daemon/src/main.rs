@@ -35,6 +35,8 @@ SOAK OPTIONS:
                                       longer than the watchdog, 10 scan periods and at least
                                       0.5 s, is seen by the watchdog, a shorter one as a reset)
     --seed N                          the faults' random draws (default 1)
+    --log-dir DIR                     keep the daemon's configuration and its info-level log in
+                                      DIR (the simulator's faults are logged on stderr)
     --json                            the report as one JSON object
   Exit 0 when every check holds (scans lost = scans destroyed, one reconnect per connection fault,
   one restart per power cycle, memory flat, no exit, no panic), 1 otherwise.
@@ -136,6 +138,10 @@ fn main() {
                 soak_opts.fault_every = p.value().and_then(|v| v.parse()).unwrap_or_else(bad)
             }
             Long("seed") => soak_opts.seed = p.value().and_then(|v| v.parse()).unwrap_or_else(bad),
+            Long("log-dir") => {
+                soak_opts.log_dir =
+                    Some(p.value().map(std::path::PathBuf::from).unwrap_or_else(bad))
+            }
             Long("outage-ms") => {
                 soak_opts.outage_ms = p.value().and_then(|v| v.parse()).unwrap_or_else(bad)
             }
@@ -254,6 +260,7 @@ struct SoakArgs {
     fault_every: f64,
     seed: u64,
     outage_ms: u64,
+    log_dir: Option<std::path::PathBuf>,
 }
 
 impl Default for SoakArgs {
@@ -265,6 +272,7 @@ impl Default for SoakArgs {
             fault_every: 10.0,
             seed: 1,
             outage_ms: 300,
+            log_dir: None,
         }
     }
 }
@@ -272,7 +280,13 @@ impl Default for SoakArgs {
 #[cfg(feature = "sim")]
 fn soak(a: &SoakArgs, json: bool) {
     use std::io::IsTerminal;
-    logging::init(log::LevelFilter::Warn);
+    // With a log directory, the simulator's faults are logged too (on stderr), for matching
+    // against the daemon's log there.
+    logging::init(if a.log_dir.is_some() {
+        log::LevelFilter::Info
+    } else {
+        log::LevelFilter::Warn
+    });
     if !(a.speed > 0.0 && a.sim_minutes > 0.0 && a.fault_every > 0.0) {
         fail(
             2,
@@ -287,6 +301,7 @@ fn soak(a: &SoakArgs, json: bool) {
         outage: std::time::Duration::from_millis(a.outage_ms),
         seed: a.seed,
         progress: std::io::stderr().is_terminal() || !json,
+        log_dir: a.log_dir.clone(),
     };
     match pileposed::soak::run(&opts) {
         Ok(r) => {

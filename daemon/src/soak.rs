@@ -40,6 +40,8 @@ pub struct SoakOptions {
     pub seed: u64,
     /// Progress lines on stderr.
     pub progress: bool,
+    /// Keep the daemon's configuration and info-level log here (else a temporary directory).
+    pub log_dir: Option<std::path::PathBuf>,
 }
 
 impl Default for SoakOptions {
@@ -52,6 +54,7 @@ impl Default for SoakOptions {
             outage: Duration::from_millis(300),
             seed: 1,
             progress: true,
+            log_dir: None,
         }
     }
 }
@@ -209,7 +212,8 @@ fn rss_mib(pid: u32) -> Option<f64> {
 
 struct Child_ {
     child: Child,
-    dir: std::path::PathBuf,
+    /// Removed at the end unless the user asked to keep it.
+    dir: Option<std::path::PathBuf>,
     prefix: String,
 }
 
@@ -220,7 +224,9 @@ impl Drop for Child_ {
         if let Ok(cfg) = iox::config(&self.prefix) {
             iox::remove_stale(&cfg);
         }
-        let _ = std::fs::remove_dir_all(&self.dir);
+        if let Some(dir) = &self.dir {
+            let _ = std::fs::remove_dir_all(dir);
+        }
     }
 }
 
@@ -250,7 +256,10 @@ pub fn run(opts: &SoakOptions) -> Result<SoakReport, String> {
 
     // The daemon's configuration: the simulated device, default reconnect settings.
     let prefix = format!("ppsoak{}_", std::process::id());
-    let dir = std::env::temp_dir().join(format!("pileposed-soak-{}", std::process::id()));
+    let keep = opts.log_dir.is_some();
+    let dir = opts.log_dir.clone().unwrap_or_else(|| {
+        std::env::temp_dir().join(format!("pileposed-soak-{}", std::process::id()))
+    });
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let mut cfg = Config::default();
     cfg.lidar.address = sim.addr.to_string();
@@ -260,7 +269,7 @@ pub fn run(opts: &SoakOptions) -> Result<SoakReport, String> {
     cfg.tilt.direction = scanner.encoder_direction;
     cfg.mount.tilt_axis_position = scanner.position;
     cfg.mount.lidar_position = scanner.mount_offset;
-    cfg.log.level = "warn".into();
+    cfg.log.level = if keep { "info" } else { "warn" }.into();
     let cfg_path = dir.join("pileposed.toml");
     let text = toml::to_string(&cfg).map_err(|e| e.to_string())?;
     std::fs::write(&cfg_path, text).map_err(|e| format!("{}: {e}", cfg_path.display()))?;
@@ -279,7 +288,7 @@ pub fn run(opts: &SoakOptions) -> Result<SoakReport, String> {
     let pid = child.id();
     let mut daemon = Child_ {
         child,
-        dir,
+        dir: (!keep).then_some(dir),
         prefix: prefix.clone(),
     };
 

@@ -463,7 +463,14 @@ impl Session {
                             self.counters.duplicates += 1;
                             return Some(t);
                         }
-                        ScanOrder::Gap { lost } => self.counters.scans_lost += u64::from(lost),
+                        ScanOrder::Gap { lost } => {
+                            log::info!(
+                                "scan {}: {lost} scan(s) lost before it (stream byte {})",
+                                scan.scan_counter,
+                                frame.offset
+                            );
+                            self.counters.scans_lost += u64::from(lost);
+                        }
                         ScanOrder::Restart => self.counters.counter_restarts += 1,
                         ScanOrder::First | ScanOrder::Next => {}
                     }

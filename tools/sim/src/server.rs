@@ -1061,7 +1061,8 @@ fn deliver(
     });
     if let Some((kind, _)) = planned {
         log::info!(
-            "sick-sim: planned fault after {sent} scans: {}",
+            "sick-sim: planned fault after {sent} scans, on scan counter {}: {}",
+            scan.scan_counter,
             kind.name()
         );
     }
