@@ -773,7 +773,7 @@ fn whole_frame_within(b: &[u8], from: usize) -> (Option<usize>, usize) {
 /// searches for a pair of bytes, instead of a stop at every 02 byte (ranges of 512–767 mm).
 fn frame_start_candidates(bytes: &[u8], body_len: usize) -> impl Iterator<Item = usize> + '_ {
     let hay = &bytes[..(body_len + 1).min(bytes.len())];
-    let mut magic = memchr::memmem::find_iter(hay, &[STX, STX]).peekable();
+    let mut magic = stx_pairs(hay).peekable();
     let mut cola_a = memchr::memmem::find_iter(hay, &[STX, b's']).peekable();
     let last = (bytes.len() == body_len && bytes.last() == Some(&STX)).then(|| body_len - 1);
     let mut last = last.into_iter();
@@ -786,6 +786,32 @@ fn frame_start_candidates(bytes: &[u8], body_len: usize) -> impl Iterator<Item =
             (None, None) => last.next(),
         };
         next.filter(|&i| i < body_len)
+    })
+}
+
+/// Every position where two STX bytes begin, overlapping ones included: in `02 02 02 02 02` a
+/// magic can begin at 0 and at 1. (A plain substring search resumes after each match and would
+/// skip 1: a whole valid frame starting there went unseen when the bytes came at once, and was
+/// found when they came in pieces. The fuzzer found it.)
+fn stx_pairs(hay: &[u8]) -> impl Iterator<Item = usize> + '_ {
+    let finder = memchr::memmem::Finder::new(&[STX, STX]);
+    let mut from = 0;
+    // The run of STX being walked: its next pair start and its end.
+    let mut run: Option<(usize, usize)> = None;
+    std::iter::from_fn(move || {
+        loop {
+            if let Some((next, end)) = run {
+                if next + 1 < end {
+                    run = Some((next + 1, end));
+                    return Some(next);
+                }
+                run = None;
+            }
+            let start = from + finder.find(&hay[from..])?;
+            let end = start + 2 + hay[start + 2..].iter().take_while(|&&b| b == STX).count();
+            run = Some((start, end));
+            from = end;
+        }
     })
 }
 
@@ -1265,5 +1291,46 @@ mod tests {
             "every byte not in a good frame"
         );
         assert!(st.resyncs >= 3, "{st:?}");
+    }
+    #[test]
+    fn stx_pairs_overlap() {
+        let got: Vec<usize> = stx_pairs(&[2, 2, 2, 2, 2, 0, 2, 2, 9, 2]).collect();
+        assert_eq!(got, [0, 1, 2, 3, 6]);
+        assert_eq!(stx_pairs(&[2]).count(), 0);
+        assert_eq!(stx_pairs(&[]).count(), 0);
+    }
+
+    #[test]
+    fn a_whole_frame_that_begins_one_byte_into_a_run_of_stx_is_seen_in_one_read() {
+        // Regression (fuzzer, stream target): an outer CoLa B frame whose payload holds
+        // `02 02 02 02 02` and a whole valid frame starting at the second of them. Fed whole, the
+        // inner frame was missed (the pair search skipped overlapping pairs) and the outer one
+        // accepted; fed in pieces, the outer was refused. Now both ways give the same frames.
+        let inner = encode_cola_b(b"sMN SetAccessMode \x03\xf4\x72\x47\x44");
+        let mut payload = b"sMN x".to_vec();
+        payload.push(2);
+        payload.extend_from_slice(&inner);
+        payload.extend_from_slice(b" tail");
+        let outer = encode_cola_b(&payload);
+        let whole = decode_all(&outer);
+        let mut d = FrameDecoder::new();
+        let mut pieces = Vec::new();
+        for chunk in outer.chunks(3) {
+            d.push(chunk);
+            while let Some(item) = d.next_frame() {
+                pieces.push(item);
+            }
+        }
+        d.finish();
+        while let Some(item) = d.next_frame() {
+            pieces.push(item);
+        }
+        // The same frames (garbage is reported per read, so its runs may split differently).
+        assert_eq!(frames(&whole), frames(&pieces));
+        assert_eq!(
+            frames(&whole),
+            [inner[8..inner.len() - 1].to_vec()],
+            "{whole:?}"
+        );
     }
 }
