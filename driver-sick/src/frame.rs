@@ -1333,4 +1333,171 @@ mod tests {
             "{whole:?}"
         );
     }
+    /// A compact telegram of `modules` modules, each with `layers` layers of 3 beams.
+    fn compact(command_id: u32, modules: usize, layers: usize) -> Vec<u8> {
+        use crate::compact::{CompactLayer, CompactModule, CompactTelegram};
+        let layer = CompactLayer {
+            distances: vec![vec![1000.0, 2000.0, 3000.0]],
+            ..CompactLayer::default()
+        };
+        let module = CompactModule {
+            beam_count: 3,
+            echo_count: 1,
+            distance_scale: 1.0,
+            echo_content: 1,
+            layers: vec![layer; layers],
+            ..CompactModule::default()
+        };
+        CompactTelegram {
+            command_id,
+            telegram_counter: 9,
+            version: 4,
+            modules: vec![module; modules],
+            ..CompactTelegram::default()
+        }
+        .encode()
+        .unwrap()
+    }
+
+    /// Every frame and issue of `bytes` fed `chunk` bytes at a time, then finished.
+    fn decode_in_chunks(bytes: &[u8], chunk: usize) -> Vec<Result<Frame, FrameIssue>> {
+        let mut d = FrameDecoder::new();
+        let mut out = Vec::new();
+        for c in bytes.chunks(chunk) {
+            d.push(c);
+            while let Some(item) = d.next_frame() {
+                out.push(item);
+            }
+        }
+        d.finish();
+        while let Some(item) = d.next_frame() {
+            out.push(item);
+        }
+        out
+    }
+
+    #[test]
+    fn compact_telegrams_frame_by_their_module_chain_in_any_chunks() {
+        let b = encode_cola_b(b"sRA A \x01");
+        let one = compact(1, 1, 1);
+        let three = compact(2, 3, 4);
+        let wide = compact(1, 2, 16);
+        let mut stream = b.clone();
+        for t in [&one, &three, &wide] {
+            stream.extend_from_slice(t);
+        }
+        stream.extend_from_slice(&b);
+        for chunk in [stream.len(), 1, 7, 100] {
+            let got = decode_in_chunks(&stream, chunk);
+            assert!(got.iter().all(Result::is_ok), "chunks of {chunk}: {got:?}");
+            let frames: Vec<Frame> = got.into_iter().map(Result::unwrap).collect();
+            assert_eq!(frames.len(), 5);
+            let mut at = b.len();
+            for (f, t) in frames[1..4].iter().zip([&one, &three, &wide]) {
+                assert_eq!(f.framing, Framing::Compact);
+                assert_eq!(f.offset, at as u64);
+                assert_eq!(f.wire_len, t.len());
+                assert_eq!(&f.payload, t);
+                at += t.len();
+            }
+            assert_eq!(frames[4].offset, at as u64);
+            assert_eq!(frames[4].payload, b"sRA A \x01");
+        }
+    }
+
+    #[test]
+    fn compact_damage_is_named_and_costs_only_its_telegram() {
+        let good = compact(1, 2, 2);
+        let n = good.len();
+        // A bad CRC.
+        let mut bad = good.clone();
+        bad[40] ^= 1;
+        let mut stream = bad.clone();
+        stream.extend_from_slice(&good);
+        let got = decode_all(&stream);
+        assert_eq!(
+            got[0],
+            Err(FrameIssue::BadCrc {
+                offset: 0,
+                length: n,
+                found: u32::from_le_bytes(good[n - 4..].try_into().unwrap()),
+                computed: crc32fast::hash(&bad[..n - 4]),
+            })
+        );
+        assert_eq!(frames(&got), [good.clone()]);
+        assert_eq!(
+            got.iter().find_map(|r| r.as_ref().ok()).unwrap().offset,
+            n as u64
+        );
+        // Cut short at the end of the input.
+        let got = decode_all(&good[..n - 1]);
+        assert_eq!(
+            got[0],
+            Err(FrameIssue::Truncated {
+                offset: 0,
+                length: n - 1
+            })
+        );
+        // Cut inside the module chain, before the next size is there.
+        let got = decode_all(&good[..40]);
+        assert_eq!(
+            got[0],
+            Err(FrameIssue::Truncated {
+                offset: 0,
+                length: 40
+            })
+        );
+        // 65 layers: more than any device has.
+        let mut many = good.clone();
+        many[32 + 20..32 + 24].copy_from_slice(&65u32.to_le_bytes());
+        assert_eq!(
+            decode_all(&many)[0],
+            Err(FrameIssue::ImpossibleLength {
+                offset: 0,
+                length: 65
+            })
+        );
+        // A module smaller than its own metadata (2 layers: 32 + 56 + 4 + 8 bytes).
+        let mut small = good.clone();
+        small[28..32].copy_from_slice(&99u32.to_le_bytes());
+        assert_eq!(
+            decode_all(&small)[0],
+            Err(FrameIssue::ImpossibleLength {
+                offset: 0,
+                length: 99
+            })
+        );
+        // A module that would run past the frame cap.
+        let mut huge = good.clone();
+        huge[28..32].copy_from_slice(&(DEFAULT_MAX_FRAME_LEN as u32).to_le_bytes());
+        assert_eq!(
+            decode_all(&huge)[0],
+            Err(FrameIssue::ImpossibleLength {
+                offset: 0,
+                length: (32 + DEFAULT_MAX_FRAME_LEN + 4) as u64
+            })
+        );
+        // The largest module that fits the cap is waited for, not refused.
+        let mut d = FrameDecoder::new();
+        let mut fits = compact(1, 1, 2);
+        fits[28..32].copy_from_slice(&((DEFAULT_MAX_FRAME_LEN - 36) as u32).to_le_bytes());
+        d.push(&fits);
+        assert_eq!(d.next_frame(), None);
+        // A chain that never ends: every module names another of the same size.
+        let mut looped = good[..32].to_vec();
+        let m = u32::from_le_bytes(good[28..32].try_into().unwrap()) as usize;
+        let mut module = good[32..32 + m].to_vec();
+        let next_at = 32 + 28 * 2 + 4;
+        module[next_at..next_at + 4].copy_from_slice(&(m as u32).to_le_bytes());
+        for _ in 0..300 {
+            looped.extend_from_slice(&module);
+        }
+        assert_eq!(
+            decode_all(&looped)[0],
+            Err(FrameIssue::ImpossibleLength {
+                offset: 0,
+                length: (32 + 256 * m + m + 4) as u64
+            })
+        );
+    }
 }

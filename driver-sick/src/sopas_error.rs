@@ -59,3 +59,31 @@ pub mod codes {
     /// No event of that name.
     pub const EVENT_UNKNOWN_INDEX: u16 = 0x0F;
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_code_in_the_table_has_its_own_name() {
+        let names: Vec<&str> = (0..=0x1A).map(sopas_error_name).collect();
+        assert!(
+            names[1..].iter().all(|n| n.starts_with("Sopas_Error_")),
+            "{names:?}"
+        );
+        let mut distinct = names.clone();
+        distinct.sort();
+        distinct.dedup();
+        assert_eq!(distinct.len(), 0x1B, "a name repeats");
+        // The ones the recordings hold, and both ends of the table.
+        assert_eq!(sopas_error_name(0x00), "Sopas_Ok");
+        assert_eq!(sopas_error_name(0x04), "Sopas_Error_LOCALCONDITIONFAILED");
+        assert_eq!(sopas_error_name(0x0F), "Sopas_Error_EVENTREG_UNKNOWNINDEX");
+        assert_eq!(
+            sopas_error_name(0x1A),
+            "Sopas_Error_ComplexArraysNotSupported"
+        );
+        assert_eq!(sopas_error_name(0x1B), "unknown error code");
+        assert_eq!(sopas_error_name(u16::MAX), "unknown error code");
+    }
+}

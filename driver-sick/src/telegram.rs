@@ -514,6 +514,40 @@ mod tests {
     }
 
     #[test]
+    fn command_types_their_bytes_directions_and_labels() {
+        use CommandType::*;
+        let all = [
+            (Srn, b"sRN", Direction::Request),
+            (Swn, b"sWN", Direction::Request),
+            (Smn, b"sMN", Direction::Request),
+            (Sen, b"sEN", Direction::Request),
+            (Sri, b"sRI", Direction::Request),
+            (Sra, b"sRA", Direction::Answer),
+            (Swa, b"sWA", Direction::Answer),
+            (San, b"sAN", Direction::Answer),
+            (Sma, b"sMA", Direction::Answer),
+            (Sea, b"sEA", Direction::Answer),
+            (Ssn, b"sSN", Direction::Event),
+            (Sfa, b"sFA", Direction::Answer),
+        ];
+        for (kind, bytes, direction) in all {
+            assert_eq!(CommandType::from_bytes(*bytes), kind);
+            assert_eq!(kind.as_bytes(), *bytes);
+            assert_eq!(kind.direction(), direction, "{kind:?}");
+        }
+        // Unknown types keep their bytes; their direction follows SICK's naming.
+        assert_eq!(CommandType::from_bytes(*b"sXN"), Other(*b"sXN"));
+        assert_eq!(Other(*b"sRI").direction(), Direction::Request);
+        assert_eq!(Other(*b"sWX").direction(), Direction::Answer);
+        assert_eq!(Other(*b"sXA").as_bytes(), *b"sXA");
+        assert_eq!(Dialect::A.label(), "A");
+        assert_eq!(Dialect::B.label(), "B");
+        assert_eq!(Direction::Request.label(), "request");
+        assert_eq!(Direction::Answer.label(), "answer");
+        assert_eq!(Direction::Event.label(), "event");
+    }
+
+    #[test]
     fn login_request_matches_the_documented_bytes() {
         let t = Telegram::request(
             Dialect::B,
