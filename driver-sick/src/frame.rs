@@ -1424,7 +1424,7 @@ mod tests {
                 computed: crc32fast::hash(&bad[..n - 4]),
             })
         );
-        assert_eq!(frames(&got), [good.clone()]);
+        assert_eq!(frames(&got), std::slice::from_ref(&good));
         assert_eq!(
             got.iter().find_map(|r| r.as_ref().ok()).unwrap().offset,
             n as u64
