@@ -432,3 +432,44 @@ fn flag(r: &mut dyn ArgReader, field: &'static str) -> Result<bool, ArgError> {
 pub fn latin1(bytes: &[u8]) -> String {
     bytes.iter().map(|&b| b as char).collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn channel<T: Clone>(values: Vec<T>) -> Channel<T> {
+        Channel {
+            content: ChannelContent::Dist(1),
+            scale: 1.0,
+            offset: 0.0,
+            start_angle: -450_000,
+            step: 5000,
+            values,
+        }
+    }
+
+    #[test]
+    fn angles_rates_and_counts_in_their_units() {
+        let c = channel(vec![0u16; 541]);
+        assert_eq!(c.start_angle_deg(), -45.0);
+        assert_eq!(c.step_deg(), 0.5);
+        let mut s = ScanData {
+            scan_frequency: 5000,
+            measurement_frequency: 270,
+            ..ScanData::default()
+        };
+        assert_eq!(s.scan_frequency_hz(), 50.0);
+        // In 100 Hz units up to 10 000 (1 MHz); above, firmware that sends Hz.
+        assert_eq!(s.shot_rate_hz(), 27_000.0);
+        s.measurement_frequency = 10_000;
+        assert_eq!(s.shot_rate_hz(), 1_000_000.0);
+        s.measurement_frequency = 27_001;
+        assert_eq!(s.shot_rate_hz(), 27_001.0);
+        // Beams: the first 16-bit channel, else the first 8-bit one, else none.
+        assert_eq!(s.beam_count(), 0);
+        s.channels_8bit.push(channel(vec![0u8; 7]));
+        assert_eq!(s.beam_count(), 7);
+        s.channels_16bit.push(c);
+        assert_eq!(s.beam_count(), 541);
+    }
+}

@@ -169,6 +169,31 @@ mod tests {
     use super::*;
 
     #[test]
+    fn fingerprints_tell_different_bytes_apart() {
+        let mut seen = std::collections::HashSet::new();
+        let inputs: Vec<Vec<u8>> = (0..=255u8)
+            .map(|b| vec![b; 10])
+            .chain((0..200).map(|n| (0..n).map(|k| k as u8).collect()))
+            .chain((0..100).map(|i| {
+                let mut v = vec![0u8; 300];
+                v[i % 64] = 1 + (i / 64) as u8; // one byte of the head differs
+                v
+            }))
+            .collect();
+        for v in &inputs {
+            assert!(seen.insert(fingerprint(v)), "collision at {v:?}");
+        }
+        // The same bytes, the same fingerprint; the middle of a long scan is not looked at.
+        let mut a = vec![5u8; 1000];
+        assert_eq!(fingerprint(&a), fingerprint(&a.clone()));
+        let before = fingerprint(&a);
+        a[500] = 6;
+        assert_eq!(fingerprint(&a), before);
+        a[990] = 6;
+        assert_ne!(fingerprint(&a), before, "the last 64 bytes count");
+    }
+
+    #[test]
     fn gaps_duplicates_and_wrap() {
         let mut sut = ScanTracker::new();
         assert_eq!(sut.observe(65534, 1), ScanOrder::First);
