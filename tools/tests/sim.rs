@@ -680,16 +680,29 @@ fn a_hundred_disconnects_refusals_and_stalls_give_a_hundred_recoveries_within_2_
     let mut session = Session::new(cfg);
     let deadline = Instant::now() + Duration::from_secs(240);
     let stats = std::sync::Arc::clone(&s.stats);
-    session.run(&stop, &mut |event, _| {
+    // Scans received when the 100th reconnect had been made.
+    let mut at_last_reconnect: Option<usize> = None;
+    // When the first scan of each new connection came in (the resume), and how many reconnects
+    // had been made when the last scan came.
+    let mut first_of_connection: Vec<u64> = Vec::new();
+    let mut reconnects_seen = 0;
+    session.run(&stop, &mut |event, counters| {
         if let SessionEvent::Scan(_) = event {
-            received.push(shm_types::monotonic_ns());
+            let now = shm_types::monotonic_ns();
+            received.push(now);
+            if counters.reconnects > reconnects_seen {
+                reconnects_seen = counters.reconnects;
+                first_of_connection.push(now);
+            }
         }
         let recoveries = stats.recoveries.lock().unwrap();
-        // Done once all 100 faults are behind and 20 scans have come after the last one.
-        let done = recoveries.len() >= 100
-            && recoveries
-                .last()
-                .is_some_and(|last| received.iter().filter(|&&t| t > last.back_ns).count() >= 20);
+        // Done once all 100 faults are behind, the client has reconnected after the last one, and
+        // 20 scans have come since. (Counting scans by arrival time after the last fault is not
+        // enough: scans the device wrote before it are still being read from the socket.)
+        if recoveries.len() >= 100 && counters.reconnects >= 100 && at_last_reconnect.is_none() {
+            at_last_reconnect = Some(received.len());
+        }
+        let done = at_last_reconnect.is_some_and(|n| received.len() >= n + 20);
         if done || Instant::now() > deadline {
             stop.store(true, Ordering::SeqCst);
         }
@@ -716,13 +729,20 @@ fn a_hundred_disconnects_refusals_and_stalls_give_a_hundred_recoveries_within_2_
         "{c:?}"
     );
     assert_eq!(c.duplicates, 0);
-    // Time to resume: from the device being available again to the next scan in.
+    // Time to resume: from the device being available again to the first scan of the connection
+    // after it. (Not the next scan to arrive: scans the device wrote before a close are still
+    // read from the socket after it, and would make a close look free.)
+    assert_eq!(
+        first_of_connection.len(),
+        100,
+        "a scan on every new connection"
+    );
     let mut by_kind: std::collections::BTreeMap<&str, Vec<f64>> = Default::default();
     for r in &recoveries {
-        let next = received
+        let next = first_of_connection
             .iter()
             .find(|&&t| t > r.back_ns)
-            .expect("a scan after every recovery");
+            .expect("a new connection after every recovery");
         by_kind
             .entry(r.kind.name())
             .or_default()
