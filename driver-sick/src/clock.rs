@@ -505,4 +505,23 @@ mod tests {
         assert_eq!(t.device_transmit_us, (1 << 32) + 2000);
         assert_eq!(t.host_start_ns, 9_000_000_000 - 100_000);
     }
+    #[test]
+    fn the_rate_comes_from_unevenly_spaced_samples_exactly() {
+        // Samples bunched towards the end (device µs i² · 10 ms), so their spread is not
+        // symmetric about its mean: a slope with a sign wrong anywhere in its sums shows.
+        let mut fit = ClockFit::new(64);
+        let mut m = fit.mapping();
+        for i in 0..40u64 {
+            let dev = 7_000_000 + i * i * 10_000;
+            let host = 2_000_000_000.0 + (dev - 7_000_000) as f64 * 1000.15;
+            m = fit.add(dev, host.round() as u64);
+        }
+        assert!((m.drift_ppm() - 150.0).abs() < 0.01, "{}", m.drift_ppm());
+        assert!(
+            (m.host_ns(7_000_000) - 2_000_000_000.0).abs() < 2.0,
+            "{m:?}"
+        );
+        let last = 7_000_000 + 39 * 39 * 10_000;
+        assert!((m.host_ns(last) - (2e9 + (last - 7_000_000) as f64 * 1000.15)).abs() < 2.0);
+    }
 }
