@@ -356,7 +356,7 @@ fn write_seeds() {
     write(
         "config",
         "udp_tilt",
-        b"[tilt]\nsource = \"udp\"\nudp-listen = \"0.0.0.0:5600\"\nudp-source = \"192.168.0.2\"\n",
+        b"[tilt]\nsource = \"udp\"\nudp-listen = \"127.0.0.1:5600\"\nudp-source = \"192.168.0.2\"\n",
     );
     write(
         "config",
