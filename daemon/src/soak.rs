@@ -404,34 +404,28 @@ pub fn run(opts: &SoakOptions) -> Result<SoakReport, String> {
     report.crash = crash;
     let r = &report;
     let rss_flat = r.rss_start_mib > 0.0 && r.rss_end_mib <= r.rss_start_mib * 1.10 + 2.0;
+    // Each accounting check: two counts that must agree, said with both.
+    let equal = |what: &str, a: u64, b: u64| (format!("{what} ({a} = {b})"), a == b);
     report.checks = vec![
-        (
-            format!(
-                "scans lost = scans destroyed ({} = {})",
-                r.scans_lost, r.scans_destroyed
-            ),
-            r.scans_lost == r.scans_destroyed,
+        equal(
+            "scans lost = scans destroyed",
+            r.scans_lost,
+            r.scans_destroyed,
         ),
-        (
-            format!(
-                "scans received = scans sent whole ({} = {})",
-                r.scans_received, r.scans_sent_whole
-            ),
-            r.scans_received == r.scans_sent_whole,
+        equal(
+            "scans received = scans sent whole",
+            r.scans_received,
+            r.scans_sent_whole,
         ),
-        (
-            format!(
-                "one reconnect per connection fault ({} = {})",
-                r.reconnects, r.connection_faults
-            ),
-            r.reconnects == r.connection_faults,
+        equal(
+            "one reconnect per connection fault",
+            r.reconnects,
+            r.connection_faults,
         ),
-        (
-            format!(
-                "one device restart per power cycle ({} = {})",
-                r.device_restarts, r.power_cycles
-            ),
-            r.device_restarts == r.power_cycles,
+        equal(
+            "one device restart per power cycle",
+            r.device_restarts,
+            r.power_cycles,
         ),
         (
             format!("no duplicates ({})", r.duplicates),
