@@ -12,7 +12,7 @@ use pilepose_config::{Config, TiltSource};
 use shm_types::open;
 use shm_types::{DaemonStatus, daemon_state};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -82,16 +82,20 @@ pub fn run(cfg: Config, config_path: Option<&str>, signals: &Signals) -> Result<
     })?;
 
     let workers = Arc::new(AtomicBool::new(false));
+    // READY=1 promises that every service has its publisher, so a subscriber that starts on READY
+    // finds them all; each worker thread counts itself here once its endpoints exist.
+    let endpoints_up = Arc::new(AtomicUsize::new(0));
     let tilt_counters = Arc::new(tilt_reader::TiltCounters::default());
     let reloads = Arc::new(scoring::Reload::default());
     let mut threads = Vec::new();
     {
         let (c, i, s) = (cfg.clone(), ipc_cfg.clone(), Arc::clone(&workers));
         let (r, snap) = (Arc::clone(&reloads), Arc::clone(&signals.snapshot));
+        let up = Arc::clone(&endpoints_up);
         threads.push(
             spawn(
                 "scorer",
-                move || scoring::run(&c, &i, &s, &r, &snap),
+                move || scoring::run(&c, &i, &s, &up, &r, &snap),
                 Arc::clone(&signals.stop),
             )
             .map_err(|e| e.to_string())?,
@@ -99,11 +103,11 @@ pub fn run(cfg: Config, config_path: Option<&str>, signals: &Signals) -> Result<
     }
     if cfg.tilt.source == TiltSource::Udp {
         let (c, i, s) = (cfg.clone(), ipc_cfg.clone(), Arc::clone(&workers));
-        let t = Arc::clone(&tilt_counters);
+        let (t, up) = (Arc::clone(&tilt_counters), Arc::clone(&endpoints_up));
         threads.push(
             spawn(
                 "tilt",
-                move || tilt_reader::run(&c, &i, &s, &t),
+                move || tilt_reader::run(&c, &i, &s, &up, &t),
                 Arc::clone(&signals.stop),
             )
             .map_err(|e| e.to_string())?,
@@ -111,11 +115,11 @@ pub fn run(cfg: Config, config_path: Option<&str>, signals: &Signals) -> Result<
     }
     {
         let (c, i, s) = (cfg.clone(), ipc_cfg.clone(), Arc::clone(&workers));
-        let t = Arc::clone(&tilt_counters);
+        let (t, up) = (Arc::clone(&tilt_counters), Arc::clone(&endpoints_up));
         threads.push(
             spawn(
                 "driver",
-                move || driver::run(&c, &i, &s, &t),
+                move || driver::run(&c, &i, &s, &up, &t),
                 Arc::clone(&signals.stop),
             )
             .map_err(|e| e.to_string())?,
@@ -146,7 +150,10 @@ pub fn run(cfg: Config, config_path: Option<&str>, signals: &Signals) -> Result<
             } else {
                 text
             };
-            if !ready && s.state == daemon_state::STREAMING {
+            if !ready
+                && s.state == daemon_state::STREAMING
+                && endpoints_up.load(Ordering::SeqCst) == threads.len()
+            {
                 ready = true;
                 log::info!("ready: services up, lidar streaming");
                 notifier.notify(&format!("READY=1\nSTATUS={text}"));

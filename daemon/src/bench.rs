@@ -18,7 +18,7 @@ use shm_types::open;
 use shm_types::wait::{WaitMode, Waiter};
 use std::net::SocketAddr;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 /// What a bench run measured.
@@ -199,14 +199,22 @@ fn measure(
     let driver = {
         let (c, i, s) = (cfg.clone(), ipc_cfg.clone(), Arc::clone(&stop));
         std::thread::spawn(move || {
-            driver::run(&c, &i, &s, &crate::tilt_reader::TiltCounters::default())
+            let up = AtomicUsize::new(0);
+            driver::run(
+                &c,
+                &i,
+                &s,
+                &up,
+                &crate::tilt_reader::TiltCounters::default(),
+            )
         })
     };
     let scorer = {
         let (c, i, s) = (cfg.clone(), ipc_cfg.clone(), Arc::clone(&stop));
         std::thread::spawn(move || {
             let reload = scoring::Reload::default();
-            scoring::run(&c, &i, &s, &reload, &Arc::new(AtomicBool::new(false)))
+            let up = AtomicUsize::new(0);
+            scoring::run(&c, &i, &s, &up, &reload, &Arc::new(AtomicBool::new(false)))
         })
     };
     let node = iox::node(&ipc_cfg, "pileposed-bench")?;

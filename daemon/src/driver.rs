@@ -10,7 +10,7 @@ use pilepose_config::{Config, DialectChoice, TiltSource};
 use shm_types::open;
 use shm_types::{Beam, DaemonStatus, ScanLineHeader, TiltSample, daemon_state, monotonic_ns};
 use std::collections::VecDeque;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 /// The session settings a config asks for.
@@ -126,11 +126,12 @@ fn state_code(s: SessionState) -> u32 {
     }
 }
 
-/// Runs the driver thread until `stop`.
+/// Runs the driver thread until `stop`. Adds one to `endpoints_up` once its iceoryx2 endpoints exist.
 pub fn run(
     cfg: &Config,
     ipc_cfg: &iceoryx2::config::Config,
     stop: &AtomicBool,
+    endpoints_up: &AtomicUsize,
     tilt: &crate::tilt_reader::TiltCounters,
 ) -> Result<(), String> {
     let node = iox::node(ipc_cfg, "pileposed-driver")?;
@@ -179,6 +180,7 @@ pub fn run(
         })?),
         _ => None,
     };
+    endpoints_up.fetch_add(1, Ordering::SeqCst);
 
     let mut publisher = LinePublisher::new(cfg);
     let mut status = DaemonStatus::default();

@@ -15,7 +15,7 @@ use shm_types::{
     AttackCandidate, AttackCandidates, MAX_CANDIDATES, VehiclePose, candidate_flags, method,
     monotonic_ns, pose_flags,
 };
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -213,11 +213,12 @@ fn snapshot(dir: &str, out: &SweepOutput) -> Result<(String, String), String> {
     Ok((format!("{base}.ply"), format!("{base}.json")))
 }
 
-/// Runs until `stop`.
+/// Runs until `stop`. Adds one to `endpoints_up` once its iceoryx2 endpoints exist.
 pub fn run(
     cfg: &Config,
     ipc_cfg: &iceoryx2::config::Config,
     stop: &AtomicBool,
+    endpoints_up: &AtomicUsize,
     reload: &Reload,
     snapshot_wanted: &Arc<AtomicBool>,
 ) -> Result<(), String> {
@@ -250,6 +251,7 @@ pub fn run(
     let poses = iox::retry("the vehicle-pose subscriber", ipc_cfg, || {
         pose_svc.subscriber_builder().create()
     })?;
+    endpoints_up.fetch_add(1, Ordering::SeqCst);
     let mut params = cfg.scorer.clone();
     let mut mount_now = cfg.mount.clone();
     let mut debug = cfg.debug.clone();

@@ -8,7 +8,7 @@ use pilepose_config::Config;
 use shm_types::open;
 use shm_types::{TiltSample, monotonic_ns};
 use std::net::{IpAddr, SocketAddr, UdpSocket};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::time::Duration;
 
 /// Whether a datagram's sender is the configured source (IP, or IP:port).
@@ -34,11 +34,12 @@ pub struct TiltCounters {
     pub bad: AtomicU64,
 }
 
-/// Runs until `stop`.
+/// Runs until `stop`. Adds one to `endpoints_up` once its publisher and UDP socket exist.
 pub fn run(
     cfg: &Config,
     ipc_cfg: &iceoryx2::config::Config,
     stop: &AtomicBool,
+    endpoints_up: &AtomicUsize,
     counters: &TiltCounters,
 ) -> Result<(), String> {
     let node = iox::node(ipc_cfg, "pileposed-tilt")?;
@@ -53,6 +54,7 @@ pub fn run(
     socket
         .set_read_timeout(Some(Duration::from_millis(50)))
         .map_err(|e| e.to_string())?;
+    endpoints_up.fetch_add(1, Ordering::SeqCst);
     let scale = TickScale::from_config(&cfg.tilt);
     let mut unwrap = TickUnwrapper::new();
     let mut buf = [0u8; 256];
