@@ -807,6 +807,42 @@ mod tests {
     }
 
     #[test]
+    fn only_a_changed_grid_or_neighbourhood_needs_a_rebuild() {
+        let (cp, dp) = (params(2), detect(0.3, 5));
+        let c = VoxelCloud::new(&cp, &dp);
+        assert!(!c.needs_rebuild(&cp, &dp));
+        // The window is not part of the grid: it changes in place.
+        assert!(!c.needs_rebuild(&params(4), &dp));
+        let coarser = CloudParams {
+            voxel_m: 0.2,
+            ..cp.clone()
+        };
+        assert!(c.needs_rebuild(&coarser, &dp));
+        assert!(c.needs_rebuild(&cp, &detect(0.4, 5)));
+        assert!(c.needs_rebuild(&cp, &detect(0.3, 6)));
+        let narrow = DetectParams {
+            widen_sparse: false,
+            ..dp.clone()
+        };
+        assert!(c.needs_rebuild(&cp, &narrow));
+    }
+
+    #[test]
+    fn the_counters_count_points_voxels_and_drops() {
+        let mut c = VoxelCloud::new(&params(1), &detect(0.3, 3));
+        // Five voxels, two points in each; one point 2²⁰ voxels away cannot be kept.
+        for i in 0..5 {
+            for d in [0.01, 0.02] {
+                c.insert(DVec3::new(f64::from(i) * 0.5 + d, 0.0, 0.0), 0);
+            }
+        }
+        c.insert(DVec3::new(2e5, 0.0, 0.0), 0);
+        let k = c.counters();
+        assert_eq!((k.points, k.created, k.out_of_range), (10, 5, 1));
+        assert_eq!(c.len(), 5);
+    }
+
+    #[test]
     fn age_limit_and_cap_bound_the_cloud() {
         let mut c = VoxelCloud::new(
             &CloudParams {

@@ -156,8 +156,9 @@ mod tests {
     proptest! {
         #[test]
         fn equals_connected_components_by_brute_force(
-            pts in proptest::collection::vec((0.0f64..3.0, 0.0f64..3.0, 0.0f64..1.0), 1..120),
-            r in 0.1f64..0.8,
+            pts in proptest::collection::vec((0.0f64..6.0, 0.0f64..6.0, 0.0f64..2.0), 1..120),
+            // Radii on both sides of 1 m: the grid's cell is the radius, whatever its size.
+            r in 0.1f64..2.5,
         ) {
             let pts: Vec<DVec3> = pts.into_iter().map(|(x, y, z)| DVec3::new(x, y, z)).collect();
             let (labels, _) = rbnn(&pts, r, 1);

@@ -214,6 +214,34 @@ mod tests {
     }
 
     #[test]
+    fn normals_point_up_whichever_way_the_slope_faces() {
+        // The eigenvector's sign is arbitrary; the feature's is not. Slopes facing every way.
+        let mut flipped = 0;
+        for k in 0..24 {
+            let (tilt, yaw) = (f64::from(10 + 3 * k).to_radians(), f64::from(k) * 0.7);
+            let n = DVec3::new(tilt.sin() * yaw.cos(), tilt.sin() * yaw.sin(), tilt.cos());
+            let centre = DVec3::new(3.0, -2.0, 1.0);
+            let pts = plane(centre, n, 0.3, 0.05);
+            let mut m = Moments::default();
+            for q in &pts {
+                m.add(*q - centre);
+            }
+            let raw = crate::eigen::eigen_sym3(&m.covariance()).unwrap().smallest;
+            flipped += usize::from(raw.z < 0.0);
+            let f = Feature::from_moments(&m, 3).unwrap();
+            assert!(
+                f.normal().dot(n) > 0.9999,
+                "slope {k}: {:?} for {n}",
+                f.normal
+            );
+        }
+        assert!(
+            flipped > 0,
+            "some raw eigenvector points down, or this test shows nothing"
+        );
+    }
+
+    #[test]
     fn a_line_and_a_blob_are_not_planar() {
         let p = DetectParams::default();
         let line: Vec<DVec3> = (0..20)

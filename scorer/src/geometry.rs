@@ -419,6 +419,38 @@ mod tests {
     }
 
     #[test]
+    fn a_repeated_stamp_replaces_and_the_edges_go_stale_by_distance() {
+        let mut t = PoseTrack::new(8, 0.2);
+        assert!(t.is_empty());
+        let at_x = |x: f64| Rigid {
+            rotation: DQuat::IDENTITY,
+            translation: DVec3::new(x, 0.0, 0.0),
+        };
+        for (ns, x) in [
+            (2_000_000_000, 1.0),
+            (3_000_000_000, 2.0),
+            (2_000_000_000, 5.0),
+        ] {
+            t.push(StampedPose {
+                stamp_ns: ns,
+                pose: at_x(x),
+            });
+        }
+        // The second pose at 2 s replaced the first: two poses, and 2 s gives the newer one.
+        assert!(!t.is_empty());
+        assert_eq!(t.len(), 2);
+        assert_eq!(t.at(2_000_000_000).pose, at_x(5.0));
+        // Before the oldest: held, stale only beyond the age limit (measured back from it).
+        let early = t.at(1_900_000_000);
+        assert!(!early.stale && !early.none && early.pose == at_x(5.0));
+        assert!(t.at(1_700_000_000).stale);
+        // Between two poses a whole second apart (> 2 × 0.2 s): interpolated, but a guess.
+        let mid = t.at(2_500_000_000);
+        assert!(mid.stale && close(mid.pose.translation, DVec3::new(3.5, 0.0, 0.0), 1e-12));
+        assert_eq!(t.newest().map(|p| p.stamp_ns), Some(3_000_000_000));
+    }
+
+    #[test]
     fn compose_and_inverse_undo_each_other() {
         let a = Rigid {
             rotation: rpy_deg([10.0, -20.0, 130.0]),

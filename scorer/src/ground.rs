@@ -336,6 +336,82 @@ mod tests {
     }
 
     #[test]
+    fn em_reaches_its_closed_form_fixed_point() {
+        // Inliers g = a, outliers g = 0, outlier density d, inlier share f: the fixed point of
+        // γ = f·γa / (γa + (1 − γ)d) is γ = (f·a − d) / (a − d).
+        let (a, d, f) = (2.0, 1.0, 0.8);
+        let g: Vec<f64> = (0..100).map(|i| if i < 80 { a } else { 0.0 }).collect();
+        let (gamma, nll) = em(&g, d, 200);
+        let want = (f * a - d) / (a - d);
+        assert!((gamma - want).abs() < 1e-6, "γ {gamma}, want {want}");
+        let want_nll =
+            -(80.0 * (want * a + (1.0 - want) * d).ln() + 20.0 * ((1.0 - want) * d).ln());
+        assert!((nll - want_nll).abs() < 1e-4, "nll {nll}, want {want_nll}");
+    }
+
+    #[test]
+    fn a_plane_through_three_points_points_up_whatever_their_order() {
+        let (a, b, c) = (
+            DVec3::new(1.0, 2.0, 3.0),
+            DVec3::new(2.0, 2.0, 3.0),
+            DVec3::new(1.0, 3.0, 4.0),
+        );
+        // The plane y − z = −1, tilted 45° about x; its upward normal is (0, −1, 1)/√2.
+        let want = DVec3::new(0.0, -1.0, 1.0) / 2f64.sqrt();
+        for p in [Plane::through(a, b, c), Plane::through(a, c, b)] {
+            let p = p.unwrap();
+            assert!((p.normal - want).length() < 1e-12, "{:?}", p.normal);
+            assert!((p.offset - want.dot(a)).abs() < 1e-12);
+            assert!((p.tilt_deg() - 45.0).abs() < 1e-9, "{}", p.tilt_deg());
+            assert!(p.distance(DVec3::new(5.0, 0.0, 1.0)).abs() < 1e-12);
+        }
+        // Nearly on one line (the cross product is tiny, not zero): no plane.
+        assert!(Plane::through(a, b, a + (b - a) * 2.0 + DVec3::new(0.0, 0.0, 1e-12)).is_none());
+        assert!(Plane::through(a, b, a + (b - a) * 3.0).is_none());
+    }
+
+    #[test]
+    fn the_inlier_count_is_by_posterior_and_outliers_cost_hypotheses() {
+        // 800 points on z = 0, 100 at ±3.2σ and 100 far above it. At 3.2σ a point's inlier density
+        // γ·N(e) is about 0.1, below ½, yet ten times the outlier density (1 − γ)/ν, so its
+        // posterior is about 0.9: it counts as an inlier.
+        let mut pts = Vec::new();
+        for i in 0..1000 {
+            let (x, y) = (f64::from(i % 40) * 0.5, f64::from(i / 40) * 0.8);
+            // The ±3.2σ points alternate along x and from row to row, so they tilt nothing.
+            let z = match i % 10 {
+                0 | 5 if (i / 5 + i / 40) % 2 == 0 => 0.064,
+                0 | 5 => -0.064,
+                3 => 2.0 + f64::from(i % 17) * 0.5,
+                _ => 0.0,
+            };
+            pts.push(DVec3::new(x, y, z));
+        }
+        let fit = fit_ground(&pts, &GroundParams::default(), 20.0).unwrap();
+        assert!(fit.plane.normal.angle_between(DVec3::Z).to_degrees() < 0.05);
+        assert!(fit.plane.offset.abs() < 0.002, "{}", fit.plane.offset);
+        assert_eq!(fit.inliers, 900);
+        assert!(
+            (fit.inlier_fraction - 0.89).abs() < 0.02,
+            "γ {}",
+            fit.inlier_fraction
+        );
+        // Clean points need the minimum of 8 hypotheses; with half of them outliers (γ ≈ ½) the
+        // adaptive count is about log(0.001)/log(1 − ⅛) ≈ 52.
+        let clean: Vec<DVec3> = pts.iter().filter(|p| p.z == 0.0).copied().collect();
+        let fit = fit_ground(&clean, &GroundParams::default(), 20.0).unwrap();
+        assert_eq!(fit.hypotheses, 8);
+        let mut half = clean.clone();
+        half.extend(
+            clean
+                .iter()
+                .map(|p| *p + DVec3::new(0.1, 0.1, 1.0 + p.x * 0.1)),
+        );
+        let fit = fit_ground(&half, &GroundParams::default(), 20.0).unwrap();
+        assert!((30..=120).contains(&fit.hypotheses), "{}", fit.hypotheses);
+    }
+
+    #[test]
     fn too_few_or_degenerate_points_give_none() {
         assert!(fit_ground(&[DVec3::ZERO, DVec3::X], &GroundParams::default(), 20.0).is_none());
         let line: Vec<DVec3> = (0..50)

@@ -225,6 +225,25 @@ mod tests {
     }
 
     #[test]
+    fn a_held_choice_follows_its_successor_as_it_drifts() {
+        // Each sweep the chosen spot moves by 0.4 of the match distance: always a successor of
+        // the last one, yet after ten sweeps four match distances from where it was first chosen.
+        let p = HysteresisParams::default();
+        let step = 0.4 * p.match_distance_m;
+        let mut c = Chooser::new();
+        let track = c.update(&[pose(0.0, 1.0)], &p).track;
+        for sweep in 1..=10 {
+            let x = step * f64::from(sweep);
+            let ch = c.update(&ranked(vec![pose(x, 1.0), pose(-20.0, 0.5)]), &p);
+            assert!(
+                !ch.new && !ch.gone && ch.track == track,
+                "sweep {sweep}: {ch:?}"
+            );
+            assert!((c.chosen().unwrap().position.x - x).abs() < 1e-12);
+        }
+    }
+
+    #[test]
     fn gone_by_leaving_the_view_or_by_scooping() {
         let p = HysteresisParams::default();
         let mut c = Chooser::new();

@@ -725,12 +725,157 @@ mod tests {
         );
     }
 
+    /// The keys `validate` names after `change` is applied to the defaults.
+    fn violated(change: impl Fn(&mut Params)) -> Vec<String> {
+        let mut p = Params::default();
+        change(&mut p);
+        p.validate().into_iter().map(|(k, _)| k).collect()
+    }
+
+    #[test]
+    fn every_bound_is_inclusive_or_exclusive_as_documented() {
+        type Case = (&'static str, fn(&mut Params), bool);
+        let cases: &[Case] = &[
+            ("top-k", |p| p.top_k = 16, true),
+            ("top-k", |p| p.top_k = 17, false),
+            ("min-range-m", |p| p.min_range_m = 0.0, true),
+            ("min-range-m", |p| p.min_range_m = -0.01, false),
+            ("min-range-m", |p| p.min_range_m = f64::NAN, false),
+            ("max-range-m", |p| p.max_range_m = 1000.0, true),
+            ("max-range-m", |p| p.max_range_m = 1000.5, false),
+            ("max-range-m", |p| p.max_range_m = p.min_range_m, false),
+            ("cloud.defer-lines", |p| p.cloud.defer_lines = 1000, true),
+            ("cloud.defer-lines", |p| p.cloud.defer_lines = 1001, false),
+            (
+                "detect.normal-radius-m",
+                |p| p.detect.normal_radius_m = p.cloud.voxel_m,
+                true,
+            ),
+            (
+                "detect.normal-radius-m",
+                |p| p.detect.normal_radius_m = p.cloud.voxel_m * 0.9,
+                false,
+            ),
+            (
+                "detect.pile-max-deg",
+                |p| p.detect.pile_max_deg = p.detect.ground_max_deg,
+                false,
+            ),
+            (
+                "detect.pile-max-deg",
+                |p| p.detect.pile_max_deg = 90.0,
+                true,
+            ),
+            (
+                "detect.min-cluster-points",
+                |p| p.detect.min_cluster_points = 1,
+                true,
+            ),
+            (
+                "detect.min-cluster-points",
+                |p| p.detect.min_cluster_points = 0,
+                false,
+            ),
+            ("ground.confidence", |p| p.ground.confidence = 0.5, true),
+            ("ground.confidence", |p| p.ground.confidence = 0.0, false),
+            ("ground.confidence", |p| p.ground.confidence = 1.0, false),
+            ("ground.confidence", |p| p.ground.confidence = 1.5, false),
+            ("ground.confidence", |p| p.ground.confidence = -0.5, false),
+            (
+                "ground.confidence",
+                |p| p.ground.confidence = f64::NAN,
+                false,
+            ),
+            (
+                "ground.refit-iterations",
+                |p| p.ground.refit_iterations = 100,
+                true,
+            ),
+            (
+                "ground.refit-iterations",
+                |p| p.ground.refit_iterations = 101,
+                false,
+            ),
+            (
+                "candidates.heading-offsets-deg",
+                |p| p.candidates.heading_offsets_deg = vec![89.0; 16],
+                true,
+            ),
+            (
+                "candidates.heading-offsets-deg",
+                |p| p.candidates.heading_offsets_deg = vec![0.0; 17],
+                false,
+            ),
+            (
+                "candidates.heading-offsets-deg",
+                |p| p.candidates.heading_offsets_deg = vec![0.0, -89.5],
+                false,
+            ),
+            (
+                "bucket.column-origin-m",
+                |p| p.bucket.column_origin_m[1] = -1e4,
+                true,
+            ),
+            (
+                "bucket.column-origin-m",
+                |p| p.bucket.column_origin_m[1] = f64::INFINITY,
+                false,
+            ),
+            (
+                "ranking.weights",
+                |p| {
+                    p.ranking.weights = MethodWeights {
+                        d: 0.0,
+                        c: 1e-3,
+                        ..MethodWeights::default()
+                    }
+                },
+                true,
+            ),
+            ("ranking.weights", |p| p.ranking.weights.b = -1.0, false),
+            (
+                "ranking.drive-cost-weight",
+                |p| p.ranking.drive_cost_weight = 1000.0,
+                true,
+            ),
+            (
+                "ranking.drive-cost-weight",
+                |p| p.ranking.drive_cost_weight = 1001.0,
+                false,
+            ),
+            (
+                "hysteresis.gone-volume-fraction",
+                |p| p.hysteresis.gone_volume_fraction = 1.0,
+                true,
+            ),
+            (
+                "hysteresis.gone-volume-fraction",
+                |p| p.hysteresis.gone_volume_fraction = 1.01,
+                false,
+            ),
+        ];
+        for (i, (key, change, ok)) in cases.iter().enumerate() {
+            let keys = violated(change);
+            if *ok {
+                assert!(keys.is_empty(), "case {i} ({key}): {keys:?}");
+            } else {
+                assert!(
+                    keys.contains(&format!("scorer.{key}")),
+                    "case {i} ({key}): {keys:?}"
+                );
+            }
+        }
+    }
+
     #[test]
     fn method_weights_use_the_papers_names() {
         let p: Params = toml::from_str("[ranking.weights]\nA-discrete = 2.0\nD = 0.5\n").unwrap();
         assert_eq!(p.ranking.weights.of(Method::ADiscrete), 2.0);
         assert_eq!(p.ranking.weights.of(Method::D), 0.5);
         assert_eq!(p.ranking.weights.main(), Method::ADiscrete);
+        // Equal weights: the first in the paper's order counts most.
+        let tie: Params = toml::from_str("[ranking.weights]\nB = 1.0\nC = 1.0\nD = 1.0\n").unwrap();
+        assert_eq!(tie.ranking.weights.main(), Method::B);
         assert!(toml::from_str::<Params>("[ranking.weights]\nE = 1.0\n").is_err());
         let none: Params = toml::from_str("[ranking.weights]\nD = 0.0\n").unwrap();
         assert!(

@@ -600,6 +600,59 @@ mod tests {
     }
 
     #[test]
+    fn d_is_the_same_from_every_heading_and_for_any_extent() {
+        // A ridge on a slope, built in each attack frame's own coordinates, facing every way and
+        // from gentle to steep: always a ≈ −k/√(1+s²). The PCA normal's arbitrary sign (it comes
+        // out downwards for some of these) must not leak into the frame.
+        let b = bucket();
+        let k = 0.3f64;
+        let mut raw_down = 0;
+        for step in 0..16 {
+            let s = 0.2 + 0.15 * f64::from(step);
+            let f = AttackFrame::new(DVec2::new(1.0, -2.0), f64::from(step) * 0.4 - 3.0);
+            let h = |x: f64, y: f64| {
+                let l = f.local(DVec3::new(x, y, 0.0));
+                s * l.x - k * l.y * l.y
+            };
+            let sh = shape(h, DVec2::new(-3.0, -6.0), DVec2::new(5.0, 2.0), 0.05);
+            let patch = in_trajectory(&sh, &f, &b);
+            let mut m = Moments::default();
+            for p in &patch {
+                m.add(*p - patch[0]);
+            }
+            raw_down += usize::from(eigen_sym3(&m.covariance()).unwrap().smallest.z < 0.0);
+            let q = quadric(&patch, &f, b.depth_m.max(b.width_m)).unwrap();
+            let want = k / (1.0 + s * s).sqrt();
+            assert!(q.normal.z > 0.0, "slope {step}: {:?}", q.normal);
+            assert!(
+                (q.convexity() - want).abs() < 0.05 * want,
+                "slope {step}: {q:?}, want {want}"
+            );
+            // The world grid is not aligned with a turned frame: a little lateral tilt, no more.
+            assert!(q.d.abs() < 0.01, "slope {step}: {q:?}");
+            // The extent only conditions the normal equations: every coefficient is the same.
+            for extent in [0.7, 3.0, 6.5] {
+                let o = quadric(&patch, &f, extent).unwrap();
+                let pairs = [
+                    (q.a, o.a),
+                    (q.b, o.b),
+                    (q.c, o.c),
+                    (q.d, o.d),
+                    (q.e, o.e),
+                    (q.f, o.f),
+                ];
+                for (x, y) in pairs {
+                    assert!((x - y).abs() < 1e-9, "extent {extent}: {q:?} against {o:?}");
+                }
+            }
+        }
+        assert!(
+            raw_down > 0,
+            "no downward raw normal: the sign is not tested"
+        );
+    }
+
+    #[test]
     fn d_on_the_twin_cones_flank_and_hollow() {
         let b = bucket();
         let sh = shape(twin, DVec2::new(-9.0, -9.0), DVec2::new(9.0, 9.0), 0.05);

@@ -184,6 +184,61 @@ mod tests {
     }
 
     #[test]
+    fn each_methods_terms_have_their_closed_form() {
+        let b = BucketParams {
+            width_m: 2.5,
+            length_m: 1.5,
+            ..BucketParams::default()
+        };
+        let q = Quantities {
+            ac: 0.5,
+            volume: 2.0,
+            ac_discrete: 0.6,
+            discrete_heights: 1.2,
+            discrete_mean_lateral: 0.8,
+            bc: 0.75,
+            bs: 0.1,
+            cc: 0.3,
+            cs: 0.2,
+            dc: 0.4,
+            ds: 0.05,
+            d_points: 10,
+            ..Quantities::default()
+        };
+        let want = [
+            (Method::A, (1.0 - (0.5 / 2.0) / (2.5 / 4.0), 0.0)),
+            (Method::ADiscrete, (1.0 - (0.6 / 1.2) / 0.8, 0.0)),
+            (Method::B, (0.75 / (2.5 * 1.5), 0.1)),
+            (Method::C, (0.3, 0.2)),
+            (Method::D, (0.4 * 2.5 / 2.0, 0.05)),
+        ];
+        for (m, (conv, side)) in want {
+            let (c, s) = terms(&q, m, &b).unwrap();
+            assert!(
+                (c - conv).abs() < 1e-12 && (s - side).abs() < 1e-12,
+                "{m:?}: {c} {s}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_driving_cost_is_distance_and_turn_from_where_the_vehicle_is() {
+        let r = RankingParams {
+            drive_cost_scale_m: 4.0,
+            ..RankingParams::default()
+        };
+        let v = VehicleAt {
+            position: DVec2::new(3.0, -1.0),
+            heading: 3.0,
+        };
+        // 5 m away (a 3-4-5 triangle), turning from 3 rad to −3 rad: 2π − 6 rad the short way.
+        let cost = drive_cost(&v, DVec2::new(6.0, 3.0), -3.0, &r);
+        let want = 5.0 / 4.0 + (std::f64::consts::TAU - 6.0) / std::f64::consts::PI;
+        assert!((cost - want).abs() < 1e-12, "{cost} against {want}");
+        assert!(drive_cost(&v, v.position, v.heading, &r).abs() < 1e-12);
+    }
+
+    #[test]
     fn weights_blend_the_methods() {
         let b = BucketParams::default();
         let q = Quantities {

@@ -8,6 +8,8 @@ use scorer::cloud::{CloudPoint, VoxelCloud};
 use scorer::features::Class;
 use scorer::params::Params;
 use scorer::pipeline::{Detail, SweepResult, ranking, score_cloud, score_poses};
+use scorer::ranking::QUANTITY_NAMES;
+use scorer::report::result_json;
 use scorer::rng::Rng;
 
 const H: f64 = 3.0;
@@ -93,6 +95,42 @@ fn a_cone_on_flat_ground() {
     assert_eq!(
         ranking(&r.candidates),
         (0..r.candidates.len()).collect::<Vec<_>>()
+    );
+    result_json_says_the_same(&r);
+}
+
+/// `result_json` (what `pile-eval score --json` and the daemon's snapshots print) parses, and says
+/// what the result holds: the counts, the volume, every candidate's quantities in the paper's order.
+fn result_json_says_the_same(r: &SweepResult) {
+    let top = [2, 0, 1];
+    let text = result_json(r, &r.candidates, &top);
+    let j: serde_json::Value =
+        serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}: {text}"));
+    assert_eq!(j["piles"], r.piles);
+    assert_eq!(j["counts"]["pile"], count(r, Class::Pile));
+    assert!((j["volume_m3"].as_f64().unwrap() - r.pile_volume).abs() < 1e-9);
+    assert_eq!(j["top"], serde_json::json!(top));
+    let cands = j["candidates"].as_array().unwrap();
+    assert_eq!(cands.len(), r.candidates.len());
+    for (c, jc) in r.candidates.iter().zip(cands) {
+        for (name, v) in QUANTITY_NAMES.iter().zip(c.q.paper()) {
+            assert!((jc[*name].as_f64().unwrap() - v).abs() < 1e-9, "{name}");
+        }
+        assert!((jc["score"].as_f64().unwrap() - c.score).abs() < 1e-9);
+    }
+    let first = &r.candidates[0].q;
+    assert_eq!(
+        first.paper(),
+        [
+            first.ac,
+            first.ac_discrete,
+            first.bc,
+            first.bs,
+            first.cc,
+            first.cs,
+            first.dc,
+            first.ds
+        ]
     );
 }
 
