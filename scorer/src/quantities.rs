@@ -441,6 +441,26 @@ mod tests {
         // on the trajectory's edge count): s · 2.25 · 4.5.
         assert!((m.discrete - s * 2.25 * 4.5).abs() < 1e-9, "{}", m.discrete);
         assert_eq!(m.coverage, 1.0);
+        // 18 columns: heights s·u at u ∈ {0.25, 0.75, 1.25}, once per v of six; mean |v| 0.75.
+        assert!(
+            (m.discrete_heights - 6.0 * s * 2.25).abs() < 1e-9,
+            "{}",
+            m.discrete_heights
+        );
+        assert!(
+            (m.discrete_mean_lateral - 0.75).abs() < 1e-12,
+            "{}",
+            m.discrete_mean_lateral
+        );
+        // Off the data altogether: nothing seen, and no NaN from the empty means.
+        let away = column_moments(&sh.cols, &AttackFrame::new(DVec2::new(40.0, 0.0), 0.0), &b);
+        assert_eq!(
+            (away.coverage, away.discrete_mean_lateral, away.clipped),
+            (0.0, 0.0, 0.0)
+        );
+        assert_eq!(left_share(0.0, 0.0), 0.0);
+        assert_eq!(left_share(VOLUME_EPSILON / 2.0, 0.0), 0.0);
+        assert!((left_share(3.0, 1.0) - 0.5).abs() < 1e-12);
         // Swapped axes (heading along y) would find the plane's side: a different, wrong value.
         let sideways = column_moments(
             &sh.cols,

@@ -482,6 +482,87 @@ mod tests {
     }
 
     #[test]
+    fn a_grid_triangulates_into_two_triangles_per_cell_and_holes_drop_the_long_ones() {
+        let tin = Tin::build(grid(|_, _| 1.0, 0.0, 2.0, 0.5), 0.5);
+        assert_eq!(tin.len(), 2 * 4 * 4);
+        assert!(!tin.is_empty());
+        assert!((tin.area() - 4.0).abs() < 1e-12);
+        // The same grid with a vertex far away: the long triangles to it are holes.
+        let mut v = grid(|_, _| 1.0, 0.0, 2.0, 0.5);
+        v.push(DVec3::new(9.0, 1.0, 1.0));
+        let holes = Tin::build_with_holes(v, 0.5, 1.0);
+        assert_eq!(holes.len(), 32);
+        assert!((holes.total_volume() - 4.0).abs() < 1e-12);
+    }
+
+    proptest::proptest! {
+        /// The binned index finds what a scan over every triangle finds: volume in any turned
+        /// region, height at any point (vertices and edges included), columns meeting any box.
+        #[test]
+        fn the_index_agrees_with_a_scan_over_every_triangle(
+            dense in proptest::collection::vec((-3.0f64..3.0, -3.0f64..3.0, 0.0f64..2.0), 20..120),
+            sparse in proptest::collection::vec((-12.0f64..12.0, -12.0f64..12.0, 0.0f64..2.0), 3..15),
+            bin in 0.2f64..1.5,
+            max_edge in 1.0f64..30.0,
+            (ox, oy, angle) in (-8.0f64..8.0, -8.0f64..8.0, -3.2f64..3.2),
+            (u1, v) in (0.2f64..4.0, 0.2f64..3.0),
+            queries in proptest::collection::vec((-13.0f64..13.0, -13.0f64..13.0), 20),
+        ) {
+            let vertices: Vec<DVec3> = dense
+                .iter()
+                .chain(&sparse)
+                .map(|&(x, y, z)| DVec3::new(x, y, z))
+                .collect();
+            let tin = Tin::build_with_holes(vertices.clone(), bin, max_edge);
+            let frame = AttackFrame::new(DVec2::new(ox, oy), angle);
+            let r = Region { u0: 0.0, u1, v0: -v, v1: v };
+            let mut scratch = [Vec::new(), Vec::new()];
+            let scan: f64 = (0..tin.len() as u32)
+                .map(|t| tin.triangle_in(t, &frame, &r, &mut scratch))
+                .sum();
+            let got = tin.volume_in(&frame, &r);
+            proptest::prop_assert!((got - scan).abs() < 1e-9 * (1.0 + scan), "{} vs {}", got, scan);
+            let at = |p: DVec2| (0..tin.len() as u32).find_map(|t| tin.height_in(t, p));
+            let points = queries
+                .iter()
+                .map(|&(x, y)| DVec2::new(x, y))
+                .chain(vertices.iter().map(|v| v.truncate()));
+            for p in points {
+                match (tin.height_at(p), at(p)) {
+                    (Some(a), Some(b)) => proptest::prop_assert!((a - b).abs() < 1e-9, "at {}", p),
+                    (a, b) => proptest::prop_assert_eq!(a.is_some(), b.is_some(), "at {}", p),
+                }
+            }
+            // Every vertex of a kept triangle is on the surface at its own height.
+            for t in &tin.triangles {
+                for &i in t {
+                    let v = tin.vertices[i as usize];
+                    let h = tin.height_at(v.truncate());
+                    proptest::prop_assert!(h.is_some_and(|h| (h - v.z).abs() < 1e-9), "vertex {}", v);
+                }
+            }
+            // Columns meeting the box [lo, hi], on a grid whose corner is off the origin.
+            let cols = Columns::build_at(&vertices, bin, DVec2::new(ox * 0.1, oy * 0.1));
+            let (lo, hi) = frame.bbox(&r);
+            let mut seen = Vec::new();
+            cols.around(lo, hi, |i, j, h| seen.push((i, j, h)));
+            for &(i, j, h) in &seen {
+                let sq = cols.square(i, j, 0.0);
+                proptest::prop_assert!(sq[0].x <= hi.x && sq[2].x >= lo.x && sq[0].y <= hi.y && sq[2].y >= lo.y);
+                proptest::prop_assert_eq!(h, cols.height(i, j));
+            }
+            for v in &vertices {
+                let p = v.truncate();
+                if p.x >= lo.x && p.x <= hi.x && p.y >= lo.y && p.y <= hi.y {
+                    let i = ((p.x - cols.origin.x) / bin).floor() as i64;
+                    let j = ((p.y - cols.origin.y) / bin).floor() as i64;
+                    proptest::prop_assert!(seen.iter().any(|s| (s.0, s.1) == (i, j)), "column of {}", p);
+                }
+            }
+        }
+    }
+
+    #[test]
     fn columns_average_their_points() {
         let pts = [
             DVec3::new(0.1, 0.1, 1.0),
