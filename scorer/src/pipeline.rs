@@ -201,26 +201,7 @@ pub fn prepare(points: &[CloudPoint], params: &Params, times: &mut StageTimes) -
     // points, grown by one column.
     let b = &params.bucket;
     let mask_inv = 1.0 / b.column_m;
-    let mut mask: KeyMap<()> = KeyMap::default();
-    let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
-    for (i, c) in classes.iter().enumerate() {
-        if *c == Class::Pile {
-            let xy = g[i].truncate();
-            lo = lo.min(xy);
-            hi = hi.max(xy);
-            let (x, y) = (
-                (xy.x * mask_inv).floor() as i64,
-                (xy.y * mask_inv).floor() as i64,
-            );
-            for dx in -1..=1 {
-                for dy in -1..=1 {
-                    if let Some(k) = pack([x + dx, y + dy, 0]) {
-                        mask.insert(k, ());
-                    }
-                }
-            }
-        }
-    }
+    let (mask, lo, hi) = pile_columns(&classes, &g, mask_inv);
     // Every bucket region of a pose at the piles' feet lies within this of the piles.
     let margin = b.length_m + b.width_m / 2.0 + b.column_m;
     let (lo, hi) = (lo - DVec2::splat(margin), hi + DVec2::splat(margin));
@@ -310,6 +291,29 @@ pub fn prepare(points: &[CloudPoint], params: &Params, times: &mut StageTimes) -
             index_cell,
         },
     }
+}
+
+/// The columns (edge 1/`inv`, ground frame) holding pile points, grown by one column each way, and
+/// the pile points' xy extent (lo > hi when there are none).
+fn pile_columns(classes: &[Class], g: &[DVec3], inv: f64) -> (KeyMap<()>, DVec2, DVec2) {
+    let mut mask: KeyMap<()> = KeyMap::default();
+    let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+    for (c, p) in classes.iter().zip(g) {
+        if *c == Class::Pile {
+            let xy = p.truncate();
+            lo = lo.min(xy);
+            hi = hi.max(xy);
+            let (x, y) = ((xy.x * inv).floor() as i64, (xy.y * inv).floor() as i64);
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    if let Some(k) = pack([x + dx, y + dy, 0]) {
+                        mask.insert(k, ());
+                    }
+                }
+            }
+        }
+    }
+    (mask, lo, hi)
 }
 
 /// A foot point: where a pile meets the ground, and which way is into the pile.
@@ -627,4 +631,30 @@ pub fn ranking(candidates: &[Candidate]) -> Vec<usize> {
             .then(a.cmp(&b))
     });
     idx
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pile_columns_are_grown_by_one_column_each_way() {
+        let g = [
+            DVec3::new(1.2, -0.3, 0.4),
+            DVec3::new(1.3, 0.6, 0.5),
+            DVec3::new(-7.0, 4.0, 0.0),
+        ];
+        let classes = [Class::Pile, Class::Pile, Class::Ground];
+        let (mask, lo, hi) = pile_columns(&classes, &g, 2.0);
+        // Columns of 0.5 m: the points are in (2, −1) and (2, 1); grown, x 1..=3 and y −2..=2.
+        let mut got: Vec<[i64; 3]> = mask.keys().map(|k| crate::cloud::unpack(*k)).collect();
+        got.sort_unstable();
+        let want: Vec<[i64; 3]> = (1..=3)
+            .flat_map(|x| (-2..=2).map(move |y| [x, y, 0]))
+            .collect();
+        assert_eq!(got, want);
+        assert_eq!((lo, hi), (DVec2::new(1.2, -0.3), DVec2::new(1.3, 0.6)));
+        let (none, lo, hi) = pile_columns(&[Class::Ground], &g[2..], 2.0);
+        assert!(none.is_empty() && lo.x > hi.x);
+    }
 }

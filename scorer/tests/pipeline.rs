@@ -7,7 +7,9 @@ use glam::{DQuat, DVec2, DVec3};
 use scorer::cloud::{CloudPoint, VoxelCloud};
 use scorer::features::Class;
 use scorer::params::Params;
-use scorer::pipeline::{Detail, SweepResult, ranking, score_cloud, score_poses};
+use scorer::pipeline::{
+    Detail, StageTimes, SweepResult, feet, prepare, ranking, score_cloud, score_poses,
+};
 use scorer::ranking::QUANTITY_NAMES;
 use scorer::report::result_json;
 use scorer::rng::Rng;
@@ -231,4 +233,184 @@ fn given_poses_come_back_in_their_order_and_facing_away_gets_nothing() {
     assert!((i.q.volume - b.q.volume).abs() < 0.1 * i.q.volume);
     let order = ranking(&r.candidates);
     assert_eq!(order.last(), Some(&0), "facing away ranks last: {order:?}");
+}
+
+#[test]
+fn two_piles_apart_are_two_and_a_speck_is_a_fragment() {
+    // Cones at x = ±8 (7 m of ground between their feet) and a 0.5 m hump far from both.
+    let hump = |x: f64, y: f64| {
+        (0.4 * (1.0 - ((x - 0.0).powi(2) + (y - 9.0).powi(2)).sqrt() / 0.5)).max(0.0)
+    };
+    let scene = |x: f64, y: f64| {
+        cone(x, y, -8.0, 0.0)
+            .max(cone(x, y, 8.0, 0.0))
+            .max(hump(x, y))
+    };
+    let pts = cloud(scene, 15.0, DQuat::IDENTITY);
+    let r = score(&pts);
+    assert_eq!(r.piles, 2);
+    // Every pile point is in one of the two clusters, by side; ground is in none.
+    for (i, p) in pts.iter().enumerate() {
+        match r.classes[i] {
+            Class::Pile => {
+                let want = if p.position.x < 0.0 { 0 } else { 1 };
+                assert_eq!(r.clusters[i], Some(want), "at {}", p.position);
+            }
+            _ => assert_eq!(r.clusters[i], None, "at {}", p.position),
+        }
+    }
+    // The hump's planar points are too few for a pile: fragments, and no candidate faces it.
+    let near_hump = |p: DVec3| (p.truncate() - DVec2::new(0.0, 9.0)).length() < 0.6;
+    assert!(
+        pts.iter()
+            .zip(&r.classes)
+            .all(|(p, c)| !near_hump(p.position) || *c != Class::Pile)
+    );
+    assert!(count(&r, Class::Fragment) > 0);
+    assert!(r.candidates.iter().all(|c| !near_hump(c.position)));
+}
+
+#[test]
+fn the_surfaces_reach_as_far_as_a_bucket_can_and_no_further() {
+    let pts = cloud(|x, y| cone(x, y, 0.0, 0.0), 12.0, DQuat::IDENTITY);
+    let params = Params::default();
+    let r = score(&pts);
+    let b = &params.bucket;
+    // The pile's extent along −x, and the reach of a bucket at a foot: length + width/2 + a column.
+    let west = pts
+        .iter()
+        .zip(&r.classes)
+        .filter(|(_, c)| **c == Class::Pile)
+        .map(|(p, _)| p.position.x)
+        .fold(f64::INFINITY, f64::min);
+    let reach = b.length_m + b.width_m / 2.0 + b.column_m;
+    let cols = r.surfaces.columns();
+    // Surfaces are in the ground frame: (x, 0.1) of the cloud's, there.
+    let ground = |x: f64| r.frame.to_ground(DVec3::new(x, 0.1, 0.0)).truncate();
+    let column = |x: f64| {
+        let g = ground(x);
+        cols.height(
+            ((g.x - b.column_origin_m[0]) / b.column_m).floor() as i64,
+            ((g.y - b.column_origin_m[1]) / b.column_m).floor() as i64,
+        )
+    };
+    assert!(
+        column(0.1).is_some_and(|h| h > 2.0),
+        "the apex column: {:?}",
+        column(0.1)
+    );
+    let inside = west - reach + 0.3;
+    assert!(column(inside).is_some_and(|h| h.abs() < 0.05), "{inside}");
+    assert!(column(west - reach - 0.8).is_none(), "beyond the reach");
+    // The TIN covers the ground within the reach too (tin-ground), at height 0…
+    let tin = r.surfaces.tin();
+    let ground_h = tin.height_at(ground(inside));
+    assert!(ground_h.is_some_and(|h| h.abs() < 0.05), "{ground_h:?}");
+    // Half-way up the flank, half the height. (Not at the apex: its PCA normal is level, so it is
+    // classed ground and the surface has a dent there.)
+    let flank = tin.height_at(ground(-3.0)).unwrap();
+    // It spans the square of the pile's extent grown by the reach on every side.
+    let side = 2.0 * (-west + reach);
+    assert!(
+        tin.area() > 0.9 * side * side && tin.area() < 1.02 * side * side,
+        "{} m² against {side}²",
+        tin.area()
+    );
+    assert!((flank - H / 2.0).abs() < 0.1, "{flank}");
+    // …and only the pile's own points the paper's way.
+    let mut paper = Params::default();
+    paper.bucket.tin_ground = false;
+    let rp = score_cloud(&pts, &paper, None, Detail::All);
+    assert!(
+        rp.surfaces
+            .tin()
+            .height_at(DVec2::new(inside, 0.1))
+            .is_none()
+    );
+    assert!(rp.surfaces.tin().len() < tin.len());
+}
+
+#[test]
+fn feet_lie_on_the_circle_facing_in_and_their_cap_spreads_them() {
+    let pts = cloud(|x, y| cone(x, y, 0.0, 0.0), 12.0, DQuat::IDENTITY);
+    let mut params = Params::default();
+    let prep = prepare(&pts, &params, &mut StageTimes::default());
+    let all = feet(&prep, &pts, &params);
+    // One per 0.25 m cell the circle crosses: at least its length over the spacing.
+    let perimeter = std::f64::consts::TAU * R;
+    assert!(all.len() as f64 > perimeter / 0.25, "{} feet", all.len());
+    let mut radial = 0.0;
+    for f in &all {
+        let r = f.at.length();
+        assert!((r - R).abs() < 0.35, "a foot at {} m", r);
+        radial += r - R;
+        let inward = (-f.at).to_angle();
+        let off = ((f.heading - inward + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+            - std::f64::consts::PI)
+            .abs();
+        assert!(
+            off.to_degrees() < 8.0,
+            "heading off by {}°",
+            off.to_degrees()
+        );
+    }
+    // Sliding down the flank from up to 0.5 m puts the feet where the cone meets the ground.
+    let mean = radial / all.len() as f64;
+    assert!(mean.abs() < 0.08, "feet {mean} m off the circle on average");
+    // Capped at 12: twelve, spread round the whole circle (each 30° sector holds one or two).
+    params.candidates.max_foot_points = 12;
+    let few = feet(&prep, &pts, &params);
+    assert_eq!(few.len(), 12);
+    let mut sectors = [0; 12];
+    for f in &few {
+        let a = f.at.y.atan2(f.at.x).rem_euclid(std::f64::consts::TAU);
+        sectors[((a / std::f64::consts::TAU * 12.0) as usize).min(11)] += 1;
+    }
+    assert!(
+        sectors.iter().filter(|&&n| n > 0).count() >= 10,
+        "{sectors:?}"
+    );
+}
+
+#[test]
+fn a_given_pose_on_tilted_ground_stays_where_it_was_given() {
+    let tilt = DQuat::from_rotation_y(4f64.to_radians());
+    let pts = cloud(|x, y| cone(x, y, 0.0, 0.0), 12.0, tilt);
+    let at = DVec2::new(-6.5, 0.5);
+    let r = score_poses(&pts, &Params::default(), &[(at, 0.0)]);
+    let c = &r.candidates[0];
+    assert!(
+        (c.position.truncate() - at).length() < 1e-6,
+        "{}",
+        c.position
+    );
+    // On the ground plane below it: x = −6.5 on a plane tilted 4° about y lies 6.5·tan 4° up.
+    let plane = r.ground.unwrap().plane;
+    assert!(plane.distance(c.position).abs() < 1e-6);
+    assert!(
+        (c.position.z - 6.5 * 4f64.to_radians().tan()).abs() < 0.03,
+        "{}",
+        c.position.z
+    );
+}
+
+#[test]
+fn ranking_detail_measures_what_the_weights_need_and_complete_fills_the_rest() {
+    let pts = cloud(|x, y| cone(x, y, 0.0, 0.0), 12.0, DQuat::IDENTITY);
+    let params = Params::default(); // D alone is weighted
+    let all = score_cloud(&pts, &params, None, Detail::All);
+    let fast = score_cloud(&pts, &params, None, Detail::Ranking);
+    assert_eq!(fast.candidates.len(), all.candidates.len());
+    let (mut c, full) = (fast.candidates[0].clone(), &all.candidates[0]);
+    assert_eq!(
+        (c.position, c.heading, c.score),
+        (full.position, full.heading, full.score)
+    );
+    // B and C weigh nothing: not measured (0) until `complete` fills them in.
+    assert!(!c.complete && full.complete);
+    assert_eq!((c.q.bc, c.q.cc), (0.0, 0.0));
+    assert!(full.q.bc != 0.0 && full.q.cc != 0.0, "{:?}", full.q);
+    scorer::pipeline::complete(&fast.surfaces, &mut c, &params);
+    assert!(c.complete);
+    assert_eq!(c.q, full.q);
 }
