@@ -401,7 +401,7 @@ fn ranking_detail_measures_what_the_weights_need_and_complete_fills_the_rest() {
     let all = score_cloud(&pts, &params, None, Detail::All);
     let fast = score_cloud(&pts, &params, None, Detail::Ranking);
     assert_eq!(fast.candidates.len(), all.candidates.len());
-    let (mut c, full) = (fast.candidates[0].clone(), &all.candidates[0]);
+    let (mut c, full) = (fast.candidates[0], &all.candidates[0]);
     assert_eq!(
         (c.position, c.heading, c.score),
         (full.position, full.heading, full.score)
