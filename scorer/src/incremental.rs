@@ -15,6 +15,7 @@ use crate::geometry::{Mount, MountParams, PoseTrack, StampedPose};
 use crate::hysteresis::{Choice, Chooser, Pose};
 use crate::params::{EchoChoice, Params};
 use crate::pipeline::{Detail, SweepResult, complete, score_cloud};
+use glam::DVec2;
 use std::time::Instant;
 
 /// What the scorer needs to know of a scan line.
@@ -310,18 +311,20 @@ impl Scorer {
         // Every quantity for what will be published and what the hysteresis looks at: the top K,
         // the chosen pose's possible successors, and the first candidate away from it.
         let k = self.params.top_k.min(result.candidates.len());
-        let h = &self.params.hysteresis;
-        let near_chosen = |c: &crate::pipeline::Candidate, chosen: &Pose| {
-            (c.position.truncate() - chosen.position).length() <= h.match_distance_m
-        };
-        let chosen_now = self.chooser.chosen();
-        let mut first_away = chosen_now.is_none();
-        for i in 0..result.candidates.len() {
-            let near = chosen_now.is_some_and(|p| near_chosen(&result.candidates[i], &p));
-            let away = !near && !first_away;
-            if i < k || near || away {
-                first_away |= away;
-                complete(&result.surfaces, &mut result.candidates[i], &self.params);
+        let positions: Vec<DVec2> = result
+            .candidates
+            .iter()
+            .map(|c| c.position.truncate())
+            .collect();
+        let wanted = worth_completing(
+            &positions,
+            self.chooser.chosen().map(|p| p.position),
+            k,
+            self.params.hysteresis.match_distance_m,
+        );
+        for (c, w) in result.candidates.iter_mut().zip(wanted) {
+            if w {
+                complete(&result.surfaces, c, &self.params);
             }
         }
         let ranked: Vec<Pose> = result
@@ -338,17 +341,7 @@ impl Scorer {
         if let Some(i) = choice.index {
             complete(&result.surfaces, &mut result.candidates[i], &self.params);
         }
-        let mut top: Vec<usize> = (0..k).collect();
-        let chosen = choice
-            .index
-            .map(|ci| match top.iter().position(|&i| i == ci) {
-                Some(at) => at,
-                None => {
-                    // Held below the top K: it takes the last place, so it is always published.
-                    top[k - 1] = ci;
-                    k - 1
-                }
-            });
+        let (top, chosen) = published(k, choice.index);
         let voxels = points.len();
         self.cloud.next_sweep(open.last_ns);
         self.sweeps += 1;
@@ -371,6 +364,43 @@ impl Scorer {
             points,
         })
     }
+}
+
+/// Which candidates (best first, at `positions`) get every quantity: the top `k`, those within
+/// `match_distance` of the chosen pose (its possible successors), and the first one away from it
+/// (the challenger the hysteresis compares it with).
+fn worth_completing(
+    positions: &[DVec2],
+    chosen: Option<DVec2>,
+    k: usize,
+    match_distance: f64,
+) -> Vec<bool> {
+    let mut first_away = chosen.is_none();
+    positions
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let near = chosen.is_some_and(|c| (*p - c).length() <= match_distance);
+            let away = !near && !first_away;
+            first_away |= away;
+            i < k || near || away
+        })
+        .collect()
+}
+
+/// The candidates published (indices, best first) and where the chosen one is among them: the
+/// top `k`; a choice held below them takes the last place, so it is always published.
+fn published(k: usize, chosen: Option<usize>) -> (Vec<usize>, Option<usize>) {
+    let mut top: Vec<usize> = (0..k).collect();
+    let at = chosen.and_then(|ci| match top.iter().position(|&i| i == ci) {
+        Some(at) => Some(at),
+        None => {
+            let last = top.last_mut()?;
+            *last = ci;
+            Some(k - 1)
+        }
+    });
+    (top, at)
 }
 
 #[cfg(test)]
@@ -481,6 +511,78 @@ mod tests {
         let out = one_beam(&mut s, 9, 11_000_000_000, &[echo(5.0, 0)], false).unwrap();
         assert!(out.cut && out.sweep_id == 9);
         assert_eq!(s.sweeps_scored(), 3);
+    }
+
+    #[test]
+    fn the_top_the_successors_and_the_first_challenger_are_completed() {
+        let at = |x: f64| DVec2::new(x, 0.0);
+        let chosen = Some(at(0.0));
+        // Best first: a successor, two poses away from it, another successor.
+        let p = [at(0.1), at(5.0), at(9.0), at(-0.2)];
+        assert_eq!(
+            worth_completing(&p, chosen, 1, 0.5),
+            [true, true, false, true]
+        );
+        // The first away is within the top: no other is taken for it.
+        let p = [at(5.0), at(0.1), at(9.0)];
+        assert_eq!(worth_completing(&p, chosen, 1, 0.5), [true, true, false]);
+        // Nothing chosen: the top alone.
+        assert_eq!(worth_completing(&p, None, 2, 0.5), [true, true, false]);
+    }
+
+    #[test]
+    fn a_choice_held_below_the_top_is_published_last() {
+        assert_eq!(published(3, Some(1)), (vec![0, 1, 2], Some(1)));
+        assert_eq!(published(3, Some(7)), (vec![0, 1, 7], Some(2)));
+        assert_eq!(published(3, None), (vec![0, 1, 2], None));
+        assert_eq!(published(0, Some(4)), (vec![], None));
+    }
+
+    #[test]
+    fn a_line_spreads_its_beams_by_angle_and_time() {
+        // Five beams from −0.2 rad in steps of 0.1 rad, 0.25 s apart from t = 1 s, while the
+        // vehicle drives 10 m along x and turns 20° left between t = 1 s and 3 s: each beam at its
+        // own angle, placed with the pose at its own time.
+        let mut s = Scorer::new(Params::default(), &mount());
+        let pose = |f: f64| Rigid {
+            rotation: DQuat::from_rotation_z(f * 20f64.to_radians()),
+            translation: DVec3::new(10.0 * f, 0.0, 0.0),
+        };
+        for (t, f) in [(1_000_000_000u64, 0.0), (3_000_000_000, 1.0)] {
+            s.push_pose(StampedPose {
+                stamp_ns: t,
+                pose: pose(f),
+            });
+        }
+        let meta = LineMeta {
+            sweep_id: 0,
+            first_beam_ns: 1_000_000_000,
+            beam_interval_ns: 250_000_000.0,
+            start_angle_rad: -0.2,
+            step_rad: 0.1,
+            beam_count: 5,
+            echo_count: 1,
+            ends_sweep: false,
+        };
+        s.push_line(&meta, &[echo(3.0, 0); 5]);
+        let out = s.finish().unwrap();
+        assert_eq!(out.points.len(), 5);
+        let m = Mount::new(&mount());
+        for i in 0..5 {
+            let a = -0.2 + 0.1 * i as f64;
+            let f = 0.25 * i as f64 / 2.0;
+            let want = pose(f).apply(m.to_vehicle(3.0, a.cos(), a.sin(), 30f64.to_radians()));
+            let got = out
+                .points
+                .iter()
+                .map(|p| p.position)
+                .min_by(|x, y| (*x - want).length().total_cmp(&(*y - want).length()))
+                .unwrap();
+            assert!(
+                (got - want).length() < 1e-4,
+                "beam {i}: {got} against {want}"
+            );
+        }
     }
 
     #[test]
