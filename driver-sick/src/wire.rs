@@ -99,30 +99,20 @@ pub trait ArgReader {
     fn u16(&mut self, field: &'static str) -> Result<u16, ArgError> {
         self.unsigned(field, 16).map(|v| v as u16)
     }
-    /// `n` `u16` values, appended to `out` (a scan's channel; CoLa B reads them in one go).
+    /// `n` `u16` values, appended to `out` (a scan's channel: each dialect has its fast way).
     fn u16_values(
         &mut self,
         field: &'static str,
         n: usize,
         out: &mut Vec<u16>,
-    ) -> Result<(), ArgError> {
-        for _ in 0..n {
-            out.push(self.u16(field)?);
-        }
-        Ok(())
-    }
+    ) -> Result<(), ArgError>;
     /// `n` `u8` values, appended to `out`.
     fn u8_values(
         &mut self,
         field: &'static str,
         n: usize,
         out: &mut Vec<u8>,
-    ) -> Result<(), ArgError> {
-        for _ in 0..n {
-            out.push(self.u8(field)?);
-        }
-        Ok(())
-    }
+    ) -> Result<(), ArgError>;
     /// `u32`.
     fn u32(&mut self, field: &'static str) -> Result<u32, ArgError> {
         self.unsigned(field, 32).map(|v| v as u32)
@@ -667,6 +657,93 @@ mod tests {
         );
         let err = AsciiReader::new(b"  XYZ").u16("y").unwrap_err();
         assert_eq!((err.offset, err.kind), (2, ArgErrorKind::NotANumber));
+    }
+
+    #[test]
+    fn ascii_number_edges() {
+        let u32_of = |t: &[u8]| AsciiReader::new(t).u32("x");
+        let kind = |t: &[u8]| u32_of(t).unwrap_err().kind;
+        // A sign alone has no digits; twenty decimal digits are still a number, 21 are not.
+        assert_eq!(kind(b"+"), ArgErrorKind::NotANumber);
+        assert_eq!(kind(b"-"), ArgErrorKind::NotANumber);
+        assert_eq!(u32_of(b"+00000000000000000042").unwrap(), 42);
+        assert_eq!(kind(b"+000000000000000000042"), ArgErrorKind::NotANumber);
+        // Hex letters in either case; the bytes next to the digit and letter ranges are not digits
+        // (in the fast path's table as in the general reader).
+        assert_eq!(u32_of(b"aBcD").unwrap(), 0xABCD);
+        for bad in [
+            &b"1/"[..],
+            b"0/",
+            b"/",
+            b"1:",
+            b"@1",
+            b"1G",
+            b"`1",
+            b"1g",
+            b"1[",
+            b"+1A",
+        ] {
+            assert_eq!(
+                kind(bad),
+                ArgErrorKind::NotANumber,
+                "{}",
+                String::from_utf8_lossy(bad)
+            );
+            let mut out = Vec::new();
+            let err = AsciiReader::new(bad)
+                .u16_values("v", 1, &mut out)
+                .unwrap_err();
+            assert_eq!(
+                err.kind,
+                ArgErrorKind::NotANumber,
+                "{}",
+                String::from_utf8_lossy(bad)
+            );
+        }
+        // Signed: decimal within ±2^(bits−1), hex as two's complement within the width.
+        let i16_of = |t: &[u8]| AsciiReader::new(t).i16("y");
+        assert_eq!(i16_of(b"-32768").unwrap(), i16::MIN);
+        assert_eq!(i16_of(b"+32767").unwrap(), i16::MAX);
+        assert_eq!(
+            i16_of(b"-32769").unwrap_err().kind,
+            ArgErrorKind::OutOfRange
+        );
+        assert_eq!(
+            i16_of(b"+32768").unwrap_err().kind,
+            ArgErrorKind::OutOfRange
+        );
+        assert_eq!(i16_of(b"8000").unwrap(), i16::MIN);
+        assert_eq!(i16_of(b"10000").unwrap_err().kind, ArgErrorKind::OutOfRange);
+        // Unsigned: no negative numbers.
+        assert_eq!(kind(b"-1"), ArgErrorKind::OutOfRange);
+        assert_eq!(u32_of(b"+4294967295").unwrap(), u32::MAX);
+    }
+
+    #[test]
+    fn counts_are_checked_against_what_is_left_in_either_dialect() {
+        // CoLa B: a count of 3 u16 items needs 6 bytes after it.
+        let bin = [0u8, 3, 0, 1, 0, 2, 0, 3];
+        let mut r = BinReader::new(&bin);
+        assert_eq!(r.count("n", 16).unwrap(), 3);
+        assert_eq!((r.offset(), r.remaining()), (2, 6));
+        assert_eq!(
+            BinReader::new(&bin[..7]).count("n", 16).unwrap_err().kind,
+            ArgErrorKind::CountTooLarge(3)
+        );
+        // Four u8 items fit in 4 bytes (but not 4 u16 ones).
+        let bin = [0u8, 4, 1, 2, 3, 4];
+        assert_eq!(BinReader::new(&bin).count("n", 8).unwrap(), 4);
+        assert!(BinReader::new(&bin).count("n", 16).is_err());
+        let mut r = BinReader::new(&bin);
+        r.u16("n").unwrap();
+        let err = all_read(&r).unwrap_err();
+        assert_eq!((err.offset, err.kind), (2, ArgErrorKind::LeftOver(4)));
+        // CoLa A: each item takes at least a digit and a blank.
+        assert_eq!(AsciiReader::new(b"3 1 2 3").count("n", 16).unwrap(), 3);
+        assert_eq!(
+            AsciiReader::new(b"4 1 2 3").count("n", 8).unwrap_err().kind,
+            ArgErrorKind::CountTooLarge(4)
+        );
     }
 
     #[test]
