@@ -586,6 +586,70 @@ mod tests {
     }
 
     #[test]
+    fn every_typed_request_round_trips_in_both_dialects() {
+        let requests = [
+            Request::WriteEchoFilter(2),
+            Request::WriteEncoderSetting(1),
+            Request::WriteEncoderResolution(0.5),
+            Request::WriteIncrementSource(1),
+            Request::StartMeasurement,
+            Request::StopMeasurement,
+            Request::Run,
+            Request::Read("LMPscancfg".into()),
+            Request::Subscribe {
+                event: "LMDscandata".into(),
+                on: true,
+            },
+            Request::Other {
+                kind: CommandType::Smn,
+                name: "mSCreboot".into(),
+                args: Vec::new(),
+            },
+        ];
+        for dialect in [Dialect::A, Dialect::B] {
+            for r in &requests {
+                let t = Telegram::request(dialect, r.clone());
+                assert_eq!(
+                    decode_wire(&t.encode()).body,
+                    Body::Request(r.clone()),
+                    "{dialect:?}"
+                );
+            }
+        }
+        // An unknown method's arguments are written as they came and read back the same.
+        let other = Request::Other {
+            kind: CommandType::Smn,
+            name: "mSCunknown".into(),
+            args: b"1 2".to_vec(),
+        };
+        let t = Telegram::request(Dialect::A, other.clone());
+        assert_eq!(t.encode_payload(), b"sMN mSCunknown 1 2");
+        assert_eq!(decode_wire(&t.encode()).body, Body::Request(other));
+    }
+
+    #[test]
+    fn commands_without_arguments_take_none() {
+        // A read, a start, a stop or a Run with arguments is not the typed request: kept as Other.
+        for wire in [
+            &b"\x02sRN LMPscancfg 1\x03"[..],
+            b"\x02sMN LMCstartmeas 1\x03",
+            b"\x02sMN LMCstopmeas 1\x03",
+            b"\x02sMN Run 1\x03",
+        ] {
+            let t = decode_wire(wire);
+            assert!(
+                matches!(&t.body, Body::Request(Request::Other { args, .. }) if args == b"1"),
+                "{t:?}"
+            );
+        }
+        // A typed write with an argument too many is an error, not a guess.
+        let frames = decode_all(b"\x02sWN FREchoFilter 1 2\x03");
+        assert!(Telegram::decode(frames[0].as_ref().unwrap()).is_err());
+        let frames = decode_all(b"\x02sWN LICsrc 1 2\x03");
+        assert!(Telegram::decode(frames[0].as_ref().unwrap()).is_err());
+    }
+
+    #[test]
     fn sfa_in_both_forms() {
         let b = decode_wire(&encode_cola_b(b"sFA\x00\x03"));
         assert_eq!(b.body, Body::Answer(Answer::Error { code: 3 }));
