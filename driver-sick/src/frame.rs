@@ -501,7 +501,12 @@ impl FrameDecoder {
         // would swallow that next frame. A real frame never holds a frame start that runs past its end.
         // The bytes after the frame are looked at too (when they are there): they tell whether a frame
         // start near the end is real.
-        match straddling_start(&avail[8..], total - 8, self.eof || self.settled) {
+        match straddling_start(
+            &avail[8..],
+            total - 8,
+            self.eof || self.settled,
+            self.max_len,
+        ) {
             Straddle::No => {}
             Straddle::Yes(inner) => {
                 return Step::Issue(
@@ -692,9 +697,25 @@ enum Straddle {
 }
 
 /// Looks for a frame start inside the first `body_len` bytes of `after_header` (payload and checksum)
-/// whose frame would end beyond them; `after_header` may extend past the body (lookahead).
-fn straddling_start(after_header: &[u8], body_len: usize, no_more: bool) -> Straddle {
+/// whose frame would end beyond them; `after_header` may extend past the body (lookahead). A CoLa B
+/// header claiming more than `max_len` is no frame start (the decoder would refuse it): a payload
+/// may well hold a magic, and the bytes after it (the next frame's, say) then look like a header.
+fn straddling_start(
+    after_header: &[u8],
+    body_len: usize,
+    no_more: bool,
+    max_len: usize,
+) -> Straddle {
     let body = &after_header[..body_len.min(after_header.len())];
+    // A frame header right where this frame says it ends: the frame is what it says. (A truncated
+    // frame's claimed end lands there only by a second chance; a payload holding a magic, the
+    // next frame's bytes then reading as its header, is a real frame.)
+    if after_header
+        .get(body_len..)
+        .is_some_and(|next| begins_frame(next, max_len))
+    {
+        return Straddle::No;
+    }
     // Whether an ETX follows a position is one comparison with the last ETX, not a search from
     // every STX (payloads hold many 02 bytes: ranges of 512–767 mm, for one).
     let last_etx = memchr::memrchr(ETX, body);
@@ -705,14 +726,17 @@ fn straddling_start(after_header: &[u8], body_len: usize, no_more: bool) -> Stra
         if rest.len() >= 12 {
             if rest[..4] == MAGIC && is_command_type(&rest[8..11]) && rest[11] == b' ' {
                 let len = u32::from_be_bytes([rest[4], rest[5], rest[6], rest[7]]) as usize;
-                if 8 + len + 1 > in_body {
+                if len > max_len {
+                    // Not a header the decoder would take: no frame starts here.
+                } else if 8 + len + 1 > in_body {
                     return Straddle::Yes(i);
-                }
-                // A whole valid frame inside: the outer one is a truncated frame whose checksum
-                // matched by chance around it.
-                let inner = &rest[8..8 + len];
-                if rest[8 + len] == inner.iter().fold(0u8, |a, &b| a ^ b) {
-                    return Straddle::Yes(i);
+                } else {
+                    // A whole valid frame inside: the outer one is a truncated frame whose
+                    // checksum matched by chance around it.
+                    let inner = &rest[8..8 + len];
+                    if rest[8 + len] == inner.iter().fold(0u8, |a, &b| a ^ b) {
+                        return Straddle::Yes(i);
+                    }
                 }
             }
         } else if !no_more && could_begin_cola_b_header(rest) {
@@ -733,6 +757,26 @@ fn straddling_start(after_header: &[u8], body_len: usize, no_more: bool) -> Stra
         }
     }
     Straddle::No
+}
+
+/// Whether `b` begins with a whole frame header: CoLa A `STX sXX ` (or `STX sXX ETX`), CoLa B
+/// magic, a length up to `max_len` and `sXX `, or a compact telegram's magic and command id.
+fn begins_frame(b: &[u8], max_len: usize) -> bool {
+    match b {
+        [STX, rest @ ..] if rest.len() >= 4 && is_command_type(&rest[..3]) => {
+            rest[3] == b' ' || rest[3] == ETX
+        }
+        [STX, STX, STX, STX, l0, l1, l2, l3, rest @ ..] => {
+            let len = u32::from_be_bytes([*l0, *l1, *l2, *l3]) as usize;
+            let le = u32::from_le_bytes([*l0, *l1, *l2, *l3]);
+            (le == 1 || le == 2)
+                || (len <= max_len
+                    && rest.len() >= 4
+                    && is_command_type(&rest[..3])
+                    && rest[3] == b' ')
+        }
+        _ => false,
+    }
 }
 
 /// The first whole, valid CoLa B frame (header, blank after the command type, checksum) that
@@ -1499,5 +1543,147 @@ mod tests {
                 length: (32 + 256 * m + m + 4) as u64
             })
         );
+    }
+
+    #[test]
+    fn a_payload_ending_in_a_magic_before_the_next_frame_is_one_frame() {
+        // Found by the property test below: the magic at the payload's end, two bytes of it and
+        // the checksum read as a length, and the next frame's `sRA ` as a command type, made the
+        // frame look truncated by a header straddling its end. Whole, it lost the frame.
+        for tail in [
+            &b"\x02\x02\x02\x02\x02\x02"[..],
+            b"\x02\x02\x02\x02\x00\x02",
+        ] {
+            let first = encode_cola_b(&[b"sRA ".as_slice(), tail].concat());
+            let mut stream = first.clone();
+            stream.extend_from_slice(&encode_cola_a(b"sRA "));
+            for chunk in [stream.len(), 1, 5] {
+                let got = decode_in_chunks(&stream, chunk);
+                assert_eq!(got.len(), 2, "chunks of {chunk}: {got:?}");
+                let f = got[0].as_ref().unwrap();
+                assert_eq!(
+                    (f.framing, f.offset, f.wire_len),
+                    (Framing::ColaB, 0, first.len())
+                );
+                assert_eq!(got[1].as_ref().unwrap().offset, first.len() as u64);
+            }
+        }
+    }
+
+    /// A piece of a generated stream.
+    #[derive(Debug, Clone)]
+    enum Piece {
+        ColaA(Vec<u8>),
+        ColaB(Vec<u8>),
+        Compact(u32, usize, usize),
+        Garbage(Vec<u8>),
+    }
+
+    fn piece() -> impl proptest::strategy::Strategy<Value = Piece> {
+        use proptest::prelude::*;
+        prop_oneof![
+            // CoLa A: printable text after the command type (no STX or ETX inside).
+            proptest::collection::vec(0x20u8..0x7F, 0..40).prop_map(Piece::ColaA),
+            // CoLa B: any bytes after the command type, STX, ETX and magic included.
+            proptest::collection::vec(prop_oneof![Just(STX), Just(0x03), any::<u8>()], 0..60)
+                .prop_map(Piece::ColaB),
+            (1u32..=2, 1usize..=2, 1usize..=3).prop_map(|(c, m, l)| Piece::Compact(c, m, l)),
+            // Garbage: anything but STX, so it cannot begin a frame.
+            proptest::collection::vec(prop_oneof![Just(b's'), Just(0x03), 0x03u8..=0xFF], 1..30)
+                .prop_map(Piece::Garbage),
+        ]
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig { cases: 300, ..Default::default() })]
+
+        /// Frames of every kind with garbage between them: each frame comes out whole at its
+        /// offset, each garbage run is skipped and counted exactly, whatever the chunking (read
+        /// whole, one garbage run is one issue; read in pieces, the runs may be split).
+        #[test]
+        fn frames_and_garbage_come_out_exactly_in_any_chunks(
+            pieces in proptest::collection::vec(piece(), 1..12),
+            chunk in 1usize..50,
+        ) {
+            let mut stream = Vec::new();
+            let mut want_frames = Vec::new();
+            let mut want_garbage = Vec::new();
+            let mut last_was_garbage = false;
+            for p in &pieces {
+                let at = stream.len() as u64;
+                let (framing, wire, payload) = match p {
+                    Piece::ColaA(text) => {
+                        let payload = [b"sRA ".as_slice(), text].concat();
+                        (Framing::ColaA, encode_cola_a(&payload), payload)
+                    }
+                    Piece::ColaB(bytes) => {
+                        let payload = [b"sRA ".as_slice(), bytes].concat();
+                        (Framing::ColaB, encode_cola_b(&payload), payload)
+                    }
+                    Piece::Compact(c, m, l) => {
+                        let t = compact(*c, *m, *l);
+                        (Framing::Compact, t.clone(), t)
+                    }
+                    Piece::Garbage(g) => {
+                        // Two runs in a row are one run.
+                        match want_garbage.last_mut() {
+                            Some((_, len)) if last_was_garbage => *len += g.len(),
+                            _ => want_garbage.push((at, g.len())),
+                        }
+                        stream.extend_from_slice(g);
+                        last_was_garbage = true;
+                        continue;
+                    }
+                };
+                last_was_garbage = false;
+                want_frames.push((framing, at, wire.len(), payload));
+                stream.extend_from_slice(&wire);
+            }
+            let total_garbage: usize = want_garbage.iter().map(|g| g.1).sum();
+            for c in [stream.len(), chunk] {
+                let mut d = FrameDecoder::new();
+                let mut got = Vec::new();
+                for piece in stream.chunks(c) {
+                    d.push(piece);
+                    while let Some(item) = d.next_frame() {
+                        got.push(item);
+                    }
+                }
+                d.finish();
+                while let Some(item) = d.next_frame() {
+                    got.push(item);
+                }
+                let frames: Vec<_> = got
+                    .iter()
+                    .filter_map(|g| g.as_ref().ok())
+                    .map(|f| (f.framing, f.offset, f.wire_len, f.payload.clone()))
+                    .collect();
+                proptest::prop_assert_eq!(&frames, &want_frames, "chunks of {}", c);
+                let mut garbage = Vec::new();
+                for g in &got {
+                    match g {
+                        Ok(_) => {}
+                        Err(FrameIssue::Garbage { offset, length }) => garbage.push((*offset, *length)),
+                        Err(other) => proptest::prop_assert!(false, "chunks of {}: {}", c, other),
+                    }
+                }
+                if c == stream.len() {
+                    proptest::prop_assert_eq!(&garbage, &want_garbage);
+                } else {
+                    // Each reported piece lies inside one run, and together they are all of it.
+                    for &(o, l) in &garbage {
+                        proptest::prop_assert!(
+                            want_garbage.iter().any(|&(wo, wl)| o >= wo && o + l as u64 <= wo + wl as u64),
+                            "({}, {}) in {:?}", o, l, want_garbage
+                        );
+                    }
+                    proptest::prop_assert_eq!(garbage.iter().map(|g| g.1).sum::<usize>(), total_garbage);
+                }
+                let stats = d.stats();
+                proptest::prop_assert_eq!(stats.dropped_bytes, total_garbage as u64);
+                proptest::prop_assert_eq!(stats.resyncs, garbage.len() as u64);
+                proptest::prop_assert_eq!(d.pending(), 0);
+            }
+        }
     }
 }
