@@ -516,9 +516,6 @@ impl VoxelCloud {
     fn compute_fine(&mut self, c: u32) {
         let mut near = std::mem::take(&mut self.scratch);
         self.fine.gather(c, &self.points, &mut near);
-        let mut wide = std::mem::take(&mut self.scratch_wide);
-        wide.clear();
-        let mut wide_from = None;
         for k in 0..self.fine.cells[c as usize].voxels.len() {
             let v = self.fine.cells[c as usize].voxels[k] as usize;
             let q = self.points[v];
@@ -526,24 +523,15 @@ impl VoxelCloud {
             let sparse = m.n < self.min_neighbours && self.widen;
             self.voxels[v].sparse = sparse;
             self.counters.features_computed += 1;
+            // A sparse voxel's widened feature comes from its coarse cell's pass, which every
+            // change that reaches this fine cell has queued too (a coarse cell is two fine ones).
             self.voxels[v].feature = if sparse {
-                // The voxels of one fine cell share one coarse cell.
-                let cc = self.voxels[v].coarse;
-                if wide_from != Some(cc) {
-                    self.coarse.gather(cc, &self.points, &mut wide);
-                    wide_from = Some(cc);
-                }
-                self.counters.features_widened += 1;
-                Feature::from_moments(
-                    &moments_within(&wide, q, 2.0 * self.radius),
-                    self.min_neighbours,
-                )
+                None
             } else {
                 Feature::from_moments(&m, self.min_neighbours)
             };
         }
         self.scratch = near;
-        self.scratch_wide = wide;
     }
 
     /// The widened features of a coarse cell's sparse voxels.
