@@ -449,6 +449,40 @@ mod tests {
     }
 
     #[test]
+    fn channel_counts_are_checked_against_the_bytes_left_in_cola_b() {
+        use crate::wire::{ArgErrorKind, BinReader, BinWriter};
+        let bytes = |s: &ScanData| {
+            let mut w = BinWriter::default();
+            s.write(&mut w);
+            w.out
+        };
+        let none = bytes(&ScanData::default());
+        for eight in [false, true] {
+            // Where the count is: the first byte in which a scan with one (empty) channel differs.
+            let mut one = ScanData::default();
+            if eight {
+                one.channels_8bit.push(channel(Vec::new()));
+            } else {
+                one.channels_16bit.push(channel(Vec::new()));
+            }
+            let with = bytes(&one);
+            let at = none.iter().zip(&with).position(|(a, b)| a != b).unwrap();
+            // Two channels claimed, 30 bytes left: each takes at least 21 (content 5, scale 4,
+            // offset 4, start 4, step 2, count 2), so the count itself is wrong.
+            let mut forged = with[..=at].to_vec();
+            forged[at] = 2;
+            forged.extend_from_slice(&[0u8; 30]);
+            let err = ScanData::read(&mut BinReader::new(&forged)).unwrap_err();
+            assert_eq!(
+                err.kind,
+                ArgErrorKind::CountTooLarge(2),
+                "8-bit: {eight}: {err:?}"
+            );
+            assert_eq!(err.offset, at - 1);
+        }
+    }
+
+    #[test]
     fn angles_rates_and_counts_in_their_units() {
         let c = channel(vec![0u16; 541]);
         assert_eq!(c.start_angle_deg(), -45.0);

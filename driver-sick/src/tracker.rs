@@ -254,12 +254,21 @@ mod tests {
             t.observe_timed(15_107, 7, us),
             ScanOrder::Gap { lost: 9_999 }
         );
+        // The boundary: a gap of n scans may come as early as (n + 1)/2 periods (jitter), no earlier.
+        us = us.wrapping_add(20_000);
+        assert_eq!(t.observe_timed(15_108, 8, us), ScanOrder::Next);
+        us = us.wrapping_add(20_000); // 1 lost, so 2 periods due: 1 is the earliest
+        assert_eq!(t.observe_timed(15_110, 9, us), ScanOrder::Gap { lost: 1 });
+        us = us.wrapping_add(19_999); // 1 lost again, a microsecond too early
+        assert_eq!(t.observe_timed(15_112, 10, us), ScanOrder::Restart);
+        t.forget();
+        t.observe_timed(15_107, 7, us);
         // A duplicate neither moves the clock nor counts.
         assert_eq!(t.observe_timed(15_107, 7, us), ScanOrder::Duplicate);
         let c = t.counts();
         assert_eq!(
             (c.scans, c.lost, c.gaps, c.restarts, c.duplicates),
-            (7, 10_002, 2, 1, 1)
+            (11, 10_003, 3, 2, 1)
         );
         // After forget, the next scan is a first again.
         t.forget();

@@ -81,3 +81,19 @@ impl SessionConfig {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_safety_variants_log_in_with_their_own_hash() {
+        // The documented level-3 hashes: "client" and the TiM7xxS's own.
+        let plain = SessionConfig::new("127.0.0.1:2112");
+        let safety = SessionConfig::tim7xxs("127.0.0.1:2112");
+        assert_eq!(plain.password_hash, 0xF472_4744);
+        assert_eq!(safety.password_hash, 0x6FD6_2C05);
+        assert_eq!(safety.address, plain.address);
+        assert_eq!(safety.user_level, plain.user_level);
+    }
+}
