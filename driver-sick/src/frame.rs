@@ -866,7 +866,7 @@ fn could_begin_cola_b_header(b: &[u8]) -> bool {
         4..=7 => true,
         8 => v == b's',
         9 | 10 => v.is_ascii_uppercase(),
-        _ => v == b' ',
+        _ => false, // a twelfth byte: the header is whole, and `straddling_start` decides
     })
 }
 
@@ -876,7 +876,7 @@ fn could_begin_cola_a_header(b: &[u8]) -> bool {
         0 => v == STX,
         1 => v == b's',
         2 | 3 => v.is_ascii_uppercase(),
-        _ => v == b' ',
+        _ => false, // a fifth byte: the header is whole, and `straddling_start` decides
     })
 }
 
@@ -1336,6 +1336,58 @@ mod tests {
         );
         assert!(st.resyncs >= 3, "{st:?}");
     }
+    /// A CoLa B frame of `sRA ` + `tail` + a pad byte chosen so that the checksum is `check`.
+    fn cola_b_ending(tail: &[u8], check: u8) -> Vec<u8> {
+        let mut payload = [b"sRA ".as_slice(), tail].concat();
+        let x = payload.iter().fold(0u8, |a, &b| a ^ b);
+        payload.insert(4, x ^ check);
+        let wire = encode_cola_b(&payload);
+        assert_eq!(*wire.last().unwrap(), check);
+        wire
+    }
+
+    #[test]
+    fn a_frame_ending_in_what_could_begin_a_header_waits_for_the_next_bytes_and_no_other_does() {
+        // Could begin a header in the bytes still to come: held until the next read (or settle).
+        for (tail, check) in [
+            (&b"\x02s"[..], b'A'),   // 02 s A: a CoLa A start so far
+            (b"\x02\x02\x02", 0x02), // 02 02 02 02: a magic so far
+            (b"\x02\x02\x02\x02\x00\x00\x00", 0x09),
+        ] {
+            let wire = cola_b_ending(tail, check);
+            let mut d = FrameDecoder::new();
+            d.push(&wire);
+            assert!(d.next_frame().is_none(), "{wire:?} held");
+            // The next bytes decide: not a header, so the frame is whole.
+            d.push(b"xxxxxxxxxxxx");
+            assert!(
+                matches!(d.next_frame(), Some(Ok(f)) if f.wire_len == wire.len()),
+                "{wire:?}"
+            );
+            // Or the line goes idle.
+            let mut d = FrameDecoder::new();
+            d.push(&wire);
+            assert!(d.next_frame().is_none());
+            d.settle();
+            assert!(
+                matches!(d.next_frame(), Some(Ok(_))),
+                "{wire:?} after settle"
+            );
+        }
+        // Cannot begin one whatever comes: handed out at once.
+        for (tail, check) in [
+            (&b"\x02sx"[..], b'A'),                      // lower case after `s`
+            (b"\x02s", b'a'),                            // …in the checksum byte
+            (b"\x02\x02\x41", b'B'),                     // a third byte that is no STX
+            (b"\x02\x02\x02\x02\x00\x00\x00\x05", b'x'), // no `s` where the command type goes
+        ] {
+            let wire = cola_b_ending(tail, check);
+            let mut d = FrameDecoder::new();
+            d.push(&wire);
+            assert!(matches!(d.next_frame(), Some(Ok(_))), "{wire:?} at once");
+        }
+    }
+
     #[test]
     fn stx_pairs_overlap() {
         let got: Vec<usize> = stx_pairs(&[2, 2, 2, 2, 2, 0, 2, 2, 9, 2]).collect();
