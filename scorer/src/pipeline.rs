@@ -195,10 +195,11 @@ pub fn prepare(points: &[CloudPoint], params: &Params, times: &mut StageTimes) -
 
     let t = Instant::now();
     let g: Vec<DVec3> = points.iter().map(|p| frame.to_ground(p.position)).collect();
-    // The surface. Heights: pile points at theirs; points the PCA could not class (a cone's apex,
-    // the crease of a hollow) at theirs too where they lie among pile points; everything else 0,
-    // so only pile material counts. The mask of "among pile points" is the columns holding pile
-    // points, grown by one column.
+    // The surface. Heights: every point among pile points at its own (pile points, and the ones
+    // the PCA could not class or saw as level: a cone's apex, the crease of a hollow, a flat top);
+    // walls and everything away from the piles at 0, so only pile material counts. "Among pile
+    // points" is the columns holding pile points, grown by one column, and the columns they
+    // enclose (a flat top is level, so it holds no pile points of its own).
     let b = &params.bucket;
     let mask_inv = 1.0 / b.column_m;
     let (mask, lo, hi) = pile_columns(&classes, &g, mask_inv);
@@ -218,10 +219,10 @@ pub fn prepare(points: &[CloudPoint], params: &Params, times: &mut StageTimes) -
                 continue;
             }
             let on_pile = cell2(xy, mask_inv).is_some_and(|k| mask.contains_key(&k));
-            let h = match classes[i] {
-                Class::Pile => p.z.max(0.0),
-                Class::Unknown | Class::Fragment if on_pile => p.z.max(0.0),
-                _ => 0.0,
+            let h = if on_pile && classes[i] != Class::Wall {
+                p.z.max(0.0)
+            } else {
+                0.0
             };
             let q = DVec3::new(p.x, p.y, h);
             surface.push(q);
@@ -293,8 +294,8 @@ pub fn prepare(points: &[CloudPoint], params: &Params, times: &mut StageTimes) -
     }
 }
 
-/// The columns (edge 1/`inv`, ground frame) holding pile points, grown by one column each way, and
-/// the pile points' xy extent (lo > hi when there are none).
+/// The columns (edge 1/`inv`, ground frame) holding pile points, grown by one column each way,
+/// with the columns they enclose, and the pile points' xy extent (lo > hi when there are none).
 fn pile_columns(classes: &[Class], g: &[DVec3], inv: f64) -> (KeyMap<()>, DVec2, DVec2) {
     let mut mask: KeyMap<()> = KeyMap::default();
     let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
@@ -313,7 +314,53 @@ fn pile_columns(classes: &[Class], g: &[DVec3], inv: f64) -> (KeyMap<()>, DVec2,
             }
         }
     }
+    fill_enclosed(&mut mask);
     (mask, lo, hi)
+}
+
+/// Adds to `mask` the columns it encloses: those no path of 4-connected free columns joins to the
+/// outside of its bounding box.
+fn fill_enclosed(mask: &mut KeyMap<()>) {
+    let cols: Vec<[i64; 3]> = mask.keys().map(|k| crate::cloud::unpack(*k)).collect();
+    let Some(first) = cols.first() else { return };
+    let (mut lo, mut hi) = ((first[0], first[1]), (first[0], first[1]));
+    for c in &cols {
+        lo = (lo.0.min(c[0]), lo.1.min(c[1]));
+        hi = (hi.0.max(c[0]), hi.1.max(c[1]));
+    }
+    // A free border one column wide round the box: the outside, where the flood starts.
+    let (x0, y0) = (lo.0 - 1, lo.1 - 1);
+    let (w, h) = ((hi.0 - lo.0 + 3) as usize, (hi.1 - lo.1 + 3) as usize);
+    let mut blocked = vec![false; w * h];
+    for c in &cols {
+        blocked[(c[1] - y0) as usize * w + (c[0] - x0) as usize] = true;
+    }
+    let mut outside = vec![false; w * h];
+    let mut stack = vec![0usize];
+    outside[0] = true;
+    while let Some(i) = stack.pop() {
+        let (x, y) = (i % w, i / w);
+        let next = [
+            (x > 0).then(|| i - 1),
+            (x + 1 < w).then(|| i + 1),
+            (y > 0).then(|| i - w),
+            (y + 1 < h).then(|| i + w),
+        ];
+        for n in next.into_iter().flatten() {
+            if !blocked[n] && !outside[n] {
+                outside[n] = true;
+                stack.push(n);
+            }
+        }
+    }
+    for (i, (&b, &o)) in blocked.iter().zip(&outside).enumerate() {
+        if !b && !o {
+            let (x, y) = (x0 + (i % w) as i64, y0 + (i / w) as i64);
+            if let Some(k) = pack([x, y, 0]) {
+                mask.insert(k, ());
+            }
+        }
+    }
 }
 
 /// A foot point: where a pile meets the ground, and which way is into the pile.
@@ -656,5 +703,20 @@ mod tests {
         assert_eq!((lo, hi), (DVec2::new(1.2, -0.3), DVec2::new(1.3, 0.6)));
         let (none, lo, hi) = pile_columns(&[Class::Ground], &g[2..], 2.0);
         assert!(none.is_empty() && lo.x > hi.x);
+        // A ring of pile points (a flat-topped pile's flanks) encloses its top: all of it is in.
+        let ring: Vec<DVec3> = (0..72)
+            .map(|k| {
+                let a = f64::from(k) * 5f64.to_radians();
+                DVec3::new(10.0 + 4.0 * a.cos(), -3.0 + 4.0 * a.sin(), 1.0)
+            })
+            .collect();
+        let (mask, _, _) = pile_columns(&vec![Class::Pile; ring.len()], &ring, 2.0);
+        let has = |x: f64, y: f64| mask.contains_key(&cell2(DVec2::new(x, y), 2.0).unwrap());
+        assert!(
+            has(10.0, -3.0) && has(11.5, -2.0) && has(8.2, -4.1),
+            "the top"
+        );
+        assert!(has(14.2, -3.0), "the ring grown");
+        assert!(!has(15.2, -3.0) && !has(10.0, 2.2), "beyond it");
     }
 }

@@ -1,7 +1,8 @@
 //! The whole end-of-sweep pipeline (`score_cloud`, `score_poses`) on heightfields whose answers
-//! are known in closed form: a cone (h 3 m, r 6 m: volume π r² h / 3, feet on a circle, every flank
-//! convex), the paper's twin cones (the hollow between them concave), and the cone on ground tilted
-//! by 4° about y. Points every 0.1 m with 1 cm of noise, through the daemon's voxel cloud.
+//! are known in closed form: a cone (h 3 m, r 6 m: volume π r² h / 3 within 2 %, feet on a circle,
+//! every flank convex), the same cone cut flat (a frustum's volume), the paper's twin cones (the
+//! hollow between them concave), two cones apart, and the cone on ground tilted by 4° about y.
+//! Points every 0.1 m with 1 cm of noise, through the daemon's voxel cloud.
 
 use glam::{DQuat, DVec2, DVec3};
 use scorer::cloud::{CloudPoint, VoxelCloud};
@@ -60,7 +61,7 @@ fn a_cone_on_flat_ground() {
     assert_eq!(r.piles, 1);
     let truth = std::f64::consts::PI * R * R * H / 3.0;
     assert!(
-        (r.pile_volume - truth).abs() < 0.08 * truth,
+        (r.pile_volume - truth).abs() < 0.02 * truth,
         "volume {} against {truth}",
         r.pile_volume
     );
@@ -191,7 +192,7 @@ fn a_cone_on_ground_tilted_by_four_degrees() {
     assert!(g.normal.x > 0.06, "{:?}", g.normal);
     let truth = std::f64::consts::PI * R * R * H / 3.0;
     assert!(
-        (r.pile_volume - truth).abs() < 0.08 * truth,
+        (r.pile_volume - truth).abs() < 0.02 * truth,
         "{}",
         r.pile_volume
     );
@@ -306,9 +307,11 @@ fn the_surfaces_reach_as_far_as_a_bucket_can_and_no_further() {
     let tin = r.surfaces.tin();
     let ground_h = tin.height_at(ground(inside));
     assert!(ground_h.is_some_and(|h| h.abs() < 0.05), "{ground_h:?}");
-    // Half-way up the flank, half the height. (Not at the apex: its PCA normal is level, so it is
-    // classed ground and the surface has a dent there.)
+    // Half-way up the flank, half the height; at the apex (whose PCA normal is level: classed
+    // ground, yet enclosed by the pile) the full height, less the voxels' rounding.
     let flank = tin.height_at(ground(-3.0)).unwrap();
+    let apex = tin.height_at(ground(0.0)).unwrap();
+    assert!((apex - H).abs() < 0.15, "apex {apex}");
     // It spans the square of the pile's extent grown by the reach on every side.
     let side = 2.0 * (-west + reach);
     assert!(
@@ -413,4 +416,23 @@ fn ranking_detail_measures_what_the_weights_need_and_complete_fills_the_rest() {
     scorer::pipeline::complete(&fast.surfaces, &mut c, &params);
     assert!(c.complete);
     assert_eq!(c.q, full.q);
+}
+
+#[test]
+fn a_flat_topped_pile_holds_its_frustums_volume() {
+    // The cone cut level at 2 m and at 1.5 m: the flat top is level, so none of it is classed pile,
+    // yet it is pile material (enclosed by the flanks). V = π/3 (R²H − r²h) with the cut-off cone
+    // of height h = H − top and radius r = R·h/H.
+    for top in [2.0, 1.5] {
+        let pts = cloud(|x, y| cone(x, y, 0.0, 0.0).min(top), 12.0, DQuat::IDENTITY);
+        let r = score(&pts);
+        let h = H - top;
+        let truth = std::f64::consts::PI / 3.0 * (R * R * H - (R * h / H).powi(2) * h);
+        assert!(
+            (r.pile_volume - truth).abs() < 0.03 * truth,
+            "top {top}: {} against {truth}",
+            r.pile_volume
+        );
+        assert_eq!(r.piles, 1);
+    }
 }
