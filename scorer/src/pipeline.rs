@@ -142,8 +142,13 @@ pub struct Prepared {
     pub surfaces: Surfaces,
 }
 
+/// Milliseconds since `t`.
 fn ms(t: Instant) -> f64 {
-    t.elapsed().as_secs_f64() * 1e3
+    millis(t.elapsed())
+}
+
+fn millis(d: std::time::Duration) -> f64 {
+    d.as_secs_f64() * 1e3
 }
 
 fn cell2(p: DVec2, inv: f64) -> Option<u64> {
@@ -683,6 +688,12 @@ pub fn ranking(candidates: &[Candidate]) -> Vec<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn stage_times_are_in_milliseconds() {
+        assert_eq!(millis(std::time::Duration::from_micros(2500)), 2.5);
+        assert_eq!(millis(std::time::Duration::from_secs(3)), 3000.0);
+    }
 
     #[test]
     fn pile_columns_are_grown_by_one_column_each_way() {

@@ -460,6 +460,11 @@ mod tests {
         );
         assert_eq!(left_share(0.0, 0.0), 0.0);
         assert_eq!(left_share(VOLUME_EPSILON / 2.0, 0.0), 0.0);
+        assert_eq!(
+            left_share(VOLUME_EPSILON, 0.0),
+            1.0,
+            "ε itself is something"
+        );
         assert!((left_share(3.0, 1.0) - 0.5).abs() < 1e-12);
         // Swapped axes (heading along y) would find the plane's side: a different, wrong value.
         let sideways = column_moments(

@@ -86,6 +86,8 @@ fn a_cone_on_flat_ground() {
             - std::f64::consts::PI;
         assert!(off.to_degrees().abs() < 12.0, "heading off by {off}");
         assert!(c.q.dc > 0.0, "D_C {} at {xy}", c.q.dc);
+        // Column moments of a flank: material either side of the centre line.
+        assert!(c.q.ac > 0.0 && c.q.ac_discrete > 0.0, "{:?}", c.q);
         assert!(c.q.volume > 0.0);
         assert!(c.score.is_finite());
         assert!(c.position.z.abs() < 0.4, "{}", c.position);
