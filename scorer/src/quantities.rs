@@ -465,6 +465,25 @@ mod tests {
             1.0,
             "ε itself is something"
         );
+        // C's convexity: nothing in the centre third between full sides is −1 (a gap), not 0.
+        let gap = ThreePart {
+            left: 1.0,
+            centre: 0.0,
+            right: 2.0,
+        };
+        assert_eq!(gap.convexity(), -1.0);
+        let nothing = ThreePart {
+            left: 0.0,
+            centre: 0.0,
+            right: 0.0,
+        };
+        assert_eq!(nothing.convexity(), 0.0);
+        let peak = ThreePart {
+            left: 0.0,
+            centre: 1.0,
+            right: 0.0,
+        };
+        assert_eq!(peak.convexity(), CONVEXITY_CAP);
         assert!((left_share(3.0, 1.0) - 0.5).abs() < 1e-12);
         // Swapped axes (heading along y) would find the plane's side: a different, wrong value.
         let sideways = column_moments(
@@ -675,6 +694,30 @@ mod tests {
             raw_down > 0,
             "no downward raw normal: the sign is not tested"
         );
+        // A bulge curved both ways (c ≠ 0 too): still the same coefficients for any extent.
+        let f = AttackFrame::new(DVec2::ZERO, 0.3);
+        let h = |x: f64, y: f64| {
+            let l = f.local(DVec3::new(x, y, 0.0));
+            0.5 * l.x - 0.3 * l.y * l.y - 0.2 * l.x * l.x + 0.05 * l.x * l.y
+        };
+        let sh = shape(h, DVec2::new(-3.0, -4.0), DVec2::new(4.0, 4.0), 0.05);
+        let patch = in_trajectory(&sh, &f, &b);
+        let q = quadric(&patch, &f, 2.0).unwrap();
+        assert!(q.c.abs() > 0.05 && q.b.abs() > 0.01, "{q:?}");
+        for extent in [0.7, 3.0, 6.5] {
+            let o = quadric(&patch, &f, extent).unwrap();
+            let pairs = [
+                (q.a, o.a),
+                (q.b, o.b),
+                (q.c, o.c),
+                (q.d, o.d),
+                (q.e, o.e),
+                (q.f, o.f),
+            ];
+            for (x, y) in pairs {
+                assert!((x - y).abs() < 1e-9, "extent {extent}: {q:?} against {o:?}");
+            }
+        }
     }
 
     #[test]

@@ -570,6 +570,7 @@ mod tests {
             DVec3::new(-0.1, 0.1, 5.0),
         ];
         let c = Columns::build(&pts, 0.5);
+        assert_eq!(c.size(), 0.5);
         assert_eq!(c.height(0, 0), Some(2.0));
         assert_eq!(c.height(-1, 0), Some(5.0));
         assert_eq!(c.height(3, 3), None);
