@@ -1457,6 +1457,14 @@ mod tests {
 
     /// Every frame and issue of `bytes` fed `chunk` bytes at a time, then finished.
     fn decode_in_chunks(bytes: &[u8], chunk: usize) -> Vec<Result<Frame, FrameIssue>> {
+        decoded_in_chunks(bytes, chunk).0
+    }
+
+    /// What a decoder fed `bytes` in reads of `chunk`, then finished, gives; and the decoder.
+    fn decoded_in_chunks(
+        bytes: &[u8],
+        chunk: usize,
+    ) -> (Vec<Result<Frame, FrameIssue>>, FrameDecoder) {
         let mut d = FrameDecoder::new();
         let mut out = Vec::new();
         for c in bytes.chunks(chunk) {
@@ -1469,7 +1477,7 @@ mod tests {
         while let Some(item) = d.next_frame() {
             out.push(item);
         }
-        out
+        (out, d)
     }
 
     #[test]
@@ -1693,18 +1701,7 @@ mod tests {
             }
             let total_garbage: usize = want_garbage.iter().map(|g| g.1).sum();
             for c in [stream.len(), chunk] {
-                let mut d = FrameDecoder::new();
-                let mut got = Vec::new();
-                for piece in stream.chunks(c) {
-                    d.push(piece);
-                    while let Some(item) = d.next_frame() {
-                        got.push(item);
-                    }
-                }
-                d.finish();
-                while let Some(item) = d.next_frame() {
-                    got.push(item);
-                }
+                let (got, d) = decoded_in_chunks(&stream, c);
                 let frames: Vec<_> = got
                     .iter()
                     .filter_map(|g| g.as_ref().ok())
