@@ -685,13 +685,13 @@ mod tests {
             raw_down += usize::from(eigen_sym3(&m.covariance()).unwrap().smallest.z < 0.0);
             let q = quadric(&patch, &f, b.depth_m.max(b.width_m)).unwrap();
             let want = k / (1.0 + s * s).sqrt();
+            assert!(q.normal.z > 0.0, "slope {step}: {:?}", q.normal);
             assert!(
                 (q.convexity() - want).abs() < 0.05 * want,
                 "slope {step}: {q:?}, want {want}"
             );
             // The world grid is not aligned with a turned frame: a little lateral tilt, no more.
             assert!(q.d.abs() < 0.01, "slope {step}: {q:?}");
-            // The extent only conditions the normal equations: every coefficient is the same.
             same_for_any_extent(&patch, &f, &q);
         }
         assert!(
