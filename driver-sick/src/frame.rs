@@ -205,6 +205,8 @@ pub struct FrameDecoder {
     quiet_garbage: bool,
     /// The transport said no more bytes are coming for now (see [`FrameDecoder::settle`]).
     settled: bool,
+    /// A frame or issue found right after a garbage run, handed out after the run's report.
+    held: Option<Result<Frame, FrameIssue>>,
     /// Where the last [`FrameDecoder::spare`] slice begins, until it is committed.
     spare_from: Option<usize>,
     stats: FrameStats,
@@ -234,6 +236,7 @@ impl FrameDecoder {
             garbage: None,
             quiet_garbage: false,
             settled: false,
+            held: None,
             spare_from: None,
             stats: FrameStats::default(),
         }
@@ -335,6 +338,9 @@ impl FrameDecoder {
         if let Some(from) = self.spare_from.take() {
             self.buf.truncate(from); // a spare slice never committed holds no input
         }
+        if let Some(item) = self.held.take() {
+            return Some(item);
+        }
         loop {
             let avail = &self.buf[self.pos..];
             if avail.is_empty() {
@@ -345,18 +351,20 @@ impl FrameDecoder {
                 self.skip_garbage(run);
                 continue;
             }
-            // At an STX: report a pending garbage run first so issues come out in stream order.
-            if let Some(issue) = self.take_garbage() {
-                return Some(Err(issue));
-            }
-            match self.try_frame() {
-                Step::NeedMore => return None,
-                Step::NotAStart => self.skip_garbage(1),
+            // At an STX: an STX that begins nothing is more of the garbage run; whatever it does
+            // begin comes out after the run's report, so that issues come out in stream order. A
+            // run that reaches what may be a start is reported while that waits for its bytes.
+            let item = match self.try_frame() {
+                Step::NeedMore => return self.take_garbage().map(Err),
+                Step::NotAStart => {
+                    self.skip_garbage(1);
+                    continue;
+                }
                 Step::Frame(frame) => {
                     self.quiet_garbage = false;
                     self.stats.frames += 1;
                     self.stats.frame_bytes += frame.wire_len as u64;
-                    return Some(Ok(frame));
+                    Ok(frame)
                 }
                 Step::Issue(issue, drop) => {
                     match issue {
@@ -372,9 +380,16 @@ impl FrameDecoder {
                     self.pos += drop;
                     self.etx_scan_from = 0;
                     self.quiet_garbage = true;
-                    return Some(Err(issue));
+                    Err(issue)
                 }
-            }
+            };
+            return match self.take_garbage() {
+                Some(run) => {
+                    self.held = Some(item);
+                    Some(Err(run))
+                }
+                None => Some(item),
+            };
         }
     }
 
@@ -572,11 +587,13 @@ impl FrameDecoder {
                     }
                 }
             }
-            if i - start > self.max_len + 1 {
+            // The whole telegram, STX and ETX included, is at most `max_len`: with this byte
+            // and the ETX still to come it would be longer.
+            if i - start + 2 > self.max_len {
                 return Step::Issue(
                     FrameIssue::ImpossibleLength {
                         offset,
-                        length: (i - start) as u64,
+                        length: (i + 1 - start) as u64,
                     },
                     1,
                 );
@@ -1110,6 +1127,59 @@ mod tests {
         assert_eq!(
             frames(&got),
             vec![b"sMN mLMPsetscancfg \x00\x00\x13\x88\xff\x02\x01".to_vec()]
+        );
+        // An STX then four bytes ending in a blank is no frame start unless they are `sXX `.
+        let wire = b"\x02sMN x \x02abc \x02sAB\x01 z\x03";
+        assert_eq!(
+            frames(&decode_all(wire)),
+            vec![wire[1..wire.len() - 1].to_vec()]
+        );
+    }
+
+    #[test]
+    fn cola_a_edges_after_another_frame() {
+        // A truncated CoLa A frame 6 bytes into the stream: its offset and length are its own.
+        let mut wire = b"\x02sAN A\x03".to_vec();
+        wire.extend_from_slice(b"\x02sSN LMDscan\x02sAN Run 1\x03");
+        let got = decode_all(&wire);
+        assert_eq!(
+            got[1],
+            Err(FrameIssue::Truncated {
+                offset: 7,
+                length: 12
+            })
+        );
+        // The length cap is on the whole telegram: 14 bytes between STX and ETX make 16 and are
+        // taken, 15 are not (named by how far they ran), whatever came before.
+        for (body, ok) in [(14, true), (15, false)] {
+            let mut wire = b"\x02sAN A\x03".to_vec();
+            wire.push(STX);
+            wire.extend_from_slice(b"sAN ");
+            wire.extend(std::iter::repeat_n(b'x', body - 4));
+            wire.push(ETX);
+            let mut d = FrameDecoder::with_max_len(16);
+            d.push(&wire);
+            d.finish();
+            let got: Vec<_> = std::iter::from_fn(|| d.next_frame()).collect();
+            if ok {
+                assert!(matches!(&got[1], Ok(f) if f.wire_len == 16), "{got:?}");
+            } else {
+                assert_eq!(
+                    got[1],
+                    Err(FrameIssue::ImpossibleLength {
+                        offset: 7,
+                        length: 16
+                    })
+                );
+            }
+        }
+        // Two STX and a letter at the very end: not a start, whatever follows.
+        assert_eq!(
+            decode_all(b"\x02\x02A"),
+            vec![Err(FrameIssue::Garbage {
+                offset: 0,
+                length: 3
+            })]
         );
     }
 
@@ -1648,9 +1718,19 @@ mod tests {
             proptest::collection::vec(prop_oneof![Just(STX), Just(0x03), any::<u8>()], 0..60)
                 .prop_map(Piece::ColaB),
             (1u32..=2, 1usize..=2, 1usize..=3).prop_map(|(c, m, l)| Piece::Compact(c, m, l)),
-            // Garbage: anything but STX, so it cannot begin a frame.
-            proptest::collection::vec(prop_oneof![Just(b's'), Just(0x03), 0x03u8..=0xFF], 1..30)
-                .prop_map(Piece::Garbage),
+            // Garbage: bytes that cannot begin a frame, STX among them when what follows it
+            // cannot either (`02 x`, `02 02 x`).
+            proptest::collection::vec(
+                prop_oneof![
+                    Just(vec![b's']),
+                    Just(vec![0x03]),
+                    (0x03u8..=0xFF).prop_map(|b| vec![b]),
+                    Just(vec![STX, b'x']),
+                    Just(vec![STX, STX, b'x']),
+                ],
+                1..20
+            )
+            .prop_map(|tokens| Piece::Garbage(tokens.concat())),
         ]
     }
 
