@@ -1700,6 +1700,106 @@ mod tests {
         }
     }
 
+    #[test]
+    fn what_begins_a_frame() {
+        let max = 1000;
+        assert!(begins_frame(b"\x02sRA ", max));
+        assert!(begins_frame(b"\x02sRA\x03", max));
+        assert!(!begins_frame(b"\x02sRAx", max));
+        assert!(!begins_frame(b"\x02sRa ", max));
+        assert!(!begins_frame(b"\x02sRA", max), "too short to tell");
+        let b = |len: u32, cmd: &[u8]| [&[STX; 4][..], &len.to_be_bytes(), cmd].concat();
+        assert!(begins_frame(&b(1000, b"sRA "), max));
+        assert!(!begins_frame(&b(1001, b"sRA "), max), "longer than the cap");
+        assert!(!begins_frame(&b(10, b"sRAx"), max));
+        assert!(!begins_frame(&b(10, b"sRA"), max));
+        // Compact: the command id 1 or 2 (little-endian) where CoLa B has its length.
+        for (id, yes) in [(1u32, true), (2, true), (3, false)] {
+            let c = [&[STX; 4][..], &id.to_le_bytes()].concat();
+            assert_eq!(begins_frame(&c, max), yes, "compact {id}");
+        }
+    }
+
+    #[test]
+    fn a_straddling_start_is_judged_by_its_own_header() {
+        // Inside a CoLa B frame, near its end: a header claiming exactly the cap is a real start
+        // (the frame is truncated); one claiming more is bytes.
+        for (claim, truncated) in [(64u32, true), (65, false)] {
+            let mut payload = b"sRA ".to_vec();
+            payload.extend_from_slice(&[STX; 4]);
+            payload.extend_from_slice(&claim.to_be_bytes());
+            payload.extend_from_slice(b"sWN x");
+            let mut d = FrameDecoder::with_max_len(64);
+            d.push(&encode_cola_b(&payload));
+            d.finish();
+            let first = d.next_frame().unwrap();
+            assert_eq!(
+                matches!(
+                    first,
+                    Err(FrameIssue::Truncated {
+                        offset: 0,
+                        length: 12
+                    })
+                ),
+                truncated,
+                "claim {claim}: {first:?}"
+            );
+        }
+        // A whole inner frame ending exactly where the outer one does, with a checksum that does
+        // not match: the outer frame is real.
+        let inner_payload = b"sWN abc";
+        let mut payload = b"sRA ".to_vec();
+        payload.extend_from_slice(&[STX; 4]);
+        payload.extend_from_slice(&(inner_payload.len() as u32).to_be_bytes());
+        payload.extend_from_slice(inner_payload);
+        let outer = encode_cola_b(&payload);
+        let inner_xor = inner_payload.iter().fold(0, |a, &b| a ^ b);
+        assert_ne!(*outer.last().unwrap(), inner_xor);
+        assert_eq!(frames(&decode_all(&outer)), vec![payload]);
+        // A CoLa A start (`STX sXX `) with no ETX after it, inside: truncated; `STX sXXy`: bytes.
+        for (tail, truncated) in [(&b"\x02sWN x"[..], true), (b"\x02sWNy x", false)] {
+            let payload = [b"sRA ".as_slice(), tail].concat();
+            let got = decode_all(&encode_cola_b(&payload));
+            assert_eq!(
+                matches!(got[0], Err(FrameIssue::Truncated { offset: 0, .. })),
+                truncated,
+                "{got:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn only_the_frames_own_last_bytes_can_hold_it_back() {
+        // A lone STX as the very last byte (the checksum): it may begin a header, so wait.
+        let wire = cola_b_ending(b"x", STX);
+        let mut d = FrameDecoder::new();
+        d.push(&wire);
+        assert!(d.next_frame().is_none());
+        d.settle();
+        assert!(matches!(d.next_frame(), Some(Ok(_))));
+        // The start of the next frame's magic after it is the next frame's business.
+        let wire = cola_b_ending(b"x", b'y');
+        let mut d = FrameDecoder::new();
+        d.push(&wire);
+        d.push(&[STX, STX]);
+        assert!(matches!(d.next_frame(), Some(Ok(f)) if f.wire_len == wire.len()));
+    }
+
+    #[test]
+    fn compact_limits_are_inclusive() {
+        // The cap is on the whole telegram; 64 layers is the most a module may have.
+        let t = compact(1, 1, 2);
+        for (cap, ok) in [(t.len(), true), (t.len() - 1, false)] {
+            let mut d = FrameDecoder::with_max_len(cap);
+            d.push(&t);
+            d.finish();
+            let got = d.next_frame().unwrap();
+            assert_eq!(got.is_ok(), ok, "cap {cap}: {got:?}");
+        }
+        let wide = compact(1, 1, 64);
+        assert!(matches!(&decode_all(&wide)[0], Ok(f) if f.wire_len == wide.len()));
+    }
+
     /// A piece of a generated stream.
     #[derive(Debug, Clone)]
     enum Piece {

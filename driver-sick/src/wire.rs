@@ -738,8 +738,13 @@ mod tests {
         r.u16("n").unwrap();
         let err = all_read(&r).unwrap_err();
         assert_eq!((err.offset, err.kind), (2, ArgErrorKind::LeftOver(4)));
-        // CoLa A: each item takes at least a digit and a blank.
+        // CoLa A: each item takes at least a digit and a blank; errors say where.
         assert_eq!(AsciiReader::new(b"3 1 2 3").count("n", 16).unwrap(), 3);
+        let mut r = AsciiReader::new(b"99 5 1 2");
+        r.u8("first").unwrap();
+        assert_eq!(r.offset(), 2);
+        let err = r.count("n", 16).unwrap_err();
+        assert_eq!((err.offset, err.kind), (2, ArgErrorKind::CountTooLarge(5)));
         assert_eq!(
             AsciiReader::new(b"4 1 2 3").count("n", 8).unwrap_err().kind,
             ArgErrorKind::CountTooLarge(4)
