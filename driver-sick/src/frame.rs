@@ -724,15 +724,14 @@ fn straddling_start(
     max_len: usize,
 ) -> Straddle {
     let body = &after_header[..body_len.min(after_header.len())];
-    // A frame header right where this frame says it ends: the frame is what it says. (A truncated
-    // frame's claimed end lands there only by a second chance; a payload holding a magic, the
-    // next frame's bytes then reading as its header, is a real frame.)
-    if after_header
+    // A header that runs past this frame's end, where a frame header begins right at that end, is
+    // made of the next frame's bytes: a payload holding a magic is a real frame. (A truncated
+    // frame's claimed end lands on a frame start only by a second chance.) A header wholly inside
+    // is judged as before, which keeps the judgement the same while the frame's bytes are still
+    // coming (`whole_frame_within` sees no further than they do).
+    let next_begins = after_header
         .get(body_len..)
-        .is_some_and(|next| begins_frame(next, max_len))
-    {
-        return Straddle::No;
-    }
+        .is_some_and(|next| begins_frame(next, max_len));
     // Whether an ETX follows a position is one comparison with the last ETX, not a search from
     // every STX (payloads hold many 02 bytes: ranges of 512–767 mm, for one).
     let last_etx = memchr::memrchr(ETX, body);
@@ -741,7 +740,9 @@ fn straddling_start(
         let in_body = body_len - i;
         // CoLa B: a whole header (12 bytes) decides; fewer bytes that still fit one mean "not yet".
         if rest.len() >= 12 {
-            if rest[..4] == MAGIC && is_command_type(&rest[8..11]) && rest[11] == b' ' {
+            if next_begins && in_body < 12 {
+                // Its header is the next frame's bytes.
+            } else if rest[..4] == MAGIC && is_command_type(&rest[8..11]) && rest[11] == b' ' {
                 let len = u32::from_be_bytes([rest[4], rest[5], rest[6], rest[7]]) as usize;
                 if len > max_len {
                     // Not a header the decoder would take: no frame starts here.
@@ -765,7 +766,8 @@ fn straddling_start(
         // CoLa A: `STX sXX ` with no ETX before the frame's end.
         if last_etx.is_none_or(|e| e < i) {
             if rest.len() >= 5 {
-                if rest[1] == b's' && is_command_type(&rest[1..4]) && rest[4] == b' ' {
+                let own = !next_begins || in_body >= 5;
+                if own && rest[1] == b's' && is_command_type(&rest[1..4]) && rest[4] == b' ' {
                     return Straddle::Yes(i);
                 }
             } else if !no_more && could_begin_cola_a_header(rest) {
