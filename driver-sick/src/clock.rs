@@ -341,6 +341,21 @@ mod tests {
         assert_eq!(t2.host_start_ns, 1_000_000_000 + 900_000);
         assert!((t2.beam_interval_ns - 1e9 / 36_000.0).abs() < 1e-6);
         assert_eq!(t2.beam_ns(36), t2.host_start_ns + 1_000_000);
+        // A start "after" the transmission (the lead mod 2³² at half the range or more) is not a
+        // lead: the transmission time stands in for the start. Just below half: a lead.
+        let t0 = 4_000_000_000u32;
+        for (lead, start) in [
+            (1u32 << 31, u64::from(t0)),
+            ((1 << 31) - 1, u64::from(t0) - ((1 << 31) - 1)),
+        ] {
+            let mut sut = ScanClock::new();
+            let scan = ScanData {
+                time_since_startup_us: t0.wrapping_sub(lead),
+                time_of_transmission_us: t0,
+                ..ScanData::default()
+            };
+            assert_eq!(sut.stamp(&scan, 1).device_start_us, start, "lead {lead}");
+        }
     }
     #[test]
     fn a_wrap_is_a_step_back_of_more_than_half_the_range() {
