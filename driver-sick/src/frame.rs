@@ -1788,6 +1788,25 @@ mod tests {
     }
 
     #[test]
+    fn the_shortest_frames_and_the_longest_are_taken() {
+        // A command type alone is a whole payload, in either dialect.
+        assert_eq!(frames(&decode_all(b"\x02sAN\x03")), vec![b"sAN".to_vec()]);
+        assert_eq!(
+            frames(&decode_all(&encode_cola_b(b"sAN"))),
+            vec![b"sAN".to_vec()]
+        );
+        // A CoLa B payload of exactly the cap is taken; one byte more is an impossible length.
+        for (extra, ok) in [(0, true), (1, false)] {
+            let payload = [b"sRA ".as_slice(), &vec![b'x'; 60 + extra]].concat();
+            let mut d = FrameDecoder::with_max_len(64);
+            d.push(&encode_cola_b(&payload));
+            d.finish();
+            let got = d.next_frame().unwrap();
+            assert_eq!(got.is_ok(), ok, "{} bytes: {got:?}", payload.len());
+        }
+    }
+
+    #[test]
     fn compact_limits_are_inclusive() {
         // The cap is on the whole telegram; 64 layers is the most a module may have.
         let t = compact(1, 1, 2);
