@@ -449,6 +449,34 @@ mod tests {
     }
 
     #[test]
+    fn channels_by_name_first_echo_and_echo_count() {
+        let named = |content: ChannelContent| Channel {
+            content,
+            ..channel(vec![0u16; 3])
+        };
+        assert_eq!(ChannelContent::Dist(2).label(), "DIST2");
+        assert_eq!(ChannelContent::Rssi(1).label(), "RSSI1");
+        assert_eq!(
+            ChannelContent::Other(b"ANGL\xb01".to_vec()).label(),
+            "ANGL°1"
+        );
+        let mut s = ScanData::default();
+        assert!(s.dist1().is_none());
+        assert_eq!(s.echo_count(), 0);
+        s.channels_16bit = vec![
+            named(ChannelContent::Rssi(1)),
+            named(ChannelContent::Dist(2)),
+            named(ChannelContent::Dist(1)),
+            named(ChannelContent::Other(b"ANGL1".to_vec())),
+        ];
+        assert_eq!(
+            s.dist1().map(|c| &c.content),
+            Some(&ChannelContent::Dist(1))
+        );
+        assert_eq!(s.echo_count(), 2);
+    }
+
+    #[test]
     fn channel_counts_are_checked_against_the_bytes_left_in_cola_b() {
         use crate::wire::{ArgErrorKind, BinReader, BinWriter};
         let bytes = |s: &ScanData| {

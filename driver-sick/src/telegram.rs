@@ -588,6 +588,13 @@ mod tests {
     #[test]
     fn every_typed_request_round_trips_in_both_dialects() {
         let requests = [
+            Request::WriteOutputRange(crate::OutputRange {
+                sectors: vec![crate::Sector {
+                    resolution: 2500,
+                    start: -450_000,
+                    stop: 2_250_000,
+                }],
+            }),
             Request::WriteEchoFilter(2),
             Request::WriteEncoderSetting(1),
             Request::WriteEncoderResolution(0.5),
