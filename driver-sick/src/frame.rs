@@ -1771,6 +1771,67 @@ mod tests {
     }
 
     #[test]
+    fn straddling_edges() {
+        let b = |len: u32| [&[STX; 4][..], &len.to_be_bytes()].concat();
+        let truncated_at = |payload: &[u8]| match decode_all(&encode_cola_b(payload))[0] {
+            Err(FrameIssue::Truncated { offset: 0, length }) => Some(length),
+            _ => None,
+        };
+        // An inner frame that would end one byte past the outer one: truncated.
+        let p = [b"sRA ".as_slice(), &b(6), b"sWN x"].concat();
+        assert_eq!(truncated_at(&p), Some(12));
+        // A CoLa A start with no ETX after it, though one comes before it: truncated.
+        let p = [b"sRA \x03 ".as_slice(), b"\x02sWN x"].concat();
+        assert_eq!(truncated_at(&p), Some(14));
+        // Two starts: the first in the stream is the one reported, whichever kind comes first.
+        let p = [b"sRA ".as_slice(), b"\x02sWN x", &b(100), b"sWN "].concat();
+        assert_eq!(truncated_at(&p), Some(12));
+        let p = [b"sRA ".as_slice(), &b(100), b"sWN x\x02sWN "].concat();
+        assert_eq!(truncated_at(&p), Some(12));
+        // A header that begins at the frame's very last byte (its checksum) and runs on.
+        let mut wire = cola_b_ending(b"x", STX);
+        wire.extend_from_slice(&[STX, STX, STX, 0, 0, 0, 9]);
+        wire.extend_from_slice(b"sWN z");
+        assert!(matches!(
+            decode_all(&wire)[0],
+            Err(FrameIssue::Truncated { offset: 0, .. })
+        ));
+        // Inside a CoLa A frame, `STX sXX ` as the input's last five bytes is a new frame.
+        let got = decode_all(b"\x02sSN abc\x02sRA ");
+        assert_eq!(
+            got[0],
+            Err(FrameIssue::Truncated {
+                offset: 0,
+                length: 8
+            })
+        );
+    }
+
+    #[test]
+    fn a_wrong_length_is_found_past_a_header_that_claims_too_much() {
+        // Live (no finish): a frame claiming 1000 bytes, then a header claiming 4 GiB (no frame
+        // start), then a whole valid frame. The valid one shows the first is broken: no stall.
+        let mut wire = [&[STX; 4][..], &1000u32.to_be_bytes(), b"sRA x"].concat();
+        wire.extend_from_slice(&[STX; 4]);
+        wire.extend_from_slice(&u32::MAX.to_be_bytes());
+        wire.extend_from_slice(b"sRA ");
+        let good = encode_cola_b(b"sRA ok");
+        wire.extend_from_slice(&good);
+        let mut d = FrameDecoder::new();
+        d.push(&wire);
+        assert!(matches!(
+            d.next_frame(),
+            Some(Err(FrameIssue::Truncated { offset: 0, .. }))
+        ));
+        let rest: Vec<_> = std::iter::from_fn(|| d.next_frame()).collect();
+        assert!(
+            rest.iter()
+                .any(|r| matches!(r, Ok(f) if f.payload == b"sRA ok")),
+            "{rest:?}"
+        );
+    }
+
+    #[test]
     fn only_the_frames_own_last_bytes_can_hold_it_back() {
         // A lone STX as the very last byte (the checksum): it may begin a header, so wait.
         let wire = cola_b_ending(b"x", STX);
