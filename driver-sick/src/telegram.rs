@@ -669,6 +669,19 @@ mod tests {
     }
 
     #[test]
+    fn command_types_print_as_on_the_wire_and_edge_forms_decode() {
+        assert_eq!(CommandType::Sra.to_string(), "sRA");
+        assert_eq!(CommandType::Sfa.to_string(), "sFA");
+        // CoLa B sFA: a code whose high byte is 0x20 (a blank) is still the code, not a blank.
+        let b = decode_wire(&encode_cola_b(b"sFA\x20\x05"));
+        assert_eq!(b.body, Body::Answer(Answer::Error { code: 0x2005 }));
+        // A command type alone: nothing about a blank to remember, and it encodes back the same.
+        let t = decode_wire(b"\x02sAN\x03");
+        assert_eq!(t.blank_after_name, None);
+        assert_eq!(t.encode(), b"\x02sAN\x03");
+    }
+
+    #[test]
     fn cola_a_strings_may_contain_blanks() {
         let t = decode_wire(b"\x02sRA DeviceIdent 6 TiM561 E V2.51-21.08.15\x03");
         assert_eq!(

@@ -270,6 +270,19 @@ mod tests {
             (c.scans, c.lost, c.gaps, c.restarts, c.duplicates),
             (11, 10_003, 3, 2, 1)
         );
+        // Half the clock's range forwards is still forwards; one µs more is backwards (a restart).
+        for (step, want) in [
+            (u32::MAX / 2, ScanOrder::Next),
+            (u32::MAX / 2 + 1, ScanOrder::Restart),
+        ] {
+            let mut t = ScanTracker::new();
+            t.observe_timed(10, 1, 1000);
+            assert_eq!(
+                t.observe_timed(11, 2, 1000u32.wrapping_add(step)),
+                want,
+                "{step}"
+            );
+        }
         // After forget, the next scan is a first again.
         t.forget();
         assert_eq!(t.observe_timed(3, 8, 5), ScanOrder::First);
