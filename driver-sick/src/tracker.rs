@@ -202,10 +202,20 @@ mod tests {
         assert_eq!(sut.observe(0, 3), ScanOrder::Next);
         assert_eq!(sut.observe(3, 4), ScanOrder::Gap { lost: 2 });
         assert_eq!(sut.observe(1, 5), ScanOrder::Restart);
+        // The same counter with other contents is no duplicate: the device started again.
+        assert_eq!(sut.observe(1, 6), ScanOrder::Restart);
+        // A step of half the counter's range or more is backwards: a restart, not 32 767 lost.
+        let mut t = ScanTracker::new();
+        t.observe(100, 1);
+        assert_eq!(t.observe(100 + 0x7FFF, 2), ScanOrder::Gap { lost: 0x7FFE });
+        assert_eq!(
+            t.observe((100u16 + 0x7FFF).wrapping_add(0x8000), 3),
+            ScanOrder::Restart
+        );
         let c = sut.counts();
         assert_eq!(
             (c.scans, c.duplicates, c.lost, c.gaps, c.restarts),
-            (5, 1, 2, 1, 1)
+            (6, 1, 2, 1, 2)
         );
     }
 
