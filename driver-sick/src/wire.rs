@@ -682,6 +682,7 @@ mod tests {
             b"1g",
             b"1[",
             b"+1A",
+            b"+1a",
         ] {
             assert_eq!(
                 kind(bad),
@@ -717,6 +718,17 @@ mod tests {
         // Unsigned: no negative numbers.
         assert_eq!(kind(b"-1"), ArgErrorKind::OutOfRange);
         assert_eq!(u32_of(b"+4294967295").unwrap(), u32::MAX);
+    }
+
+    #[test]
+    fn the_rest_of_cola_a_arguments_starts_at_their_first_byte() {
+        let mut r = AsciiReader::new(b"7   ab  c ");
+        r.u8("n").unwrap();
+        assert_eq!(r.rest(), b"ab  c ");
+        assert!(r.at_end());
+        let mut r = BinReader::new(b"\x07 ab");
+        r.u8("n").unwrap();
+        assert_eq!(r.rest(), b" ab", "binary keeps every byte");
     }
 
     #[test]
