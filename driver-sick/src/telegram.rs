@@ -679,6 +679,9 @@ mod tests {
         let t = decode_wire(b"\x02sAN\x03");
         assert_eq!(t.blank_after_name, None);
         assert_eq!(t.encode(), b"\x02sAN\x03");
+        for kind in [&b"sWA"[..], b"sAN", b"sRN"] {
+            assert_eq!(decode_wire(&encode_cola_b(kind)).blank_after_name, None);
+        }
     }
 
     #[test]
