@@ -201,13 +201,16 @@ pub fn prepare(points: &[CloudPoint], params: &Params, times: &mut StageTimes) -
     let t = Instant::now();
     let g: Vec<DVec3> = points.iter().map(|p| frame.to_ground(p.position)).collect();
     // The surface. Heights: every point among pile points at its own (pile points, and the ones
-    // the PCA could not class or saw as level: a cone's apex, the crease of a hollow, a flat top);
-    // walls and everything away from the piles at 0, so only pile material counts. "Among pile
+    // the PCA could not class or saw as level: a cone's apex, the crease of a hollow, a flat top,
+    // unless a level one lies within 5σ of the ground); walls and everything away from the piles
+    // at 0, so only pile material counts. "Among pile
     // points" is the columns holding pile points, grown by one column, and the columns they
     // enclose (a flat top is level, so it holds no pile points of its own).
     let b = &params.bucket;
     let mask_inv = 1.0 / b.column_m;
     let (mask, lo, hi) = pile_columns(&classes, &g, mask_inv);
+    // How far above the ground plane a level point is pile (a flat top), not ground noise.
+    let lift = 5.0 * params.ground.sigma_m;
     // Every bucket region of a pose at the piles' feet lies within this of the piles.
     let margin = b.length_m + b.width_m / 2.0 + b.column_m;
     let (lo, hi) = (lo - DVec2::splat(margin), hi + DVec2::splat(margin));
@@ -224,10 +227,13 @@ pub fn prepare(points: &[CloudPoint], params: &Params, times: &mut StageTimes) -
                 continue;
             }
             let on_pile = cell2(xy, mask_inv).is_some_and(|k| mask.contains_key(&k));
-            let h = if on_pile && classes[i] != Class::Wall {
-                p.z.max(0.0)
-            } else {
-                0.0
+            let h = match classes[i] {
+                _ if !on_pile => 0.0,
+                Class::Wall => 0.0,
+                // Level points at the foot are ground: their noise is no material. Above it they
+                // are a flat top or an apex.
+                Class::Ground if p.z < lift => 0.0,
+                _ => p.z.max(0.0),
             };
             let q = DVec3::new(p.x, p.y, h);
             surface.push(q);
