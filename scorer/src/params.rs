@@ -735,6 +735,8 @@ mod tests {
     #[test]
     fn every_bound_is_inclusive_or_exclusive_as_documented() {
         type Case = (&'static str, fn(&mut Params), bool);
+        // One row per case: (key, change to the defaults, whether the result is valid).
+        #[rustfmt::skip]
         let cases: &[Case] = &[
             ("top-k", |p| p.top_k = 16, true),
             ("top-k", |p| p.top_k = 17, false),
@@ -746,113 +748,31 @@ mod tests {
             ("max-range-m", |p| p.max_range_m = p.min_range_m, false),
             ("cloud.defer-lines", |p| p.cloud.defer_lines = 1000, true),
             ("cloud.defer-lines", |p| p.cloud.defer_lines = 1001, false),
-            (
-                "detect.normal-radius-m",
-                |p| p.detect.normal_radius_m = p.cloud.voxel_m,
-                true,
-            ),
-            (
-                "detect.normal-radius-m",
-                |p| p.detect.normal_radius_m = p.cloud.voxel_m * 0.9,
-                false,
-            ),
-            (
-                "detect.pile-max-deg",
-                |p| p.detect.pile_max_deg = p.detect.ground_max_deg,
-                false,
-            ),
-            (
-                "detect.pile-max-deg",
-                |p| p.detect.pile_max_deg = 90.0,
-                true,
-            ),
-            (
-                "detect.min-cluster-points",
-                |p| p.detect.min_cluster_points = 1,
-                true,
-            ),
-            (
-                "detect.min-cluster-points",
-                |p| p.detect.min_cluster_points = 0,
-                false,
-            ),
+            ("detect.normal-radius-m", |p| p.detect.normal_radius_m = p.cloud.voxel_m, true),
+            ("detect.normal-radius-m", |p| p.detect.normal_radius_m = p.cloud.voxel_m * 0.9, false),
+            ("detect.pile-max-deg", |p| p.detect.pile_max_deg = p.detect.ground_max_deg, false),
+            ("detect.pile-max-deg", |p| p.detect.pile_max_deg = 90.0, true),
+            ("detect.min-cluster-points", |p| p.detect.min_cluster_points = 1, true),
+            ("detect.min-cluster-points", |p| p.detect.min_cluster_points = 0, false),
             ("ground.confidence", |p| p.ground.confidence = 0.5, true),
             ("ground.confidence", |p| p.ground.confidence = 0.0, false),
             ("ground.confidence", |p| p.ground.confidence = 1.0, false),
             ("ground.confidence", |p| p.ground.confidence = 1.5, false),
             ("ground.confidence", |p| p.ground.confidence = -0.5, false),
-            (
-                "ground.confidence",
-                |p| p.ground.confidence = f64::NAN,
-                false,
-            ),
-            (
-                "ground.refit-iterations",
-                |p| p.ground.refit_iterations = 100,
-                true,
-            ),
-            (
-                "ground.refit-iterations",
-                |p| p.ground.refit_iterations = 101,
-                false,
-            ),
-            (
-                "candidates.heading-offsets-deg",
-                |p| p.candidates.heading_offsets_deg = vec![89.0; 16],
-                true,
-            ),
-            (
-                "candidates.heading-offsets-deg",
-                |p| p.candidates.heading_offsets_deg = vec![0.0; 17],
-                false,
-            ),
-            (
-                "candidates.heading-offsets-deg",
-                |p| p.candidates.heading_offsets_deg = vec![0.0, -89.5],
-                false,
-            ),
-            (
-                "bucket.column-origin-m",
-                |p| p.bucket.column_origin_m[1] = -1e4,
-                true,
-            ),
-            (
-                "bucket.column-origin-m",
-                |p| p.bucket.column_origin_m[1] = f64::INFINITY,
-                false,
-            ),
-            (
-                "ranking.weights",
-                |p| {
-                    p.ranking.weights = MethodWeights {
-                        d: 0.0,
-                        c: 1e-3,
-                        ..MethodWeights::default()
-                    }
-                },
-                true,
-            ),
+            ("ground.confidence", |p| p.ground.confidence = f64::NAN, false),
+            ("ground.refit-iterations", |p| p.ground.refit_iterations = 100, true),
+            ("ground.refit-iterations", |p| p.ground.refit_iterations = 101, false),
+            ("candidates.heading-offsets-deg", |p| p.candidates.heading_offsets_deg = vec![89.0; 16], true),
+            ("candidates.heading-offsets-deg", |p| p.candidates.heading_offsets_deg = vec![0.0; 17], false),
+            ("candidates.heading-offsets-deg", |p| p.candidates.heading_offsets_deg = vec![0.0, -89.5], false),
+            ("bucket.column-origin-m", |p| p.bucket.column_origin_m[1] = -1e4, true),
+            ("bucket.column-origin-m", |p| p.bucket.column_origin_m[1] = f64::INFINITY, false),
+            ("ranking.weights", |p| { p.ranking.weights = MethodWeights { d: 0.0, c: 1e-3, ..MethodWeights::default() } }, true),
             ("ranking.weights", |p| p.ranking.weights.b = -1.0, false),
-            (
-                "ranking.drive-cost-weight",
-                |p| p.ranking.drive_cost_weight = 1000.0,
-                true,
-            ),
-            (
-                "ranking.drive-cost-weight",
-                |p| p.ranking.drive_cost_weight = 1001.0,
-                false,
-            ),
-            (
-                "hysteresis.gone-volume-fraction",
-                |p| p.hysteresis.gone_volume_fraction = 1.0,
-                true,
-            ),
-            (
-                "hysteresis.gone-volume-fraction",
-                |p| p.hysteresis.gone_volume_fraction = 1.01,
-                false,
-            ),
+            ("ranking.drive-cost-weight", |p| p.ranking.drive_cost_weight = 1000.0, true),
+            ("ranking.drive-cost-weight", |p| p.ranking.drive_cost_weight = 1001.0, false),
+            ("hysteresis.gone-volume-fraction", |p| p.hysteresis.gone_volume_fraction = 1.0, true),
+            ("hysteresis.gone-volume-fraction", |p| p.hysteresis.gone_volume_fraction = 1.01, false),
         ];
         for (i, (key, change, ok)) in cases.iter().enumerate() {
             let keys = violated(change);
