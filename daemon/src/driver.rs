@@ -220,6 +220,8 @@ pub fn run(
                 status.sweeps_scored = c.sweeps_scored;
                 status.cloud_evictions = c.cloud_evictions;
                 status.cloud_points = u64::from(c.cloud_points);
+                status.cloud_rebases = c.cloud_rebases;
+                status.cloud_out_of_range = c.cloud_out_of_range;
             }
             if let Err(e) = status_pub.send_copy(*status) {
                 log::debug!("status not sent: {e:?}");

@@ -24,6 +24,9 @@ RUN --sim OPTIONS:
                                       localisation would
     --scoop T,X,Y,HEADING[,W,D]       at sim second T a bucket W m wide takes D m out of the pile,
                                       entering at (X, Y) heading HEADING degrees (repeatable)
+    --site X,Y,Z[,YAW]                the scene lies at X,Y,Z in the world the machine's poses are
+                                      published in, turned YAW degrees (a site in UTM, say)
+    --poses-after S                   the localisation publishes nothing before sim second S
     --prefix NAME                     iceoryx2 prefix (default iox2_, as the tools use)
 
 SOAK OPTIONS:
@@ -64,6 +67,7 @@ EXAMPLES:
     pileposed run --sim --scene builtin:pile-ramp
     pileposed run --sim --approach 20,6,1           (watch the chosen pose hold its place)
     pileposed run --sim --scoop 12,8,-2.4,0         (a bucket takes the pose at 12 s)
+    pileposed run --sim --site 512345.6,6543210.9,120,30   (poses in UTM, turned 30°)
     pileposed run --config /etc/pilepose/pileposed.toml
     pileposed check-config config/example.toml
     pileposed bench --device lms511 --frequency-hz 100 --seconds 10
@@ -110,6 +114,8 @@ fn main() {
     let mut soak_opts = SoakArgs::default();
     let mut approach = None;
     let mut scoops = Vec::new();
+    let mut site: Option<String> = None;
+    let mut poses_after = 0.0f64;
     while let Some(arg) = p.next().unwrap_or_else(bad) {
         match arg {
             Long("config") => {
@@ -149,6 +155,10 @@ fn main() {
                 approach = Some(p.value().and_then(|v| v.string()).unwrap_or_else(bad))
             }
             Long("scoop") => scoops.push(p.value().and_then(|v| v.string()).unwrap_or_else(bad)),
+            Long("site") => site = Some(p.value().and_then(|v| v.string()).unwrap_or_else(bad)),
+            Long("poses-after") => {
+                poses_after = p.value().and_then(|v| v.parse()).unwrap_or_else(bad)
+            }
             Short('h') | Long("help") => {
                 print!("{HELP}");
                 return;
@@ -169,8 +179,14 @@ fn main() {
         }
         "run" => {
             let (cfg, path, _sim) = if sim {
-                let (cfg, handle) =
-                    simulated(&device, &scene, prefix.as_deref(), approach, &scoops);
+                let opts = SimArgs {
+                    prefix,
+                    approach,
+                    scoops,
+                    site,
+                    poses_after,
+                };
+                let (cfg, handle) = simulated(&device, &scene, opts);
                 (cfg, None, Some(handle))
             } else {
                 let path = config_path
@@ -194,22 +210,42 @@ fn main() {
     }
 }
 
+/// `run --sim`'s options as given.
+#[derive(Debug, Default)]
+#[cfg_attr(not(feature = "sim"), allow(dead_code))]
+struct SimArgs {
+    prefix: Option<String>,
+    approach: Option<String>,
+    scoops: Vec<String>,
+    site: Option<String>,
+    poses_after: f64,
+}
+
 #[cfg(feature = "sim")]
 fn simulated(
     device: &str,
     scene: &str,
-    prefix: Option<&str>,
-    approach: Option<String>,
-    scoops: &[String],
+    a: SimArgs,
 ) -> (pilepose_config::Config, pileposed::simulated::Handle) {
     use pileposed::simulated;
-    let approach = approach.map(|a| simulated::parse_approach(&a).unwrap_or_else(bad));
-    let scoops = scoops
-        .iter()
-        .map(|s| simulated::parse_scoop(s).unwrap_or_else(bad))
-        .collect();
-    let (cfg, handle) = simulated::start(device, scene, prefix, approach, scoops)
-        .unwrap_or_else(|(code, e)| fail(code, e));
+    let opts = simulated::Options {
+        prefix: a.prefix,
+        approach: a
+            .approach
+            .map(|a| simulated::parse_approach(&a).unwrap_or_else(bad)),
+        scoops: a
+            .scoops
+            .iter()
+            .map(|s| simulated::parse_scoop(s).unwrap_or_else(bad))
+            .collect(),
+        site: a
+            .site
+            .map(|s| simulated::parse_site(&s).unwrap_or_else(bad))
+            .unwrap_or_default(),
+        poses_after_s: a.poses_after,
+    };
+    let (cfg, handle) =
+        simulated::start(device, scene, opts).unwrap_or_else(|(code, e)| fail(code, e));
     eprintln!(
         "pileposed: simulated {device} on {} (pose-watch lines / status / candidates to watch)",
         handle.addr
@@ -218,13 +254,7 @@ fn simulated(
 }
 
 #[cfg(not(feature = "sim"))]
-fn simulated(
-    _: &str,
-    _: &str,
-    _: Option<&str>,
-    _: Option<String>,
-    _: &[String],
-) -> (pilepose_config::Config, ()) {
+fn simulated(_: &str, _: &str, _: SimArgs) -> (pilepose_config::Config, ()) {
     no_sim("run --sim")
 }
 

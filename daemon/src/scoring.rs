@@ -104,6 +104,9 @@ pub fn message(
     if out.cut {
         flags |= candidate_flags::CUT;
     }
+    if out.rebased {
+        flags |= candidate_flags::REBASED;
+    }
     let mut candidates = [AttackCandidate::default(); MAX_CANDIDATES];
     for (slot, &i) in candidates.iter_mut().zip(&out.top) {
         let c = &r.candidates[i];
@@ -129,6 +132,9 @@ pub fn message(
         cloud_evictions: out.cloud.evicted,
         sweeps_scored: 0,
         lines_missed: counters.lines_missed,
+        cloud_origin: out.origin.to_array(),
+        cloud_rebases: out.cloud.rebases,
+        cloud_out_of_range: out.cloud.out_of_range,
         pile_volume_m3: r.pile_volume as f32,
         lines: out.lines,
         cloud_points: out.voxels as u32,
@@ -201,6 +207,7 @@ fn snapshot(dir: &str, out: &SweepOutput) -> Result<(String, String), String> {
     let base = format!("{dir}/sweep-{}", out.sweep_id);
     let ply = scorer::report::ply(
         &out.points,
+        out.origin,
         &out.result.classes,
         &out.result.clusters,
         &format!("pileposed sweep {}", out.sweep_id),

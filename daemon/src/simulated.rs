@@ -4,7 +4,7 @@
 
 use pilepose_config::{Config, TiltSource};
 use pilepose_sim::device::DeviceModel;
-use pilepose_sim::scanner::VehiclePath;
+use pilepose_sim::scanner::{SiteFrame, VehiclePath};
 use pilepose_sim::scene::{Scene, Scoop};
 use pilepose_sim::server::{self, SimConfig};
 use std::net::SocketAddr;
@@ -12,20 +12,37 @@ use std::net::SocketAddr;
 /// A running simulator; dropping it stops it.
 pub type Handle = server::SimHandle;
 
-pub use pilepose_sim::cli::{parse_approach, parse_scoop};
+pub use pilepose_sim::cli::{parse_approach, parse_scoop, parse_site};
 
 /// Why the simulator could not start: the exit status it deserves (2: a bad option, 1: the
 /// simulator failed) and what to say.
 pub type StartError = (i32, String);
 
+/// What `run --sim` can be told beyond the device and scene.
+#[derive(Debug, Clone, Default)]
+pub struct Options {
+    /// iceoryx2 prefix.
+    pub prefix: Option<String>,
+    /// A drive from, to, at speed.
+    pub approach: Option<(f64, f64, f64)>,
+    /// Bucket bites.
+    pub scoops: Vec<Scoop>,
+    /// Where the scene lies in the world the poses are published in.
+    pub site: SiteFrame,
+    /// No poses before this sim second.
+    pub poses_after_s: f64,
+}
+
 /// Starts a simulator on a loopback port and returns the configuration that drives it.
-pub fn start(
-    device: &str,
-    scene: &str,
-    prefix: Option<&str>,
-    approach: Option<(f64, f64, f64)>,
-    scoops: Vec<Scoop>,
-) -> Result<(Config, Handle), StartError> {
+pub fn start(device: &str, scene: &str, o: Options) -> Result<(Config, Handle), StartError> {
+    let Options {
+        prefix,
+        approach,
+        scoops,
+        site,
+        poses_after_s,
+    } = o;
+    let prefix = prefix.as_deref();
     let model = DeviceModel::parse(device).ok_or_else(|| {
         (
             2,
@@ -44,6 +61,8 @@ pub fn start(
     }
     // The simulated machine's localisation publishes where the daemon listens.
     sc.pose_prefix = Some(prefix.unwrap_or("iox2_").to_owned());
+    sc.site = site;
+    sc.poses_after_s = poses_after_s;
     let fixed_mount = device.starts_with("tim");
     if fixed_mount {
         // A TiM has no encoder inputs: simulate a fixed mount, pitched 15° down, and tell the daemon.

@@ -69,7 +69,7 @@ fn fixture() -> &'static Fixture {
     F.get_or_init(|| {
         let params = Params::default();
         let points = cloud(&points(50_000), &params);
-        let prep = prepare(&points, &params, &mut StageTimes::default());
+        let prep = prepare(&points, DVec3::ZERO, &params, &mut StageTimes::default());
         let frames: Vec<AttackFrame> = feet(&prep, &points, &params)
             .iter()
             .map(|f| AttackFrame::new(f.at, f.heading))
@@ -100,7 +100,13 @@ fn stage_table() {
             let t = std::time::Instant::now();
             cloud_pts = cloud(&pts, &params);
             pca.push(t.elapsed().as_secs_f64() * 1e3);
-            runs.push(score_cloud(&cloud_pts, &params, None, Detail::Ranking));
+            runs.push(score_cloud(
+                &cloud_pts,
+                DVec3::ZERO,
+                &params,
+                None,
+                Detail::Ranking,
+            ));
         }
         let med = |mut v: Vec<f64>| {
             v.sort_by(f64::total_cmp);
@@ -187,7 +193,7 @@ fn pose_all(b: divan::Bencher) {
 fn sweep_50k(b: divan::Bencher) {
     let f = fixture();
     b.bench_local(|| {
-        score_cloud(&f.points, &f.params, None, Detail::Ranking)
+        score_cloud(&f.points, DVec3::ZERO, &f.params, None, Detail::Ranking)
             .candidates
             .len()
     });

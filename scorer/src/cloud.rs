@@ -291,7 +291,14 @@ pub struct CloudCounters {
     pub features_widened: u64,
     /// Points dropped because they lie more than ±2²⁰ voxels from the cloud's origin.
     pub out_of_range: u64,
+    /// Times the cloud started over at a new origin, a point having come farther than a site
+    /// is wide from the old one.
+    pub rebases: u64,
 }
+
+/// How far from the cloud's origin a point may lie before the cloud starts over there, m: a site
+/// is smaller, and the grid keys reach further (±2¹⁹ voxels at least).
+pub const REBASE_M: f64 = 10_000.0;
 
 /// The moments of the points of `near` within `r` of `q`, relative to `q`.
 fn moments_within(near: &[DVec3], q: DVec3, r: f64) -> Moments {
@@ -325,6 +332,8 @@ pub struct VoxelCloud {
     widen: bool,
     inv_voxel: f64,
     origin: Option<DVec3>,
+    /// Farther than this from the origin (in any coordinate), a point starts the cloud over.
+    rebase_m: f64,
     map: KeyMap<u32>,
     voxels: Vec<Voxel>,
     /// Each voxel's point (the mean of its latest sweep's observations, relative to the origin),
@@ -355,6 +364,7 @@ impl VoxelCloud {
             widen: detect.widen_sparse,
             inv_voxel: 1.0 / params.voxel_m,
             origin: None,
+            rebase_m: REBASE_M.min(f64::from(1u32 << 19) * params.voxel_m),
             map: KeyMap::default(),
             voxels: Vec::new(),
             points: Vec::new(),
@@ -393,6 +403,21 @@ impl VoxelCloud {
         self.params.defer_lines = params.defer_lines;
     }
 
+    /// The local origin every voxel is relative to (half a voxel below the first point inserted
+    /// since the cloud started, or the one [`set_origin`](Self::set_origin) gave); the world
+    /// origin while empty.
+    pub fn origin(&self) -> DVec3 {
+        self.origin.unwrap_or(DVec3::ZERO)
+    }
+
+    /// Anchors an empty cloud's voxels at `origin` (a snapshot read back, to land in the voxels
+    /// it was written from). Ignored once the cloud holds points.
+    pub fn set_origin(&mut self, origin: DVec3) {
+        if self.voxels.is_empty() && origin.is_finite() {
+            self.origin = Some(origin);
+        }
+    }
+
     /// Voxels held.
     pub fn len(&self) -> usize {
         self.voxels.len()
@@ -418,17 +443,27 @@ impl VoxelCloud {
         if !p.is_finite() {
             return;
         }
-        // A local origin keeps the sums small: the world's own for a site within 10 km of it (so
-        // p − origin and origin + mean are exact, and a cloud written out and read back lands
-        // in the very same voxels), else a multiple of 1024 m near the first point (site
-        // coordinates such as UTM). Voxel boundaries stay at whole multiples of the voxel size.
-        let origin = *self.origin.get_or_insert_with(|| {
-            if p.abs().max_element() < 1e4 {
-                DVec3::ZERO
-            } else {
-                (p / 1024.0).round() * 1024.0
+        // A local origin that follows the data keeps the sums small and every grid key in range:
+        // the first point (less half a voxel, so a lattice of samples at the voxel pitch lands
+        // on voxel centres, not on their boundaries), so the same points moved anywhere fall
+        // into the same voxels.
+        // A point farther from it than a site is wide means the vehicle is somewhere else (a
+        // first pose that came late, a GNSS fix after dead reckoning): what the cloud holds is
+        // of another place, so it starts over there.
+        let origin = match self.origin {
+            Some(o) if (p - o).abs().max_element() <= self.rebase_m => o,
+            Some(_) => {
+                self.counters.rebases += 1;
+                self.counters.evicted += self.voxels.len() as u64;
+                self.clear_keep_counters();
+                *self
+                    .origin
+                    .insert(p - DVec3::splat(0.5 * self.params.voxel_m))
             }
-        });
+            None => *self
+                .origin
+                .insert(p - DVec3::splat(0.5 * self.params.voxel_m)),
+        };
         let rel = p - origin;
         let index = grid_index(rel, self.inv_voxel);
         let Some(key) = pack(index) else {
@@ -729,9 +764,9 @@ mod tests {
         assert!((p[0].position - DVec3::new(1.02, 2.03, 0.04)).length() < 1e-12);
         // Next sweep: the first observation replaces the old ones.
         c.next_sweep(3);
-        c.insert(DVec3::new(1.09, 2.01, 0.01), 4);
+        c.insert(DVec3::new(1.05, 2.01, 0.01), 4);
         let p = c.points();
-        assert!((p[0].position - DVec3::new(1.09, 2.01, 0.01)).length() < 1e-12);
+        assert!((p[0].position - DVec3::new(1.05, 2.01, 0.01)).length() < 1e-12);
     }
 
     #[test]
@@ -816,18 +851,77 @@ mod tests {
     }
 
     #[test]
-    fn the_counters_count_points_voxels_and_drops() {
+    fn the_counters_count_points_voxels_and_rebases() {
         let mut c = VoxelCloud::new(&params(1), &detect(0.3, 3));
-        // Five voxels, two points in each; one point 2²⁰ voxels away cannot be kept.
+        // Five voxels, two points in each.
         for i in 0..5 {
             for d in [0.01, 0.02] {
                 c.insert(DVec3::new(f64::from(i) * 0.5 + d, 0.0, 0.0), 0);
             }
         }
-        c.insert(DVec3::new(2e5, 0.0, 0.0), 0);
         let k = c.counters();
-        assert_eq!((k.points, k.created, k.out_of_range), (10, 5, 1));
-        assert_eq!(c.len(), 5);
+        assert_eq!(
+            (k.points, k.created, k.out_of_range, k.rebases),
+            (10, 5, 0, 0)
+        );
+        assert_eq!(
+            c.origin(),
+            DVec3::new(0.01 - 0.05, -0.05, -0.05),
+            "the first point, half a voxel down"
+        );
+        // A point 200 km away: the vehicle is elsewhere, and the cloud starts over there.
+        let far = DVec3::new(2e5, 0.0, 0.0);
+        c.insert(far, 0);
+        let k = c.counters();
+        assert_eq!((k.points, k.created, k.rebases, k.evicted), (11, 6, 1, 5));
+        assert_eq!((c.len(), c.origin()), (1, far - DVec3::splat(0.05)));
+        // 9.9 km from there is the same site.
+        c.insert(far + DVec3::new(0.0, -9_900.0, 3.0), 0);
+        assert_eq!((c.len(), c.counters().rebases), (2, 1));
+    }
+
+    #[test]
+    fn a_late_first_pose_costs_one_sweep() {
+        // The lidar starts before the localisation: the first sweep's points are near the world
+        // origin, every later one at UTM coordinates. The cloud follows the data.
+        let utm = DVec3::new(512_345.6, 6_543_210.9, 120.0);
+        let mut c = VoxelCloud::new(&params(1), &detect(0.3, 3));
+        let plane = |o: DVec3, c: &mut VoxelCloud, t: u64| {
+            for i in 0..30 {
+                for j in 0..30 {
+                    c.insert(
+                        o + DVec3::new(f64::from(i) * 0.1, f64::from(j) * 0.1, 0.0),
+                        t,
+                    );
+                }
+            }
+            c.end_line();
+        };
+        plane(DVec3::new(5.0, 0.0, 0.0), &mut c, 0);
+        c.next_sweep(1);
+        for sweep in 1..4u64 {
+            plane(utm, &mut c, sweep);
+            c.flush();
+            let pts = c.points();
+            assert_eq!(pts.len(), 900, "sweep {sweep}");
+            assert!(pts.iter().all(|p| (p.position - utm).length() < 5.0));
+            assert!(pts.iter().all(|p| p.feature.is_some()));
+            c.next_sweep(sweep + 1);
+        }
+        let k = c.counters();
+        assert_eq!((k.rebases, k.out_of_range), (1, 0));
+    }
+
+    #[test]
+    fn a_given_origin_lands_points_in_the_same_voxels() {
+        let o = DVec3::new(0.05, 0.05, 0.0);
+        let mut c = VoxelCloud::new(&params(1), &detect(0.3, 3));
+        c.set_origin(o);
+        c.insert(DVec3::new(0.06, 0.06, 0.01), 0);
+        c.insert(DVec3::new(0.14, 0.14, 0.01), 0);
+        assert_eq!((c.len(), c.origin()), (1, o), "one voxel from 0.05 to 0.15");
+        c.set_origin(DVec3::ZERO);
+        assert_eq!(c.origin(), o, "not once it holds points");
     }
 
     #[test]

@@ -212,41 +212,77 @@ fn weighted_plane(points: &[DVec3], w: &[f64]) -> Option<Plane> {
     })
 }
 
-/// The ground frame: the world turned so the ground normal is +z (by the smallest rotation, so its
-/// x and y stay close to the world's) and shifted so the ground is z = 0.
+/// The ground frame: the world shifted to a local origin that follows the data, turned so the
+/// ground normal is +z (by the smallest rotation, so its x and y stay close to the world's), and
+/// shifted so the ground is z = 0.
+///
+/// Turning about a local origin, not the world's, matters at site coordinates: a rotation about
+/// the world origin moves a point 6 500 km north by the tilt's square times 6 500 km in xy, so
+/// sweep-to-sweep tilt noise of MLESAC would slide every ground-frame grid by metres. About a
+/// local origin the same noise moves points by the tilt times their distance from it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GroundFrame {
     /// The plane it was made from (world frame).
     pub plane: Plane,
+    /// The world point that ground-frame xy (0, 0) lies above or below.
+    pub origin: DVec3,
+    /// The plane's offset relative to `origin`: n·(p − origin) for points on it.
+    local_offset: f64,
     rotation: DQuat,
 }
 
 impl GroundFrame {
-    /// The frame of a plane.
+    /// The frame of a world plane, turned about the world origin.
     pub fn new(plane: Plane) -> Self {
+        Self::at(plane, DVec3::ZERO)
+    }
+
+    /// The frame of a plane given relative to `origin` (n·(p − origin) = offset on it).
+    pub fn at(local: Plane, origin: DVec3) -> Self {
         GroundFrame {
-            plane,
-            rotation: DQuat::from_rotation_arc(plane.normal, DVec3::Z),
+            plane: Plane {
+                normal: local.normal,
+                offset: local.offset + local.normal.dot(origin),
+            },
+            origin,
+            local_offset: local.offset,
+            rotation: DQuat::from_rotation_arc(local.normal, DVec3::Z),
         }
     }
 
-    /// A level frame at z = 0 (no ground found).
+    /// A level frame at world z = 0 (no ground found).
     pub fn level() -> Self {
-        Self::new(Plane {
-            normal: DVec3::Z,
-            offset: 0.0,
-        })
+        Self::level_at(DVec3::ZERO)
+    }
+
+    /// A level frame at world z = 0 with its xy origin below `origin`.
+    pub fn level_at(origin: DVec3) -> Self {
+        Self::at(
+            Plane {
+                normal: DVec3::Z,
+                offset: -origin.z,
+            },
+            origin,
+        )
+    }
+
+    /// The plane relative to the frame's origin.
+    pub fn local_plane(&self) -> Plane {
+        Plane {
+            normal: self.plane.normal,
+            offset: self.local_offset,
+        }
     }
 
     /// World → ground frame.
     pub fn to_ground(&self, p: DVec3) -> DVec3 {
-        let q = self.rotation * p;
-        DVec3::new(q.x, q.y, q.z - self.plane.offset)
+        let q = self.rotation * (p - self.origin);
+        DVec3::new(q.x, q.y, q.z - self.local_offset)
     }
 
     /// Ground frame → world.
     pub fn to_world(&self, g: DVec3) -> DVec3 {
-        self.rotation.inverse() * DVec3::new(g.x, g.y, g.z + self.plane.offset)
+        self.origin + self.rotation.inverse() * DVec3::new(g.x, g.y, g.z + self.local_offset)
     }
 
     /// A world direction in the ground frame.
@@ -330,6 +366,25 @@ mod tests {
         let above = on + plane.normal * 1.5;
         assert!((f.to_ground(above).z - 1.5).abs() < 1e-12);
         assert!((f.to_world(f.to_ground(above)) - above).length() < 1e-12);
+        // About a far origin: the same plane, the same heights, xy measured from below it.
+        let o = DVec3::new(512_345.6, 6_543_210.9, 120.0);
+        let far = GroundFrame::at(
+            Plane {
+                normal: plane.normal,
+                offset: plane.offset - plane.normal.dot(o),
+            },
+            o,
+        );
+        assert!((far.plane.offset - plane.offset).abs() < 1e-6);
+        let p = o + DVec3::new(3.0, -4.0, 1.0);
+        let g = far.to_ground(p);
+        assert!((g.z - plane.distance(p)).abs() < 1e-9, "{g}");
+        // Rigid: distances kept, and the origin lies at xy (0, 0).
+        let g0 = far.to_ground(o);
+        assert!(g0.truncate().length() < 1e-9, "{g0}");
+        assert!(((g - g0).length() - 26f64.sqrt()).abs() < 1e-9, "{g}");
+        assert!((far.to_world(g) - p).length() < 1e-9);
+        assert!((far.local_plane().distance(p - o) - plane.distance(p)).abs() < 1e-9);
         // x and y turn only a little: a level-ish frame keeps world headings.
         let x = f.dir_to_ground(DVec3::X);
         assert!(x.y.abs() < 1e-3 && x.x > 0.99, "{x}");

@@ -15,7 +15,7 @@ use crate::geometry::{Mount, MountParams, PoseTrack, StampedPose};
 use crate::hysteresis::{Choice, Chooser, Pose};
 use crate::params::{EchoChoice, Params};
 use crate::pipeline::{Detail, SweepResult, complete, score_cloud};
-use glam::DVec2;
+use glam::{DVec2, DVec3};
 use std::time::Instant;
 
 /// What the scorer needs to know of a scan line.
@@ -77,6 +77,8 @@ pub struct SweepOutput {
     pub no_pose: bool,
     /// Cut by `max-sweep-s` or the voxel cap rather than by the tilt.
     pub cut: bool,
+    /// The cloud started over at a new origin during the sweep (a point from another site).
+    pub rebased: bool,
     /// Voxels in the scored cloud.
     pub voxels: usize,
     /// The cloud's counters after the sweep.
@@ -85,6 +87,8 @@ pub struct SweepOutput {
     pub flush_ms: f64,
     /// The scored cloud (canonical order), for snapshots and `pile-eval`.
     pub points: Vec<CloudPoint>,
+    /// The cloud's local origin (its voxels and the ground frame's grids are anchored there).
+    pub origin: DVec3,
 }
 
 #[derive(Debug, Clone)]
@@ -97,6 +101,8 @@ struct Open {
     stale: bool,
     no_pose: bool,
     started: Instant,
+    /// The cloud's rebase count when the sweep opened.
+    rebases: u64,
 }
 
 /// The live scorer. See the [module docs](self).
@@ -239,6 +245,7 @@ impl Scorer {
             stale: false,
             no_pose: false,
             started: Instant::now(),
+            rebases: self.cloud.counters().rebases,
         });
         open.lines += 1;
         let n = meta.beam_count;
@@ -307,7 +314,14 @@ impl Scorer {
         let flush_ms = t.elapsed().as_secs_f64() * 1e3;
         let points = self.cloud.points();
         let vehicle = self.poses.newest().map(|p| p.pose);
-        let mut result = score_cloud(&points, &self.params, vehicle.as_ref(), Detail::Ranking);
+        let origin = self.cloud.origin();
+        let mut result = score_cloud(
+            &points,
+            origin,
+            &self.params,
+            vehicle.as_ref(),
+            Detail::Ranking,
+        );
         // Every quantity for what will be published and what the hysteresis looks at: the top K,
         // the chosen pose's possible successors, and the first candidate away from it.
         let k = self.params.top_k.min(result.candidates.len());
@@ -358,10 +372,12 @@ impl Scorer {
             stale_pose: open.stale,
             no_pose: open.no_pose,
             cut,
+            rebased: self.cloud.counters().rebases > open.rebases,
             voxels,
             cloud: self.cloud.counters(),
             flush_ms,
             points,
+            origin,
         })
     }
 }

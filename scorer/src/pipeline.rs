@@ -14,7 +14,7 @@
 //! Everything runs in a canonical order (points by voxel key, feet by grid cell), so the same points
 //! give the same candidates bit for bit.
 
-use crate::cloud::{CloudPoint, KeyMap, pack};
+use crate::cloud::{CloudPoint, KeyMap, pack, unpack};
 use crate::cluster::rbnn;
 use crate::features::{Class, classify};
 use crate::geometry::Rigid;
@@ -155,8 +155,15 @@ fn cell2(p: DVec2, inv: f64) -> Option<u64> {
     pack([(p.x * inv).floor() as i64, (p.y * inv).floor() as i64, 0])
 }
 
-/// Classes, ground, clusters and surfaces of a cloud (stages 1–5).
-pub fn prepare(points: &[CloudPoint], params: &Params, times: &mut StageTimes) -> Prepared {
+/// Classes, ground, clusters and surfaces of a cloud (stages 1–5), every grid anchored at the
+/// local `origin` (the cloud's own, which follows the data), so that nothing depends on where the
+/// world's origin is.
+pub fn prepare(
+    points: &[CloudPoint],
+    origin: DVec3,
+    params: &Params,
+    times: &mut StageTimes,
+) -> Prepared {
     let d = &params.detect;
     let t = Instant::now();
     let mut classes: Vec<Class> = points
@@ -170,10 +177,18 @@ pub fn prepare(points: &[CloudPoint], params: &Params, times: &mut StageTimes) -
         .iter()
         .zip(&classes)
         .filter(|(_, c)| **c == Class::Ground)
-        .map(|(p, _)| p.position)
+        .map(|(p, _)| p.position - origin)
         .collect();
+    // Fitted relative to the origin; the fit's plane is reported in the world frame.
     let ground = fit_ground(&ground_pts, &params.ground, d.ground_max_deg);
-    let frame = ground.map_or_else(GroundFrame::level, |g| GroundFrame::new(g.plane));
+    let frame = ground.map_or_else(
+        || GroundFrame::level_at(origin),
+        |g| GroundFrame::at(g.plane, origin),
+    );
+    let ground = ground.map(|g| GroundFit {
+        plane: frame.plane,
+        ..g
+    });
     if ground.is_some() {
         // Inclinations against the ground's own normal, so a tilted site classifies as a level one.
         let up = frame.plane.normal;
@@ -208,22 +223,27 @@ pub fn prepare(points: &[CloudPoint], params: &Params, times: &mut StageTimes) -
     // enclose (a flat top is level, so it holds no pile points of its own).
     let b = &params.bucket;
     let mask_inv = 1.0 / b.column_m;
-    let (mask, lo, hi) = pile_columns(&classes, &g, mask_inv);
+    let mask = pile_columns(&classes, &g, mask_inv);
     // How far above the ground plane a level point is pile (a flat top), not ground noise.
     let lift = 5.0 * params.ground.sigma_m;
-    // Every bucket region of a pose at the piles' feet lies within this of the piles.
-    let margin = b.length_m + b.width_m / 2.0 + b.column_m;
-    let (lo, hi) = (lo - DVec2::splat(margin), hi + DVec2::splat(margin));
+    // Every bucket region of a pose at the piles' feet lies within this of the piles: a foot is
+    // at most a metre out from the pile point it slid down from, and a region reaches a bucket's
+    // length plus half its width from its foot. Measured as a distance, not as a box aligned
+    // with the world's axes: the surface (and the hull it bridges occlusions with) must not
+    // depend on which way those point.
+    let margin = 1.0 + b.length_m + b.width_m / 2.0 + b.column_m;
+    let near = NearPiles::new(&classes, &g, margin);
     let mut surface = Vec::new();
     // One vertex per TIN cell (the mean of its points): fine on the piles, coarse on the flat
     // ground around them, whose height is 0 anyway.
     let (fine, coarse) = (1.0 / b.tin_cell_m, 0.25 / b.tin_cell_m);
     let mut thin_fine: KeyMap<(DVec3, u32)> = KeyMap::default();
     let mut thin_coarse: KeyMap<(DVec3, u32)> = KeyMap::default();
-    if lo.x <= hi.x {
+    let within: Vec<bool> = g.iter().map(|p| near.contains(p.truncate())).collect();
+    {
         for (i, p) in g.iter().enumerate() {
             let xy = p.truncate();
-            if xy.x < lo.x || xy.y < lo.y || xy.x > hi.x || xy.y > hi.y {
+            if !within[i] {
                 continue;
             }
             let on_pile = cell2(xy, mask_inv).is_some_and(|k| mask.contains_key(&k));
@@ -279,10 +299,7 @@ pub fn prepare(points: &[CloudPoint], params: &Params, times: &mut StageTimes) -
     for (i, p) in g.iter().enumerate() {
         let xy = p.truncate();
         if classes[i] != Class::Wall
-            && xy.x >= lo.x
-            && xy.y >= lo.y
-            && xy.x <= hi.x
-            && xy.y <= hi.y
+            && within[i]
             && let Some(k) = cell2(xy, 1.0 / index_cell)
         {
             index.entry(k).or_default().push(i as u32);
@@ -305,16 +322,53 @@ pub fn prepare(points: &[CloudPoint], params: &Params, times: &mut StageTimes) -
     }
 }
 
+/// The pile points' xy, indexed to answer "is this within `reach` of a pile point?".
+struct NearPiles {
+    cells: KeyMap<Vec<DVec2>>,
+    reach: f64,
+}
+
+impl NearPiles {
+    fn new(classes: &[Class], g: &[DVec3], reach: f64) -> Self {
+        let mut cells: KeyMap<Vec<DVec2>> = KeyMap::default();
+        let inv = 1.0 / reach;
+        for (c, p) in classes.iter().zip(g) {
+            if *c == Class::Pile
+                && let Some(k) = cell2(p.truncate(), inv)
+            {
+                cells.entry(k).or_default().push(p.truncate());
+            }
+        }
+        NearPiles { cells, reach }
+    }
+
+    fn contains(&self, q: DVec2) -> bool {
+        if self.cells.is_empty() {
+            return false;
+        }
+        let inv = 1.0 / self.reach;
+        let (x, y) = ((q.x * inv).floor() as i64, (q.y * inv).floor() as i64);
+        let r2 = self.reach * self.reach;
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                if let Some(ps) = pack([x + dx, y + dy, 0]).and_then(|k| self.cells.get(&k))
+                    && ps.iter().any(|p| (*p - q).length_squared() <= r2)
+                {
+                    return true;
+                }
+            }
+        }
+        false
+    }
+}
+
 /// The columns (edge 1/`inv`, ground frame) holding pile points, grown by one column each way,
-/// with the columns they enclose, and the pile points' xy extent (lo > hi when there are none).
-fn pile_columns(classes: &[Class], g: &[DVec3], inv: f64) -> (KeyMap<()>, DVec2, DVec2) {
+/// with the columns they enclose.
+fn pile_columns(classes: &[Class], g: &[DVec3], inv: f64) -> KeyMap<()> {
     let mut mask: KeyMap<()> = KeyMap::default();
-    let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
     for (c, p) in classes.iter().zip(g) {
         if *c == Class::Pile {
             let xy = p.truncate();
-            lo = lo.min(xy);
-            hi = hi.max(xy);
             let (x, y) = ((xy.x * inv).floor() as i64, (xy.y * inv).floor() as i64);
             for dx in -1..=1 {
                 for dy in -1..=1 {
@@ -326,16 +380,51 @@ fn pile_columns(classes: &[Class], g: &[DVec3], inv: f64) -> (KeyMap<()>, DVec2,
         }
     }
     fill_enclosed(&mut mask);
-    (mask, lo, hi)
+    mask
 }
 
 /// Adds to `mask` the columns it encloses: those no path of 4-connected free columns joins to the
-/// outside of its bounding box.
+/// outside of the bounding box of their 8-connected group of mask columns. Each group is filled
+/// within its own box, so piles kilometres apart cost no more than each on its own.
 fn fill_enclosed(mask: &mut KeyMap<()>) {
-    let cols: Vec<[i64; 3]> = mask.keys().map(|k| crate::cloud::unpack(*k)).collect();
+    let mut keys: Vec<u64> = mask.keys().copied().collect();
+    keys.sort_unstable();
+    let mut seen: KeyMap<()> = KeyMap::default();
+    let mut added = Vec::new();
+    for &start in &keys {
+        if seen.insert(start, ()).is_some() {
+            continue;
+        }
+        // One 8-connected group of mask columns.
+        let mut group = vec![unpack(start)];
+        let mut stack = vec![unpack(start)];
+        while let Some([x, y, _]) = stack.pop() {
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    if let Some(k) = pack([x + dx, y + dy, 0])
+                        && mask.contains_key(&k)
+                        && seen.insert(k, ()).is_none()
+                    {
+                        group.push(unpack(k));
+                        stack.push(unpack(k));
+                    }
+                }
+            }
+        }
+        fill_group(&group, &mut added);
+    }
+    for c in added {
+        if let Some(k) = pack(c) {
+            mask.insert(k, ());
+        }
+    }
+}
+
+/// The columns a group of mask columns encloses (appended to `out`).
+fn fill_group(cols: &[[i64; 3]], out: &mut Vec<[i64; 3]>) {
     let Some(first) = cols.first() else { return };
     let (mut lo, mut hi) = ((first[0], first[1]), (first[0], first[1]));
-    for c in &cols {
+    for c in cols {
         lo = (lo.0.min(c[0]), lo.1.min(c[1]));
         hi = (hi.0.max(c[0]), hi.1.max(c[1]));
     }
@@ -343,7 +432,7 @@ fn fill_enclosed(mask: &mut KeyMap<()>) {
     let (x0, y0) = (lo.0 - 1, lo.1 - 1);
     let (w, h) = ((hi.0 - lo.0 + 3) as usize, (hi.1 - lo.1 + 3) as usize);
     let mut blocked = vec![false; w * h];
-    for c in &cols {
+    for c in cols {
         blocked[(c[1] - y0) as usize * w + (c[0] - x0) as usize] = true;
     }
     let mut outside = vec![false; w * h];
@@ -366,10 +455,7 @@ fn fill_enclosed(mask: &mut KeyMap<()>) {
     }
     for (i, (&b, &o)) in blocked.iter().zip(&outside).enumerate() {
         if !b && !o {
-            let (x, y) = (x0 + (i % w) as i64, y0 + (i / w) as i64);
-            if let Some(k) = pack([x, y, 0]) {
-                mask.insert(k, ());
-            }
+            out.push([x0 + (i % w) as i64, y0 + (i / w) as i64, 0]);
         }
     }
 }
@@ -422,7 +508,7 @@ pub fn feet(prep: &Prepared, points: &[CloudPoint], params: &Params) -> Vec<Foot
     keys.iter()
         .filter_map(|&c| {
             let (sum, _, n) = cells[&c];
-            let [x, y, _] = crate::cloud::unpack(c);
+            let [x, y, _] = unpack(c);
             // The border's normal from the cell and its eight neighbours.
             let mut out = DVec2::ZERO;
             for dx in -1..=1 {
@@ -598,16 +684,19 @@ fn result(
 }
 
 /// Finds the piles in a cloud (points with their features) and ranks attack poses along their feet.
-/// `vehicle` (vehicle → world) feeds the driving cost.
+/// `origin` anchors the ground frame and its grids (the cloud's own origin: see
+/// [`VoxelCloud::origin`](crate::cloud::VoxelCloud::origin)); `vehicle` (vehicle → world) feeds
+/// the driving cost.
 pub fn score_cloud(
     points: &[CloudPoint],
+    origin: DVec3,
     params: &Params,
     vehicle: Option<&Rigid>,
     detail: Detail,
 ) -> SweepResult {
     let start = Instant::now();
     let mut times = StageTimes::default();
-    let prep = prepare(points, params, &mut times);
+    let prep = prepare(points, origin, params, &mut times);
     let t = Instant::now();
     let feet = feet(&prep, points, params);
     let v = vehicle.map(|v| vehicle_in_ground(&prep.frame, v));
@@ -651,21 +740,32 @@ pub fn score_cloud(
 
 /// Scores given attack poses (world x, y and heading in rad) instead of finding them: the
 /// candidates come back in the given order, every one (an unmeasurable pose scores −∞).
-pub fn score_poses(points: &[CloudPoint], params: &Params, poses: &[(DVec2, f64)]) -> SweepResult {
+pub fn score_poses(
+    points: &[CloudPoint],
+    origin: DVec3,
+    params: &Params,
+    poses: &[(DVec2, f64)],
+) -> SweepResult {
     let start = Instant::now();
     let mut times = StageTimes::default();
-    let prep = prepare(points, params, &mut times);
+    let prep = prepare(points, origin, params, &mut times);
     let t = Instant::now();
-    let n = prep.frame.plane.normal;
+    let local = prep.frame.local_plane();
+    let n = local.normal;
     let mut out = Vec::new();
     for (i, &(xy, heading)) in poses.iter().enumerate() {
-        // The point of the ground plane below (x, y), and the heading in the ground frame.
+        // The point of the ground plane below (x, y), relative to the frame's origin, and the
+        // heading in the ground frame.
+        let d = xy - prep.frame.origin.truncate();
         let z = if n.z.abs() > 1e-9 {
-            (prep.frame.plane.offset - n.x * xy.x - n.y * xy.y) / n.z
+            (local.offset - n.x * d.x - n.y * d.y) / n.z
         } else {
             0.0
         };
-        let g = prep.frame.to_ground(DVec3::new(xy.x, xy.y, z)).truncate();
+        let g = prep
+            .frame
+            .to_ground(prep.frame.origin + DVec3::new(d.x, d.y, z))
+            .truncate();
         let d = prep
             .frame
             .dir_to_ground(DVec3::new(heading.cos(), heading.sin(), 0.0));
@@ -709,7 +809,7 @@ mod tests {
             DVec3::new(-7.0, 4.0, 0.0),
         ];
         let classes = [Class::Pile, Class::Pile, Class::Ground];
-        let (mask, lo, hi) = pile_columns(&classes, &g, 2.0);
+        let mask = pile_columns(&classes, &g, 2.0);
         // Columns of 0.5 m: the points are in (2, −1) and (2, 1); grown, x 1..=3 and y −2..=2.
         let mut got: Vec<[i64; 3]> = mask.keys().map(|k| crate::cloud::unpack(*k)).collect();
         got.sort_unstable();
@@ -717,9 +817,8 @@ mod tests {
             .flat_map(|x| (-2..=2).map(move |y| [x, y, 0]))
             .collect();
         assert_eq!(got, want);
-        assert_eq!((lo, hi), (DVec2::new(1.2, -0.3), DVec2::new(1.3, 0.6)));
-        let (none, lo, hi) = pile_columns(&[Class::Ground], &g[2..], 2.0);
-        assert!(none.is_empty() && lo.x > hi.x);
+        let none = pile_columns(&[Class::Ground], &g[2..], 2.0);
+        assert!(none.is_empty());
         // A ring of pile points (a flat-topped pile's flanks) encloses its top: all of it is in.
         let ring: Vec<DVec3> = (0..72)
             .map(|k| {
@@ -727,7 +826,7 @@ mod tests {
                 DVec3::new(10.0 + 4.0 * a.cos(), -3.0 + 4.0 * a.sin(), 1.0)
             })
             .collect();
-        let (mask, _, _) = pile_columns(&vec![Class::Pile; ring.len()], &ring, 2.0);
+        let mask = pile_columns(&vec![Class::Pile; ring.len()], &ring, 2.0);
         let has = |x: f64, y: f64| mask.contains_key(&cell2(DVec2::new(x, y), 2.0).unwrap());
         assert!(
             has(10.0, -3.0) && has(11.5, -2.0) && has(8.2, -4.1),
@@ -735,5 +834,46 @@ mod tests {
         );
         assert!(has(14.2, -3.0), "the ring grown");
         assert!(!has(15.2, -3.0) && !has(10.0, 2.2), "beyond it");
+    }
+    #[test]
+    fn near_piles_is_a_distance_whatever_the_axes() {
+        let g = [DVec3::new(3.0, 4.0, 1.0), DVec3::new(50.0, 0.0, 0.0)];
+        let near = NearPiles::new(&[Class::Pile, Class::Ground], &g, 2.0);
+        for k in 0..16 {
+            let a = f64::from(k) * std::f64::consts::PI / 8.0;
+            let at = |r: f64| DVec2::new(3.0, 4.0) + DVec2::from_angle(a) * r;
+            assert!(near.contains(at(1.99)), "1.99 m at {a} rad");
+            assert!(!near.contains(at(2.01)), "2.01 m at {a} rad");
+        }
+        // Ground points are no pile points; no pile at all holds nothing.
+        assert!(!near.contains(DVec2::new(50.0, 0.0)));
+        assert!(!NearPiles::new(&[Class::Ground], &g[1..], 2.0).contains(DVec2::ZERO));
+    }
+
+    #[test]
+    fn far_apart_groups_are_filled_each_in_its_own_box() {
+        // Two rings of columns 4 km apart (8000 columns of 0.5 m): each hole is filled, and
+        // nothing between them (a box round both would be 8000 × 3 columns, and at site scale
+        // too large to allocate).
+        let ring = |x0: i64| {
+            let mut v = Vec::new();
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    if (dx, dy) != (0, 0) {
+                        v.push([x0 + dx, dy, 0]);
+                    }
+                }
+            }
+            v
+        };
+        let mut mask: KeyMap<()> = KeyMap::default();
+        for c in ring(0).into_iter().chain(ring(8000)) {
+            mask.insert(pack(c).unwrap(), ());
+        }
+        fill_enclosed(&mut mask);
+        assert_eq!(mask.len(), 18);
+        assert!(mask.contains_key(&pack([0, 0, 0]).unwrap()));
+        assert!(mask.contains_key(&pack([8000, 0, 0]).unwrap()));
+        assert!(!mask.contains_key(&pack([4000, 0, 0]).unwrap()));
     }
 }

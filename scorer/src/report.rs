@@ -9,6 +9,9 @@ use crate::pipeline::{Candidate, SweepResult};
 use crate::ranking::QUANTITY_NAMES;
 use std::fmt::Write as _;
 
+/// The PLY header comment that names the cloud's local origin: `comment origin x y z`.
+pub const ORIGIN_COMMENT: &str = "origin";
+
 /// A finite number as JSON (non-finite values, which JSON cannot hold, become null).
 pub fn num(x: f64) -> String {
     if x.is_finite() {
@@ -66,6 +69,7 @@ pub fn result_json(r: &SweepResult, candidates: &[Candidate], top: &[usize]) -> 
         r.ground.is_some(),
         num(r.ground.map_or(0.0, |g| g.inlier_fraction))
     );
+    let _ = write!(s, ", \"origin\": {}", vec3(r.frame.origin.to_array()));
     s.push_str(", \"counts\": {");
     for (i, c) in Class::ALL.iter().enumerate() {
         let _ = write!(
@@ -109,16 +113,21 @@ pub fn result_json(r: &SweepResult, candidates: &[Candidate], top: &[usize]) -> 
 
 /// The cloud as binary little-endian PLY: `double x y z`, `uchar class` (0 unknown, 1 ground,
 /// 2 pile, 3 wall, 4 fragment), `int cluster` (−1 for none). Doubles, so that reading it back
-/// (`pile-eval score`) gives the very same points.
+/// (`pile-eval score`) gives the very same points; the header's `comment origin x y z` is the
+/// cloud's local origin, so they land in the very same voxels.
 pub fn ply(
     points: &[CloudPoint],
+    origin: glam::DVec3,
     classes: &[Class],
     clusters: &[Option<u32>],
     comment: &str,
 ) -> Vec<u8> {
     let mut out = format!(
-        "ply\nformat binary_little_endian 1.0\ncomment {}\ncomment class 0 unknown 1 ground 2 pile 3 wall 4 fragment\nelement vertex {}\nproperty double x\nproperty double y\nproperty double z\nproperty uchar class\nproperty int cluster\nend_header\n",
+        "ply\nformat binary_little_endian 1.0\ncomment {}\ncomment {ORIGIN_COMMENT} {} {} {}\ncomment class 0 unknown 1 ground 2 pile 3 wall 4 fragment\nelement vertex {}\nproperty double x\nproperty double y\nproperty double z\nproperty uchar class\nproperty int cluster\nend_header\n",
         comment.replace('\n', " "),
+        origin.x,
+        origin.y,
+        origin.z,
         points.len()
     )
     .into_bytes();
@@ -155,10 +164,18 @@ mod tests {
             };
             3
         ];
-        let b = ply(&pts, &[Class::Pile; 3], &[Some(0), None, Some(1)], "test");
+        let o = glam::DVec3::new(512_345.678_901_234, -0.1, 1e-9);
+        let b = ply(
+            &pts,
+            o,
+            &[Class::Pile; 3],
+            &[Some(0), None, Some(1)],
+            "test",
+        );
         let text = String::from_utf8_lossy(&b);
         let header_end = text.find("end_header\n").unwrap() + "end_header\n".len();
         assert!(text.contains("element vertex 3"));
+        assert!(text.contains("comment origin 512345.678901234 -0.1 0.000000001\n"));
         assert_eq!(b.len() - header_end, 3 * 29);
         let body = &b[header_end..];
         assert_eq!(f64::from_le_bytes(body[8..16].try_into().unwrap()), 2.0);

@@ -44,7 +44,7 @@ fn cloud(height: impl Fn(f64, f64) -> f64, half: f64, tilt: DQuat) -> Vec<CloudP
 }
 
 fn score(points: &[CloudPoint]) -> SweepResult {
-    score_cloud(points, &Params::default(), None, Detail::All)
+    score_cloud(points, DVec3::ZERO, &Params::default(), None, Detail::All)
 }
 
 fn count(r: &SweepResult, c: Class) -> usize {
@@ -212,7 +212,7 @@ fn given_poses_come_back_in_their_order_and_facing_away_gets_nothing() {
     let into = (DVec2::new(-R, 0.0), 0.0);
     let away = (DVec2::new(-R, 0.0), std::f64::consts::PI);
     let beside = (DVec2::new(0.0, -R), std::f64::consts::FRAC_PI_2);
-    let r = score_poses(&pts, &Params::default(), &[away, into, beside]);
+    let r = score_poses(&pts, DVec3::ZERO, &Params::default(), &[away, into, beside]);
     assert_eq!(r.candidates.len(), 3);
     let (a, i, b) = (&r.candidates[0], &r.candidates[1], &r.candidates[2]);
     // Headings as given (±π is the same heading).
@@ -279,14 +279,15 @@ fn the_surfaces_reach_as_far_as_a_bucket_can_and_no_further() {
     let params = Params::default();
     let r = score(&pts);
     let b = &params.bucket;
-    // The pile's extent along −x, and the reach of a bucket at a foot: length + width/2 + a column.
+    // The pile's extent along −x, and the reach of a bucket at a foot: a foot is up to a metre
+    // out from its pile point, and a bucket region reaches length + width/2 + a column from it.
     let west = pts
         .iter()
         .zip(&r.classes)
         .filter(|(_, c)| **c == Class::Pile)
         .map(|(p, _)| p.position.x)
         .fold(f64::INFINITY, f64::min);
-    let reach = b.length_m + b.width_m / 2.0 + b.column_m;
+    let reach = 1.0 + b.length_m + b.width_m / 2.0 + b.column_m;
     let cols = r.surfaces.columns();
     // Surfaces are in the ground frame: (x, 0.1) of the cloud's, there.
     let ground = |x: f64| r.frame.to_ground(DVec3::new(x, 0.1, 0.0)).truncate();
@@ -314,18 +315,18 @@ fn the_surfaces_reach_as_far_as_a_bucket_can_and_no_further() {
     let flank = tin.height_at(ground(-3.0)).unwrap();
     let apex = tin.height_at(ground(0.0)).unwrap();
     assert!((apex - H).abs() < 0.15, "apex {apex}");
-    // It spans the square of the pile's extent grown by the reach on every side.
-    let side = 2.0 * (-west + reach);
+    // It spans the disc of the pile's extent grown by the reach (a distance, whatever the axes).
+    let disc = std::f64::consts::PI * (-west + reach).powi(2);
     assert!(
-        tin.area() > 0.9 * side * side && tin.area() < 1.02 * side * side,
-        "{} m² against {side}²",
+        tin.area() > 0.95 * disc && tin.area() < 1.01 * disc,
+        "{} m² against {disc} m²",
         tin.area()
     );
     assert!((flank - H / 2.0).abs() < 0.1, "{flank}");
     // …and only the pile's own points the paper's way.
     let mut paper = Params::default();
     paper.bucket.tin_ground = false;
-    let rp = score_cloud(&pts, &paper, None, Detail::All);
+    let rp = score_cloud(&pts, DVec3::ZERO, &paper, None, Detail::All);
     assert!(
         rp.surfaces
             .tin()
@@ -339,7 +340,7 @@ fn the_surfaces_reach_as_far_as_a_bucket_can_and_no_further() {
 fn feet_lie_on_the_circle_facing_in_and_their_cap_spreads_them() {
     let pts = cloud(|x, y| cone(x, y, 0.0, 0.0), 12.0, DQuat::IDENTITY);
     let mut params = Params::default();
-    let prep = prepare(&pts, &params, &mut StageTimes::default());
+    let prep = prepare(&pts, DVec3::ZERO, &params, &mut StageTimes::default());
     let all = feet(&prep, &pts, &params);
     // One per 0.25 m cell the circle crosses: at least its length over the spacing.
     let perimeter = std::f64::consts::TAU * R;
@@ -382,7 +383,7 @@ fn a_given_pose_on_tilted_ground_stays_where_it_was_given() {
     let tilt = DQuat::from_rotation_y(4f64.to_radians());
     let pts = cloud(|x, y| cone(x, y, 0.0, 0.0), 12.0, tilt);
     let at = DVec2::new(-6.5, 0.5);
-    let r = score_poses(&pts, &Params::default(), &[(at, 0.0)]);
+    let r = score_poses(&pts, DVec3::ZERO, &Params::default(), &[(at, 0.0)]);
     let c = &r.candidates[0];
     assert!(
         (c.position.truncate() - at).length() < 1e-6,
@@ -403,8 +404,8 @@ fn a_given_pose_on_tilted_ground_stays_where_it_was_given() {
 fn ranking_detail_measures_what_the_weights_need_and_complete_fills_the_rest() {
     let pts = cloud(|x, y| cone(x, y, 0.0, 0.0), 12.0, DQuat::IDENTITY);
     let params = Params::default(); // D alone is weighted
-    let all = score_cloud(&pts, &params, None, Detail::All);
-    let fast = score_cloud(&pts, &params, None, Detail::Ranking);
+    let all = score_cloud(&pts, DVec3::ZERO, &params, None, Detail::All);
+    let fast = score_cloud(&pts, DVec3::ZERO, &params, None, Detail::Ranking);
     assert_eq!(fast.candidates.len(), all.candidates.len());
     let (mut c, full) = (fast.candidates[0], &all.candidates[0]);
     assert_eq!(

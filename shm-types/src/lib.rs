@@ -248,6 +248,9 @@ pub mod candidate_flags {
     pub const CUT: u32 = 1 << 7;
     /// The previous choice is gone (scooped out, or out of view).
     pub const CHOSEN_GONE: u32 = 1 << 8;
+    /// The cloud started over at a new local origin during this sweep (a point came from
+    /// farther than a site is wide: a first pose that came late, a position jump of kilometres).
+    pub const REBASED: u32 = 1 << 9;
 }
 
 /// Ranking method codes in [`AttackCandidates::method`].
@@ -278,7 +281,7 @@ pub mod method {
 
 /// The top candidates of one sweep, the ground plane and the cloud's state.
 #[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("pilepose::AttackCandidates.v2")]
+#[type_name("pilepose::AttackCandidates.v3")]
 #[repr(C)]
 pub struct AttackCandidates {
     /// The sweep they come from.
@@ -301,6 +304,12 @@ pub struct AttackCandidates {
     pub sweeps_scored: u64,
     /// Scan lines the scorer missed (its queue overflowed) since the daemon started.
     pub lines_missed: u64,
+    /// The rolling cloud's local origin, world frame, m (its voxels are relative to it).
+    pub cloud_origin: [f64; 3],
+    /// Times the cloud started over at a new origin since the daemon started.
+    pub cloud_rebases: u64,
+    /// Points the cloud could not hold (beyond its grid's reach) since the daemon started.
+    pub cloud_out_of_range: u64,
     /// Pile volume above the ground plane, m³.
     pub pile_volume_m3: f32,
     /// Lines in the sweep.
@@ -363,7 +372,7 @@ pub const ERROR_TEXT_LEN: usize = 160;
 
 /// The daemon's state and counters.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("pilepose::DaemonStatus.v3")]
+#[type_name("pilepose::DaemonStatus.v4")]
 #[repr(C)]
 pub struct DaemonStatus {
     /// Host time, ns.
@@ -398,6 +407,10 @@ pub struct DaemonStatus {
     pub cloud_evictions: u64,
     /// Voxels in the last scored cloud.
     pub cloud_points: u64,
+    /// Times the rolling cloud started over at a new origin.
+    pub cloud_rebases: u64,
+    /// Points the rolling cloud could not hold (beyond its grid's reach).
+    pub cloud_out_of_range: u64,
     /// Device restarts seen (the scan counter or the device clock went back; the line after one
     /// carries [`line_flags::DEVICE_RESTART`]).
     pub device_restarts: u64,
@@ -444,6 +457,8 @@ impl Default for DaemonStatus {
             sweeps_scored: 0,
             cloud_evictions: 0,
             cloud_points: 0,
+            cloud_rebases: 0,
+            cloud_out_of_range: 0,
             device_restarts: 0,
             disconnects: 0,
             connect_failures: 0,
@@ -485,8 +500,8 @@ const _: () = assert!(core::mem::size_of::<Beam>() == 12);
 const _: () = assert!(core::mem::size_of::<TiltSample>() == 48);
 const _: () = assert!(core::mem::size_of::<VehiclePose>() == 72);
 const _: () = assert!(core::mem::size_of::<AttackCandidate>() == 80);
-const _: () = assert!(core::mem::size_of::<AttackCandidates>() == 144 + 80 * MAX_CANDIDATES);
-const _: () = assert!(core::mem::size_of::<DaemonStatus>() == 128 + 7 * 8 + 16 + ERROR_TEXT_LEN);
+const _: () = assert!(core::mem::size_of::<AttackCandidates>() == 184 + 80 * MAX_CANDIDATES);
+const _: () = assert!(core::mem::size_of::<DaemonStatus>() == 128 + 9 * 8 + 16 + ERROR_TEXT_LEN);
 
 #[cfg(test)]
 mod tests {

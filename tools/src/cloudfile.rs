@@ -73,6 +73,26 @@ pub fn read(path: &str) -> Result<Vec<DVec3>, CloudError> {
     parse(&bytes, path)
 }
 
+/// The local origin a PLY header names (`comment origin x y z`, as the daemon's snapshots and
+/// `pile-eval --export` write it), if any.
+pub fn origin_comment(bytes: &[u8]) -> Option<DVec3> {
+    if !bytes.starts_with(b"ply") {
+        return None;
+    }
+    let end = bytes.windows(10).position(|w| w == b"end_header")?;
+    let header = std::str::from_utf8(&bytes[..end]).ok()?;
+    header.lines().find_map(|l| {
+        let w: Vec<&str> = l.split_whitespace().collect();
+        match w.as_slice() {
+            ["comment", "origin", x, y, z] => {
+                let p = DVec3::new(x.parse().ok()?, y.parse().ok()?, z.parse().ok()?);
+                p.is_finite().then_some(p)
+            }
+            _ => None,
+        }
+    })
+}
+
 /// Parses a cloud from bytes (`path` names it in errors).
 pub fn parse(bytes: &[u8], path: &str) -> Result<Vec<DVec3>, CloudError> {
     let lower = path.to_ascii_lowercase();

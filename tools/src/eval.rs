@@ -14,6 +14,8 @@ use scorer::pipeline::{Detail, SweepResult, ranking, score_cloud, score_poses};
 pub struct Scored {
     /// The voxel points the scorer saw (canonical order).
     pub points: Vec<CloudPoint>,
+    /// The local origin of the voxels and the ground frame.
+    pub origin: DVec3,
     /// What it found.
     pub result: SweepResult,
     /// Indices into `result.candidates`, best first: the top K, or every `--at` pose.
@@ -22,36 +24,111 @@ pub struct Scored {
     pub truncated: bool,
 }
 
-/// The voxel cloud the daemon would hold for these points, every statistic computed.
-pub fn voxelise(points: &[DVec3], p: &Params) -> (Vec<CloudPoint>, bool) {
+/// A cloud the scorer cannot hold as one site.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TooWide {
+    /// The point's index in the input.
+    pub index: usize,
+    /// The point.
+    pub point: DVec3,
+    /// The origin it is measured from.
+    pub origin: DVec3,
+}
+
+impl std::fmt::Display for TooWide {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let d = (self.point - self.origin).abs();
+        let axis = ["x", "y", "z"][if d.x >= d.y && d.x >= d.z {
+            0
+        } else if d.y >= d.z {
+            1
+        } else {
+            2
+        }];
+        write!(
+            f,
+            "point {} at ({}, {}, {}) lies {:.1} km in {axis} from the cloud's origin ({}, {}, {}); \
+             the scorer holds one site, at most {} km across each way",
+            self.index,
+            self.point.x,
+            self.point.y,
+            self.point.z,
+            d.max_element() / 1e3,
+            self.origin.x,
+            self.origin.y,
+            self.origin.z,
+            scorer::cloud::REBASE_M / 1e3
+        )
+    }
+}
+
+/// The voxel cloud the daemon would hold for these points, every statistic computed, anchored at
+/// `origin` (a snapshot's own) or else as the daemon's cloud anchors itself (at the first point).
+/// Also returns the origin.
+pub fn voxelise(
+    points: &[DVec3],
+    p: &Params,
+    origin: Option<DVec3>,
+) -> Result<(Vec<CloudPoint>, bool, DVec3), TooWide> {
     let mut c = VoxelCloud::new(&p.cloud, &p.detect);
+    if let Some(o) = origin {
+        c.set_origin(o);
+    }
+    // Else the cloud's own rule: half a voxel below the first finite point.
+    let origin = origin
+        .or_else(|| {
+            let first = points.iter().copied().find(|q| q.is_finite())?;
+            Some(first - DVec3::splat(0.5 * p.cloud.voxel_m))
+        })
+        .unwrap_or(DVec3::ZERO);
+    c.set_origin(origin);
+    // The cloud would start over at a point too far away; a file is one site, so say which.
+    let reach = scorer::cloud::REBASE_M.min(f64::from(1u32 << 19) * p.cloud.voxel_m);
+    if let Some((index, q)) = points
+        .iter()
+        .enumerate()
+        .find(|(_, q)| q.is_finite() && (**q - origin).abs().max_element() > reach)
+    {
+        return Err(TooWide {
+            index,
+            point: *q,
+            origin,
+        });
+    }
     for q in points {
         c.insert(*q, 0);
     }
     c.end_line();
     c.flush();
-    (c.points(), c.is_full())
+    Ok((c.points(), c.is_full(), origin))
 }
 
 /// Scores raw points: finds the candidates, or scores the given poses (world x, y, heading rad).
-pub fn score(raw: &[DVec3], params: &Params, at: Option<&[(DVec2, f64)]>) -> Scored {
-    let (points, truncated) = voxelise(raw, params);
+/// `origin`: the cloud's own (a daemon snapshot's), else the first point.
+pub fn score(
+    raw: &[DVec3],
+    params: &Params,
+    at: Option<&[(DVec2, f64)]>,
+    origin: Option<DVec3>,
+) -> Result<Scored, TooWide> {
+    let (points, truncated, origin) = voxelise(raw, params, origin)?;
     let (result, top) = match at {
         Some(poses) => {
-            let r = score_poses(&points, params, poses);
+            let r = score_poses(&points, origin, params, poses);
             let top = ranking(&r.candidates);
             (r, top)
         }
         None => {
-            let r = score_cloud(&points, params, None, Detail::All);
+            let r = score_cloud(&points, origin, params, None, Detail::All);
             let top: Vec<usize> = (0..r.candidates.len().min(params.top_k)).collect();
             (r, top)
         }
     };
-    Scored {
+    Ok(Scored {
         points,
+        origin,
         result,
         top,
         truncated,
-    }
+    })
 }

@@ -26,6 +26,16 @@ pub fn parse_approach(s: &str) -> Result<(f64, f64, f64), String> {
     Ok((v[0], v[1], speed))
 }
 
+/// `X,Y,Z[,YAW]`: the scene's origin in the world the published poses are in, and its turn
+/// (degrees): a site in UTM coordinates, say `512345.6,6543210.9,120,30`.
+pub fn parse_site(s: &str) -> Result<crate::scanner::SiteFrame, String> {
+    let v = numbers(s, "--site", 3, 4)?;
+    Ok(crate::scanner::SiteFrame {
+        offset: [v[0], v[1], v[2]],
+        yaw_deg: v.get(3).copied().unwrap_or(0.0),
+    })
+}
+
 /// `T,X,Y,HEADING[,WIDTH,DEPTH]`: at sim second T a bucket WIDTH wide (2.5) takes DEPTH (1.5) out
 /// of the pile, entering at (X, Y) heading HEADING degrees.
 pub fn parse_scoop(s: &str) -> Result<Scoop, String> {
@@ -54,6 +64,13 @@ mod tests {
         assert_eq!(parse_approach("20, 6, 0.5").unwrap(), (20.0, 6.0, 0.5));
         assert!(parse_approach("6,20").unwrap_err().contains("beyond"));
         assert!(parse_approach("x,1").is_err());
+        let site = parse_site("512345.6, 6543210.9, 120, 30").unwrap();
+        assert_eq!(
+            (site.offset, site.yaw_deg),
+            ([512_345.6, 6_543_210.9, 120.0], 30.0)
+        );
+        assert_eq!(parse_site("1,2,3").unwrap().yaw_deg, 0.0);
+        assert!(parse_site("1,2").unwrap_err().contains("3 to 4 numbers"));
         let s = parse_scoop("12,8,2.2,0").unwrap();
         assert_eq!(
             (s.at_s, s.center, s.width, s.depth),

@@ -208,6 +208,34 @@ pub struct VehiclePath {
     pub start_s: f64,
 }
 
+/// Where the scene's frame lies in the world the localisation reports: the machine's published
+/// pose is this transform applied to its pose in the scene (GNSS in UTM or a site grid, whatever
+/// the heading). The scene itself, and so every scan, is unchanged.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SiteFrame {
+    /// The scene's origin in the world, m.
+    pub offset: [f64; 3],
+    /// The scene's x axis from the world's, degrees towards +y.
+    pub yaw_deg: f64,
+}
+
+impl SiteFrame {
+    /// A scene-frame point in the world.
+    pub fn point(&self, p: DVec3) -> DVec3 {
+        glam::DQuat::from_rotation_z(self.yaw_deg.to_radians()) * p + DVec3::from(self.offset)
+    }
+
+    /// A scene-frame heading (rad) in the world.
+    pub fn heading(&self, yaw: f64) -> f64 {
+        yaw + self.yaw_deg.to_radians()
+    }
+
+    /// A world point in the scene frame.
+    pub fn to_scene(&self, p: DVec3) -> DVec3 {
+        glam::DQuat::from_rotation_z(-self.yaw_deg.to_radians()) * (p - DVec3::from(self.offset))
+    }
+}
+
 impl VehiclePath {
     /// The vehicle's position and heading (rad) at sim time `t`.
     pub fn at(&self, t: f64) -> (DVec3, f64) {

@@ -10,7 +10,7 @@
 use crate::device::DeviceModel;
 use crate::protocol::{DeviceState, Reply, Responder, raw_answer, recorded_events, refusal};
 use crate::rng::Rng;
-use crate::scanner::{ScanGenerator, ScanStamp, ScannerConfig, VehiclePath};
+use crate::scanner::{ScanGenerator, ScanStamp, ScannerConfig, SiteFrame, VehiclePath};
 use crate::scene::{Scene, Scoop};
 use driver_sick::{CommandType, Dialect, EncoderDatagram, FrameDecoder, ScanData, Telegram};
 use std::io::{self, Read, Write};
@@ -161,6 +161,10 @@ pub struct SimConfig {
     /// Publish the machine's true pose on the `VEHICLE_POSE` iceoryx2 service under this prefix,
     /// 50 times a second, as a localisation system would (real-time clock only).
     pub pose_prefix: Option<String>,
+    /// Where the scene lies in the world the published poses are in.
+    pub site: SiteFrame,
+    /// No poses are published before this sim second (a localisation that starts late).
+    pub poses_after_s: f64,
 }
 
 impl SimConfig {
@@ -184,6 +188,8 @@ impl SimConfig {
             replay: None,
             path: None,
             pose_prefix: None,
+            site: SiteFrame::default(),
+            poses_after_s: 0.0,
         }
     }
 }
@@ -691,12 +697,14 @@ fn pose_loop(shared: &Arc<Shared>, prefix: &str) -> Result<(), String> {
     while !shared.stop.load(Ordering::SeqCst) {
         let pose = {
             let dev = shared.device();
-            (dev.power_off_until.is_none()).then(|| {
-                let t = dev.origin.elapsed().as_secs_f64();
+            let t = dev.origin.elapsed().as_secs_f64();
+            (dev.power_off_until.is_none() && t >= shared.cfg.poses_after_s).then(|| {
                 let (p, yaw) = shared
                     .cfg
                     .path
                     .map_or((glam::DVec3::ZERO, 0.0), |path| path.at(t));
+                let site = &shared.cfg.site;
+                let (p, yaw) = (site.point(p), site.heading(yaw));
                 let q = glam::DQuat::from_rotation_z(yaw);
                 shm_types::VehiclePose {
                     stamp_ns: dev.origin_ns + (t * 1e9) as u64,

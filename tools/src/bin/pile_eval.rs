@@ -259,7 +259,8 @@ fn text(r: &SweepResult, top: &[usize], at: bool) -> String {
 }
 
 fn score(a: &Args, params: &Params) {
-    let raw = cloudfile::read(&a.cloud).unwrap_or_else(|e| fail(2, e));
+    let bytes = std::fs::read(&a.cloud).unwrap_or_else(|e| fail(2, format!("{}: {e}", a.cloud)));
+    let raw = cloudfile::parse(&bytes, &a.cloud).unwrap_or_else(|e| fail(2, e));
     if raw.is_empty() {
         fail(2, format!("{}: no points", a.cloud));
     }
@@ -268,10 +269,17 @@ fn score(a: &Args, params: &Params) {
             .map(|f| cloudfile::read_poses(f).unwrap_or_else(|e| fail(2, e)));
     let eval::Scored {
         points,
+        origin,
         result,
         top,
         truncated,
-    } = eval::score(&raw, params, poses.as_deref());
+    } = eval::score(
+        &raw,
+        params,
+        poses.as_deref(),
+        cloudfile::origin_comment(&bytes),
+    )
+    .unwrap_or_else(|e| fail(2, format!("{}: {e}", a.cloud)));
     if truncated {
         eprintln!(
             "pile-eval: {}: more than scorer.cloud.max-voxels ({}) voxels; the rest are left out",
@@ -281,6 +289,7 @@ fn score(a: &Args, params: &Params) {
     if let Some(out) = &a.export {
         let bytes = report::ply(
             &points,
+            origin,
             &result.classes,
             &result.clusters,
             &format!("pile-eval score {}", a.cloud),

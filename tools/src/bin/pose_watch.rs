@@ -133,6 +133,7 @@ fn candidate_flag_names(flags: u32) -> String {
         (f::NO_GROUND, "no-ground"),
         (f::CUT, "cut"),
         (f::CHOSEN_GONE, "chosen-gone"),
+        (f::REBASED, "rebased"),
     ];
     names
         .iter()
@@ -223,7 +224,7 @@ fn candidates_json(c: &shm_types::AttackCandidates) -> String {
         })
         .collect();
     format!(
-        "{{\"sweep_id\":{},\"lines\":{},\"cloud_points\":{},\"pile_points\":{},\"ground_points\":{},\"piles\":{},\"pile_volume_m3\":{},\"ground_plane\":{{\"normal\":[{},{},{}],\"offset\":{}}},\"method\":\"{}\",\"count\":{},\"chosen\":{},\"chosen_track\":{},\"flags\":{},\"flag_names\":\"{}\",\"sweep_start_ns\":{},\"sweep_end_ns\":{},\"last_line_ns\":{},\"published_ns\":{},\"sweeps_scored\":{},\"cloud_evictions\":{},\"lines_missed\":{},\"candidates\":[{}]}}",
+        "{{\"sweep_id\":{},\"lines\":{},\"cloud_points\":{},\"pile_points\":{},\"ground_points\":{},\"piles\":{},\"pile_volume_m3\":{},\"ground_plane\":{{\"normal\":[{},{},{}],\"offset\":{}}},\"method\":\"{}\",\"count\":{},\"chosen\":{},\"chosen_track\":{},\"flags\":{},\"flag_names\":\"{}\",\"sweep_start_ns\":{},\"sweep_end_ns\":{},\"last_line_ns\":{},\"published_ns\":{},\"sweeps_scored\":{},\"cloud_evictions\":{},\"lines_missed\":{},\"cloud_origin\":[{},{},{}],\"cloud_rebases\":{},\"cloud_out_of_range\":{},\"candidates\":[{}]}}",
         c.sweep_id,
         c.lines,
         c.cloud_points,
@@ -248,6 +249,11 @@ fn candidates_json(c: &shm_types::AttackCandidates) -> String {
         c.sweeps_scored,
         c.cloud_evictions,
         c.lines_missed,
+        c.cloud_origin[0],
+        c.cloud_origin[1],
+        c.cloud_origin[2],
+        c.cloud_rebases,
+        c.cloud_out_of_range,
         list.join(",")
     )
 }
@@ -375,7 +381,7 @@ fn main() {
                 let st = *s.payload();
                 if a.json {
                     println!(
-                        "{{\"state\":\"{}\",\"connects\":{},\"reconnects\":{},\"frames\":{},\"checksum_errors\":{},\"resyncs\":{},\"scans\":{},\"scans_lost\":{},\"duplicates\":{},\"watchdog_trips\":{},\"lines_published\":{},\"lines_dropped\":{},\"sweep_id\":{},\"sweeps_scored\":{},\"cloud_points\":{},\"cloud_evictions\":{},\"device_restarts\":{},\"disconnects\":{},\"connect_failures\":{},\"device_errors\":{},\"tilt_datagrams\":{},\"tilt_foreign\":{},\"tilt_bad\":{},\"scan_rate_hz\":{},\"last_error\":{:?}}}",
+                        "{{\"state\":\"{}\",\"connects\":{},\"reconnects\":{},\"frames\":{},\"checksum_errors\":{},\"resyncs\":{},\"scans\":{},\"scans_lost\":{},\"duplicates\":{},\"watchdog_trips\":{},\"lines_published\":{},\"lines_dropped\":{},\"sweep_id\":{},\"sweeps_scored\":{},\"cloud_points\":{},\"cloud_evictions\":{},\"cloud_rebases\":{},\"cloud_out_of_range\":{},\"device_restarts\":{},\"disconnects\":{},\"connect_failures\":{},\"device_errors\":{},\"tilt_datagrams\":{},\"tilt_foreign\":{},\"tilt_bad\":{},\"scan_rate_hz\":{},\"last_error\":{:?}}}",
                         daemon_state::name(st.state),
                         st.connects,
                         st.reconnects,
@@ -392,6 +398,8 @@ fn main() {
                         st.sweeps_scored,
                         st.cloud_points,
                         st.cloud_evictions,
+                        st.cloud_rebases,
+                        st.cloud_out_of_range,
                         st.device_restarts,
                         st.disconnects,
                         st.connect_failures,
@@ -404,7 +412,7 @@ fn main() {
                     );
                 } else {
                     println!(
-                        "{:<11} scans {} ({:.0} Hz) lost {} dup {} | connects {} reconnects {} watchdog {} restarts {} | checksum {} resyncs {} | lines {} dropped {} | sweep {} scored {} cloud {} evicted {}{}{}",
+                        "{:<11} scans {} ({:.0} Hz) lost {} dup {} | connects {} reconnects {} watchdog {} restarts {} | checksum {} resyncs {} | lines {} dropped {} | sweep {} scored {} cloud {} evicted {}{}{}{}",
                         daemon_state::name(st.state),
                         st.scans,
                         st.scan_rate_hz,
@@ -422,6 +430,14 @@ fn main() {
                         st.sweeps_scored,
                         st.cloud_points,
                         st.cloud_evictions,
+                        if st.cloud_rebases + st.cloud_out_of_range > 0 {
+                            format!(
+                                " rebased {} out-of-range {}",
+                                st.cloud_rebases, st.cloud_out_of_range
+                            )
+                        } else {
+                            String::new()
+                        },
                         if st.tilt_datagrams + st.tilt_foreign + st.tilt_bad > 0 {
                             format!(
                                 " | tilt {} foreign {} bad {}",

@@ -50,6 +50,11 @@ A MOVING MACHINE AND A BUCKET (built-ins also: pile-ramp, far-pile, tilted-groun
     --pose-prefix NAME              publish the machine's true pose on pilepose/v1/vehicle/pose
                                     under iceoryx2 prefix NAME, 50 Hz, as a localisation would
                                                                           e.g. --pose-prefix iox2_
+    --site X,Y,Z[,YAW]              the scene's origin in the world the poses are published in,
+                                    turned YAW degrees (GNSS in UTM or a site grid; the scans
+                                    are unchanged)          e.g. --site 512345.6,6543210.9,120,30
+    --poses-after S                 publish no pose before sim second S (a localisation that
+                                    starts late)                          e.g. --poses-after 5
 
 SCANNER (override the scene file's [scanner] table):
     --position X,Y,Z           tilt axis in the world, m (default 0,0,3)   e.g. --position 0,0,2.5
@@ -148,6 +153,8 @@ fn run() -> Result<(), (i32, String)> {
     let mut approach = None;
     let mut scoops = Vec::new();
     let mut pose_prefix = None;
+    let mut site = None;
+    let mut poses_after = 0.0f64;
     let mut p = lexopt::Parser::from_env();
     let err = |e: lexopt::Error| (2, e.to_string());
     while let Some(arg) = p.next().map_err(err)? {
@@ -177,6 +184,11 @@ fn run() -> Result<(), (i32, String)> {
             Long("pose-prefix") => {
                 pose_prefix = Some(p.value().map_err(err)?.string().map_err(err)?)
             }
+            Long("site") => {
+                let v = p.value().map_err(err)?.string().map_err(err)?;
+                site = Some(cli::parse_site(&v).map_err(usage)?);
+            }
+            Long("poses-after") => poses_after = p.value().map_err(err)?.parse().map_err(err)?,
             Long("close-after") => {
                 faults.close_after = Some(p.value().map_err(err)?.parse().map_err(err)?)
             }
@@ -313,6 +325,8 @@ fn run() -> Result<(), (i32, String)> {
         );
     }
     cfg.pose_prefix = pose_prefix;
+    cfg.site = site.unwrap_or_default();
+    cfg.poses_after_s = poses_after;
     if let Some(f) = &replay_file {
         cfg.replay = Some(replay::load(f).map_err(usage)?);
     }
