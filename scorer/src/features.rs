@@ -120,16 +120,20 @@ pub enum Class {
     Wall = 3,
     /// Pile-like but in a cluster too small to be a pile.
     Fragment = 4,
+    /// Pile-like point by point, but on a plane that fits its cluster over a wide patch: a
+    /// drivable ramp (see `scorer::ramp`).
+    Ramp = 5,
 }
 
 impl Class {
     /// Every class, in code order.
-    pub const ALL: [Class; 5] = [
+    pub const ALL: [Class; 6] = [
         Class::Unknown,
         Class::Ground,
         Class::Pile,
         Class::Wall,
         Class::Fragment,
+        Class::Ramp,
     ];
 
     /// A lowercase name.
@@ -140,6 +144,7 @@ impl Class {
             Class::Pile => "pile",
             Class::Wall => "wall",
             Class::Fragment => "fragment",
+            Class::Ramp => "ramp",
         }
     }
 }

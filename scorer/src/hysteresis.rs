@@ -5,6 +5,13 @@
 //! - a challenger (the sweep's best candidate, if it is not the successor) beats the successor's
 //!   score by the margin for M consecutive sweeps (the same challenger: each sweep's challenger must
 //!   be within the gates of the last one), or
+//!
+//!   The margin is relative: a fraction of the score's scale, the magnitude of the sweep's best
+//!   score. An absolute margin is meaningless across methods and scenes (D's scores are a few
+//!   hundredths, so a margin of 0.05 held the first choice for ever, up to a third below the
+//!   best), and the scale of a relative one follows the scene: near-ties (within the margin)
+//!   never flip, and a clearly better pose takes over after M sweeps.
+//!
 //! - the chosen pose is gone: no successor (it left the view), or the successor's trajectory holds
 //!   less than `gone-volume-fraction` of the volume it held when chosen (its material was scooped).
 
@@ -134,7 +141,8 @@ impl Chooser {
             pose: succ,
             ..chosen
         });
-        if si == 0 || best.score <= succ.score + p.margin {
+        let margin = p.margin * best.score.abs();
+        if si == 0 || best.score <= succ.score + margin {
             self.challenger = None;
             return Choice {
                 index: Some(si),
@@ -205,6 +213,48 @@ mod tests {
             assert_eq!(r[ch.index.unwrap()].position.x > 4.0, sweep == 2);
         }
         assert!((c.chosen().unwrap().position.x - 5.02).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_margin_is_relative_to_the_scores_scale() {
+        // Scores of a few hundredths (D's) and of tens behave alike: a challenger 5 % better is a
+        // near-tie under a 10 % margin and never takes over; one 15 % better takes over in M.
+        let p = HysteresisParams {
+            margin: 0.1,
+            sweeps: 3,
+            ..HysteresisParams::default()
+        };
+        for scale in [0.04, 40.0] {
+            let mut c = Chooser::new();
+            c.update(&[pose(0.0, scale)], &p);
+            for sweep in 0..20 {
+                let ch = c.update(&ranked(vec![pose(0.0, scale), pose(5.0, 1.05 * scale)]), &p);
+                assert!(!ch.new && ch.held, "scale {scale}, sweep {sweep}: {ch:?}");
+            }
+            let switched: Vec<bool> = (0..3)
+                .map(|_| {
+                    c.update(&ranked(vec![pose(0.0, scale), pose(5.0, 1.15 * scale)]), &p)
+                        .new
+                })
+                .collect();
+            assert_eq!(switched, [false, false, true], "scale {scale}");
+            assert_eq!(c.chosen().unwrap().position.x, 5.0);
+        }
+        // Negative scores (sideload above convexity): the magnitude is the scale.
+        let mut c = Chooser::new();
+        c.update(&[pose(0.0, -1.0)], &p);
+        let ch = c.update(&ranked(vec![pose(0.0, -1.0), pose(5.0, -0.95)]), &p);
+        assert!(ch.held && !ch.new);
+        for _ in 0..2 {
+            assert!(
+                !c.update(&ranked(vec![pose(0.0, -1.0), pose(5.0, -0.8)]), &p)
+                    .new
+            );
+        }
+        assert!(
+            c.update(&ranked(vec![pose(0.0, -1.0), pose(5.0, -0.8)]), &p)
+                .new
+        );
     }
 
     #[test]

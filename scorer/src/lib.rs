@@ -16,6 +16,7 @@ pub mod params;
 pub mod pipeline;
 pub mod polygon;
 pub mod quantities;
+pub mod ramp;
 pub mod ranking;
 pub mod report;
 pub mod rng;

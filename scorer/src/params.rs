@@ -142,6 +142,15 @@ pub struct DetectParams {
     pub cluster_radius_m: f64,
     /// Pile clusters with fewer points are dropped.
     pub min_cluster_points: usize,
+    /// A ramp is a plane that fits a pile-like cluster's points this closely (m)…
+    pub ramp_tolerance_m: f64,
+    /// …over a patch at least this wide across its long axis (m)…
+    pub ramp_min_width_m: f64,
+    /// …with at most this share of its points touching the rest of the cluster off the plane…
+    pub ramp_max_contact: f64,
+    /// …and no steeper than this (degrees; a windrow's planar flank, at the angle of repose, is a
+    /// pile). See `scorer::ramp`.
+    pub ramp_max_deg: f64,
 }
 
 impl Default for DetectParams {
@@ -156,6 +165,10 @@ impl Default for DetectParams {
             pile_max_deg: 50.0,
             cluster_radius_m: 0.4,
             min_cluster_points: 150,
+            ramp_tolerance_m: 0.03,
+            ramp_min_width_m: 2.0,
+            ramp_max_contact: 0.15,
+            ramp_max_deg: 25.0,
         }
     }
 }
@@ -364,7 +377,8 @@ impl Default for RankingParams {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
 pub struct HysteresisParams {
-    /// A challenger must beat the chosen pose's score by this much (score units)…
+    /// A challenger must beat the chosen pose's score by this fraction of the score's scale (the
+    /// sweep's best score, in magnitude: scores of 0.04 and of 40 behave alike)…
     pub margin: f64,
     /// …for this many consecutive sweeps.
     pub sweeps: u32,
@@ -380,7 +394,7 @@ pub struct HysteresisParams {
 impl Default for HysteresisParams {
     fn default() -> Self {
         HysteresisParams {
-            margin: 0.05,
+            margin: 0.1,
             sweeps: 3,
             match_distance_m: 0.5,
             match_heading_deg: 15.0,
@@ -526,6 +540,30 @@ impl Params {
             "detect.min-cluster-points",
             "must be at least 1",
         );
+        check(
+            &mut v,
+            r(d.ramp_tolerance_m, 0.001, 1.0),
+            "detect.ramp-tolerance-m",
+            format!("{} is outside [0.001, 1] m", d.ramp_tolerance_m),
+        );
+        check(
+            &mut v,
+            r(d.ramp_min_width_m, 0.0, 100.0),
+            "detect.ramp-min-width-m",
+            format!("{} is outside [0, 100] m", d.ramp_min_width_m),
+        );
+        check(
+            &mut v,
+            r(d.ramp_max_contact, 0.0, 1.0),
+            "detect.ramp-max-contact",
+            format!("{} is outside [0, 1]", d.ramp_max_contact),
+        );
+        check(
+            &mut v,
+            r(d.ramp_max_deg, 0.0, 90.0),
+            "detect.ramp-max-deg",
+            format!("{} is outside [0, 90]° (0: no ramps)", d.ramp_max_deg),
+        );
         let g = &self.ground;
         check(
             &mut v,
@@ -659,9 +697,12 @@ impl Params {
         let h = &self.hysteresis;
         check(
             &mut v,
-            r(h.margin, 0.0, 100.0),
+            r(h.margin, 0.0, 10.0),
             "hysteresis.margin",
-            format!("{} is outside [0, 100]", h.margin),
+            format!(
+                "{} is outside [0, 10] (a fraction of the best score)",
+                h.margin
+            ),
         );
         check(
             &mut v,
@@ -754,6 +795,12 @@ mod tests {
             ("detect.pile-max-deg", |p| p.detect.pile_max_deg = 90.0, true),
             ("detect.min-cluster-points", |p| p.detect.min_cluster_points = 1, true),
             ("detect.min-cluster-points", |p| p.detect.min_cluster_points = 0, false),
+            ("detect.ramp-tolerance-m", |p| p.detect.ramp_tolerance_m = 0.0, false),
+            ("detect.ramp-tolerance-m", |p| p.detect.ramp_tolerance_m = 0.001, true),
+            ("detect.ramp-min-width-m", |p| p.detect.ramp_min_width_m = -1.0, false),
+            ("detect.ramp-max-contact", |p| p.detect.ramp_max_contact = 1.5, false),
+            ("detect.ramp-max-deg", |p| p.detect.ramp_max_deg = 0.0, true),
+            ("detect.ramp-max-deg", |p| p.detect.ramp_max_deg = 91.0, false),
             ("ground.confidence", |p| p.ground.confidence = 0.5, true),
             ("ground.confidence", |p| p.ground.confidence = 0.0, false),
             ("ground.confidence", |p| p.ground.confidence = 1.0, false),

@@ -88,7 +88,7 @@ pub struct SweepResult {
     /// Each input point's pile cluster.
     pub clusters: Vec<Option<u32>>,
     /// Points per class, in [`Class::ALL`] order.
-    pub counts: [usize; 5],
+    pub counts: [usize; 6],
     /// Pile clusters kept.
     pub piles: usize,
     /// Pile volume above the ground plane, m³.
@@ -203,11 +203,44 @@ pub fn prepare(
         .filter(|&i| classes[i] == Class::Pile)
         .collect();
     let pile_pts: Vec<DVec3> = pile_idx.iter().map(|&i| points[i].position).collect();
-    let (labels, sizes) = rbnn(&pile_pts, d.cluster_radius_m, d.min_cluster_points);
+    let (mut labels, mut sizes) = rbnn(&pile_pts, d.cluster_radius_m, d.min_cluster_points);
+    // Ramps out of the clusters (slope and shape), then what is left clustered again.
+    if d.ramp_max_deg > d.ground_max_deg {
+        let local: Vec<DVec3> = pile_pts.iter().map(|p| *p - origin).collect();
+        let mut members: Vec<Vec<usize>> = vec![Vec::new(); sizes.len()];
+        for (k, l) in labels.iter().enumerate() {
+            if let Some(l) = l {
+                members[*l as usize].push(k);
+            }
+        }
+        let mut ramp = vec![false; pile_pts.len()];
+        for m in &members {
+            let pts: Vec<DVec3> = m.iter().map(|&k| local[k]).collect();
+            for i in crate::ramp::ramps_in(&pts, frame.plane.normal, d) {
+                ramp[m[i]] = true;
+            }
+        }
+        if ramp.iter().any(|r| *r) {
+            let keep: Vec<usize> = (0..pile_pts.len()).filter(|&k| !ramp[k]).collect();
+            let kept: Vec<DVec3> = keep.iter().map(|&k| pile_pts[k]).collect();
+            let (l2, s2) = rbnn(&kept, d.cluster_radius_m, d.min_cluster_points);
+            labels = vec![None; pile_pts.len()];
+            for (j, &k) in keep.iter().enumerate() {
+                labels[k] = l2[j];
+            }
+            for (k, &i) in pile_idx.iter().enumerate() {
+                if ramp[k] {
+                    classes[i] = Class::Ramp;
+                }
+            }
+            sizes = s2;
+        }
+    }
     let mut clusters = vec![None; points.len()];
     for (k, &i) in pile_idx.iter().enumerate() {
         match labels[k] {
             Some(l) => clusters[i] = Some(l),
+            None if classes[i] == Class::Ramp => {}
             None => classes[i] = Class::Fragment,
         }
     }
@@ -249,7 +282,7 @@ pub fn prepare(
             let on_pile = cell2(xy, mask_inv).is_some_and(|k| mask.contains_key(&k));
             let h = match classes[i] {
                 _ if !on_pile => 0.0,
-                Class::Wall => 0.0,
+                Class::Wall | Class::Ramp => 0.0,
                 // Level points at the foot are ground: their noise is no material. Above it they
                 // are a flat top or an apex.
                 Class::Ground if p.z < lift => 0.0,
@@ -664,7 +697,7 @@ fn result(
     candidates: Vec<Candidate>,
     times: StageTimes,
 ) -> SweepResult {
-    let mut counts = [0usize; 5];
+    let mut counts = [0usize; 6];
     for c in &prep.classes {
         counts[*c as usize] += 1;
     }

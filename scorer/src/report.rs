@@ -112,7 +112,7 @@ pub fn result_json(r: &SweepResult, candidates: &[Candidate], top: &[usize]) -> 
 }
 
 /// The cloud as binary little-endian PLY: `double x y z`, `uchar class` (0 unknown, 1 ground,
-/// 2 pile, 3 wall, 4 fragment), `int cluster` (−1 for none). Doubles, so that reading it back
+/// 2 pile, 3 wall, 4 fragment, 5 ramp), `int cluster` (−1 for none). Doubles, so that reading it back
 /// (`pile-eval score`) gives the very same points; the header's `comment origin x y z` is the
 /// cloud's local origin, so they land in the very same voxels.
 pub fn ply(
@@ -123,7 +123,7 @@ pub fn ply(
     comment: &str,
 ) -> Vec<u8> {
     let mut out = format!(
-        "ply\nformat binary_little_endian 1.0\ncomment {}\ncomment {ORIGIN_COMMENT} {} {} {}\ncomment class 0 unknown 1 ground 2 pile 3 wall 4 fragment\nelement vertex {}\nproperty double x\nproperty double y\nproperty double z\nproperty uchar class\nproperty int cluster\nend_header\n",
+        "ply\nformat binary_little_endian 1.0\ncomment {}\ncomment {ORIGIN_COMMENT} {} {} {}\ncomment class 0 unknown 1 ground 2 pile 3 wall 4 fragment 5 ramp\nelement vertex {}\nproperty double x\nproperty double y\nproperty double z\nproperty uchar class\nproperty int cluster\nend_header\n",
         comment.replace('\n', " "),
         origin.x,
         origin.y,

@@ -262,6 +262,8 @@ pub const BUILTIN_NAMES: &[&str] = &[
     "cone",
     "flat",
     "pile-ramp",
+    "ramps",
+    "ramp-touching",
     "far-pile",
     "tilted-ground",
 ];
@@ -601,6 +603,14 @@ impl Scene {
             radius: r,
             top_height: None,
         };
+        // A ramp rising at `slope_deg` from its low edge's centre `foot` along `yaw_deg`.
+        let ramp = |foot: [f64; 2], yaw_deg: f64, length: f64, width: f64, slope_deg: f64| Ramp {
+            foot,
+            yaw_deg,
+            length,
+            width,
+            height: length * f64::tan(slope_deg.to_radians()),
+        };
         Ok(match name {
             // The paper's simulated pile (Fig. 4): two cones whose union leaves a hollow down the
             // centre, with a drivable slope and a box beside it.
@@ -657,6 +667,31 @@ impl Scene {
                     noise_m: 0.05,
                     ..crate::scanner::ScannerConfig::default()
                 }),
+                ..Scene::default()
+            },
+            // Drivable ramps steeper than ground-max-deg (12°) beside the pile, each higher than
+            // its foot, at several places and headings, each rising away from the scanner (so its
+            // top faces it): 10° to the right, 15° beside the pile's foot, 20° beyond it.
+            "ramps" => Scene {
+                piles: vec![Pile {
+                    name: "pile".into(),
+                    cones: vec![cone(14.0, 4.0, 3.0, 5.0)],
+                }],
+                ramps: vec![
+                    ramp([4.0, -9.0], 0.0, 6.0, 4.0, 10.0),
+                    ramp([14.0, -4.0], -90.0, 6.0, 4.0, 15.0),
+                    ramp([8.0, 12.0], 60.0, 5.0, 3.5, 20.0),
+                ],
+                ..Scene::default()
+            },
+            // A 15° ramp that runs up onto the pile's near flank: its high end stands on it, so
+            // its points and the pile's are one cluster.
+            "ramp-touching" => Scene {
+                piles: vec![Pile {
+                    name: "pile".into(),
+                    cones: vec![cone(14.0, 4.0, 3.0, 5.0)],
+                }],
+                ramps: vec![ramp([4.0, 4.0], 0.0, 8.0, 3.0, 15.0)],
                 ..Scene::default()
             },
             // A site that slopes 3° up ahead and 2° down to the left, under a cone pile.

@@ -1,0 +1,189 @@
+//! The scorer on a real site, each sweep through sick-sim's telegrams, the driver, the assembly and
+//! the live scorer (`experiments::chain`): drivable ramps steeper than `ground-max-deg` beside the
+//! pile and running onto its foot are no pile, carry no candidate and add no volume.
+
+use glam::{DVec2, DVec3};
+use pilepose_tools::experiments::chain::{Setup, sweep};
+use pilepose_tools::sim::scene::{Ramp, Scene};
+use scorer::features::Class;
+use scorer::incremental::SweepOutput;
+use scorer::params::Params;
+
+fn scan(scene: &Scene) -> SweepOutput {
+    let setup = Setup::default();
+    let shot = setup.shot(scene, scene.scanner.clone().unwrap_or_default(), 1);
+    sweep(&shot, &Params::default()).unwrap()
+}
+
+/// (u along the ramp's rise, v across it) of a point, from the ramp's foot.
+fn ramp_uv(r: &Ramp, xy: DVec2) -> DVec2 {
+    let dir = DVec2::from_angle(r.yaw_deg.to_radians());
+    let d = xy - DVec2::from(r.foot);
+    DVec2::new(d.dot(dir), d.perp_dot(dir).abs())
+}
+
+/// On the ramp's sloped top, away from its edges by `inset`.
+fn on_ramp_top(r: &Ramp, p: DVec3, inset: f64) -> bool {
+    let uv = ramp_uv(r, p.truncate());
+    uv.x > inset
+        && uv.x < r.length - inset
+        && uv.y < r.width / 2.0 - inset
+        && (p.z - r.height * uv.x / r.length).abs() < 0.1
+}
+
+/// Within `margin` of the ramp's footprint.
+fn near_ramp(r: &Ramp, xy: DVec2, margin: f64) -> bool {
+    let uv = ramp_uv(r, xy);
+    uv.x > -margin && uv.x < r.length + margin && uv.y < r.width / 2.0 + margin
+}
+
+/// The sweep's candidates (position, heading) best first.
+fn poses(o: &SweepOutput) -> Vec<(DVec2, f64)> {
+    o.result
+        .candidates
+        .iter()
+        .map(|c| (c.position.truncate(), c.heading))
+        .collect()
+}
+
+fn heading_diff(a: f64, b: f64) -> f64 {
+    ((a - b + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI).abs()
+}
+
+/// Whether a ramp stands between the scanner at `from` and `p` (the sightline crosses its
+/// footprint grown by half a metre): what it hides was never the scorer's to keep.
+fn hidden(ramps: &[Ramp], from: DVec2, p: DVec2) -> bool {
+    (1..100).any(|k| {
+        let q = from + (p - from) * (f64::from(k) / 100.0);
+        ramps.iter().any(|r| near_ramp(r, q, 0.5))
+    })
+}
+
+/// Every pose of `a` away from the ramps and in sight past them has one in `b` within 0.1 m and
+/// 5° (a foot's heading comes from the normals of its cell and the eight around it).
+fn matched(
+    a: &[(DVec2, f64)],
+    b: &[(DVec2, f64)],
+    ramps: &[Ramp],
+    margin: f64,
+    scanner: DVec2,
+) -> (usize, usize, f64) {
+    let away: Vec<&(DVec2, f64)> = a
+        .iter()
+        .filter(|(p, _)| {
+            ramps.iter().all(|r| !near_ramp(r, *p, margin)) && !hidden(ramps, scanner, *p)
+        })
+        .collect();
+    let mut worst = 0.0f64;
+    let found = away
+        .iter()
+        .filter(|(p, h)| {
+            let near = b
+                .iter()
+                .filter(|(_, k)| heading_diff(*h, *k) <= 5f64.to_radians())
+                .map(|(q, _)| (*p - *q).length())
+                .fold(f64::INFINITY, f64::min);
+            worst = worst.max(near);
+            near <= 0.1
+        })
+        .count();
+    (found, away.len(), worst)
+}
+
+/// `share` of the candidates away from the ramps within 0.1 m of where they were without them, and
+/// none farther than 0.25 m.
+fn check_ramps_are_not_piles(name: &str, margin: f64, share: f64, touching: bool) {
+    let scene = Scene::builtin(name).unwrap();
+    let bare = Scene {
+        ramps: Vec::new(),
+        ..scene.clone()
+    };
+    let with = scan(&scene);
+    let without = scan(&bare);
+    let r = &with.result;
+    assert_eq!(r.piles, 1, "{name}: one pile, not {}", r.piles);
+    // Every point on a ramp's top is ground or ramp, none in a pile cluster.
+    for ramp in &scene.ramps {
+        let top: Vec<usize> = (0..with.points.len())
+            .filter(|&i| on_ramp_top(ramp, with.points[i].position, 0.4))
+            .collect();
+        assert!(top.len() > 100, "{name}: {} points on {ramp:?}", top.len());
+        let in_pile = top.iter().filter(|&&i| r.clusters[i].is_some()).count();
+        assert_eq!(in_pile, 0, "{name}: {ramp:?} points in a pile cluster");
+        let ramp_or_ground = top
+            .iter()
+            .filter(|&&i| matches!(r.classes[i], Class::Ramp | Class::Ground))
+            .count();
+        assert!(
+            ramp_or_ground as f64 > 0.9 * top.len() as f64,
+            "{name}: {ramp_or_ground} of {} top points are ramp or ground",
+            top.len()
+        );
+    }
+    // No candidate on or at a ramp; the pile's own ones where they were without the ramps.
+    let (pw, po) = (poses(&with), poses(&without));
+    assert!(
+        po.len() > 20,
+        "{name}: {} candidates without the ramps",
+        po.len()
+    );
+    for (p, _) in &pw {
+        for ramp in &scene.ramps {
+            assert!(
+                !near_ramp(ramp, *p, 0.25) || ramps_share_foot(ramp, &scene, *p),
+                "{name}: a candidate at {p} on {ramp:?}"
+            );
+        }
+    }
+    let scanner = DVec2::from([
+        scene.scanner.clone().unwrap_or_default().position[0],
+        scene.scanner.clone().unwrap_or_default().position[1],
+    ]);
+    let (found, of, worst) = matched(&po, &pw, &scene.ramps, margin, scanner);
+    assert!(
+        found as f64 >= share * of as f64 && of > 10 && worst <= 0.25,
+        "{name}: {found} of {of} candidates away from the ramps kept within 0.1 m, worst {worst:.3} m"
+    );
+    let (found, of, worst) = matched(&pw, &po, &scene.ramps, margin, scanner);
+    assert!(
+        found as f64 >= share * of as f64 && worst <= 0.25,
+        "{name}: {found} of {of} candidates with the ramps were there without them, worst {worst:.3} m"
+    );
+    // No ramp adds volume; beside the pile, the volume is as without them. (A ramp that runs
+    // onto the pile buries and hides its front: less of it is seen.)
+    let v = (r.pile_volume, without.result.pile_volume);
+    assert!(v.0 < 1.02 * v.1, "{name}: volume {v:?}");
+    if !touching {
+        assert!((v.0 - v.1).abs() < 0.02 * v.1, "{name}: volume {v:?}");
+    }
+}
+
+/// A candidate within the footprint of a ramp that runs onto the pile may stand on the pile's own
+/// foot where the two meet (the pile's surface continues under the ramp's end).
+fn ramps_share_foot(ramp: &Ramp, scene: &Scene, p: DVec2) -> bool {
+    scene.pile_height_at(p) > 0.0 && ramp_uv(ramp, p).x > ramp.length - 1.0
+}
+
+#[test]
+fn ramps_of_10_15_and_20_degrees_beside_a_pile_are_not_piles() {
+    check_ramps_are_not_piles("ramps", 1.0, 0.95, false);
+}
+
+#[test]
+fn a_ramp_running_onto_the_piles_foot_is_not_pile() {
+    // Two feet beside the ramp's side wall move by up to 0.16 m (the wall hides some of the
+    // pile's points next to it): 69 of 75 candidates stay within 0.1 m.
+    check_ramps_are_not_piles("ramp-touching", 2.0, 0.9, true);
+}
+
+#[test]
+fn without_the_ramp_rule_the_ramps_become_piles() {
+    // The rule is what does it: ramp-max-deg below ground-max-deg turns it off.
+    let scene = Scene::builtin("ramps").unwrap();
+    let setup = Setup::default();
+    let shot = setup.shot(&scene, scene.scanner.clone().unwrap_or_default(), 1);
+    let mut p = Params::default();
+    p.detect.ramp_max_deg = 0.0;
+    let off = sweep(&shot, &p).unwrap();
+    assert!(off.result.piles > 1, "{} piles", off.result.piles);
+}
