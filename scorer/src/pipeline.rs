@@ -244,6 +244,7 @@ pub fn prepare(
             None => classes[i] = Class::Fragment,
         }
     }
+    faces_join_piles(points, &mut classes, &mut clusters, d.cluster_radius_m);
     times.cluster_ms = ms(t);
 
     let t = Instant::now();
@@ -352,6 +353,89 @@ pub fn prepare(
             index,
             index_cell,
         },
+    }
+}
+
+/// The faces a bucket leaves are pile: a group of wall points (steeper than `pile-max-deg`,
+/// connected within `radius`) that touches a pile cluster and no ramp becomes part of that cluster
+/// (the one it touches most), so a scooped face counts in the surface, the volume and D's patch.
+/// Walls that touch no pile (a box, a machine) or a ramp (its side walls) stay walls.
+fn faces_join_piles(
+    points: &[CloudPoint],
+    classes: &mut [Class],
+    clusters: &mut [Option<u32>],
+    radius: f64,
+) {
+    let walls: Vec<usize> = (0..points.len())
+        .filter(|&i| classes[i] == Class::Wall)
+        .collect();
+    if walls.is_empty() || clusters.iter().all(Option::is_none) {
+        return;
+    }
+    let wall_pts: Vec<DVec3> = walls.iter().map(|&i| points[i].position).collect();
+    let (labels, sizes) = rbnn(&wall_pts, radius, 1);
+    // What each wall point touches: pile points (by cluster) and ramp points, within `radius`.
+    let origin = wall_pts[0];
+    let inv = 1.0 / radius;
+    let cell = |p: DVec3| {
+        let q = (p - origin) * inv;
+        [q.x.floor() as i64, q.y.floor() as i64, q.z.floor() as i64]
+    };
+    let mut near: KeyMap<Vec<u32>> = KeyMap::default();
+    for (i, c) in classes.iter().enumerate() {
+        if (*c == Class::Pile && clusters[i].is_some()) || *c == Class::Ramp {
+            if let Some(k) = pack(cell(points[i].position)) {
+                near.entry(k).or_default().push(i as u32);
+            }
+        }
+    }
+    // Per wall group: touches per pile cluster, and whether it touches a ramp.
+    let mut touches: Vec<KeyMap<u32>> = vec![KeyMap::default(); sizes.len()];
+    let mut ramp = vec![false; sizes.len()];
+    let r2 = radius * radius;
+    for (w, p) in wall_pts.iter().enumerate() {
+        let Some(g) = labels[w] else { continue };
+        let [x, y, z] = cell(*p);
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    let Some(list) = pack([x + dx, y + dy, z + dz]).and_then(|k| near.get(&k))
+                    else {
+                        continue;
+                    };
+                    for &j in list {
+                        let j = j as usize;
+                        if (points[j].position - *p).length_squared() > r2 {
+                            continue;
+                        }
+                        match clusters[j] {
+                            Some(c) if classes[j] == Class::Pile => {
+                                *touches[g as usize].entry(u64::from(c)).or_insert(0) += 1;
+                            }
+                            _ => ramp[g as usize] = true,
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let joins: Vec<Option<u32>> = touches
+        .iter()
+        .zip(&ramp)
+        .map(|(t, r)| {
+            if *r {
+                return None;
+            }
+            t.iter()
+                .max_by_key(|(c, n)| (**n, std::cmp::Reverse(**c)))
+                .map(|(c, _)| *c as u32)
+        })
+        .collect();
+    for (w, &i) in walls.iter().enumerate() {
+        if let Some(c) = labels[w].and_then(|g| joins[g as usize]) {
+            classes[i] = Class::Pile;
+            clusters[i] = Some(c);
+        }
     }
 }
 
@@ -508,16 +592,36 @@ pub fn feet(prep: &Prepared, points: &[CloudPoint], params: &Params) -> Vec<Foot
     let inv = 1.0 / k.spacing_m;
     // Per cell of a fixed grid: Σ foot positions, Σ horizontal normals, count.
     let mut cells: KeyMap<(DVec2, DVec2, u32)> = KeyMap::default();
+    // Each cluster's xy centroid: a near-vertical face's normal has no "up" to tell its outside by,
+    // so it is turned away from its pile's centre.
+    let mut centres = vec![(DVec2::ZERO, 0u32); prep.piles];
+    for (c, g) in prep.clusters.iter().zip(&prep.surfaces.g) {
+        if let Some(e) = c.and_then(|c| centres.get_mut(c as usize)) {
+            e.0 += g.truncate();
+            e.1 += 1;
+        }
+    }
     for (i, p) in points.iter().enumerate() {
         if prep.classes[i] != Class::Pile || prep.surfaces.g[i].z >= k.border_height_m {
             continue;
         }
         let Some(f) = p.feature else { continue };
         let n = prep.frame.dir_to_ground(f.normal());
-        let h = n.truncate();
-        if h.length() < 0.05 || n.z <= 0.0 {
+        let mut h = n.truncate();
+        let mut nz = n.z;
+        if nz.abs() < 0.5
+            && let Some((sum, count)) = prep.clusters[i].and_then(|c| centres.get(c as usize))
+        {
+            let away = prep.surfaces.g[i].truncate() - *sum / f64::from((*count).max(1));
+            if h.dot(away) < 0.0 {
+                h = -h;
+            }
+            nz = nz.abs().max(1e-6);
+        }
+        if h.length() < 0.05 || nz <= 0.0 {
             continue; // level: no flank to face
         }
+        let n = h.extend(nz);
         // Slide down the local slope to where it meets the ground (at most a metre).
         let tan_beta = h.length() / n.z;
         let out = h.normalize();

@@ -187,3 +187,120 @@ fn without_the_ramp_rule_the_ramps_become_piles() {
     let off = sweep(&shot, &p).unwrap();
     assert!(off.result.piles > 1, "{} piles", off.result.piles);
 }
+
+/// The scene's pile volume (its heights integrated on a 5 cm grid), m³.
+fn true_volume(scene: &Scene) -> f64 {
+    let step = 0.05;
+    let mut v = 0.0;
+    for i in 0..800 {
+        for j in 0..800 {
+            let xy = DVec2::new(-8.0 + f64::from(i) * step, -20.0 + f64::from(j) * step)
+                + DVec2::splat(step / 2.0);
+            v += scene.pile_height_at_time(xy, 1e9) * step * step;
+        }
+    }
+    v
+}
+
+/// One sweep from each of four scanners round the pile at (12, 0), 12 m out, merged: the pile
+/// seen all round, scored by pile-eval's engine.
+fn all_round(scene: &Scene) -> pilepose_tools::eval::Scored {
+    let setup = Setup::default();
+    let mut raw = Vec::new();
+    for (x, y, yaw) in [
+        (0.0, 0.0, 0.0),
+        (24.0, 0.0, 180.0),
+        (12.0, 12.0, -90.0),
+        (12.0, -12.0, 90.0),
+    ] {
+        let scanner = pilepose_tools::sim::scanner::ScannerConfig {
+            position: [x, y, 3.0],
+            yaw_deg: yaw,
+            ..Default::default()
+        };
+        let shot = setup.shot(scene, scanner, 1);
+        let out = sweep(&shot, &Params::default()).unwrap();
+        raw.extend(out.points.iter().map(|p| p.position));
+    }
+    pilepose_tools::eval::score(&raw, &Params::default(), None, None).unwrap()
+}
+
+#[test]
+fn scooped_faces_count_in_the_volume_the_surface_and_ds_patch() {
+    use pilepose_tools::sim::scene::Scoop;
+    use scorer::surface::AttackFrame;
+    let cone = Scene::builtin("cone").unwrap();
+    let whole = all_round(&cone);
+    let truth = true_volume(&cone);
+    let v = whole.result.pile_volume;
+    assert!(
+        (v - truth).abs() < 0.03 * truth,
+        "unscooped: {v} m³ of {truth}"
+    );
+    // Bites into the near flank (the foot at x = 7) 1.5, 2.5 and 3.5 m deep: back faces 1.2, 1.5
+    // and 1.8 m high, vertical, as a bucket leaves them.
+    for depth in [1.5, 2.5, 3.5] {
+        let mut scene = cone.clone();
+        scene.scoops.push(Scoop {
+            at_s: 0.0,
+            center: [7.0, 0.0],
+            heading_deg: 0.0,
+            width: 2.5,
+            depth,
+            behind: 1.0,
+        });
+        let s = all_round(&scene);
+        let r = &s.result;
+        let truth = true_volume(&scene);
+        let v = r.pile_volume;
+        assert!(
+            (v - truth).abs() < 0.03 * truth,
+            "{depth} m deep: {v:.2} m³ of {truth:.2}"
+        );
+        // The face is in the TIN: just behind it the pile's height, just in front of it the floor.
+        let face_x = 7.0 + depth;
+        let face_h = cone.pile_height_at(DVec2::new(face_x, 0.0));
+        let at = |x: f64| r.frame.to_ground(DVec3::new(x, 0.0, 0.0)).truncate();
+        // (The TIN's vertices are 0.15 m cells' means: the face is an edge one cell wide.)
+        let behind = r.surfaces.tin().height_at(at(face_x + 0.2)).unwrap();
+        let want = scene.pile_height_at_time(DVec2::new(face_x + 0.2, 0.0), 1e9);
+        let floor = r.surfaces.tin().height_at(at(face_x - 0.2)).unwrap();
+        assert!(
+            (behind - want).abs() < 0.1,
+            "{depth}: {behind} behind the face, want {want}"
+        );
+        // (Deeper bites' faces are taller: the cell at the face's foot holds more of it.)
+        assert!(
+            floor.abs() < 0.2 * face_h,
+            "{depth}: the bite's floor at {floor}"
+        );
+        // …and in D's patch from the bite's mouth: points on the face itself.
+        let f = AttackFrame::new(
+            at(7.0),
+            r.frame.dir_to_ground(DVec3::X).truncate().to_angle(),
+        );
+        let mut patch = Vec::new();
+        r.surfaces.patch(&f, &Params::default().bucket, &mut patch);
+        let on_face = patch
+            .iter()
+            .filter(|p| {
+                let w = r.frame.to_world(**p);
+                (w.x - face_x).abs() < 0.15 && p.z > 0.3 && p.z < face_h - 0.2
+            })
+            .count();
+        if depth <= Params::default().bucket.depth_m + 0.5 {
+            assert!(on_face > 10, "{depth}: {on_face} face points in D's patch");
+        }
+        // The face can be attacked: candidates at its base, heading into it.
+        let at_face = r
+            .candidates
+            .iter()
+            .filter(|c| {
+                (c.position.x - face_x).abs() < 0.6
+                    && c.position.y.abs() < 1.0
+                    && heading_diff(c.heading, 0.0) < 30f64.to_radians()
+            })
+            .count();
+        assert!(at_face > 0, "{depth}: no candidate at the face");
+    }
+}
