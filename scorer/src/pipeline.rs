@@ -383,10 +383,10 @@ fn faces_join_piles(
     };
     let mut near: KeyMap<Vec<u32>> = KeyMap::default();
     for (i, c) in classes.iter().enumerate() {
-        if (*c == Class::Pile && clusters[i].is_some()) || *c == Class::Ramp {
-            if let Some(k) = pack(cell(points[i].position)) {
-                near.entry(k).or_default().push(i as u32);
-            }
+        if ((*c == Class::Pile && clusters[i].is_some()) || *c == Class::Ramp)
+            && let Some(k) = pack(cell(points[i].position))
+        {
+            near.entry(k).or_default().push(i as u32);
         }
     }
     // Per wall group: touches per pile cluster, and whether it touches a ramp.
