@@ -142,20 +142,42 @@ impl TwoPart {
 /// Heights above this count as "the pile has begun" for the bucket's corners, m.
 pub const TOUCH_HEIGHT_M: f64 = 0.05;
 
-/// The two-part bucket slid along the heading until a front corner touches the pile.
+/// The touch point is solved to this, m (bisection on the TIN after the march).
+pub const TOUCH_TOLERANCE_M: f64 = 0.001;
+
+/// The two-part bucket slid along the heading until a front corner touches the pile: each corner's
+/// line is marched in steps of `step` from a bucket length behind the attack point to the
+/// trajectory's end, and the first crossing of [`TOUCH_HEIGHT_M`] is then bisected on the TIN to
+/// [`TOUCH_TOLERANCE_M`]. (Stopping at the march's lattice put the bucket up to a step past the
+/// touch point: at the 0.15 m TIN cell, up to 0.03 m³ against convexity signals of 0.005 m³.)
 pub fn two_part(tin: &Tin, f: &AttackFrame, b: &BucketParams, step: f64) -> TwoPart {
     let half = b.width_m / 2.0;
-    // March each corner's line from a bucket length behind the attack point to the trajectory's end.
+    let above = |u: f64, v: f64| {
+        tin.height_at(f.ground(u, v))
+            .is_some_and(|h| h > TOUCH_HEIGHT_M)
+    };
     let touch = |v: f64| {
+        let step = step.max(TOUCH_TOLERANCE_M);
         let mut u = -b.length_m;
-        while u <= b.depth_m {
-            if tin
-                .height_at(f.ground(u, v))
-                .is_some_and(|h| h > TOUCH_HEIGHT_M)
-            {
-                return u;
+        if above(u, v) {
+            return u;
+        }
+        while u < b.depth_m {
+            let next = (u + step).min(b.depth_m);
+            if above(next, v) {
+                // The crossing lies in (u, next]: halve it down to the tolerance.
+                let (mut lo, mut hi) = (u, next);
+                while hi - lo > TOUCH_TOLERANCE_M {
+                    let mid = 0.5 * (lo + hi);
+                    if above(mid, v) {
+                        hi = mid;
+                    } else {
+                        lo = mid;
+                    }
+                }
+                return hi;
             }
-            u += step;
+            u = next;
         }
         b.depth_m
     };
@@ -564,6 +586,38 @@ mod tests {
         );
         let p = two_part(&mirrored.tin, &f0, &b, 0.025);
         assert!(p.side() > 0.9 && p.left > 0.0, "{p:?}");
+    }
+
+    #[test]
+    fn b_touches_to_a_centimetre_at_the_production_lattice() {
+        // A face rising at slope s from u = e (an edge off the march's 0.15 m lattice): the corner
+        // touches where s (u − e) = TOUCH_HEIGHT_M, and each half holds the wedge behind it:
+        // V_half = (w/2) s ∫ (u − e)₊ du over [front − L, front] = (w/2) s (front − e)²/2 when
+        // the bucket's back is behind the edge. (Stopping at the lattice put the front at the
+        // next multiple of 0.15 m from −L: 0.118 m past for the edge at 0.149.)
+        let b = bucket();
+        let s = 0.6;
+        for e in [0.0, 0.037, 0.081, 0.113, 0.149] {
+            let sh = shape(
+                move |x, _| s * (x - e).max(0.0),
+                DVec2::new(-3.0, -3.0),
+                DVec2::new(4.0, 3.0),
+                0.05,
+            );
+            let f = AttackFrame::new(DVec2::ZERO, 0.0);
+            let p = two_part(&sh.tin, &f, &b, b.tin_cell_m);
+            let want = e + TOUCH_HEIGHT_M / s;
+            assert!(
+                (p.front_u - want).abs() < 0.01,
+                "edge at {e}: front {} want {want}",
+                p.front_u
+            );
+            let half = b.width_m / 2.0 * s * (p.front_u - e).powi(2) / 2.0;
+            assert!(
+                (p.left - half).abs() < 1e-3 && (p.right - half).abs() < 1e-3,
+                "{p:?}"
+            );
+        }
     }
 
     #[test]
