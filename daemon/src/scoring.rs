@@ -48,6 +48,7 @@ pub fn method_code(m: Method) -> u32 {
         Method::B => method::B,
         Method::C => method::C,
         Method::D => method::D,
+        Method::Fill => method::FILL,
     }
 }
 

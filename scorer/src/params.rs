@@ -32,6 +32,10 @@ pub enum Method {
     /// Quadric fit (eqs. 8, 9), the paper's recommendation.
     #[default]
     D,
+    /// Beyond the paper: the useful fill a bucket pass would take, as measured on the surface
+    /// (see `scorer::quantities::fill`).
+    #[serde(rename = "F")]
+    Fill,
 }
 
 /// The whole `[scorer]` section.
@@ -298,6 +302,9 @@ pub struct MethodWeights {
     /// Quadric fit.
     #[serde(rename = "D")]
     pub d: f64,
+    /// Useful fill (beyond the paper).
+    #[serde(rename = "F")]
+    pub f: f64,
 }
 
 impl Default for MethodWeights {
@@ -308,19 +315,21 @@ impl Default for MethodWeights {
             b: 0.0,
             c: 0.0,
             d: 1.0,
+            f: 0.0,
         }
     }
 }
 
 impl MethodWeights {
     /// Every method with its weight.
-    pub fn all(&self) -> [(Method, f64); 5] {
+    pub fn all(&self) -> [(Method, f64); 6] {
         [
             (Method::A, self.a),
             (Method::ADiscrete, self.a_discrete),
             (Method::B, self.b),
             (Method::C, self.c),
             (Method::D, self.d),
+            (Method::Fill, self.f),
         ]
     }
 

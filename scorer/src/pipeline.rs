@@ -20,7 +20,7 @@ use crate::features::{Class, classify};
 use crate::geometry::Rigid;
 use crate::ground::{GroundFit, GroundFrame, fit_ground};
 use crate::params::{Method, Params};
-use crate::quantities::{column_moments, quadric, three_part, trajectory, two_part};
+use crate::quantities::{column_moments, fill, quadric, three_part, trajectory, two_part};
 use crate::ranking::{Quantities, VehicleAt, drive_cost, score};
 use crate::surface::{AttackFrame, Columns, Tin};
 use glam::{DVec2, DVec3};
@@ -734,6 +734,11 @@ fn measure_some(
         q.bc = two.convexity();
         q.bs = two.sideload();
         q.b_side = two.side();
+    }
+    if wants(Method::Fill) {
+        let pass = fill(&s.tin, f, b, b.tin_cell_m);
+        q.fill = pass.useful();
+        q.fill_side = pass.side();
     }
     if wants(Method::D) {
         let mut patch = Vec::new();

@@ -202,6 +202,89 @@ pub fn two_part(tin: &Tin, f: &AttackFrame, b: &BucketParams, step: f64) -> TwoP
     }
 }
 
+/// What a bucket pass would take (method F, beyond the paper): the TIN's volume over the
+/// trajectory's footprint (`depth-m` deep, `width-m` wide) from where the pile begins on the
+/// pose's centre line, split at the centre line.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fill {
+    /// Volume in the left half, m³.
+    pub left: f64,
+    /// Volume in the right half, m³.
+    pub right: f64,
+    /// Where the pile begins along the centre line, u, m.
+    pub start_u: f64,
+}
+
+impl Fill {
+    /// The useful fill: the load times one minus its sideload, (V_l + V_r)(1 − |V_l − V_r|/(V_l +
+    /// V_r)) = 2 min(V_l, V_r), m³. What sits unevenly is what a bucket spills or drags sideways.
+    pub fn useful(&self) -> f64 {
+        2.0 * self.left.min(self.right)
+    }
+
+    /// Signed sideload (V_l − V_r)/(V_l + V_r).
+    pub fn side(&self) -> f64 {
+        left_share(self.left, self.right)
+    }
+}
+
+/// Method F at one pose. The start is where the centre line first rises above
+/// [`TOUCH_HEIGHT_M`] (marched from a bucket length behind the attack point in steps of `step`,
+/// then bisected to [`TOUCH_TOLERANCE_M`]; the attack point itself if the line is on the pile
+/// from its first step), so a foot estimated a little off the pile's edge
+/// neither gains nor loses: what the fill judges is the place along the edge and the heading.
+pub fn fill(tin: &Tin, f: &AttackFrame, b: &BucketParams, step: f64) -> Fill {
+    let above = |u: f64| {
+        tin.height_at(f.ground(u, 0.0))
+            .is_some_and(|h| h > TOUCH_HEIGHT_M)
+    };
+    let step = step.max(TOUCH_TOLERANCE_M);
+    let mut u = -b.length_m;
+    let mut start = b.depth_m;
+    if above(u) {
+        // Already on the pile a bucket length behind: the attack point stands on it (or faces
+        // away from it), and the pass begins where it stands.
+        start = 0.0;
+    } else {
+        while u < b.depth_m {
+            let next = (u + step).min(b.depth_m);
+            if above(next) {
+                let (mut lo, mut hi) = (u, next);
+                while hi - lo > TOUCH_TOLERANCE_M {
+                    let mid = 0.5 * (lo + hi);
+                    if above(mid) {
+                        hi = mid;
+                    } else {
+                        lo = mid;
+                    }
+                }
+                start = hi;
+                break;
+            }
+            u = next;
+        }
+    }
+    let half = b.width_m / 2.0;
+    let r = Region {
+        u0: start,
+        u1: start + b.depth_m,
+        v0: 0.0,
+        v1: half,
+    };
+    Fill {
+        left: tin.volume_in(f, &r),
+        right: tin.volume_in(
+            f,
+            &Region {
+                v0: -half,
+                v1: 0.0,
+                ..r
+            },
+        ),
+        start_u: start,
+    }
+}
+
 /// The three-part bucket (C) over the trajectory.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ThreePart {
@@ -618,6 +701,55 @@ mod tests {
                 "{p:?}"
             );
         }
+    }
+
+    #[test]
+    fn the_fill_is_the_closed_form_on_a_face_and_counts_only_what_sits_evenly() {
+        // z = s (u − e)₊ + t v: from the edge the footprint holds, per half,
+        // ∫₀ᵈ∫ (s u' + t v) dv du' = (w/2) s d²/2 ± t d (w/2)²/2; useful = 2 × the lower half.
+        let b = bucket();
+        let (s, e) = (0.6, 0.113);
+        let (d, half) = (b.depth_m, b.width_m / 2.0);
+        for t in [0.0, 0.05, -0.1] {
+            let sh = shape(
+                move |x, y| (s * (x - e)).max(0.0) + if x > e { t * y } else { 0.0 },
+                DVec2::new(-3.0, -3.0),
+                DVec2::new(4.0, 3.0),
+                0.05,
+            );
+            let f = fill(
+                &sh.tin,
+                &AttackFrame::new(DVec2::ZERO, 0.0),
+                &b,
+                b.tin_cell_m,
+            );
+            let start = e + TOUCH_HEIGHT_M / s;
+            assert!((f.start_u - start).abs() < 0.01, "{f:?}");
+            // From the touch point, not the edge: the wedge's first 8 cm are left out.
+            let w = |u0: f64| half * s * ((d + u0 - e).powi(2) - (u0 - e).powi(2)) / 2.0;
+            let tilt = t * d * half * half / 2.0;
+            let (l, r) = (w(f.start_u) + tilt, w(f.start_u) - tilt);
+            assert!(
+                (f.left - l).abs() < 2e-3 && (f.right - r).abs() < 2e-3,
+                "{t}: {f:?} {l} {r}"
+            );
+            assert!((f.useful() - 2.0 * l.min(r)).abs() < 4e-3, "{f:?}");
+            assert_eq!(f.side() > 0.0, t > 0.0);
+        }
+        // Heading away from the pile: nothing.
+        let sh = shape(
+            |x, _| (0.6 * x).max(0.0),
+            DVec2::new(-4.0, -3.0),
+            DVec2::new(4.0, 3.0),
+            0.05,
+        );
+        let away = fill(
+            &sh.tin,
+            &AttackFrame::new(DVec2::new(-0.5, 0.0), std::f64::consts::PI),
+            &b,
+            0.15,
+        );
+        assert!(away.useful() < 1e-9, "{away:?}");
     }
 
     #[test]

@@ -9,6 +9,7 @@
 //! | B | B_C/(w·L): the mean fill height under the bucket's footprint, m per m | B_S |
 //! | C | C_C | C_S |
 //! | D | D_C·w/2: how far the face falls away across half the bucket, per metre | D_S |
+//! | F (beyond the paper) | useful fill / (w·d): the mean height of what sits evenly in the pass | 0 (in the fill) |
 //!
 //! A flat face scores 0 convexity in every method, a convex one more. Sarata's A_C is "lower is
 //! better" and also low where there is little volume (the paper's Fig. 6 failure); normalising by
@@ -56,6 +57,10 @@ pub struct Quantities {
     pub coverage: f64,
     /// Points the quadric was fitted to (0: no fit; D_C and D_S are then 0).
     pub d_points: u32,
+    /// Method F: the useful fill of a pass, 2 min(V_l, V_r), m³.
+    pub fill: f64,
+    /// Method F's signed sideload (positive: heavier on the left).
+    pub fill_side: f64,
 }
 
 impl Quantities {
@@ -98,6 +103,7 @@ pub fn terms(q: &Quantities, method: Method, b: &BucketParams) -> Option<(f64, f
         Method::B => Some((q.bc / (b.width_m * b.length_m), q.bs)),
         Method::C => Some((q.cc, q.cs)),
         Method::D => (q.d_points > 0).then_some((q.dc * b.width_m / 2.0, q.ds)),
+        Method::Fill => Some((q.fill / (b.width_m * b.depth_m), 0.0)),
     }
 }
 

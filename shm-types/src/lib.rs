@@ -265,6 +265,8 @@ pub mod method {
     pub const C: u32 = 3;
     /// Quadric fit.
     pub const D: u32 = 4;
+    /// Useful fill (beyond the paper).
+    pub const FILL: u32 = 5;
 
     /// The method's name as the configuration spells it.
     pub fn name(m: u32) -> &'static str {
@@ -274,6 +276,7 @@ pub mod method {
             B => "B",
             C => "C",
             D => "D",
+            FILL => "F",
             _ => "unknown",
         }
     }

@@ -35,6 +35,12 @@ pub fn settings() -> Vec<Setting> {
         b,
         c,
         d,
+        f: 0.0,
+    };
+    let fd = |f: f64, d: f64| MethodWeights {
+        f,
+        d,
+        ..w(0.0, 0.0, 0.0, 0.0, 0.0)
     };
     let s = |name: &str, weights: MethodWeights, side: f64| Setting {
         name: name.to_owned(),
@@ -60,6 +66,9 @@ pub fn settings() -> Vec<Setting> {
             w(0.0, 0.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0),
             1.0,
         ),
+        s("F (fill)", fd(1.0, 0.0), 1.0),
+        s("F + D", fd(0.5, 0.5), 1.0),
+        s("F + 4D", fd(0.2, 0.8), 1.0),
     ]
 }
 
@@ -71,6 +80,8 @@ pub fn views(setup: &Setup) -> Vec<(String, Shot)> {
         "twin-cones",
         "cone",
         "pile-ramp",
+        "ramps",
+        "ramp-touching",
         "tilted-ground",
         "far-pile",
     ] {
@@ -158,6 +169,15 @@ pub struct Row {
     pub sideload_added: f64,
     /// Views where it chose the best pose (within 0.5 m and 10°).
     pub best_picks: usize,
+    /// Useful fill lost per scene (the mean over its views), %, in scene order.
+    pub per_scene_pct: Vec<(String, f64)>,
+}
+
+impl Row {
+    /// The scene where it loses most, and how much (%).
+    pub fn worst_scene(&self) -> Option<&(String, f64)> {
+        self.per_scene_pct.iter().max_by(|a, b| a.1.total_cmp(&b.1))
+    }
 }
 
 /// The whole report.
@@ -175,6 +195,8 @@ pub struct Report {
 pub fn run(setup: &Setup, params: &Params, progress: &mut Progress) -> Result<Report, String> {
     let settings = settings();
     let mut sums = vec![(0.0, 0.0, 0.0, 0.0, 0usize); settings.len()];
+    // Per setting, per scene (the view's name up to its angle): Σ useful lost %, views.
+    let mut scenes: Vec<Vec<(String, f64, usize)>> = vec![Vec::new(); settings.len()];
     let mut names = Vec::new();
     let mut best_list = Vec::new();
     let views = views(setup);
@@ -210,11 +232,20 @@ pub fn run(setup: &Setup, params: &Params, progress: &mut Progress) -> Result<Re
                 && (cb.heading - cc.heading).abs() < 10f64.to_radians();
             let e = &mut sums[s];
             e.0 += truth[best].0 - truth[chosen].0;
-            e.1 += if useful(best) > 0.0 {
+            let lost = if useful(best) > 0.0 {
                 100.0 * (useful(best) - useful(chosen)) / useful(best)
             } else {
                 0.0
             };
+            e.1 += lost;
+            let scene = name.rsplit_once(' ').map_or(name.as_str(), |x| x.0);
+            match scenes[s].iter_mut().find(|x| x.0 == scene) {
+                Some(x) => {
+                    x.1 += lost;
+                    x.2 += 1;
+                }
+                None => scenes[s].push((scene.to_owned(), lost, 1)),
+            }
             e.2 += truth[chosen].1;
             e.3 += truth[chosen].1 - truth[best].1;
             e.4 += usize::from(same);
@@ -225,13 +256,18 @@ pub fn run(setup: &Setup, params: &Params, progress: &mut Progress) -> Result<Re
         rows: settings
             .iter()
             .zip(&sums)
-            .map(|(s, e)| Row {
+            .zip(&scenes)
+            .map(|((s, e), sc)| Row {
                 name: s.name.clone(),
                 fill_lost_m3: e.0 / n,
                 useful_lost_pct: e.1 / n,
                 sideload: e.2 / n,
                 sideload_added: e.3 / n,
                 best_picks: e.4,
+                per_scene_pct: sc
+                    .iter()
+                    .map(|(k, v, c)| (k.clone(), v / (*c).max(1) as f64))
+                    .collect(),
             })
             .collect(),
         views: names,
@@ -250,14 +286,17 @@ impl Report {
     /// A markdown table.
     pub fn markdown(&self) -> String {
         let mut s = format!(
-            "Over {} views ({}):\n\n| ranking | useful fill lost | fill lost | sideload of the choice | sideload added | picked the best |\n|---|---|---|---|---|---|\n",
+            "Over {} views ({}):\n\n| ranking | useful fill lost | worst scene | fill lost | sideload of the choice | sideload added | picked the best |\n|---|---|---|---|---|---|---|\n",
             self.views.len(),
             self.views.join(", ")
         );
         for r in &self.rows {
+            let worst = r
+                .worst_scene()
+                .map_or(String::new(), |(k, v)| format!("{v:.1} % ({k})"));
             let _ = writeln!(
                 s,
-                "| {} | {:.1} % | {:.3} m³ | {:.3} | {:+.3} | {} of {} |",
+                "| {} | {:.1} % | {worst} | {:.3} m³ | {:.3} | {:+.3} | {} of {} |",
                 r.name,
                 r.useful_lost_pct,
                 r.fill_lost_m3,
@@ -277,14 +316,20 @@ impl Report {
             .rows
             .iter()
             .map(|r| {
+                let scenes: Vec<String> = r
+                    .per_scene_pct
+                    .iter()
+                    .map(|(k, v)| format!("\"{k}\": {}", num(*v)))
+                    .collect();
                 format!(
-                    "{{\"ranking\": \"{}\", \"useful_fill_lost_pct\": {}, \"fill_lost_m3\": {}, \"sideload\": {}, \"sideload_added\": {}, \"best_picks\": {}}}",
+                    "{{\"ranking\": \"{}\", \"useful_fill_lost_pct\": {}, \"fill_lost_m3\": {}, \"sideload\": {}, \"sideload_added\": {}, \"best_picks\": {}, \"useful_fill_lost_pct_by_scene\": {{{}}}}}",
                     r.name,
                     num(r.useful_lost_pct),
                     num(r.fill_lost_m3),
                     num(r.sideload),
                     num(r.sideload_added),
-                    r.best_picks
+                    r.best_picks,
+                    scenes.join(", ")
                 )
             })
             .collect();
