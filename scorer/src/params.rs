@@ -225,7 +225,8 @@ pub struct CandidateParams {
     /// Poses whose bucket trajectory has observed points in less than this fraction of its
     /// columns are dropped (half-seen flanks at the edge of the view).
     pub min_coverage: f64,
-    /// Most foot points per sweep (the lowest, evenly spread, are kept).
+    /// Most foot points per sweep (beyond it, every k-th in grid-cell order is kept, so those
+    /// kept spread evenly along the feet).
     pub max_foot_points: usize,
 }
 

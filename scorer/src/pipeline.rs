@@ -719,10 +719,10 @@ fn measure_some(
         discrete_heights: cm.discrete_heights,
         discrete_mean_lateral: cm.discrete_mean_lateral,
         coverage: cm.coverage,
+        column_volume: cm.volume,
         ..Quantities::default()
     };
-    // A needs the trajectory's volume to normalise, which C measures.
-    if wants(Method::C) || wants(Method::A) {
+    if wants(Method::C) {
         let three = three_part(&s.tin, f, b);
         q.cc = three.convexity();
         q.cs = three.sideload();

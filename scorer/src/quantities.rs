@@ -53,6 +53,9 @@ pub struct ColumnMoments {
     pub discrete_heights: f64,
     /// Mean |wᵢ| of those columns' centres, m.
     pub discrete_mean_lateral: f64,
+    /// The columns' own volume inside the trajectory (their heights over their clipped areas), m³:
+    /// A_C's normaliser, from the same model as A_C.
+    pub volume: f64,
 }
 
 /// A_C, A'_C and coverage.
@@ -62,7 +65,7 @@ pub fn column_moments(cols: &Columns, f: &AttackFrame, b: &BucketParams) -> Colu
     let right = Region { v1: 0.0, ..traj };
     let (lo, hi) = f.bbox(&traj);
     let mut scratch = [Vec::with_capacity(8), Vec::with_capacity(8)];
-    let (mut clipped, mut discrete) = (0.0, 0.0);
+    let (mut clipped, mut discrete, mut volume) = (0.0, 0.0, 0.0);
     let (mut centred, mut seen) = (0u32, 0u32);
     let (mut heights, mut lateral) = (0.0, 0.0);
     cols.around(lo, hi, |i, j, h| {
@@ -82,6 +85,7 @@ pub fn column_moments(cols: &Columns, f: &AttackFrame, b: &BucketParams) -> Colu
             let piece = clip_to_region(&square, half, &mut scratch);
             let (a, v) = area_and_centroid_v(&piece);
             clipped += h * a * v.abs();
+            volume += h * a;
         }
     });
     ColumnMoments {
@@ -98,6 +102,7 @@ pub fn column_moments(cols: &Columns, f: &AttackFrame, b: &BucketParams) -> Colu
         } else {
             lateral / f64::from(seen)
         },
+        volume,
     }
 }
 
@@ -391,6 +396,9 @@ impl Quadric {
     }
 }
 
+/// Fewer points than this fit no quadric: twice its six unknowns.
+pub const QUADRIC_MIN_POINTS: usize = 12;
+
 /// Fits the rotated principal quadric to `points` (ground frame) of the patch under attack frame
 /// `f`, whose trajectory spans `extent` metres (for conditioning).
 ///
@@ -406,7 +414,7 @@ impl Quadric {
 /// fitted, so neither biases a or d. The fit is linear least squares on the z residuals in closed
 /// form (normal equations, Cholesky); the paper's BFGS minimises the same sum of squares.
 pub fn quadric(points: &[DVec3], f: &AttackFrame, extent: f64) -> Option<Quadric> {
-    if points.len() < 6 {
+    if points.len() < QUADRIC_MIN_POINTS {
         return None;
     }
     let origin = points[0];
@@ -439,7 +447,18 @@ pub fn quadric(points: &[DVec3], f: &AttackFrame, extent: f64) -> Option<Quadric
         ata.syger(1.0, &phi, &phi, 1.0);
         atb.axpy(z, &phi, 1.0);
     }
-    let beta = ata.cholesky()?.solve(&atb);
+    // Points on a line or a narrow strip leave the six terms undetermined: the normal equations'
+    // Cholesky factor then has a pivot many orders below the largest (the coordinates are scaled
+    // to the patch, so a well-spread patch's pivots are within a few orders of each other).
+    let chol = ata.cholesky()?;
+    let diag = chol.l_dirty().diagonal();
+    let (lo, hi) = diag.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), d| {
+        (lo.min(*d), hi.max(*d))
+    });
+    if lo.is_nan() || lo <= 1e-6 * hi {
+        return None;
+    }
+    let beta = chol.solve(&atb);
     if beta.iter().any(|v| !v.is_finite()) {
         return None;
     }

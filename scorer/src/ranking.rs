@@ -4,7 +4,7 @@
 //!
 //! | method | convexity term | sideload term |
 //! |---|---|---|
-//! | A | 1 − (A_C/V)/(w/4): the mean lateral distance of the volume against a flat face's w/4 | 0 |
+//! | A | 1 − (A_C/V)/(w/4): the mean lateral distance of the columns' volume V against a flat face's w/4 | 0 |
 //! | A-discrete | 1 − (A'_C/Σh)/(mean lateral distance of the columns) | 0 |
 //! | B | B_C/(w·L): the mean fill height under the bucket's footprint, m per m | B_S |
 //! | C | C_C | C_S |
@@ -47,8 +47,10 @@ pub struct Quantities {
     pub c_side: f64,
     /// D's horizontal slope term d with its sign (positive: the face rises to the left).
     pub d_side: f64,
-    /// Pile volume in the trajectory, m³.
+    /// Pile volume in the trajectory, m³ (the TIN's).
     pub volume: f64,
+    /// The column model's own volume in the trajectory, m³ (A_C's normaliser).
+    pub column_volume: f64,
     /// Σ of the discrete columns' heights (A'_C's normaliser), m.
     pub discrete_heights: f64,
     /// Mean lateral distance of the discrete columns' centres, m.
@@ -86,10 +88,11 @@ pub const QUANTITY_NAMES: [&str; 8] = ["AC", "AC_discrete", "BC", "BS", "CC", "C
 pub fn terms(q: &Quantities, method: Method, b: &BucketParams) -> Option<(f64, f64)> {
     match method {
         Method::A => {
-            if q.volume < crate::quantities::VOLUME_EPSILON {
+            // Normalised by the columns' own volume: A_C and its normaliser from one model.
+            if q.column_volume < crate::quantities::VOLUME_EPSILON {
                 return Some((0.0, 0.0));
             }
-            Some((1.0 - (q.ac / q.volume) / (b.width_m / 4.0), 0.0))
+            Some((1.0 - (q.ac / q.column_volume) / (b.width_m / 4.0), 0.0))
         }
         Method::ADiscrete => {
             if q.discrete_heights <= 1e-9 || q.discrete_mean_lateral <= 0.0 {
@@ -153,6 +156,7 @@ mod tests {
         let flat = Quantities {
             ac: 2.0 * w / 4.0,
             volume: 2.0,
+            column_volume: 2.0,
             ac_discrete: 3.0 * 0.75,
             discrete_heights: 3.0,
             discrete_mean_lateral: 0.75,
@@ -199,6 +203,7 @@ mod tests {
         let q = Quantities {
             ac: 0.5,
             volume: 2.0,
+            column_volume: 2.0,
             ac_discrete: 0.6,
             discrete_heights: 1.2,
             discrete_mean_lateral: 0.8,

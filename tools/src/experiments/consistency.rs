@@ -266,7 +266,9 @@ pub fn normalised_deviation(values: &[Vec<[f64; 8]>]) -> [f64; 8] {
             continue;
         }
         let mean = all.iter().sum::<f64>() / all.len() as f64;
-        let sd = (all.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / all.len() as f64).sqrt();
+        // Sample deviations (n − 1) here and per point below, as the paper's statistic reads.
+        let sd =
+            (all.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (all.len() - 1) as f64).sqrt();
         if sd <= 0.0 {
             *slot = 0.0;
             continue;
@@ -522,10 +524,11 @@ mod tests {
         // Two points, three scans, one quantity varying by point only: perfectly consistent.
         let same: Vec<Vec<[f64; 8]>> = (0..3).map(|_| vec![[1.0; 8], [3.0; 8]]).collect();
         assert_eq!(normalised_deviation(&same)[0], 0.0);
-        // Scans that swap the points' values: normalised (mean 2, sd 1), each point ±1.
+        // Scans that swap the points' values: normalised by the sample sd of all four values
+        // (mean 2, sd √(4/3)), each point ±√(3/4), whose sample sd is √(3/2).
         let swap = vec![vec![[1.0; 8], [3.0; 8]], vec![[3.0; 8], [1.0; 8]]];
         let d = normalised_deviation(&swap)[0];
-        assert!((d - 2f64.sqrt()).abs() < 1e-12, "{d}");
+        assert!((d - 1.5f64.sqrt()).abs() < 1e-12, "{d}");
         // Missing values are left out, not counted as zeros.
         let mut holes = swap.clone();
         holes[0][0][6] = f64::NAN;
