@@ -9,7 +9,7 @@ use common::*;
 use glam::{DVec2, DVec3};
 use iceoryx2::prelude::*;
 use pilepose_sim::device::DeviceModel;
-use pilepose_sim::scanner::{ScannerConfig, VehiclePath};
+use pilepose_sim::scanner::{ScannerConfig, SiteFrame, VehiclePath};
 use pilepose_sim::scene::{Scene, Scoop};
 use pilepose_sim::server::{self, SimConfig, SimHandle};
 use shm_types::{AttackCandidates, candidate_flags, quantity};
@@ -325,12 +325,10 @@ fn check_same_as_pile_eval(ply: &Path, daemon: &serde_json::Value) {
                 "{name}: daemon {d} pile-eval {v}"
             );
         }
-        assert!((c["score"].as_f64().unwrap() - same.score).abs() < 1e-12);
+        // The sweep's own score is pile-eval's; the published one is averaged over sweeps.
+        assert!((c["sweep_score"].as_f64().unwrap() - same.score).abs() < 1e-12);
+        assert!(c["score"].as_f64().unwrap().is_finite());
     }
-    // And its best are the daemon's best (the daemon may hold its chosen one in the last place).
-    let best = &offline.result.candidates[0];
-    let d0 = &published[0];
-    assert!((best.position.x - d0["position"][0].as_f64().unwrap()).abs() < 1e-9);
 }
 
 fn run_scene(name: &str, scene: &str) {
@@ -468,16 +466,63 @@ fn on_an_approach_the_chosen_pose_never_jumps() {
         "{} sweeps with a choice",
         with_choice.len()
     );
+    for set in &with_choice {
+        let c = chosen(set).unwrap();
+        eprintln!(
+            "approach: sweep {} flags {:#x} lines {} best {:.4} at ({:.2}, {:.2}) chosen {:.4} at ({:.2}, {:.2})",
+            set.sweep_id,
+            set.flags,
+            set.lines,
+            set.candidates[0].score,
+            set.candidates[0].position[0],
+            set.candidates[0].position[1],
+            c.score,
+            c.position[0],
+            c.position[1]
+        );
+    }
+    // The choice moves only when it changes (a won challenge, or a choice fallen clearly behind
+    // the best), at most once on the approach (the first sweep's choice is made from a partial
+    // view 20 m out), and never back.
+    let mut places: Vec<DVec2> = Vec::new();
     for w in with_choice.windows(2) {
         let (a, b) = (chosen(w[0]).unwrap(), chosen(w[1]).unwrap());
-        let jump = (DVec2::new(a.position[0], a.position[1])
-            - DVec2::new(b.position[0], b.position[1]))
-        .length();
+        let (pa, pb) = (
+            DVec2::new(a.position[0], a.position[1]),
+            DVec2::new(b.position[0], b.position[1]),
+        );
+        if places.is_empty() {
+            places.push(pa);
+        }
+        let jump = (pa - pb).length();
+        if jump > 0.5 {
+            assert!(
+                w[1].flags & candidate_flags::NEW_CHOICE != 0,
+                "sweep {} → {}: the chosen pose moved {jump:.2} m without a new choice",
+                w[0].sweep_id,
+                w[1].sweep_id
+            );
+            assert!(
+                places.iter().all(|p| (*p - pb).length() > 0.5),
+                "sweep {}: back to an earlier choice",
+                w[1].sweep_id
+            );
+            places.push(pb);
+        }
+    }
+    assert!(
+        places.len() <= 2,
+        "the choice changed {} times: {places:?}",
+        places.len() - 1
+    );
+    // A choice that is held is still a good one: within 20 % of the sweep's best score.
+    for set in &with_choice {
+        let (c, best) = (chosen(set).unwrap(), set.candidates[0].score);
         assert!(
-            jump <= 0.5,
-            "sweep {} → {}: the chosen pose jumped {jump:.2} m",
-            w[0].sweep_id,
-            w[1].sweep_id
+            c.score >= best - 0.2 * best.abs(),
+            "sweep {}: the held choice scores {} against the best {best}",
+            set.sweep_id,
+            c.score
         );
     }
     // (The first sweep may have begun before the first pose reached the daemon.)
@@ -635,4 +680,130 @@ fn run_sim_publishes_candidates_from_its_first_sweep() {
         assert_eq!(set.flags & candidate_flags::NO_SCORER, 0);
         assert!(set.count > 0 && set.chosen >= 0, "{set:?}");
     }
+}
+
+/// A candidate set published in the world `site` puts the scene at, mapped back into the scene's
+/// frame (positions, headings, the ground plane), so the scene's truth can judge it.
+fn to_scene(set: &AttackCandidates, site: &SiteFrame) -> AttackCandidates {
+    let mut out = *set;
+    let yaw = site.yaw_deg.to_radians();
+    let turn = glam::DQuat::from_rotation_z(-yaw);
+    for k in &mut out.candidates[..set.count as usize] {
+        k.position = site.to_scene(DVec3::from(k.position)).to_array();
+        k.heading_rad -= yaw;
+    }
+    let n = DVec3::from(set.ground_normal);
+    out.ground_normal = (turn * n).to_array();
+    out.ground_offset = set.ground_offset - n.dot(DVec3::from(site.offset));
+    out
+}
+
+/// The scene of `scene_sim`, its poses published in the world `site` puts it in, from sim second
+/// `poses_after` on.
+fn site_sim(scene: &str, site: SiteFrame, poses_after: f64, prefix: &str) -> (SimHandle, Scene) {
+    let scene = Scene::builtin(scene).unwrap();
+    let mut cfg = SimConfig::new(DeviceModel::parse("lms111").unwrap(), scene.clone());
+    cfg.listen = SocketAddr::from(([127, 0, 0, 1], 0));
+    cfg.pose_prefix = Some(prefix.to_owned());
+    cfg.site = site;
+    cfg.poses_after_s = poses_after;
+    (server::start(cfg).unwrap(), scene)
+}
+
+#[test]
+fn a_site_in_utm_coordinates_turned_30_degrees_gives_the_origins_candidates_moved() {
+    // The same scene twice at once: poses at the origin, and at UTM-sized coordinates turned
+    // 30° (GNSS in UTM, the machine heading north-north-east). Mapped back, the second run's
+    // candidates sit on the pile's foot as the first run's do, and hold as much.
+    let utm = SiteFrame {
+        offset: [512_345.6, 6_543_210.9, 120.0],
+        yaw_deg: 30.0,
+    };
+    let runs: Vec<(SiteFrame, &str)> = vec![(SiteFrame::default(), "orig"), (utm, "utm")];
+    let mut out = Vec::new();
+    let mut keep = Vec::new();
+    for (site, name) in &runs {
+        let prefix = format!("ppt{}{name}_", std::process::id());
+        let (sim, truth) = site_sim("twin-cones", *site, 0.0, &prefix);
+        let scanner = truth.scanner.clone().unwrap_or_default();
+        let d = scoring_daemon(name, &sim, &scanner, "");
+        keep.push((sim, d, truth, scanner, *site));
+    }
+    for (_, d, _, _, _) in &keep {
+        wait_notify(d, "READY=1", Duration::from_secs(30));
+    }
+    for (_, d, truth, scanner, site) in &keep {
+        let (_node, sub) = candidate_sub(&d.prefix);
+        // The first sweep may have begun before the first pose: judge the ones after it.
+        let sets = sets_until(&sub, Duration::from_secs(60), |s| s.len() >= 3);
+        let mut volumes = Vec::new();
+        for set in &sets[1..] {
+            assert_eq!(
+                set.flags & (candidate_flags::NO_POSE | candidate_flags::NO_PILE),
+                0,
+                "{site:?}: flags {:#x}",
+                set.flags
+            );
+            let back = to_scene(set, site);
+            check_ground(&back, truth);
+            check_candidates(&back, truth, scanner);
+            // The cloud's origin follows the data: near the machine, wherever the world puts it.
+            let o = site.to_scene(DVec3::from(set.cloud_origin));
+            assert!(o.truncate().length() < 50.0, "{site:?}: cloud origin {o}");
+            assert_eq!(set.cloud_out_of_range, 0);
+            volumes.push(f64::from(set.pile_volume_m3));
+        }
+        out.push(volumes);
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let (o, u) = (mean(&out[0]), mean(&out[1]));
+    assert!(
+        (u - o).abs() < 0.05 * o,
+        "pile volume {u:.1} m³ at UTM against {o:.1} m³ at the origin"
+    );
+}
+
+#[test]
+fn a_localisation_that_starts_late_costs_only_the_sweeps_before_it() {
+    // No pose for the first 5 s, then poses at UTM coordinates: the first sweeps' points were
+    // placed at the origin (flagged NO_POSE); the cloud starts over where the poses put the
+    // machine (counted, flagged REBASED), and from the next sweep on the candidates are right.
+    let site = SiteFrame {
+        offset: [512_345.6, 6_543_210.9, 120.0],
+        yaw_deg: 0.0,
+    };
+    let prefix = format!("ppt{}late_", std::process::id());
+    let (sim, truth, scanner) = {
+        let (sim, truth) = site_sim("twin-cones", site, 5.0, &prefix);
+        let s = truth.scanner.clone().unwrap_or_default();
+        (sim, truth, s)
+    };
+    let d = scoring_daemon("late", &sim, &scanner, "");
+    wait_notify(&d, "READY=1", Duration::from_secs(30));
+    let (_node, sub) = candidate_sub(&d.prefix);
+    // Until two sweeps have been scored wholly after the first pose.
+    let sets = sets_until(&sub, Duration::from_secs(90), |s| {
+        s.iter()
+            .filter(|c| c.flags & (candidate_flags::NO_POSE | candidate_flags::REBASED) == 0)
+            .count()
+            >= 2
+    });
+    let rebased: Vec<usize> = (0..sets.len())
+        .filter(|&i| sets[i].flags & candidate_flags::REBASED != 0)
+        .collect();
+    assert_eq!(rebased.len(), 1, "one start-over: {rebased:?}");
+    let first_good = rebased[0] + 1;
+    assert!(
+        first_good + 2 <= sets.len(),
+        "good sweeps follow the start-over"
+    );
+    for set in &sets[first_good..] {
+        assert_eq!(set.flags & candidate_flags::NO_POSE, 0);
+        check_candidates(&to_scene(set, &site), &truth, &scanner);
+        assert_eq!((set.cloud_rebases, set.cloud_out_of_range), (1, 0));
+    }
+    let st = wait_status(&d.prefix, Duration::from_secs(20), |st| {
+        st.cloud_rebases >= 1
+    });
+    assert_eq!((st.cloud_rebases, st.cloud_out_of_range), (1, 0), "{st:?}");
 }

@@ -7,7 +7,8 @@
 //!   be within the gates of the last one), or
 //!
 //!   The margin is relative: a fraction of the score's scale, the magnitude of the sweep's best
-//!   score. An absolute margin is meaningless across methods and scenes (D's scores are a few
+//!   score. A held choice that falls behind the best by more than `max-deficit` (a larger
+//!   fraction) is replaced at once: holding it would publish a clearly worse pose. An absolute margin is meaningless across methods and scenes (D's scores are a few
 //!   hundredths, so a margin of 0.05 held the first choice for ever, up to a third below the
 //!   best), and the scale of a relative one follows the scene: near-ties (within the margin)
 //!   never flip, and a clearly better pose takes over after M sweeps.
@@ -142,6 +143,11 @@ impl Chooser {
             ..chosen
         });
         let margin = p.margin * best.score.abs();
+        // A held choice that has fallen clearly behind (by more than `max-deficit` of the best)
+        // is no longer worth holding: the best takes over at once.
+        if si != 0 && best.score > succ.score + p.max_deficit * best.score.abs() {
+            return fresh(self, 0, false);
+        }
         if si == 0 || best.score <= succ.score + margin {
             self.challenger = None;
             return Choice {
@@ -221,6 +227,7 @@ mod tests {
         // near-tie under a 10 % margin and never takes over; one 15 % better takes over in M.
         let p = HysteresisParams {
             margin: 0.1,
+            max_deficit: 10.0,
             sweeps: 3,
             ..HysteresisParams::default()
         };
@@ -258,9 +265,28 @@ mod tests {
     }
 
     #[test]
+    fn a_choice_clearly_behind_is_dropped_at_once() {
+        let p = HysteresisParams {
+            margin: 0.1,
+            max_deficit: 0.2,
+            sweeps: 3,
+            ..HysteresisParams::default()
+        };
+        let mut c = Chooser::new();
+        c.update(&[pose(0.0, 1.0)], &p);
+        // 15 % behind: held (a challenge begins); 25 % behind a challenger elsewhere: replaced.
+        let ch = c.update(&ranked(vec![pose(0.0, 0.85), pose(5.0, 1.0)]), &p);
+        assert!(ch.held && !ch.new);
+        let ch = c.update(&ranked(vec![pose(0.0, 0.75), pose(-5.0, 1.0)]), &p);
+        assert!(ch.new && !ch.gone, "{ch:?}");
+        assert_eq!(c.chosen().unwrap().position.x, -5.0);
+    }
+
+    #[test]
     fn an_interrupted_challenge_starts_over() {
         let p = HysteresisParams {
             margin: 0.1,
+            max_deficit: 10.0,
             sweeps: 2,
             ..HysteresisParams::default()
         };

@@ -15,6 +15,7 @@ use crate::geometry::{Mount, MountParams, PoseTrack, StampedPose};
 use crate::hysteresis::{Choice, Chooser, Pose};
 use crate::params::{EchoChoice, Params};
 use crate::pipeline::{Detail, SweepResult, complete, score_cloud};
+use crate::smoothing::Smoother;
 use glam::{DVec2, DVec3};
 use std::time::Instant;
 
@@ -113,6 +114,7 @@ pub struct Scorer {
     cloud: VoxelCloud,
     poses: PoseTrack,
     chooser: Chooser,
+    smoother: Smoother,
     open: Option<Open>,
     end_next: bool,
     trig_key: (u64, u64, usize),
@@ -133,6 +135,7 @@ impl Scorer {
             mount: Mount::new(mount),
             params,
             chooser: Chooser::new(),
+            smoother: Smoother::default(),
             open: None,
             end_next: false,
             trig_key: (0, 0, 0),
@@ -152,6 +155,7 @@ impl Scorer {
         let d = &params.detect;
         if self.cloud.needs_rebuild(&params.cloud, d) {
             self.cloud.rebuild(&params.cloud, d);
+            self.smoother.reset();
             self.open = None;
         } else {
             self.cloud.set_window(&params.cloud);
@@ -164,6 +168,7 @@ impl Scorer {
     pub fn set_mount(&mut self, mount: &MountParams) {
         self.mount = Mount::new(mount);
         self.cloud.clear();
+        self.smoother.reset();
         self.open = None;
     }
 
@@ -322,6 +327,30 @@ impl Scorer {
             vehicle.as_ref(),
             Detail::Ranking,
         );
+        // Scores averaged over the sweeps each place was seen in, then best first again.
+        let h = &self.params.hysteresis;
+        let poses: Vec<(DVec2, f64)> = result
+            .candidates
+            .iter()
+            .map(|c| (c.position.truncate(), c.heading))
+            .collect();
+        let mut scores: Vec<f64> = result.candidates.iter().map(|c| c.score).collect();
+        self.smoother.apply(
+            &poses,
+            &mut scores,
+            h.smoothing,
+            h.match_distance_m,
+            h.match_heading_deg.to_radians(),
+        );
+        for (c, s) in result.candidates.iter_mut().zip(scores) {
+            c.score = s;
+        }
+        result.candidates.sort_by(|a, b| {
+            b.score
+                .total_cmp(&a.score)
+                .then(a.foot.cmp(&b.foot))
+                .then(a.offset_deg.total_cmp(&b.offset_deg))
+        });
         // Every quantity for what will be published and what the hysteresis looks at: the top K,
         // the chosen pose's possible successors, and the first candidate away from it.
         let k = self.params.top_k.min(result.candidates.len());

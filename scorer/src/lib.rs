@@ -20,4 +20,5 @@ pub mod ramp;
 pub mod ranking;
 pub mod report;
 pub mod rng;
+pub mod smoothing;
 pub mod surface;

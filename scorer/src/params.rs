@@ -390,8 +390,11 @@ pub struct HysteresisParams {
     /// A challenger must beat the chosen pose's score by this fraction of the score's scale (the
     /// sweep's best score, in magnitude: scores of 0.04 and of 40 behave alike)…
     pub margin: f64,
-    /// …for this many consecutive sweeps.
+    /// …for this many consecutive sweeps. A held choice behind the best by more than this fraction
+    /// of the best score is replaced at once.
     pub sweeps: u32,
+    /// See `sweeps`: the most a held choice may fall behind the best (a fraction of its score).
+    pub max_deficit: f64,
     /// A candidate is the chosen one's successor if within this distance, m…
     pub match_distance_m: f64,
     /// …and this heading difference, degrees.
@@ -399,6 +402,9 @@ pub struct HysteresisParams {
     /// The chosen pose is gone (scooped out) when its successor's trajectory holds less than this
     /// fraction of the volume it held when it was chosen.
     pub gone_volume_fraction: f64,
+    /// Live scores are averaged over the sweeps a place is seen in: the weight of this sweep's
+    /// score (1: no smoothing). See `scorer::smoothing`.
+    pub smoothing: f64,
 }
 
 impl Default for HysteresisParams {
@@ -406,9 +412,11 @@ impl Default for HysteresisParams {
         HysteresisParams {
             margin: 0.1,
             sweeps: 3,
+            max_deficit: 0.2,
             match_distance_m: 0.5,
             match_heading_deg: 15.0,
             gone_volume_fraction: 0.5,
+            smoothing: 0.4,
         }
     }
 }
@@ -738,6 +746,21 @@ impl Params {
             "hysteresis.gone-volume-fraction",
             format!("{} is outside [0, 1]", h.gone_volume_fraction),
         );
+        check(
+            &mut v,
+            r(h.max_deficit, 0.0, 10.0) && h.max_deficit >= h.margin,
+            "hysteresis.max-deficit",
+            format!(
+                "{} must be in [margin, 10] (a fraction of the best score)",
+                h.max_deficit
+            ),
+        );
+        check(
+            &mut v,
+            r(h.smoothing, 0.01, 1.0),
+            "hysteresis.smoothing",
+            format!("{} is outside [0.01, 1] (1: no smoothing)", h.smoothing),
+        );
         v
     }
 }
@@ -830,6 +853,9 @@ mod tests {
             ("ranking.drive-cost-weight", |p| p.ranking.drive_cost_weight = 1001.0, false),
             ("hysteresis.gone-volume-fraction", |p| p.hysteresis.gone_volume_fraction = 1.0, true),
             ("hysteresis.gone-volume-fraction", |p| p.hysteresis.gone_volume_fraction = 1.01, false),
+            ("hysteresis.smoothing", |p| p.hysteresis.smoothing = 1.0, true),
+            ("hysteresis.max-deficit", |p| p.hysteresis.max_deficit = 0.05, false),
+            ("hysteresis.smoothing", |p| p.hysteresis.smoothing = 0.0, false),
         ];
         for (i, (key, change, ok)) in cases.iter().enumerate() {
             let keys = violated(change);

@@ -43,8 +43,11 @@ pub struct Candidate {
     pub foot: usize,
     /// The quantities.
     pub q: Quantities,
-    /// Ranking score (higher is better).
+    /// Ranking score (higher is better); live, averaged over the sweeps the place was seen in
+    /// (`scorer::smoothing`).
     pub score: f64,
+    /// This sweep's own score (what `pile-eval` gives for the same cloud).
+    pub sweep_score: f64,
     /// Every quantity is measured (else only those the weighted methods need, and A's coverage).
     pub complete: bool,
 }
@@ -796,6 +799,7 @@ fn candidate(
         foot,
         q,
         score: s,
+        sweep_score: s,
         complete,
     }
 }

@@ -43,7 +43,7 @@ pub fn candidate_json(c: &Candidate) -> String {
     }
     let _ = write!(
         s,
-        ", \"BS_signed\": {}, \"CS_signed\": {}, \"DS_signed\": {}, \"volume_m3\": {}, \"fill_m3\": {}, \"coverage\": {}, \"quadric_points\": {}, \"score\": {}}}",
+        ", \"BS_signed\": {}, \"CS_signed\": {}, \"DS_signed\": {}, \"volume_m3\": {}, \"fill_m3\": {}, \"coverage\": {}, \"quadric_points\": {}, \"score\": {}, \"sweep_score\": {}}}",
         num(c.q.b_side),
         num(c.q.c_side),
         num(c.q.d_side),
@@ -51,7 +51,8 @@ pub fn candidate_json(c: &Candidate) -> String {
         num(c.q.fill),
         num(c.q.coverage),
         c.q.d_points,
-        num(c.score)
+        num(c.score),
+        num(c.sweep_score)
     );
     s
 }

@@ -374,6 +374,7 @@ mod tests {
             foot: 0,
             q: Default::default(),
             score: 0.0,
+            sweep_score: 0.0,
             complete: true,
         };
         let (fill, side) = truth_at(&scene, &c, &Params::default());
