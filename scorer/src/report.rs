@@ -145,6 +145,61 @@ pub fn ply(
     out
 }
 
+/// The cloud as binary PCD (v0.7): `x y z` as `F 8`, `class` as `U 1`, `cluster` as `I 4`, and the
+/// origin as a `# origin x y z` comment. Doubles, as in [`ply`].
+pub fn pcd(
+    points: &[CloudPoint],
+    origin: glam::DVec3,
+    classes: &[Class],
+    clusters: &[Option<u32>],
+) -> Vec<u8> {
+    let mut out = format!(
+        "# .PCD v0.7 - pilepose labelled cloud\n# {ORIGIN_COMMENT} {} {} {}\nVERSION 0.7\nFIELDS x y z class cluster\nSIZE 8 8 8 1 4\nTYPE F F F U I\nCOUNT 1 1 1 1 1\nWIDTH {}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {}\nDATA binary\n",
+        origin.x,
+        origin.y,
+        origin.z,
+        points.len(),
+        points.len()
+    )
+    .into_bytes();
+    out.reserve(points.len() * 29);
+    for (i, p) in points.iter().enumerate() {
+        for v in p.position.to_array() {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        out.push(classes.get(i).map_or(0, |c| *c as u8));
+        let cl = clusters.get(i).copied().flatten().map_or(-1, |c| c as i32);
+        out.extend_from_slice(&cl.to_le_bytes());
+    }
+    out
+}
+
+/// The cloud as XYZ text: `x y z class cluster` a line, each coordinate in its shortest form that
+/// reads back to the same double, after a `# origin x y z` comment.
+pub fn xyz(
+    points: &[CloudPoint],
+    origin: glam::DVec3,
+    classes: &[Class],
+    clusters: &[Option<u32>],
+) -> Vec<u8> {
+    let mut s = format!(
+        "# {ORIGIN_COMMENT} {} {} {}\n# x y z class cluster\n",
+        origin.x, origin.y, origin.z
+    );
+    for (i, p) in points.iter().enumerate() {
+        let cl = clusters.get(i).copied().flatten().map_or(-1, |c| c as i64);
+        let _ = writeln!(
+            s,
+            "{} {} {} {} {cl}",
+            p.position.x,
+            p.position.y,
+            p.position.z,
+            classes.get(i).map_or(0, |c| *c as u8)
+        );
+    }
+    s.into_bytes()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

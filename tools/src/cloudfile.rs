@@ -73,18 +73,24 @@ pub fn read(path: &str) -> Result<Vec<DVec3>, CloudError> {
     parse(&bytes, path)
 }
 
-/// The local origin a PLY header names (`comment origin x y z`, as the daemon's snapshots and
-/// `pile-eval --export` write it), if any.
+/// The local origin a file names (`comment origin x y z` in a PLY header, `# origin x y z` in a
+/// PCD header or at the top of an XYZ file, as the daemon's snapshots and `pile-eval --export`
+/// write it), if any.
 pub fn origin_comment(bytes: &[u8]) -> Option<DVec3> {
-    if !bytes.starts_with(b"ply") {
-        return None;
-    }
-    let end = bytes.windows(10).position(|w| w == b"end_header")?;
-    let header = std::str::from_utf8(&bytes[..end]).ok()?;
-    header.lines().find_map(|l| {
+    // The header: a PLY's up to end_header, a PCD's up to DATA, an XYZ file's first lines.
+    let head = &bytes[..bytes.len().min(4096)];
+    let end = if bytes.starts_with(b"ply") {
+        head.windows(10).position(|w| w == b"end_header")?
+    } else {
+        head.windows(4)
+            .position(|w| w == b"DATA")
+            .unwrap_or(head.len())
+    };
+    let header = String::from_utf8_lossy(&head[..end]);
+    header.lines().take(64).find_map(|l| {
         let w: Vec<&str> = l.split_whitespace().collect();
         match w.as_slice() {
-            ["comment", "origin", x, y, z] => {
+            ["comment", "origin", x, y, z] | ["#", "origin", x, y, z] => {
                 let p = DVec3::new(x.parse().ok()?, y.parse().ok()?, z.parse().ok()?);
                 p.is_finite().then_some(p)
             }

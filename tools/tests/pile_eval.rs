@@ -325,3 +325,73 @@ fn bad_input_names_the_place_and_exits_2_and_no_pile_exits_1() {
     assert!(String::from_utf8_lossy(&h.stdout).contains("EXAMPLES"));
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[test]
+fn exports_keep_full_doubles_and_the_origin_at_utm_coordinates() {
+    // A simulated sweep moved 6 500 km north: scored, exported as PLY, PCD and XYZ, each export
+    // reads back to the voxels' coordinates to the last bit, lands in the same voxels (the origin
+    // travels with the file), and gives the same candidates.
+    let dir = scratch("export-utm");
+    let t = DVec3::new(512_345.678_901, 6_543_210.987_654, 120.25);
+    let pts: Vec<DVec3> = cone_sweep().iter().map(|p| *p + t).collect();
+    let input = dir.join("in.xyz");
+    let text: String = pts
+        .iter()
+        .map(|p| format!("{} {} {}\n", p.x, p.y, p.z))
+        .collect();
+    std::fs::write(&input, text).unwrap();
+    let first = json(&eval(&["score", s(&input), "--json"]));
+    let cands = first["candidates"].as_array().unwrap();
+    assert!(cands.len() > 10, "{} candidates", cands.len());
+    for ext in ["ply", "pcd", "xyz"] {
+        let out = dir.join(format!("out.{ext}"));
+        let r = eval(&["score", s(&input), "--json", "--export", s(&out)]);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        let bytes = std::fs::read(&out).unwrap();
+        let origin = pilepose_tools::cloudfile::origin_comment(&bytes).expect("an origin");
+        assert_eq!(
+            origin.to_array(),
+            [
+                f(&first["origin"][0]),
+                f(&first["origin"][1]),
+                f(&first["origin"][2])
+            ]
+        );
+        let back = pilepose_tools::cloudfile::parse(&bytes, s(&out)).unwrap();
+        let voxels = pilepose_tools::eval::voxelise(&pts, &scorer::params::Params::default(), None)
+            .unwrap()
+            .0;
+        assert_eq!(back.len(), voxels.len(), "{ext}");
+        for (a, b) in back.iter().zip(&voxels) {
+            assert_eq!(
+                a.to_array(),
+                b.position.to_array(),
+                "{ext}: a coordinate changed"
+            );
+        }
+        // The same voxels, so the same candidates; to 1e-9 relative, not to the bit: a voxel's
+        // mean is stored as origin + mean at 6 500 km, which rounds it by up to 1e-9 m.
+        let again = json(&eval(&["score", s(&out), "--json"]));
+        let (a, b) = (
+            again["candidates"].as_array().unwrap(),
+            first["candidates"].as_array().unwrap(),
+        );
+        assert_eq!(a.len(), b.len(), "{ext}");
+        assert!(
+            (f(&again["volume_m3"]) - f(&first["volume_m3"])).abs() < 1e-9 * f(&first["volume_m3"])
+        );
+        for (x, y) in a.iter().zip(b) {
+            for k in 0..3 {
+                assert!(
+                    (f(&x["position"][k]) - f(&y["position"][k])).abs() < 1e-6,
+                    "{ext}: {x} {y}"
+                );
+            }
+            assert!(
+                (f(&x["score"]) - f(&y["score"])).abs() < 1e-9,
+                "{ext}: {x} {y}"
+            );
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -38,7 +38,9 @@ score:
                        naming columns x, y, heading_deg (the cloud's frame); candidates then come
                        in the file's order and top ranks all of them
     --export FILE.ply  write the labelled cloud (double x y z, uchar class, int cluster) for any
-                       point-cloud viewer (CloudCompare, MeshLab, Open3D)
+                       point-cloud viewer (CloudCompare, MeshLab, Open3D); FILE.pcd writes PCD
+                       (F 8), FILE.xyz text; each names the cloud's origin, and reads back
+                       into the very same voxels at any coordinates
 
 consistency (Table I):
     Eight scans of the twin-cone pile per experiment, each through sick-sim's telegrams, the
@@ -287,13 +289,21 @@ fn score(a: &Args, params: &Params) {
         );
     }
     if let Some(out) = &a.export {
-        let bytes = report::ply(
-            &points,
-            origin,
-            &result.classes,
-            &result.clusters,
-            &format!("pile-eval score {}", a.cloud),
-        );
+        let (cl, cu) = (&result.classes, &result.clusters);
+        let lower = out.to_ascii_lowercase();
+        let bytes = if lower.ends_with(".pcd") {
+            report::pcd(&points, origin, cl, cu)
+        } else if lower.ends_with(".xyz") || lower.ends_with(".txt") {
+            report::xyz(&points, origin, cl, cu)
+        } else {
+            report::ply(
+                &points,
+                origin,
+                cl,
+                cu,
+                &format!("pile-eval score {}", a.cloud),
+            )
+        };
         std::fs::write(out, bytes).unwrap_or_else(|e| fail(2, format!("{out}: {e}")));
     }
     if a.json {
