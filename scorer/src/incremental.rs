@@ -345,12 +345,7 @@ impl Scorer {
         for (c, s) in result.candidates.iter_mut().zip(scores) {
             c.score = s;
         }
-        result.candidates.sort_by(|a, b| {
-            b.score
-                .total_cmp(&a.score)
-                .then(a.foot.cmp(&b.foot))
-                .then(a.offset_deg.total_cmp(&b.offset_deg))
-        });
+        result.candidates.sort_by(crate::pipeline::best_first);
         // Every quantity for what will be published and what the hysteresis looks at: the top K,
         // the chosen pose's possible successors, and the first candidate away from it.
         let k = self.params.top_k.min(result.candidates.len());

@@ -872,13 +872,7 @@ pub fn score_cloud(
             ));
         }
     }
-    // Best first; ties in a fixed order.
-    out.sort_by(|a, b| {
-        b.score
-            .total_cmp(&a.score)
-            .then(a.foot.cmp(&b.foot))
-            .then(a.offset_deg.total_cmp(&b.offset_deg))
-    });
+    out.sort_by(best_first);
     times.candidates_ms = ms(t);
     times.total_ms = ms(start);
     result(prep, feet.len(), out, times)
@@ -925,13 +919,29 @@ pub fn score_poses(
     result(prep, 0, out, times)
 }
 
+/// Scores are ranked to this (absolute; scores are of order 0.01–1): closer ones are ties, broken
+/// by foot and offset, whose order is the grid's (anchored at the cloud's origin), so the same
+/// cloud anywhere in the world ranks the same even where rounding moves a score by 1e-15.
+pub const SCORE_RESOLUTION: f64 = 1e-9;
+
+fn rank_key(score: f64) -> f64 {
+    (score / SCORE_RESOLUTION).round()
+}
+
+/// Best first: by score to [`SCORE_RESOLUTION`], ties in foot and offset order.
+pub fn best_first(a: &Candidate, b: &Candidate) -> std::cmp::Ordering {
+    rank_key(b.score)
+        .total_cmp(&rank_key(a.score))
+        .then(a.foot.cmp(&b.foot))
+        .then(a.offset_deg.total_cmp(&b.offset_deg))
+}
+
 /// Indices of `candidates` best first.
 pub fn ranking(candidates: &[Candidate]) -> Vec<usize> {
     let mut idx: Vec<usize> = (0..candidates.len()).collect();
     idx.sort_by(|&a, &b| {
-        candidates[b]
-            .score
-            .total_cmp(&candidates[a].score)
+        rank_key(candidates[b].score)
+            .total_cmp(&rank_key(candidates[a].score))
             .then(a.cmp(&b))
     });
     idx
