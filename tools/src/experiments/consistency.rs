@@ -175,6 +175,9 @@ pub struct Measured {
     pub consistency: [f64; 8],
     /// Its standard deviation over the seeds (0 with one seed).
     pub spread: [f64; 8],
+    /// The same statistic for method F's useful fill (beyond the paper): mean over the seeds and
+    /// their standard deviation.
+    pub fill: (f64, f64),
 }
 
 /// Runs one experiment: `options.seeds` times eight scans. `values` are the first seed's.
@@ -192,8 +195,10 @@ pub fn run(
     let mut scans = Vec::new();
     let mut first_values = Vec::new();
     let mut per_seed = Vec::new();
+    let mut fill_per_seed = Vec::new();
     for seed in 0..options.seeds.max(1) {
         let mut values = Vec::new();
+        let mut fills = Vec::new();
         for (k, (label, value, mut shot)) in e.shots(scene, setup).into_iter().enumerate() {
             progress.set_message(&format!("{} {label}", e.name()));
             shot.seed += 100 * seed as u64;
@@ -220,12 +225,14 @@ pub fn run(
                     })
                     .collect::<Vec<_>>(),
             );
+            fills.push(r.candidates.iter().map(|c| [c.q.fill]).collect::<Vec<_>>());
             if seed == 0 {
                 scans.push((label, value));
             }
             progress.step();
         }
         per_seed.push(normalised_deviation(&values));
+        fill_per_seed.push(normalised_deviation(&fills)[0]);
         if seed == 0 {
             first_values = values;
         }
@@ -242,6 +249,12 @@ pub fn run(
             0.0
         };
     }
+    let fm = fill_per_seed.iter().sum::<f64>() / n;
+    let fs = if fill_per_seed.len() > 1 {
+        (fill_per_seed.iter().map(|v| (v - fm).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+    } else {
+        0.0
+    };
     Ok(Measured {
         experiment: e,
         edge,
@@ -249,12 +262,13 @@ pub fn run(
         values: first_values,
         consistency,
         spread,
+        fill: (fm, fs),
     })
 }
 
 /// Table I's statistic for each quantity of `values[scan][point][quantity]`.
-pub fn normalised_deviation(values: &[Vec<[f64; 8]>]) -> [f64; 8] {
-    let mut out = [f64::NAN; 8];
+pub fn normalised_deviation<const N: usize>(values: &[Vec<[f64; N]>]) -> [f64; N] {
+    let mut out = [f64::NAN; N];
     let points = values.first().map_or(0, Vec::len);
     for (q, slot) in out.iter_mut().enumerate() {
         let all: Vec<f64> = values
@@ -322,6 +336,11 @@ pub fn markdown(results: &[Measured]) -> String {
         }
         s.push('\n');
     }
+    s.push_str("| F (fill, beyond the paper) |");
+    for r in results {
+        let _ = write!(s, " {:.3} ± {:.3} | — |", r.fill.0, r.fill.1);
+    }
+    s.push('\n');
     s
 }
 
@@ -365,7 +384,13 @@ pub fn json(results: &[Measured]) -> String {
                 num(r.spread[q])
             );
         }
-        s.push_str("}, \"paper\": {");
+        let _ = write!(
+            s,
+            "}}, \"fill\": {{\"consistency\": {}, \"spread\": {}}}",
+            num(r.fill.0),
+            num(r.fill.1)
+        );
+        s.push_str(", \"paper\": {");
         for (q, row) in QUANTITY_NAMES.iter().enumerate() {
             let _ = write!(
                 s,
@@ -565,6 +590,7 @@ mod tests {
             values: Vec::new(),
             consistency,
             spread: [0.0; 8],
+            fill: (0.0, 0.0),
         }
     }
 
