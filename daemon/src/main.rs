@@ -18,7 +18,7 @@ USAGE:
 RUN --sim OPTIONS:
     --device lms111|lms511|tim781     simulated device (default lms111)
     --scene builtin:NAME|FILE.toml    scene (default builtin:twin-cones; also cone, flat,
-                                      pile-ramp, far-pile, tilted-ground)
+                                      pile-ramp, ramps, ramp-touching, far-pile, tilted-ground)
     --approach FROM,TO[,SPEED]        the machine drives from FROM m to TO m before the pile's foot
                                       at SPEED m/s (default 1), publishing its true pose as a
                                       localisation would

@@ -39,7 +39,7 @@ DEVICE AND SCENE:
     --duration S                    stop after S seconds (default: run until Ctrl-C / SIGTERM)
                                     e.g. --duration 30
 
-A MOVING MACHINE AND A BUCKET (built-ins also: pile-ramp, far-pile, tilted-ground):
+A MOVING MACHINE AND A BUCKET (built-ins also: pile-ramp, ramps, ramp-touching, far-pile, tilted-ground):
     --approach FROM,TO[,SPEED]      the machine drives along the scanner's heading from FROM m to
                                     TO m before the nearest pile's foot at SPEED m/s (default 1);
                                     the scanner's --position/--yaw-deg are then its mount on it
