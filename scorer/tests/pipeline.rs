@@ -86,6 +86,12 @@ fn a_cone_on_flat_ground() {
             - std::f64::consts::PI;
         assert!(off.to_degrees().abs() < 12.0, "heading off by {off}");
         assert!(c.q.dc > 0.0, "D_C {} at {xy}", c.q.dc);
+        // Straight in, C's centre third holds more than either side (convex) and the sides hold
+        // alike (no sideload): C_C > 0, C_S ≈ 0.
+        if c.offset_deg == 0.0 {
+            assert!(c.q.cc > 0.02, "C_C {} at {xy}", c.q.cc);
+            assert!(c.q.cs < 0.05, "C_S {} at {xy}", c.q.cs);
+        }
         // Column moments of a flank: material either side of the centre line.
         assert!(c.q.ac > 0.0 && c.q.ac_discrete > 0.0, "{:?}", c.q);
         assert!(c.q.volume > 0.0);
