@@ -807,3 +807,64 @@ fn a_localisation_that_starts_late_costs_only_the_sweeps_before_it() {
     });
     assert_eq!((st.cloud_rebases, st.cloud_out_of_range), (1, 0), "{st:?}");
 }
+
+#[test]
+fn a_position_jump_of_kilometres_costs_only_the_sweeps_it_spans() {
+    // At sim second 7 the localisation's fix jumps 3 km east (dead reckoning corrected): the
+    // sweep that spans it holds points of both places; from the next one on, the candidates are
+    // on the pile's foot again, 3 km east of where they were, and the choice starts afresh there.
+    let jump = DVec3::new(3000.0, 0.0, 0.0);
+    let prefix = format!("ppt{}jump_", std::process::id());
+    let scene = Scene::builtin("twin-cones").unwrap();
+    let mut cfg = SimConfig::new(DeviceModel::parse("lms111").unwrap(), scene.clone());
+    cfg.listen = SocketAddr::from(([127, 0, 0, 1], 0));
+    cfg.pose_prefix = Some(prefix.clone());
+    cfg.pose_jump = Some((7.0, jump.to_array()));
+    let scanner = cfg.scanner.clone();
+    let sim = server::start(cfg).unwrap();
+    let d = scoring_daemon("jump", &sim, &scanner, "");
+    wait_notify(&d, "READY=1", Duration::from_secs(30));
+    let (_node, sub) = candidate_sub(&d.prefix);
+    let east = |s: &AttackCandidates| s.count > 0 && s.candidates[0].position[0] > 1000.0;
+    // Until two sweeps wholly after the jump.
+    let sets = sets_until(&sub, Duration::from_secs(90), |s| {
+        s.iter()
+            .rev()
+            .take_while(|c| east(c) && c.piles == 1)
+            .count()
+            >= 2
+    });
+    for s in &sets {
+        eprintln!(
+            "jump: sweep {} piles {} best x {:.1} flags {:#x} rebases {}",
+            s.sweep_id, s.piles, s.candidates[0].position[0], s.flags, s.cloud_rebases
+        );
+    }
+    let first_east = sets.iter().position(|s| east(s)).unwrap();
+    let after: Vec<&AttackCandidates> = sets[first_east..]
+        .iter()
+        .skip_while(|s| s.piles != 1)
+        .collect();
+    assert!(after.len() >= 2);
+    // The first sweep with its best east may be the one that spans the jump (two piles, one at
+    // each place); the next is clean.
+    let clean = sets.len() - after.len();
+    assert!(
+        clean - first_east <= 1,
+        "sweeps {first_east}..{clean} lost to the jump"
+    );
+    let moved = SiteFrame {
+        offset: jump.to_array(),
+        yaw_deg: 0.0,
+    };
+    for set in &after {
+        check_candidates(&to_scene(set, &moved), &scene, &scanner);
+        assert_eq!(set.cloud_out_of_range, 0);
+    }
+    // A new choice there (the old place has no successor).
+    assert!(
+        sets[first_east..]
+            .iter()
+            .any(|s| s.flags & candidate_flags::NEW_CHOICE != 0)
+    );
+}

@@ -165,6 +165,9 @@ pub struct SimConfig {
     pub site: SiteFrame,
     /// No poses are published before this sim second (a localisation that starts late).
     pub poses_after_s: f64,
+    /// From this sim second on, every published pose is moved by this much (m): a GNSS fix after
+    /// dead reckoning, the jump the localisation makes when it corrects itself.
+    pub pose_jump: Option<(f64, [f64; 3])>,
 }
 
 impl SimConfig {
@@ -190,6 +193,7 @@ impl SimConfig {
             pose_prefix: None,
             site: SiteFrame::default(),
             poses_after_s: 0.0,
+            pose_jump: None,
         }
     }
 }
@@ -704,7 +708,12 @@ fn pose_loop(shared: &Arc<Shared>, prefix: &str) -> Result<(), String> {
                     .path
                     .map_or((glam::DVec3::ZERO, 0.0), |path| path.at(t));
                 let site = &shared.cfg.site;
-                let (p, yaw) = (site.point(p), site.heading(yaw));
+                let (mut p, yaw) = (site.point(p), site.heading(yaw));
+                if let Some((at, by)) = shared.cfg.pose_jump
+                    && t >= at
+                {
+                    p += glam::DVec3::from(by);
+                }
                 let q = glam::DQuat::from_rotation_z(yaw);
                 shm_types::VehiclePose {
                     stamp_ns: dev.origin_ns + (t * 1e9) as u64,
