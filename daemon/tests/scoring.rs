@@ -840,7 +840,7 @@ fn a_position_jump_of_kilometres_costs_only_the_sweeps_it_spans() {
             s.sweep_id, s.piles, s.candidates[0].position[0], s.flags, s.cloud_rebases
         );
     }
-    let first_east = sets.iter().position(|s| east(s)).unwrap();
+    let first_east = sets.iter().position(east).unwrap();
     let after: Vec<&AttackCandidates> = sets[first_east..]
         .iter()
         .skip_while(|s| s.piles != 1)
