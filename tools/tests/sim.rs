@@ -775,3 +775,102 @@ fn a_hundred_disconnects_refusals_and_stalls_give_a_hundred_recoveries_within_2_
         "every recovery within 2 s of the device being back: {all:?}"
     );
 }
+
+/// An independent client's start-up, step by step: log in, turn the encoder block on, start
+/// measuring, `Run`, subscribe. The first scan it gets must carry the encoder block. (sick-sim makes
+/// each scan a few ms ahead of sending it; one made between `LMCstartmeas` and `Run` had the old
+/// `LMDscandatacfg`, in about one start-up of three.)
+#[test]
+fn the_first_scan_after_run_has_the_content_run_applied() {
+    use driver_sick::request::{HASH_AUTHORIZED_CLIENT, Request};
+    use driver_sick::{Body, FrameDecoder, Telegram};
+    use std::io::{Read, Write};
+    let s = sim("lms111", "builtin:twin-cones", |_| {});
+    for round in 0..12 {
+        let mut conn = std::net::TcpStream::connect(s.addr).unwrap();
+        conn.set_read_timeout(Some(Duration::from_millis(20)))
+            .unwrap();
+        let mut decoder = FrameDecoder::new();
+        let send = |conn: &mut std::net::TcpStream, r: Request| {
+            conn.write_all(&Telegram::request(Dialect::A, r).encode())
+                .unwrap();
+        };
+        // Wait for one telegram named `name` (an answer, or a scan when `name` is LMDscandata).
+        let mut next = |conn: &mut std::net::TcpStream, want_scan: bool| -> Telegram {
+            let give_up = Instant::now() + Duration::from_secs(3);
+            loop {
+                while let Some(f) = decoder.next_frame() {
+                    let Ok(t) = Telegram::decode(&f.unwrap()) else {
+                        continue;
+                    };
+                    if want_scan == matches!(t.body, Body::Scan(_)) {
+                        return t;
+                    }
+                }
+                let mut buf = [0u8; 8192];
+                match conn.read(&mut buf) {
+                    Ok(n) if n > 0 => decoder.push(&buf[..n]),
+                    Ok(_) => panic!("round {round}: closed"),
+                    Err(_) if Instant::now() < give_up => decoder.settle(),
+                    Err(e) => panic!("round {round}: nothing: {e}"),
+                }
+            }
+        };
+        send(
+            &mut conn,
+            Request::SetAccessMode {
+                level: 3,
+                password_hash: HASH_AUTHORIZED_CLIENT,
+            },
+        );
+        next(&mut conn, false);
+        send(
+            &mut conn,
+            Request::WriteScanDataConfig(ScanDataConfig {
+                encoder: [1, 0],
+                ..ScanDataConfig::default()
+            }),
+        );
+        next(&mut conn, false);
+        send(&mut conn, Request::StartMeasurement);
+        next(&mut conn, false);
+        // The device may make the next scan now, before Run applies the new content.
+        std::thread::yield_now();
+        send(&mut conn, Request::Run);
+        next(&mut conn, false);
+        send(
+            &mut conn,
+            Request::Subscribe {
+                event: "LMDscandata".into(),
+                on: true,
+            },
+        );
+        let scan = next(&mut conn, true);
+        let Body::Scan(scan) = scan.body else {
+            unreachable!()
+        };
+        assert_eq!(
+            scan.encoders.len(),
+            1,
+            "round {round}: the first scan after Run has no encoder block"
+        );
+        // Back to the device's defaults for the next round, each step answered before the next
+        // (so none of them lands after the next round's).
+        for r in [
+            Request::Subscribe {
+                event: "LMDscandata".into(),
+                on: false,
+            },
+            Request::SetAccessMode {
+                level: 3,
+                password_hash: HASH_AUTHORIZED_CLIENT,
+            },
+            Request::WriteScanDataConfig(ScanDataConfig::default()),
+            Request::Run,
+            Request::StopMeasurement,
+        ] {
+            send(&mut conn, r);
+            next(&mut conn, false);
+        }
+    }
+}

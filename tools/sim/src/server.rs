@@ -10,7 +10,9 @@
 use crate::device::DeviceModel;
 use crate::protocol::{DeviceState, Reply, Responder, raw_answer, recorded_events, refusal};
 use crate::rng::Rng;
-use crate::scanner::{ScanGenerator, ScanStamp, ScannerConfig, SiteFrame, VehiclePath};
+use crate::scanner::{
+    ScanGenerator, ScanSettings, ScanStamp, ScannerConfig, SiteFrame, VehiclePath,
+};
 use crate::scene::{Scene, Scoop};
 use driver_sick::{CommandType, Dialect, EncoderDatagram, FrameDecoder, ScanData, Telegram};
 use std::io::{self, Read, Write};
@@ -441,6 +443,18 @@ impl Device {
 
 /// Makes the next scan (advancing the device's scan time), or `None` at the end of a replay.
 fn make_scan(shared: &Shared, dev: &mut Device) -> Option<(f64, Arc<ScanData>)> {
+    made_scan(shared, dev).map(|m| (m.t, m.scan))
+}
+
+/// A scan made ahead of its send time, with what it was made from.
+struct Made {
+    t: f64,
+    stamp: ScanStamp,
+    settings: ScanSettings,
+    scan: Arc<ScanData>,
+}
+
+fn made_scan(shared: &Shared, dev: &mut Device) -> Option<Made> {
     let settings = dev.state.active;
     let t = dev.next_scan_s;
     let start_us = shared.device_us(dev.clock_start_us, t);
@@ -474,7 +488,12 @@ fn make_scan(shared: &Shared, dev: &mut Device) -> Option<(f64, Arc<ScanData>)> 
         ((dev.next_scan_s - t) * 1e6).round().max(0.0) as u64,
         Ordering::Relaxed,
     );
-    Some((t, Arc::new(scan)))
+    Some(Made {
+        t,
+        stamp,
+        settings,
+        scan: Arc::new(scan),
+    })
 }
 
 /// Starts the simulator.
@@ -642,18 +661,26 @@ fn device_loop(shared: &Arc<Shared>) {
                 dev.next_scan_s += dev.state.active.period_s();
                 continue;
             }
-            let Some((_, scan)) = make_scan(shared, &mut dev) else {
+            let Some(made) = made_scan(shared, &mut dev) else {
                 // End of a replay: the device goes quiet.
                 dev.next_scan_s += 1.0;
                 continue;
             };
-            scan
+            made
         };
         let now = Instant::now();
         if now < due {
             std::thread::sleep(due - now);
         }
         let mut dev = shared.device();
+        // A `Run` while the scan waited applied new settings (the client's LMDscandatacfg, say):
+        // the scan goes out as they make it, as a device's next scan after `Run` would.
+        let scan = if dev.state.active != scan.settings && shared.cfg.replay.is_none() {
+            let settings = dev.state.active;
+            Arc::new(dev.generator.scan(scan.t, &settings, scan.stamp).0)
+        } else {
+            scan.scan
+        };
         dev.subscribers
             .retain(|tx| match tx.try_send(Arc::clone(&scan)) {
                 Ok(()) => true,
