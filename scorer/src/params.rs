@@ -430,6 +430,16 @@ fn check(v: &mut Vec<Violation>, ok: bool, key: &str, msg: impl Into<String>) {
     }
 }
 
+/// A value that must lie in `lo..=hi` (`unit` follows the interval in the message).
+fn range(v: &mut Vec<Violation>, key: &str, x: f64, (lo, hi): (f64, f64), unit: &str) {
+    check(
+        v,
+        in_range(x, lo, hi),
+        key,
+        format!("{x} is outside [{lo}, {hi}]{unit}"),
+    );
+}
+
 fn in_range(x: f64, lo: f64, hi: f64) -> bool {
     x.is_finite() && x >= lo && x <= hi
 }
@@ -448,54 +458,41 @@ impl Params {
                 self.top_k
             ),
         );
-        check(
-            &mut v,
-            r(self.min_range_m, 0.0, 100.0),
-            "min-range-m",
-            format!("{} is outside [0, 100] m", self.min_range_m),
-        );
+        range(&mut v, "min-range-m", self.min_range_m, (0.0, 100.0), " m");
         check(
             &mut v,
             r(self.max_range_m, 0.1, 1000.0) && self.max_range_m > self.min_range_m,
             "max-range-m",
             format!("{} must be in (min-range-m, 1000] m", self.max_range_m),
         );
-        check(
+        range(
             &mut v,
-            r(self.pose_max_age_s, 0.001, 60.0),
             "pose-max-age-s",
-            format!("{} is outside [0.001, 60] s", self.pose_max_age_s),
+            self.pose_max_age_s,
+            (0.001, 60.0),
+            " s",
         );
         let c = &self.cloud;
-        check(
-            &mut v,
-            r(c.voxel_m, 0.01, 1.0),
-            "cloud.voxel-m",
-            format!("{} is outside [0.01, 1] m", c.voxel_m),
-        );
+        range(&mut v, "cloud.voxel-m", c.voxel_m, (0.01, 1.0), " m");
         check(
             &mut v,
             (1..=8).contains(&c.window_sweeps),
             "cloud.window-sweeps",
             format!("{} is outside 1–8", c.window_sweeps),
         );
-        check(
-            &mut v,
-            r(c.max_age_s, 0.0, 3600.0),
-            "cloud.max-age-s",
-            format!("{} is outside [0, 3600] s", c.max_age_s),
-        );
+        range(&mut v, "cloud.max-age-s", c.max_age_s, (0.0, 3600.0), " s");
         check(
             &mut v,
             (1000..=20_000_000).contains(&c.max_voxels),
             "cloud.max-voxels",
             format!("{} is outside 1000–20000000", c.max_voxels),
         );
-        check(
+        range(
             &mut v,
-            r(c.max_sweep_s, 0.1, 600.0),
             "cloud.max-sweep-s",
-            format!("{} is outside [0.1, 600] s", c.max_sweep_s),
+            c.max_sweep_s,
+            (0.1, 600.0),
+            " s",
         );
         check(
             &mut v,
@@ -519,23 +516,14 @@ impl Params {
             "detect.min-neighbours",
             format!("{} is outside 3–10000", d.min_neighbours),
         );
-        check(
+        range(&mut v, "detect.planarity", d.planarity, (0.0, 1.0), "");
+        range(&mut v, "detect.linearity", d.linearity, (0.0, 1.0), "");
+        range(
             &mut v,
-            r(d.planarity, 0.0, 1.0),
-            "detect.planarity",
-            format!("{} is outside [0, 1]", d.planarity),
-        );
-        check(
-            &mut v,
-            r(d.linearity, 0.0, 1.0),
-            "detect.linearity",
-            format!("{} is outside [0, 1]", d.linearity),
-        );
-        check(
-            &mut v,
-            r(d.ground_max_deg, 0.0, 89.0),
             "detect.ground-max-deg",
-            format!("{} is outside [0, 89]°", d.ground_max_deg),
+            d.ground_max_deg,
+            (0.0, 89.0),
+            "°",
         );
         check(
             &mut v,
@@ -546,11 +534,12 @@ impl Params {
                 d.pile_max_deg
             ),
         );
-        check(
+        range(
             &mut v,
-            r(d.cluster_radius_m, 0.01, 5.0),
             "detect.cluster-radius-m",
-            format!("{} is outside [0.01, 5] m", d.cluster_radius_m),
+            d.cluster_radius_m,
+            (0.01, 5.0),
+            " m",
         );
         check(
             &mut v,
@@ -558,37 +547,36 @@ impl Params {
             "detect.min-cluster-points",
             "must be at least 1",
         );
-        check(
+        range(
             &mut v,
-            r(d.ramp_tolerance_m, 0.001, 1.0),
             "detect.ramp-tolerance-m",
-            format!("{} is outside [0.001, 1] m", d.ramp_tolerance_m),
+            d.ramp_tolerance_m,
+            (0.001, 1.0),
+            " m",
         );
-        check(
+        range(
             &mut v,
-            r(d.ramp_min_width_m, 0.0, 100.0),
             "detect.ramp-min-width-m",
-            format!("{} is outside [0, 100] m", d.ramp_min_width_m),
+            d.ramp_min_width_m,
+            (0.0, 100.0),
+            " m",
         );
-        check(
+        range(
             &mut v,
-            r(d.ramp_max_contact, 0.0, 1.0),
             "detect.ramp-max-contact",
-            format!("{} is outside [0, 1]", d.ramp_max_contact),
+            d.ramp_max_contact,
+            (0.0, 1.0),
+            "",
         );
-        check(
+        range(
             &mut v,
-            r(d.ramp_max_deg, 0.0, 90.0),
             "detect.ramp-max-deg",
-            format!("{} is outside [0, 90]° (0: no ramps)", d.ramp_max_deg),
+            d.ramp_max_deg,
+            (0.0, 90.0),
+            "° (0: no ramps)",
         );
         let g = &self.ground;
-        check(
-            &mut v,
-            r(g.sigma_m, 0.001, 1.0),
-            "ground.sigma-m",
-            format!("{} is outside [0.001, 1] m", g.sigma_m),
-        );
+        range(&mut v, "ground.sigma-m", g.sigma_m, (0.001, 1.0), " m");
         check(
             &mut v,
             g.confidence.is_finite() && g.confidence > 0.0 && g.confidence < 1.0,
@@ -620,17 +608,19 @@ impl Params {
             format!("{} is above 100", g.refit_iterations),
         );
         let k = &self.candidates;
-        check(
+        range(
             &mut v,
-            r(k.border_height_m, 0.01, 5.0),
             "candidates.border-height-m",
-            format!("{} is outside [0.01, 5] m", k.border_height_m),
+            k.border_height_m,
+            (0.01, 5.0),
+            " m",
         );
-        check(
+        range(
             &mut v,
-            r(k.spacing_m, 0.02, 10.0),
             "candidates.spacing-m",
-            format!("{} is outside [0.02, 10] m", k.spacing_m),
+            k.spacing_m,
+            (0.02, 10.0),
+            " m",
         );
         check(
             &mut v,
@@ -640,11 +630,12 @@ impl Params {
             "candidates.heading-offsets-deg",
             "must hold 1–16 angles within ±89°",
         );
-        check(
+        range(
             &mut v,
-            r(k.min_coverage, 0.0, 1.0),
             "candidates.min-coverage",
-            format!("{} is outside [0, 1]", k.min_coverage),
+            k.min_coverage,
+            (0.0, 1.0),
+            "",
         );
         check(
             &mut v,
@@ -667,11 +658,12 @@ impl Params {
                 format!("{x} is outside [{lo}, {hi}] m"),
             );
         }
-        check(
+        range(
             &mut v,
-            r(b.tin_max_edge_m, 0.0, 100.0),
             "bucket.tin-max-edge-m",
-            format!("{} is outside [0, 100] m", b.tin_max_edge_m),
+            b.tin_max_edge_m,
+            (0.0, 100.0),
+            " m",
         );
         check(
             &mut v,
@@ -728,23 +720,26 @@ impl Params {
             "hysteresis.sweeps",
             format!("{} is outside 1–1000", h.sweeps),
         );
-        check(
+        range(
             &mut v,
-            r(h.match_distance_m, 0.01, 10.0),
             "hysteresis.match-distance-m",
-            format!("{} is outside [0.01, 10] m", h.match_distance_m),
+            h.match_distance_m,
+            (0.01, 10.0),
+            " m",
         );
-        check(
+        range(
             &mut v,
-            r(h.match_heading_deg, 0.0, 180.0),
             "hysteresis.match-heading-deg",
-            format!("{} is outside [0, 180]°", h.match_heading_deg),
+            h.match_heading_deg,
+            (0.0, 180.0),
+            "°",
         );
-        check(
+        range(
             &mut v,
-            r(h.gone_volume_fraction, 0.0, 1.0),
             "hysteresis.gone-volume-fraction",
-            format!("{} is outside [0, 1]", h.gone_volume_fraction),
+            h.gone_volume_fraction,
+            (0.0, 1.0),
+            "",
         );
         check(
             &mut v,
@@ -755,11 +750,12 @@ impl Params {
                 h.max_deficit
             ),
         );
-        check(
+        range(
             &mut v,
-            r(h.smoothing, 0.01, 1.0),
             "hysteresis.smoothing",
-            format!("{} is outside [0.01, 1] (1: no smoothing)", h.smoothing),
+            h.smoothing,
+            (0.01, 1.0),
+            " (1: no smoothing)",
         );
         v
     }

@@ -150,6 +150,51 @@ pub const TOUCH_HEIGHT_M: f64 = 0.05;
 /// The touch point is solved to this, m (bisection on the TIN after the march).
 pub const TOUCH_TOLERANCE_M: f64 = 0.001;
 
+/// Where a line first rises above [`TOUCH_HEIGHT_M`]: `above(u)` is marched from `from` in steps
+/// of `step` up to `to`, and the first crossing is bisected to [`TOUCH_TOLERANCE_M`]. `Err(())`
+/// when the line is above already at `from`; `Ok(to)` when it never rises.
+fn first_rise(above: impl Fn(f64) -> bool, from: f64, to: f64, step: f64) -> Result<f64, ()> {
+    if above(from) {
+        return Err(());
+    }
+    let step = step.max(TOUCH_TOLERANCE_M);
+    let mut u = from;
+    while u < to {
+        let next = (u + step).min(to);
+        if above(next) {
+            // The crossing lies in (u, next]: halve it down to the tolerance.
+            let (mut lo, mut hi) = (u, next);
+            while hi - lo > TOUCH_TOLERANCE_M {
+                let mid = 0.5 * (lo + hi);
+                if above(mid) {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            return Ok(hi);
+        }
+        u = next;
+    }
+    Ok(to)
+}
+
+/// The TIN's volume in `u0..u1` of `f`, left (0..half) and right (−half..0) of its centre line.
+fn halves(tin: &Tin, f: &AttackFrame, u0: f64, u1: f64, half: f64) -> (f64, f64) {
+    let left = Region {
+        u0,
+        u1,
+        v0: 0.0,
+        v1: half,
+    };
+    let right = Region {
+        v0: -half,
+        v1: 0.0,
+        ..left
+    };
+    (tin.volume_in(f, &left), tin.volume_in(f, &right))
+}
+
 /// The two-part bucket slid along the heading until a front corner touches the pile: each corner's
 /// line is marched in steps of `step` from a bucket length behind the attack point to the
 /// trajectory's end, and the first crossing of [`TOUCH_HEIGHT_M`] is then bisected on the TIN to
@@ -157,52 +202,19 @@ pub const TOUCH_TOLERANCE_M: f64 = 0.001;
 /// touch point: at the 0.15 m TIN cell, up to 0.03 m³ against convexity signals of 0.005 m³.)
 pub fn two_part(tin: &Tin, f: &AttackFrame, b: &BucketParams, step: f64) -> TwoPart {
     let half = b.width_m / 2.0;
-    let above = |u: f64, v: f64| {
-        tin.height_at(f.ground(u, v))
-            .is_some_and(|h| h > TOUCH_HEIGHT_M)
-    };
     let touch = |v: f64| {
-        let step = step.max(TOUCH_TOLERANCE_M);
-        let mut u = -b.length_m;
-        if above(u, v) {
-            return u;
-        }
-        while u < b.depth_m {
-            let next = (u + step).min(b.depth_m);
-            if above(next, v) {
-                // The crossing lies in (u, next]: halve it down to the tolerance.
-                let (mut lo, mut hi) = (u, next);
-                while hi - lo > TOUCH_TOLERANCE_M {
-                    let mid = 0.5 * (lo + hi);
-                    if above(mid, v) {
-                        hi = mid;
-                    } else {
-                        lo = mid;
-                    }
-                }
-                return hi;
-            }
-            u = next;
-        }
-        b.depth_m
+        let above = |u: f64| {
+            tin.height_at(f.ground(u, v))
+                .is_some_and(|h| h > TOUCH_HEIGHT_M)
+        };
+        // A corner already on the pile a bucket length behind touches there.
+        first_rise(above, -b.length_m, b.depth_m, step).unwrap_or(-b.length_m)
     };
     let front_u = touch(half).min(touch(-half));
-    let r = Region {
-        u0: front_u - b.length_m,
-        u1: front_u,
-        v0: 0.0,
-        v1: half,
-    };
+    let (left, right) = halves(tin, f, front_u - b.length_m, front_u, half);
     TwoPart {
-        left: tin.volume_in(f, &r),
-        right: tin.volume_in(
-            f,
-            &Region {
-                v0: -half,
-                v1: 0.0,
-                ..r
-            },
-        ),
+        left,
+        right,
         front_u,
     }
 }
@@ -243,49 +255,13 @@ pub fn fill(tin: &Tin, f: &AttackFrame, b: &BucketParams, step: f64) -> Fill {
         tin.height_at(f.ground(u, 0.0))
             .is_some_and(|h| h > TOUCH_HEIGHT_M)
     };
-    let step = step.max(TOUCH_TOLERANCE_M);
-    let mut u = -b.length_m;
-    let mut start = b.depth_m;
-    if above(u) {
-        // Already on the pile a bucket length behind: the attack point stands on it (or faces
-        // away from it), and the pass begins where it stands.
-        start = 0.0;
-    } else {
-        while u < b.depth_m {
-            let next = (u + step).min(b.depth_m);
-            if above(next) {
-                let (mut lo, mut hi) = (u, next);
-                while hi - lo > TOUCH_TOLERANCE_M {
-                    let mid = 0.5 * (lo + hi);
-                    if above(mid) {
-                        hi = mid;
-                    } else {
-                        lo = mid;
-                    }
-                }
-                start = hi;
-                break;
-            }
-            u = next;
-        }
-    }
-    let half = b.width_m / 2.0;
-    let r = Region {
-        u0: start,
-        u1: start + b.depth_m,
-        v0: 0.0,
-        v1: half,
-    };
+    // Already on the pile a bucket length behind: the attack point stands on it (or faces away
+    // from it), and the pass begins where it stands.
+    let start = first_rise(above, -b.length_m, b.depth_m, step).unwrap_or(0.0);
+    let (left, right) = halves(tin, f, start, start + b.depth_m, b.width_m / 2.0);
     Fill {
-        left: tin.volume_in(f, &r),
-        right: tin.volume_in(
-            f,
-            &Region {
-                v0: -half,
-                v1: 0.0,
-                ..r
-            },
-        ),
+        left,
+        right,
         start_u: start,
     }
 }

@@ -133,6 +133,18 @@ pub fn ply(
         points.len()
     )
     .into_bytes();
+    binary_records(&mut out, points, classes, clusters);
+    out
+}
+
+/// Appends each point as `f64 x y z` (little-endian), `u8 class` and `i32 cluster` (−1 for none):
+/// the body of both binary formats.
+fn binary_records(
+    out: &mut Vec<u8>,
+    points: &[CloudPoint],
+    classes: &[Class],
+    clusters: &[Option<u32>],
+) {
     out.reserve(points.len() * 29);
     for (i, p) in points.iter().enumerate() {
         for v in p.position.to_array() {
@@ -142,7 +154,6 @@ pub fn ply(
         let cl = clusters.get(i).copied().flatten().map_or(-1, |c| c as i32);
         out.extend_from_slice(&cl.to_le_bytes());
     }
-    out
 }
 
 /// The cloud as binary PCD (v0.7): `x y z` as `F 8`, `class` as `U 1`, `cluster` as `I 4`, and the
@@ -162,15 +173,7 @@ pub fn pcd(
         points.len()
     )
     .into_bytes();
-    out.reserve(points.len() * 29);
-    for (i, p) in points.iter().enumerate() {
-        for v in p.position.to_array() {
-            out.extend_from_slice(&v.to_le_bytes());
-        }
-        out.push(classes.get(i).map_or(0, |c| *c as u8));
-        let cl = clusters.get(i).copied().flatten().map_or(-1, |c| c as i32);
-        out.extend_from_slice(&cl.to_le_bytes());
-    }
+    binary_records(&mut out, points, classes, clusters);
     out
 }
 
