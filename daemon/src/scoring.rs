@@ -133,7 +133,7 @@ pub fn message(
         cloud_evictions: out.cloud.evicted,
         sweeps_scored: 0,
         lines_missed: counters.lines_missed,
-        cloud_origin: out.origin.to_array(),
+        cloud_origin: out.local.origin.to_array(),
         cloud_rebases: out.cloud.rebases,
         cloud_out_of_range: out.cloud.out_of_range,
         pile_volume_m3: r.pile_volume as f32,
@@ -208,7 +208,7 @@ fn snapshot(dir: &str, out: &SweepOutput) -> Result<(String, String), String> {
     let base = format!("{dir}/sweep-{}", out.sweep_id);
     let ply = scorer::report::ply(
         &out.points,
-        out.origin,
+        out.local,
         &out.result.classes,
         &out.result.clusters,
         &format!("pileposed sweep {}", out.sweep_id),

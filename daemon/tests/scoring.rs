@@ -292,9 +292,9 @@ fn check_same_as_pile_eval(ply: &Path, daemon: &serde_json::Value) {
     let raw: Vec<DVec3> = read_snapshot(ply).into_iter().map(|p| p.0).collect();
     let params = scorer::params::Params::default();
     let bytes = std::fs::read(ply).unwrap();
-    let origin = pilepose_tools::cloudfile::origin_comment(&bytes);
-    assert!(origin.is_some(), "a snapshot names its cloud's origin");
-    let offline = pilepose_tools::eval::score(&raw, &params, None, origin).unwrap();
+    let frame = pilepose_tools::cloudfile::frame_comment(&bytes);
+    assert!(frame.is_some(), "a snapshot names its cloud's frame");
+    let offline = pilepose_tools::eval::score(&raw, &params, None, frame).unwrap();
     assert_eq!(offline.points.len(), raw.len(), "the same voxels");
     let published = daemon["candidates"].as_array().unwrap();
     assert!(!published.is_empty());

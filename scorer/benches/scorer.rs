@@ -7,6 +7,7 @@
 
 use glam::DVec3;
 use scorer::cloud::{CloudPoint, VoxelCloud};
+use scorer::frame::LocalFrame;
 use scorer::params::Params;
 use scorer::pipeline::{Detail, Prepared, StageTimes, feet, measure, prepare, score_cloud};
 use scorer::quantities::{column_moments, quadric, three_part, two_part};
@@ -69,7 +70,12 @@ fn fixture() -> &'static Fixture {
     F.get_or_init(|| {
         let params = Params::default();
         let points = cloud(&points(50_000), &params);
-        let prep = prepare(&points, DVec3::ZERO, &params, &mut StageTimes::default());
+        let prep = prepare(
+            &points,
+            LocalFrame::default(),
+            &params,
+            &mut StageTimes::default(),
+        );
         let frames: Vec<AttackFrame> = feet(&prep, &points, &params)
             .iter()
             .map(|f| AttackFrame::new(f.at, f.heading))
@@ -102,7 +108,7 @@ fn stage_table() {
             pca.push(t.elapsed().as_secs_f64() * 1e3);
             runs.push(score_cloud(
                 &cloud_pts,
-                DVec3::ZERO,
+                LocalFrame::default(),
                 &params,
                 None,
                 Detail::Ranking,
@@ -193,9 +199,15 @@ fn pose_all(b: divan::Bencher) {
 fn sweep_50k(b: divan::Bencher) {
     let f = fixture();
     b.bench_local(|| {
-        score_cloud(&f.points, DVec3::ZERO, &f.params, None, Detail::Ranking)
-            .candidates
-            .len()
+        score_cloud(
+            &f.points,
+            LocalFrame::default(),
+            &f.params,
+            None,
+            Detail::Ranking,
+        )
+        .candidates
+        .len()
     });
 }
 

@@ -20,6 +20,7 @@
 //! because every change re-dirties the voxels it can affect.
 
 use crate::features::{Feature, Moments};
+use crate::frame::LocalFrame;
 use crate::params::{CloudParams, DetectParams};
 use glam::DVec3;
 use std::collections::{HashMap, VecDeque};
@@ -85,7 +86,7 @@ fn grid_index(p: DVec3, inv: f64) -> [i64; 3] {
 #[derive(Debug, Clone)]
 struct Voxel {
     key: u64,
-    /// Σ of the observations of its latest sweep, relative to the cloud's origin.
+    /// Σ of the observations of its latest sweep, in the cloud's local frame.
     sum: DVec3,
     n: u32,
     /// Internal sweep number of the latest observation.
@@ -331,12 +332,15 @@ pub struct VoxelCloud {
     /// Points with too few neighbours within ρ take 2ρ (sparse, distant surfaces).
     widen: bool,
     inv_voxel: f64,
-    origin: Option<DVec3>,
+    /// The local frame every voxel is keyed in (see [`LocalFrame`]); `None` while empty.
+    frame: Option<LocalFrame>,
+    /// The heading a new frame takes: the vehicle's, as the daemon last said.
+    heading: f64,
     /// Farther than this from the origin (in any coordinate), a point starts the cloud over.
     rebase_m: f64,
     map: KeyMap<u32>,
     voxels: Vec<Voxel>,
-    /// Each voxel's point (the mean of its latest sweep's observations, relative to the origin),
+    /// Each voxel's point (the mean of its latest sweep's observations, in the local frame),
     /// apart from the rest so the neighbour scans stay in cache.
     points: Vec<DVec3>,
     /// Cells of edge ≥ ρ: a voxel (and any point in it) lies in exactly one, and its neighbours
@@ -363,7 +367,8 @@ impl VoxelCloud {
             min_neighbours: detect.min_neighbours,
             widen: detect.widen_sparse,
             inv_voxel: 1.0 / params.voxel_m,
-            origin: None,
+            frame: None,
+            heading: 0.0,
             rebase_m: REBASE_M.min(f64::from(1u32 << 19) * params.voxel_m),
             map: KeyMap::default(),
             voxels: Vec::new(),
@@ -403,18 +408,33 @@ impl VoxelCloud {
         self.params.defer_lines = params.defer_lines;
     }
 
-    /// The local origin every voxel is relative to (half a voxel below the first point inserted
-    /// since the cloud started, or the one [`set_origin`](Self::set_origin) gave); the world
-    /// origin while empty.
-    pub fn origin(&self) -> DVec3 {
-        self.origin.unwrap_or(DVec3::ZERO)
+    /// The local frame every voxel is keyed in: its origin is half a voxel (along its own axes)
+    /// below the first point inserted since the cloud started, its x axis the heading
+    /// [`set_heading`](Self::set_heading) last gave then; or the one [`set_frame`](Self::set_frame)
+    /// gave. The world's own frame while empty.
+    pub fn frame(&self) -> LocalFrame {
+        self.frame.unwrap_or_default()
     }
 
-    /// Anchors an empty cloud's voxels at `origin` (a snapshot read back, to land in the voxels
-    /// it was written from). Ignored once the cloud holds points.
-    pub fn set_origin(&mut self, origin: DVec3) {
-        if self.voxels.is_empty() && origin.is_finite() {
-            self.origin = Some(origin);
+    /// The local frame's origin (see [`frame`](Self::frame)).
+    pub fn origin(&self) -> DVec3 {
+        self.frame().origin
+    }
+
+    /// The heading (rad, world) of the x axis of the next frame the cloud starts (when it is empty,
+    /// or starts over elsewhere): the vehicle's, so the grids turn with the machine and not with
+    /// the world's axes.
+    pub fn set_heading(&mut self, yaw: f64) {
+        if yaw.is_finite() {
+            self.heading = yaw;
+        }
+    }
+
+    /// Keys an empty cloud's voxels in `frame` (a snapshot read back, to land in the voxels it
+    /// was written from). Ignored once the cloud holds points.
+    pub fn set_frame(&mut self, frame: LocalFrame) {
+        if self.voxels.is_empty() && frame.origin.is_finite() {
+            self.frame = Some(frame);
         }
     }
 
@@ -450,21 +470,22 @@ impl VoxelCloud {
         // A point farther from it than a site is wide means the vehicle is somewhere else (a
         // first pose that came late, a GNSS fix after dead reckoning): what the cloud holds is
         // of another place, so it starts over there.
-        let origin = match self.origin {
-            Some(o) if (p - o).abs().max_element() <= self.rebase_m => o,
+        let half = DVec3::splat(0.5 * self.params.voxel_m);
+        let frame = match self.frame {
+            Some(f) if (p - f.origin).abs().max_element() <= self.rebase_m => f,
             Some(_) => {
                 self.counters.rebases += 1;
                 self.counters.evicted += self.voxels.len() as u64;
                 self.clear_keep_counters();
                 *self
-                    .origin
-                    .insert(p - DVec3::splat(0.5 * self.params.voxel_m))
+                    .frame
+                    .insert(LocalFrame::placing(p, half, self.heading))
             }
             None => *self
-                .origin
-                .insert(p - DVec3::splat(0.5 * self.params.voxel_m)),
+                .frame
+                .insert(LocalFrame::placing(p, half, self.heading)),
         };
-        let rel = p - origin;
+        let rel = frame.to_local(p);
         let index = grid_index(rel, self.inv_voxel);
         let Some(key) = pack(index) else {
             self.counters.out_of_range += 1;
@@ -605,7 +626,7 @@ impl VoxelCloud {
     /// The voxels' points and features, in a canonical order (by grid key), so that the same voxels
     /// give the same result whatever order they were observed in. Call [`flush`](Self::flush) first.
     pub fn points(&self) -> Vec<CloudPoint> {
-        let origin = self.origin.unwrap_or(DVec3::ZERO);
+        let frame = self.frame();
         let mut order: Vec<(u64, u32)> = self
             .voxels
             .iter()
@@ -616,8 +637,11 @@ impl VoxelCloud {
         order
             .into_iter()
             .map(|(_, i)| CloudPoint {
-                position: origin + self.points[i as usize],
-                feature: self.voxels[i as usize].feature,
+                position: frame.to_world(self.points[i as usize]),
+                // Computed in the local frame; reported, like the position, in the world's.
+                feature: self.voxels[i as usize]
+                    .feature
+                    .map(|f| f.turned(|n| frame.dir_to_world(n))),
             })
             .collect()
     }
@@ -693,7 +717,7 @@ impl VoxelCloud {
     pub fn clear(&mut self) {
         self.counters.evicted += self.voxels.len() as u64;
         self.clear_keep_counters();
-        self.origin = None;
+        self.frame = None;
     }
 }
 
@@ -913,15 +937,47 @@ mod tests {
     }
 
     #[test]
-    fn a_given_origin_lands_points_in_the_same_voxels() {
+    fn a_given_frame_lands_points_in_the_same_voxels() {
         let o = DVec3::new(0.05, 0.05, 0.0);
         let mut c = VoxelCloud::new(&params(1), &detect(0.3, 3));
-        c.set_origin(o);
+        c.set_frame(o.into());
         c.insert(DVec3::new(0.06, 0.06, 0.01), 0);
         c.insert(DVec3::new(0.14, 0.14, 0.01), 0);
         assert_eq!((c.len(), c.origin()), (1, o), "one voxel from 0.05 to 0.15");
-        c.set_origin(DVec3::ZERO);
+        c.set_frame(DVec3::ZERO.into());
         assert_eq!(c.origin(), o, "not once it holds points");
+        // Turned by 45°, at UTM coordinates: voxels are cut along the frame's axes, so local
+        // (0.02, 0.05) and (0.08, 0.05) share one and (0.12, 0.05) has its own.
+        let f = LocalFrame::new(DVec3::new(500_000.0, 6_500_000.0, 0.0), 45f64.to_radians());
+        let mut t = VoxelCloud::new(&params(1), &detect(0.3, 3));
+        t.set_frame(f);
+        let local = [(0.02, 0.05), (0.08, 0.05), (0.12, 0.05)].map(|(x, y)| DVec3::new(x, y, 0.05));
+        for l in local {
+            t.insert(f.to_world(l), 0);
+        }
+        assert_eq!(t.len(), 2);
+        let mean = f.to_world(DVec3::new(0.05, 0.05, 0.05));
+        assert!(
+            t.points()
+                .iter()
+                .any(|p| (p.position - mean).length() < 1e-9)
+        );
+    }
+
+    #[test]
+    fn a_new_cloud_takes_the_vehicles_heading_and_keeps_it() {
+        let mut c = VoxelCloud::new(&params(1), &detect(0.3, 3));
+        c.set_heading(1.0);
+        let p = DVec3::new(500_000.0, 6_500_000.0, 30.0);
+        c.insert(p, 0);
+        c.set_heading(2.0);
+        c.insert(p + DVec3::X, 0);
+        let f = c.frame();
+        assert_eq!(f.yaw, 1.0);
+        assert!((f.to_local(p) - DVec3::splat(0.05)).length() < 1e-9);
+        // A rebase starts over with the heading given since.
+        c.insert(p + DVec3::new(20_000.0, 0.0, 0.0), 0);
+        assert_eq!(c.frame().yaw, 2.0);
     }
 
     #[test]

@@ -94,6 +94,15 @@ impl Feature {
         )
     }
 
+    /// The same statistics with the normal turned by `turn` (a rotation about z keeps it upwards).
+    pub fn turned(&self, turn: impl Fn(DVec3) -> DVec3) -> Feature {
+        let n = turn(self.normal());
+        Feature {
+            normal: [n.x as f32, n.y as f32, n.z as f32],
+            ..*self
+        }
+    }
+
     /// Angle between the normal and `up`, degrees (0: level, 90: vertical wall).
     pub fn inclination_deg(&self, up: DVec3) -> f64 {
         self.normal().dot(up).abs().min(1.0).acos().to_degrees()

@@ -59,6 +59,17 @@ impl Rigid {
         }
     }
 
+    /// The heading of the transformed x axis, rad (atan2 of its horizontal part; 0 when it
+    /// points straight up or down).
+    pub fn heading(&self) -> f64 {
+        let x = self.rotation * DVec3::X;
+        if x.x == 0.0 && x.y == 0.0 {
+            0.0
+        } else {
+            x.y.atan2(x.x)
+        }
+    }
+
     /// Interpolates between two poses: position linearly, orientation by slerp.
     pub fn lerp(&self, other: &Rigid, f: f64) -> Rigid {
         Rigid {

@@ -13,9 +13,10 @@
 //! by the cloud's spread), and the final refit is part of the estimator.
 
 use crate::eigen::eigen_sym3;
+use crate::frame::LocalFrame;
 use crate::params::GroundParams;
 use crate::rng::Rng;
-use glam::{DQuat, DVec3};
+use glam::{DQuat, DVec2, DVec3};
 
 /// A plane n·p = offset with unit normal n pointing up (n.z > 0).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -212,87 +213,110 @@ fn weighted_plane(points: &[DVec3], w: &[f64]) -> Option<Plane> {
     })
 }
 
-/// The ground frame: the world shifted to a local origin that follows the data, turned so the
-/// ground normal is +z (by the smallest rotation, so its x and y stay close to the world's), and
-/// shifted so the ground is z = 0.
+/// The ground frame: the world in the cloud's local frame (an origin and a heading that follow the
+/// data: [`LocalFrame`]), turned so the ground normal is +z (by the smallest rotation, so its x
+/// and y stay close to the local frame's), and shifted so the ground is z = 0.
 ///
 /// Turning about a local origin, not the world's, matters at site coordinates: a rotation about
 /// the world origin moves a point 6 500 km north by the tilt's square times 6 500 km in xy, so
 /// sweep-to-sweep tilt noise of MLESAC would slide every ground-frame grid by metres. About a
-/// local origin the same noise moves points by the tilt times their distance from it.
+/// local origin the same noise moves points by the tilt times their distance from it. Taking the
+/// local frame's heading, not the world's x, keeps every ground-frame grid turned with the data.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GroundFrame {
     /// The plane it was made from (world frame).
     pub plane: Plane,
-    /// The world point that ground-frame xy (0, 0) lies above or below.
-    pub origin: DVec3,
-    /// The plane's offset relative to `origin`: n·(p − origin) for points on it.
+    /// The local frame that ground-frame xy (0, 0) lies above or below, and whose x axis
+    /// ground-frame x follows.
+    pub local: LocalFrame,
+    /// The plane's offset in the local frame: n·l for local points l on it.
     local_offset: f64,
+    /// The plane's normal in the local frame.
+    local_normal: DVec3,
     rotation: DQuat,
 }
 
 impl GroundFrame {
     /// The frame of a world plane, turned about the world origin.
     pub fn new(plane: Plane) -> Self {
-        Self::at(plane, DVec3::ZERO)
+        Self::at(plane, LocalFrame::default())
     }
 
-    /// The frame of a plane given relative to `origin` (n·(p − origin) = offset on it).
-    pub fn at(local: Plane, origin: DVec3) -> Self {
+    /// The frame of a plane given in the local frame `local` (n·l = offset on it).
+    pub fn at(plane: Plane, local: LocalFrame) -> Self {
+        let normal = local.dir_to_world(plane.normal);
         GroundFrame {
             plane: Plane {
-                normal: local.normal,
-                offset: local.offset + local.normal.dot(origin),
+                normal,
+                offset: plane.offset + normal.dot(local.origin),
             },
-            origin,
-            local_offset: local.offset,
-            rotation: DQuat::from_rotation_arc(local.normal, DVec3::Z),
+            local,
+            local_offset: plane.offset,
+            local_normal: plane.normal,
+            rotation: DQuat::from_rotation_arc(plane.normal, DVec3::Z),
         }
     }
 
     /// A level frame at world z = 0 (no ground found).
     pub fn level() -> Self {
-        Self::level_at(DVec3::ZERO)
+        Self::level_at(LocalFrame::default())
     }
 
-    /// A level frame at world z = 0 with its xy origin below `origin`.
-    pub fn level_at(origin: DVec3) -> Self {
+    /// A level frame at world z = 0 with its xy origin below `local`'s and its axes.
+    pub fn level_at(local: LocalFrame) -> Self {
         Self::at(
             Plane {
                 normal: DVec3::Z,
-                offset: -origin.z,
+                offset: -local.origin.z,
             },
-            origin,
+            local,
         )
     }
 
-    /// The plane relative to the frame's origin.
+    /// The plane in the local frame.
     pub fn local_plane(&self) -> Plane {
         Plane {
-            normal: self.plane.normal,
+            normal: self.local_normal,
             offset: self.local_offset,
         }
     }
 
     /// World → ground frame.
     pub fn to_ground(&self, p: DVec3) -> DVec3 {
-        let q = self.rotation * (p - self.origin);
+        let q = self.rotation * self.local.to_local(p);
         DVec3::new(q.x, q.y, q.z - self.local_offset)
     }
 
     /// Ground frame → world.
     pub fn to_world(&self, g: DVec3) -> DVec3 {
-        self.origin + self.rotation.inverse() * DVec3::new(g.x, g.y, g.z + self.local_offset)
+        self.local
+            .to_world(self.rotation.inverse() * DVec3::new(g.x, g.y, g.z + self.local_offset))
     }
 
     /// A world direction in the ground frame.
     pub fn dir_to_ground(&self, d: DVec3) -> DVec3 {
-        self.rotation * d
+        self.rotation * self.local.dir_to_local(d)
     }
 
     /// A ground-frame direction in the world.
     pub fn dir_to_world(&self, d: DVec3) -> DVec3 {
-        self.rotation.inverse() * d
+        self.local.dir_to_world(self.rotation.inverse() * d)
+    }
+
+    /// The ground-frame xy of the plane's point straight below (or above) world `xy`.
+    pub fn below(&self, xy: DVec2) -> DVec2 {
+        // The vertical stays vertical in the local frame (it turns about z only).
+        let l = self
+            .local
+            .to_local(DVec3::new(xy.x, xy.y, self.local.origin.z));
+        let n = self.local_normal;
+        let z = if n.z.abs() > 1e-9 {
+            (self.local_offset - n.x * l.x - n.y * l.y) / n.z
+        } else {
+            0.0
+        };
+        let q = self.rotation * DVec3::new(l.x, l.y, z);
+        q.truncate()
     }
 }
 
@@ -373,7 +397,7 @@ mod tests {
                 normal: plane.normal,
                 offset: plane.offset - plane.normal.dot(o),
             },
-            o,
+            o.into(),
         );
         assert!((far.plane.offset - plane.offset).abs() < 1e-6);
         let p = o + DVec3::new(3.0, -4.0, 1.0);
@@ -388,6 +412,29 @@ mod tests {
         // x and y turn only a little: a level-ish frame keeps world headings.
         let x = f.dir_to_ground(DVec3::X);
         assert!(x.y.abs() < 1e-3 && x.x > 0.99, "{x}");
+        // A local frame turned by 0.6 rad: the same world plane and heights, ground x along the
+        // local frame's heading, and the plane's point below a world xy right below it.
+        let local = LocalFrame::new(o, 0.6);
+        let turned = GroundFrame::at(
+            Plane {
+                normal: local.dir_to_local(plane.normal),
+                offset: plane.offset - plane.normal.dot(o),
+            },
+            local,
+        );
+        assert!((turned.plane.normal - plane.normal).length() < 1e-12);
+        assert!((turned.plane.offset - plane.offset).abs() < 1e-6);
+        let g = turned.to_ground(p);
+        assert!((g.z - plane.distance(p)).abs() < 1e-9, "{g}");
+        assert!((turned.to_world(g) - p).length() < 1e-9);
+        let gx = turned.dir_to_world(DVec3::X);
+        assert!((gx.y.atan2(gx.x) - 0.6).abs() < 0.01, "{gx}");
+        let q = DVec2::new(o.x - 5.0, o.y + 2.0);
+        let b = turned.to_world(turned.below(q).extend(0.0));
+        assert!(
+            (b.truncate() - q).length() < 1e-9 && plane.distance(b).abs() < 1e-9,
+            "{b}"
+        );
     }
 
     #[test]

@@ -11,12 +11,13 @@
 //! lasted `max-sweep-s` (a stopped tilt unit, a fixed mount), or when the cloud is full.
 
 use crate::cloud::{CloudCounters, CloudPoint, VoxelCloud};
+use crate::frame::LocalFrame;
 use crate::geometry::{Mount, MountParams, PoseTrack, StampedPose};
 use crate::hysteresis::{Choice, Chooser, Pose};
 use crate::params::{EchoChoice, Params};
 use crate::pipeline::{Detail, SweepResult, complete, score_cloud};
 use crate::smoothing::Smoother;
-use glam::{DVec2, DVec3};
+use glam::DVec2;
 use std::time::Instant;
 
 /// What the scorer needs to know of a scan line.
@@ -88,8 +89,9 @@ pub struct SweepOutput {
     pub flush_ms: f64,
     /// The scored cloud (canonical order), for snapshots and `pile-eval`.
     pub points: Vec<CloudPoint>,
-    /// The cloud's local origin (its voxels and the ground frame's grids are anchored there).
-    pub origin: DVec3,
+    /// The cloud's local frame (its voxels and the ground frame's grids are anchored and turned
+    /// there).
+    pub local: LocalFrame,
 }
 
 #[derive(Debug, Clone)]
@@ -266,6 +268,8 @@ impl Scorer {
         open.last_ns = t1;
         open.stale |= p0.stale || p1.stale;
         open.no_pose |= p0.none;
+        // A cloud that starts in this line takes the vehicle's heading for its grids' axes.
+        self.cloud.set_heading(p0.pose.heading());
         let moving = p0.pose != p1.pose;
         let (lo, hi) = (self.params.min_range_m, self.params.max_range_m);
         let mut added = 0u64;
@@ -319,10 +323,10 @@ impl Scorer {
         let flush_ms = t.elapsed().as_secs_f64() * 1e3;
         let points = self.cloud.points();
         let vehicle = self.poses.newest().map(|p| p.pose);
-        let origin = self.cloud.origin();
+        let local = self.cloud.frame();
         let mut result = score_cloud(
             &points,
-            origin,
+            local,
             &self.params,
             vehicle.as_ref(),
             Detail::Ranking,
@@ -401,7 +405,7 @@ impl Scorer {
             cloud: self.cloud.counters(),
             flush_ms,
             points,
-            origin,
+            local,
         })
     }
 }
@@ -656,5 +660,36 @@ mod tests {
         // Two seconds later the newest pose is stale: held, and said so.
         one_beam(&mut s, 1, 3_000_000_000, &[echo(2.0, 0)], false);
         assert!(s.finish().unwrap().stale_pose);
+    }
+
+    #[test]
+    fn the_clouds_grids_take_the_vehicles_heading_when_it_starts() {
+        // The vehicle faces 40° when the first line arrives: the cloud's frame takes that heading
+        // (its grids turn with the machine, not with the world's axes), and keeps it while the
+        // vehicle turns on, so one sweep's voxels stay put.
+        let mut s = Scorer::new(Params::default(), &mount());
+        for (t, yaw) in [(0u64, 40f64), (10_000_000_000, 130.0)] {
+            s.push_pose(StampedPose {
+                stamp_ns: t,
+                pose: Rigid {
+                    rotation: DQuat::from_rotation_z(yaw.to_radians()),
+                    translation: DVec3::new(512_345.6, 6_543_210.9, 120.0),
+                },
+            });
+        }
+        one_beam(&mut s, 0, 0, &[echo(2.0, 0)], false);
+        one_beam(&mut s, 0, 5_000_000_000, &[echo(2.0, 0)], false);
+        let out = s.finish().unwrap();
+        assert!(
+            (out.local.yaw.to_degrees() - 40.0).abs() < 1e-9,
+            "{}",
+            out.local.yaw
+        );
+        // The first point sits half a voxel into the frame along each of its axes.
+        assert!(
+            out.points
+                .iter()
+                .any(|p| { (out.local.to_local(p.position) - DVec3::splat(0.05)).length() < 1e-6 })
+        );
     }
 }

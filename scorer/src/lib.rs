@@ -8,6 +8,7 @@ pub mod cloud;
 pub mod cluster;
 pub mod eigen;
 pub mod features;
+pub mod frame;
 pub mod geometry;
 pub mod ground;
 pub mod hysteresis;

@@ -17,6 +17,7 @@
 use crate::cloud::{CloudPoint, KeyMap, pack, unpack};
 use crate::cluster::rbnn;
 use crate::features::{Class, classify};
+use crate::frame::LocalFrame;
 use crate::geometry::Rigid;
 use crate::ground::{GroundFit, GroundFrame, fit_ground};
 use crate::params::{Method, Params};
@@ -158,12 +159,12 @@ fn cell2(p: DVec2, inv: f64) -> Option<u64> {
     pack([(p.x * inv).floor() as i64, (p.y * inv).floor() as i64, 0])
 }
 
-/// Classes, ground, clusters and surfaces of a cloud (stages 1–5), every grid anchored at the
-/// local `origin` (the cloud's own, which follows the data), so that nothing depends on where the
-/// world's origin is.
+/// Classes, ground, clusters and surfaces of a cloud (stages 1–5), every grid anchored in the
+/// `local` frame (the cloud's own, which follows the data), so that nothing depends on where the
+/// world's origin is or which way its axes point.
 pub fn prepare(
     points: &[CloudPoint],
-    origin: DVec3,
+    local: LocalFrame,
     params: &Params,
     times: &mut StageTimes,
 ) -> Prepared {
@@ -180,13 +181,13 @@ pub fn prepare(
         .iter()
         .zip(&classes)
         .filter(|(_, c)| **c == Class::Ground)
-        .map(|(p, _)| p.position - origin)
+        .map(|(p, _)| local.to_local(p.position))
         .collect();
-    // Fitted relative to the origin; the fit's plane is reported in the world frame.
+    // Fitted in the local frame; the fit's plane is reported in the world frame.
     let ground = fit_ground(&ground_pts, &params.ground, d.ground_max_deg);
     let frame = ground.map_or_else(
-        || GroundFrame::level_at(origin),
-        |g| GroundFrame::at(g.plane, origin),
+        || GroundFrame::level_at(local),
+        |g| GroundFrame::at(g.plane, local),
     );
     let ground = ground.map(|g| GroundFit {
         plane: frame.plane,
@@ -209,7 +210,7 @@ pub fn prepare(
     let (mut labels, mut sizes) = rbnn(&pile_pts, d.cluster_radius_m, d.min_cluster_points);
     // Ramps out of the clusters (slope and shape), then what is left clustered again.
     if d.ramp_max_deg > d.ground_max_deg {
-        let local: Vec<DVec3> = pile_pts.iter().map(|p| *p - origin).collect();
+        let in_local: Vec<DVec3> = pile_pts.iter().map(|p| local.to_local(*p)).collect();
         let mut members: Vec<Vec<usize>> = vec![Vec::new(); sizes.len()];
         for (k, l) in labels.iter().enumerate() {
             if let Some(l) = l {
@@ -218,8 +219,8 @@ pub fn prepare(
         }
         let mut ramp = vec![false; pile_pts.len()];
         for m in &members {
-            let pts: Vec<DVec3> = m.iter().map(|&k| local[k]).collect();
-            for i in crate::ramp::ramps_in(&pts, frame.plane.normal, d) {
+            let pts: Vec<DVec3> = m.iter().map(|&k| in_local[k]).collect();
+            for i in crate::ramp::ramps_in(&pts, frame.local_plane().normal, d) {
                 ramp[m[i]] = true;
             }
         }
@@ -830,19 +831,19 @@ fn result(
 }
 
 /// Finds the piles in a cloud (points with their features) and ranks attack poses along their feet.
-/// `origin` anchors the ground frame and its grids (the cloud's own origin: see
-/// [`VoxelCloud::origin`](crate::cloud::VoxelCloud::origin)); `vehicle` (vehicle → world) feeds
+/// `local` anchors the ground frame and its grids (the cloud's own frame: see
+/// [`VoxelCloud::frame`](crate::cloud::VoxelCloud::frame)); `vehicle` (vehicle → world) feeds
 /// the driving cost.
 pub fn score_cloud(
     points: &[CloudPoint],
-    origin: DVec3,
+    local: LocalFrame,
     params: &Params,
     vehicle: Option<&Rigid>,
     detail: Detail,
 ) -> SweepResult {
     let start = Instant::now();
     let mut times = StageTimes::default();
-    let prep = prepare(points, origin, params, &mut times);
+    let prep = prepare(points, local, params, &mut times);
     let t = Instant::now();
     let feet = feet(&prep, points, params);
     let v = vehicle.map(|v| vehicle_in_ground(&prep.frame, v));
@@ -882,30 +883,18 @@ pub fn score_cloud(
 /// candidates come back in the given order, every one (an unmeasurable pose scores −∞).
 pub fn score_poses(
     points: &[CloudPoint],
-    origin: DVec3,
+    local: LocalFrame,
     params: &Params,
     poses: &[(DVec2, f64)],
 ) -> SweepResult {
     let start = Instant::now();
     let mut times = StageTimes::default();
-    let prep = prepare(points, origin, params, &mut times);
+    let prep = prepare(points, local, params, &mut times);
     let t = Instant::now();
-    let local = prep.frame.local_plane();
-    let n = local.normal;
     let mut out = Vec::new();
     for (i, &(xy, heading)) in poses.iter().enumerate() {
-        // The point of the ground plane below (x, y), relative to the frame's origin, and the
-        // heading in the ground frame.
-        let d = xy - prep.frame.origin.truncate();
-        let z = if n.z.abs() > 1e-9 {
-            (local.offset - n.x * d.x - n.y * d.y) / n.z
-        } else {
-            0.0
-        };
-        let g = prep
-            .frame
-            .to_ground(prep.frame.origin + DVec3::new(d.x, d.y, z))
-            .truncate();
+        // The point of the ground plane below (x, y), and the heading in the ground frame.
+        let g = prep.frame.below(xy);
         let d = prep
             .frame
             .dir_to_ground(DVec3::new(heading.cos(), heading.sin(), 0.0));

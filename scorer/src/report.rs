@@ -5,12 +5,25 @@
 
 use crate::cloud::CloudPoint;
 use crate::features::Class;
+use crate::frame::LocalFrame;
 use crate::pipeline::{Candidate, SweepResult};
 use crate::ranking::QUANTITY_NAMES;
 use std::fmt::Write as _;
 
-/// The PLY header comment that names the cloud's local origin: `comment origin x y z`.
+/// The header comment word that names the cloud's local frame: `comment origin x y z heading-rad h`
+/// (PLY; `# origin …` in PCD and XYZ). The heading is the frame's x axis (radians, world).
 pub const ORIGIN_COMMENT: &str = "origin";
+
+/// The word before the local frame's heading in that comment.
+pub const HEADING_WORD: &str = "heading-rad";
+
+/// `origin x y z heading-rad h`, every number in its shortest form that reads back exactly.
+fn frame_words(f: &LocalFrame) -> String {
+    format!(
+        "{ORIGIN_COMMENT} {} {} {} {HEADING_WORD} {}",
+        f.origin.x, f.origin.y, f.origin.z, f.yaw
+    )
+}
 
 /// A finite number as JSON (non-finite values, which JSON cannot hold, become null).
 pub fn num(x: f64) -> String {
@@ -71,7 +84,12 @@ pub fn result_json(r: &SweepResult, candidates: &[Candidate], top: &[usize]) -> 
         r.ground.is_some(),
         num(r.ground.map_or(0.0, |g| g.inlier_fraction))
     );
-    let _ = write!(s, ", \"origin\": {}", vec3(r.frame.origin.to_array()));
+    let _ = write!(
+        s,
+        ", \"origin\": {}, \"local_heading_deg\": {}",
+        vec3(r.frame.local.origin.to_array()),
+        num(r.frame.local.yaw.to_degrees())
+    );
     s.push_str(", \"counts\": {");
     for (i, c) in Class::ALL.iter().enumerate() {
         let _ = write!(
@@ -115,21 +133,19 @@ pub fn result_json(r: &SweepResult, candidates: &[Candidate], top: &[usize]) -> 
 
 /// The cloud as binary little-endian PLY: `double x y z`, `uchar class` (0 unknown, 1 ground,
 /// 2 pile, 3 wall, 4 fragment, 5 ramp), `int cluster` (−1 for none). Doubles, so that reading it back
-/// (`pile-eval score`) gives the very same points; the header's `comment origin x y z` is the
-/// cloud's local origin, so they land in the very same voxels.
+/// (`pile-eval score`) gives the very same points; the header's `comment origin x y z
+/// heading-rad h` is the cloud's local frame, so they land in the very same voxels.
 pub fn ply(
     points: &[CloudPoint],
-    origin: glam::DVec3,
+    local: LocalFrame,
     classes: &[Class],
     clusters: &[Option<u32>],
     comment: &str,
 ) -> Vec<u8> {
     let mut out = format!(
-        "ply\nformat binary_little_endian 1.0\ncomment {}\ncomment {ORIGIN_COMMENT} {} {} {}\ncomment class 0 unknown 1 ground 2 pile 3 wall 4 fragment 5 ramp\nelement vertex {}\nproperty double x\nproperty double y\nproperty double z\nproperty uchar class\nproperty int cluster\nend_header\n",
+        "ply\nformat binary_little_endian 1.0\ncomment {}\ncomment {}\ncomment class 0 unknown 1 ground 2 pile 3 wall 4 fragment 5 ramp\nelement vertex {}\nproperty double x\nproperty double y\nproperty double z\nproperty uchar class\nproperty int cluster\nend_header\n",
         comment.replace('\n', " "),
-        origin.x,
-        origin.y,
-        origin.z,
+        frame_words(&local),
         points.len()
     )
     .into_bytes();
@@ -157,18 +173,16 @@ fn binary_records(
 }
 
 /// The cloud as binary PCD (v0.7): `x y z` as `F 8`, `class` as `U 1`, `cluster` as `I 4`, and the
-/// origin as a `# origin x y z` comment. Doubles, as in [`ply`].
+/// local frame as a `# origin x y z heading-rad h` comment. Doubles, as in [`ply`].
 pub fn pcd(
     points: &[CloudPoint],
-    origin: glam::DVec3,
+    local: LocalFrame,
     classes: &[Class],
     clusters: &[Option<u32>],
 ) -> Vec<u8> {
     let mut out = format!(
-        "# .PCD v0.7 - pilepose labelled cloud\n# {ORIGIN_COMMENT} {} {} {}\nVERSION 0.7\nFIELDS x y z class cluster\nSIZE 8 8 8 1 4\nTYPE F F F U I\nCOUNT 1 1 1 1 1\nWIDTH {}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {}\nDATA binary\n",
-        origin.x,
-        origin.y,
-        origin.z,
+        "# .PCD v0.7 - pilepose labelled cloud\n# {}\nVERSION 0.7\nFIELDS x y z class cluster\nSIZE 8 8 8 1 4\nTYPE F F F U I\nCOUNT 1 1 1 1 1\nWIDTH {}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {}\nDATA binary\n",
+        frame_words(&local),
         points.len(),
         points.len()
     )
@@ -178,17 +192,14 @@ pub fn pcd(
 }
 
 /// The cloud as XYZ text: `x y z class cluster` a line, each coordinate in its shortest form that
-/// reads back to the same double, after a `# origin x y z` comment.
+/// reads back to the same double, after a `# origin x y z heading-rad h` comment.
 pub fn xyz(
     points: &[CloudPoint],
-    origin: glam::DVec3,
+    local: LocalFrame,
     classes: &[Class],
     clusters: &[Option<u32>],
 ) -> Vec<u8> {
-    let mut s = format!(
-        "# {ORIGIN_COMMENT} {} {} {}\n# x y z class cluster\n",
-        origin.x, origin.y, origin.z
-    );
+    let mut s = format!("# {}\n# x y z class cluster\n", frame_words(&local));
     for (i, p) in points.iter().enumerate() {
         let cl = clusters.get(i).copied().flatten().map_or(-1, |c| c as i64);
         let _ = writeln!(
@@ -227,7 +238,7 @@ mod tests {
         let o = glam::DVec3::new(512_345.678_901_234, -0.1, 1e-9);
         let b = ply(
             &pts,
-            o,
+            LocalFrame::new(o, 0.25),
             &[Class::Pile; 3],
             &[Some(0), None, Some(1)],
             "test",
@@ -235,7 +246,9 @@ mod tests {
         let text = String::from_utf8_lossy(&b);
         let header_end = text.find("end_header\n").unwrap() + "end_header\n".len();
         assert!(text.contains("element vertex 3"));
-        assert!(text.contains("comment origin 512345.678901234 -0.1 0.000000001\n"));
+        assert!(
+            text.contains("comment origin 512345.678901234 -0.1 0.000000001 heading-rad 0.25\n")
+        );
         assert_eq!(b.len() - header_end, 3 * 29);
         let body = &b[header_end..];
         assert_eq!(f64::from_le_bytes(body[8..16].try_into().unwrap()), 2.0);

@@ -7,6 +7,7 @@
 use glam::{DQuat, DVec2, DVec3};
 use scorer::cloud::{CloudPoint, VoxelCloud};
 use scorer::features::Class;
+use scorer::frame::LocalFrame;
 use scorer::params::Params;
 use scorer::pipeline::{
     Detail, StageTimes, SweepResult, feet, prepare, ranking, score_cloud, score_poses,
@@ -44,7 +45,13 @@ fn cloud(height: impl Fn(f64, f64) -> f64, half: f64, tilt: DQuat) -> Vec<CloudP
 }
 
 fn score(points: &[CloudPoint]) -> SweepResult {
-    score_cloud(points, DVec3::ZERO, &Params::default(), None, Detail::All)
+    score_cloud(
+        points,
+        LocalFrame::default(),
+        &Params::default(),
+        None,
+        Detail::All,
+    )
 }
 
 fn count(r: &SweepResult, c: Class) -> usize {
@@ -218,7 +225,12 @@ fn given_poses_come_back_in_their_order_and_facing_away_gets_nothing() {
     let into = (DVec2::new(-R, 0.0), 0.0);
     let away = (DVec2::new(-R, 0.0), std::f64::consts::PI);
     let beside = (DVec2::new(0.0, -R), std::f64::consts::FRAC_PI_2);
-    let r = score_poses(&pts, DVec3::ZERO, &Params::default(), &[away, into, beside]);
+    let r = score_poses(
+        &pts,
+        LocalFrame::default(),
+        &Params::default(),
+        &[away, into, beside],
+    );
     assert_eq!(r.candidates.len(), 3);
     let (a, i, b) = (&r.candidates[0], &r.candidates[1], &r.candidates[2]);
     // Headings as given (±π is the same heading).
@@ -332,7 +344,7 @@ fn the_surfaces_reach_as_far_as_a_bucket_can_and_no_further() {
     // …and only the pile's own points the paper's way.
     let mut paper = Params::default();
     paper.bucket.tin_ground = false;
-    let rp = score_cloud(&pts, DVec3::ZERO, &paper, None, Detail::All);
+    let rp = score_cloud(&pts, LocalFrame::default(), &paper, None, Detail::All);
     assert!(
         rp.surfaces
             .tin()
@@ -346,7 +358,12 @@ fn the_surfaces_reach_as_far_as_a_bucket_can_and_no_further() {
 fn feet_lie_on_the_circle_facing_in_and_their_cap_spreads_them() {
     let pts = cloud(|x, y| cone(x, y, 0.0, 0.0), 12.0, DQuat::IDENTITY);
     let mut params = Params::default();
-    let prep = prepare(&pts, DVec3::ZERO, &params, &mut StageTimes::default());
+    let prep = prepare(
+        &pts,
+        LocalFrame::default(),
+        &params,
+        &mut StageTimes::default(),
+    );
     let all = feet(&prep, &pts, &params);
     // One per 0.25 m cell the circle crosses: at least its length over the spacing.
     let perimeter = std::f64::consts::TAU * R;
@@ -389,7 +406,12 @@ fn a_given_pose_on_tilted_ground_stays_where_it_was_given() {
     let tilt = DQuat::from_rotation_y(4f64.to_radians());
     let pts = cloud(|x, y| cone(x, y, 0.0, 0.0), 12.0, tilt);
     let at = DVec2::new(-6.5, 0.5);
-    let r = score_poses(&pts, DVec3::ZERO, &Params::default(), &[(at, 0.0)]);
+    let r = score_poses(
+        &pts,
+        LocalFrame::default(),
+        &Params::default(),
+        &[(at, 0.0)],
+    );
     let c = &r.candidates[0];
     assert!(
         (c.position.truncate() - at).length() < 1e-6,
@@ -410,8 +432,8 @@ fn a_given_pose_on_tilted_ground_stays_where_it_was_given() {
 fn ranking_detail_measures_what_the_weights_need_and_complete_fills_the_rest() {
     let pts = cloud(|x, y| cone(x, y, 0.0, 0.0), 12.0, DQuat::IDENTITY);
     let params = Params::default(); // D alone is weighted
-    let all = score_cloud(&pts, DVec3::ZERO, &params, None, Detail::All);
-    let fast = score_cloud(&pts, DVec3::ZERO, &params, None, Detail::Ranking);
+    let all = score_cloud(&pts, LocalFrame::default(), &params, None, Detail::All);
+    let fast = score_cloud(&pts, LocalFrame::default(), &params, None, Detail::Ranking);
     assert_eq!(fast.candidates.len(), all.candidates.len());
     let (mut c, full) = (fast.candidates[0], &all.candidates[0]);
     assert_eq!(

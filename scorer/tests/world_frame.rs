@@ -2,14 +2,16 @@
 //! cloud under random rigid motions (translations to ±10⁷ m, z to ±2 000 m, any yaw), through the
 //! daemon's voxel cloud (anchored at its first point) and the whole pipeline.
 //!
-//! Under a translation every candidate comes back moved by it: positions within 1 mm, headings
-//! within 0.01°, every quantity within 1e-6 relative. Under a yaw the voxels and the pipeline's
-//! grids turn against the data, so the cloud is resampled: the volume stays within 1 % and the
-//! best score within the resampling's own spread (measured below, by moving the voxel grid alone).
+//! Under any rigid motion every candidate comes back moved by it: positions within 1 mm, headings
+//! within 0.01°, every quantity within 1e-6 relative. A turn is no exception because the cloud's
+//! grids turn with the data: the local frame takes the vehicle's heading (here: the heading the
+//! motion gives a vehicle that faced +x). A grid that does not turn with the data resamples it;
+//! `a_grid_turned_against_the_data_resamples_it` measures what that would cost.
 
 use glam::{DQuat, DVec3};
 use proptest::prelude::*;
 use scorer::cloud::VoxelCloud;
+use scorer::frame::LocalFrame;
 use scorer::params::Params;
 use scorer::pipeline::{Detail, SweepResult, score_cloud};
 use scorer::rng::Rng;
@@ -36,15 +38,17 @@ fn base() -> Vec<DVec3> {
     out
 }
 
-fn score(points: &[DVec3]) -> SweepResult {
+/// Scored through the daemon's voxel cloud, its vehicle facing `heading`.
+fn score(points: &[DVec3], heading: f64) -> SweepResult {
     let p = Params::default();
     let mut c = VoxelCloud::new(&p.cloud, &p.detect);
+    c.set_heading(heading);
     for q in points {
         c.insert(*q, 0);
     }
     c.end_line();
     c.flush();
-    score_cloud(&c.points(), c.origin(), &p, None, Detail::All)
+    score_cloud(&c.points(), c.frame(), &p, None, Detail::All)
 }
 
 fn moved(points: &[DVec3], t: DVec3, yaw: f64) -> Vec<DVec3> {
@@ -60,7 +64,7 @@ fn reference() -> &'static (Vec<DVec3>, SweepResult) {
     static R: std::sync::OnceLock<(Vec<DVec3>, SweepResult)> = std::sync::OnceLock::new();
     R.get_or_init(|| {
         let b = base();
-        let r = score(&b);
+        let r = score(&b, 0.0);
         (b, r)
     })
 }
@@ -72,6 +76,37 @@ fn close(a: f64, b: f64, rel: f64) -> bool {
     (a - b).abs() <= rel * a.abs().max(b.abs()) + 1e-7
 }
 
+/// Every candidate of `r` is the one of `r0` moved by `t` after a turn by `yaw`.
+fn moved_with(r: &SweepResult, r0: &SweepResult, t: DVec3, yaw: f64) -> Result<(), TestCaseError> {
+    let q = DQuat::from_rotation_z(yaw);
+    prop_assert_eq!(r.candidates.len(), r0.candidates.len());
+    prop_assert!(r0.candidates.len() > 50);
+    prop_assert!(
+        close(r.pile_volume, r0.pile_volume, 1e-6),
+        "{} {}",
+        r.pile_volume,
+        r0.pile_volume
+    );
+    for (a, b) in r.candidates.iter().zip(&r0.candidates) {
+        let back = q.inverse() * (a.position - t);
+        prop_assert!(
+            (back - b.position).length() < 1e-3,
+            "{} {}",
+            back,
+            b.position
+        );
+        prop_assert!(heading_diff(a.heading - yaw, b.heading) < 0.01f64.to_radians());
+        for (x, y) in a.q.paper().iter().zip(b.q.paper()) {
+            prop_assert!(close(*x, y, 1e-6), "{:?} against {:?}", a.q, b.q);
+        }
+        prop_assert!(close(a.q.fill, b.q.fill, 1e-6) && close(a.score, b.score, 1e-6));
+    }
+    let (g, g0) = (r.ground.unwrap().plane, r0.ground.unwrap().plane);
+    prop_assert!(g.normal.angle_between(q * g0.normal) < 1e-6);
+    prop_assert!((g.distance(t) - g0.distance(DVec3::ZERO)).abs() < 1e-3);
+    Ok(())
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 6, ..ProptestConfig::default() })]
 
@@ -81,70 +116,50 @@ proptest! {
     ) {
         let (pts, r0) = reference();
         let t = DVec3::new(tx, ty, tz);
-        let r = score(&moved(pts, t, 0.0));
-        prop_assert_eq!(r.candidates.len(), r0.candidates.len());
-        prop_assert!(r0.candidates.len() > 50);
-        prop_assert!(close(r.pile_volume, r0.pile_volume, 1e-6), "{} {}", r.pile_volume, r0.pile_volume);
-        for (a, b) in r.candidates.iter().zip(&r0.candidates) {
-            prop_assert!((a.position - t - b.position).length() < 1e-3, "{} {}", a.position - t, b.position);
-            prop_assert!(heading_diff(a.heading, b.heading) < 0.01f64.to_radians());
-            for (x, y) in a.q.paper().iter().zip(b.q.paper()) {
-                prop_assert!(close(*x, y, 1e-6), "{:?} against {:?}", a.q, b.q);
-            }
-            prop_assert!(close(a.q.fill, b.q.fill, 1e-6) && close(a.score, b.score, 1e-6));
-        }
-        let (g, g0) = (r.ground.unwrap().plane, r0.ground.unwrap().plane);
-        prop_assert!(g.normal.angle_between(g0.normal) < 1e-6);
-        prop_assert!((g.distance(t) - g0.distance(DVec3::ZERO)).abs() < 1e-3);
+        moved_with(&score(&moved(pts, t, 0.0), 0.0), r0, t, 0.0)?;
     }
 
     #[test]
-    fn a_turn_keeps_the_volume_and_the_best_score(
+    fn a_turn_and_a_translation_move_every_candidate_with_them(
         tx in -1e7f64..1e7, ty in -1e7f64..1e7, tz in -2000f64..2000.0, yaw in 0.0f64..std::f64::consts::TAU,
     ) {
         let (pts, r0) = reference();
         let t = DVec3::new(tx, ty, tz);
-        let r = score(&moved(pts, t, yaw));
-        prop_assert!(close(r.pile_volume, r0.pile_volume, 0.01), "volume {} against {}", r.pile_volume, r0.pile_volume);
-        let (best, best0) = (&r.candidates[0], &r0.candidates[0]);
-        prop_assert!(close(best.score, best0.score, SPREAD), "best score {} against {}", best.score, best0.score);
-        // The best pose is one of the reference's near-best: within 0.3 m of one scoring within
-        // 10 % of the best. (Round the twin cones' outer flanks every pose scores within 4 % of
-        // the best, and resampling moves one pose's D by up to 5.5 %: which of them is best is
-        // the resampling's to decide. Hysteresis is what holds a choice among equals.)
-        let back = DQuat::from_rotation_z(-yaw) * (best.position - t);
-        let near = r0.candidates.iter().filter(|c| c.score >= best0.score * 0.9)
-            .map(|c| (c.position.truncate() - back.truncate()).length()).fold(f64::INFINITY, f64::min);
-        prop_assert!(near < 0.3, "best pose {near:.2} m from every near-best one");
+        moved_with(&score(&moved(pts, t, yaw), yaw), r0, t, yaw)?;
     }
 }
 
-/// The best score's spread under resampling alone: the voxel grid moved by a fraction of a voxel,
-/// the data kept (see `the_best_scores_spread_is_the_resamplings`).
-const SPREAD: f64 = 0.03;
-
 #[test]
-fn the_best_scores_spread_is_the_resamplings() {
-    // Moving the voxel grid's anchor by a fraction of a voxel (the data fixed) resamples the cloud
-    // as a turn does; the best score moves by as much: that is the floor a turn is held to.
+fn a_grid_turned_against_the_data_resamples_it() {
+    // The lattices turned by a yaw the data did not take: the cloud is resampled. The volume
+    // holds to 1 %; the best score moves by a few per cent (D's per-pose noise on near-equal
+    // flank poses), which is why the grids follow the data and not the world's axes.
     let (pts, r0) = reference();
     let p = Params::default();
     let mut worst = 0.0f64;
     for k in 1..4 {
         let mut c = VoxelCloud::new(&p.cloud, &p.detect);
-        c.set_origin(DVec3::new(0.031, 0.017, 0.0) * f64::from(k));
+        c.set_frame(LocalFrame::new(
+            DVec3::new(0.031, 0.017, 0.0) * f64::from(k),
+            0.4 * f64::from(k),
+        ));
         for q in pts {
             c.insert(*q, 0);
         }
         c.end_line();
         c.flush();
-        let r = score_cloud(&c.points(), DVec3::ZERO, &p, None, Detail::All);
+        let r = score_cloud(&c.points(), c.frame(), &p, None, Detail::All);
         let rel = (r.candidates[0].score - r0.candidates[0].score).abs() / r0.candidates[0].score;
         worst = worst.max(rel);
-        assert!((r.pile_volume - r0.pile_volume).abs() < 0.01 * r0.pile_volume);
+        assert!(
+            (r.pile_volume - r0.pile_volume).abs() < 0.01 * r0.pile_volume,
+            "volume {} against {}",
+            r.pile_volume,
+            r0.pile_volume
+        );
     }
     assert!(
-        worst < SPREAD,
+        worst < 0.06,
         "resampling moves the best score by {:.1} %",
         worst * 100.0
     );

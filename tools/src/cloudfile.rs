@@ -4,6 +4,7 @@
 //! input.
 
 use glam::DVec3;
+use scorer::frame::LocalFrame;
 use std::fmt;
 
 /// Why a cloud file cannot be read.
@@ -73,10 +74,11 @@ pub fn read(path: &str) -> Result<Vec<DVec3>, CloudError> {
     parse(&bytes, path)
 }
 
-/// The local origin a file names (`comment origin x y z` in a PLY header, `# origin x y z` in a
-/// PCD header or at the top of an XYZ file, as the daemon's snapshots and `pile-eval --export`
-/// write it), if any.
-pub fn origin_comment(bytes: &[u8]) -> Option<DVec3> {
+/// The local frame a file names (`comment origin x y z heading-rad h` in a PLY header,
+/// `# origin …` in a PCD header or at the top of an XYZ file, as the daemon's snapshots and
+/// `pile-eval --export` write it; without `heading-rad h`, as files before it were written, the
+/// world's axes), if any.
+pub fn frame_comment(bytes: &[u8]) -> Option<LocalFrame> {
     // The header: a PLY's up to end_header, a PCD's up to DATA, an XYZ file's first lines.
     let head = &bytes[..bytes.len().min(4096)];
     let end = if bytes.starts_with(b"ply") {
@@ -87,15 +89,22 @@ pub fn origin_comment(bytes: &[u8]) -> Option<DVec3> {
             .unwrap_or(head.len())
     };
     let header = String::from_utf8_lossy(&head[..end]);
+    let word = scorer::report::ORIGIN_COMMENT;
     header.lines().take(64).find_map(|l| {
         let w: Vec<&str> = l.split_whitespace().collect();
-        match w.as_slice() {
-            ["comment", "origin", x, y, z] | ["#", "origin", x, y, z] => {
-                let p = DVec3::new(x.parse().ok()?, y.parse().ok()?, z.parse().ok()?);
-                p.is_finite().then_some(p)
+        let (xyz, heading) = match w.as_slice() {
+            ["comment" | "#", o, x, y, z] if *o == word => ([*x, *y, *z], "0"),
+            ["comment" | "#", o, x, y, z, h, yaw]
+                if *o == word && *h == scorer::report::HEADING_WORD =>
+            {
+                ([*x, *y, *z], *yaw)
             }
-            _ => None,
-        }
+            _ => return None,
+        };
+        let [x, y, z] = xyz.map(|v| v.parse::<f64>().ok());
+        let p = DVec3::new(x?, y?, z?);
+        let yaw: f64 = heading.parse().ok()?;
+        (p.is_finite() && yaw.is_finite()).then(|| LocalFrame::new(p, yaw))
     })
 }
 
@@ -776,6 +785,20 @@ mod tests {
                 .to_string()
                 .contains("point 1 of 2")
         );
+    }
+
+    #[test]
+    fn the_frame_comment_reads_back_both_forms() {
+        let new = b"ply\nformat ascii 1.0\ncomment origin 512345.6 -0.1 1e-9 heading-rad -2.5\nend_header\n";
+        let f = frame_comment(new).unwrap();
+        assert_eq!(f.origin, DVec3::new(512_345.6, -0.1, 1e-9));
+        assert_eq!(f.yaw, -2.5);
+        // Files written before the heading: the world's axes.
+        let old = frame_comment(b"# origin 1 2 3\n1 2 3\n").unwrap();
+        assert_eq!((old.origin, old.yaw), (DVec3::new(1.0, 2.0, 3.0), 0.0));
+        assert!(frame_comment(b"# origin 1 2\n").is_none());
+        assert!(frame_comment(b"# origin 1 2 3 heading-rad nan\n").is_none());
+        assert!(frame_comment(b"# origin 1 2 3 yaw 0.5\n").is_none());
     }
 
     #[test]

@@ -6,6 +6,7 @@
 
 use glam::{DVec2, DVec3};
 use scorer::cloud::{CloudPoint, VoxelCloud};
+use scorer::frame::LocalFrame;
 use scorer::params::Params;
 use scorer::pipeline::{Detail, SweepResult, ranking, score_cloud, score_poses};
 
@@ -14,8 +15,8 @@ use scorer::pipeline::{Detail, SweepResult, ranking, score_cloud, score_poses};
 pub struct Scored {
     /// The voxel points the scorer saw (canonical order).
     pub points: Vec<CloudPoint>,
-    /// The local origin of the voxels and the ground frame.
-    pub origin: DVec3,
+    /// The local frame of the voxels and the ground frame.
+    pub local: LocalFrame,
     /// What it found.
     pub result: SweepResult,
     /// Indices into `result.candidates`, best first: the top K, or every `--at` pose.
@@ -62,37 +63,40 @@ impl std::fmt::Display for TooWide {
     }
 }
 
-/// The voxel cloud the daemon would hold for these points, every statistic computed, anchored at
-/// `origin` (a snapshot's own) or else as the daemon's cloud anchors itself (at the first point).
-/// Also returns the origin.
+/// The voxel cloud the daemon would hold for these points, every statistic computed, keyed in
+/// `frame` (a snapshot's own) or else as the daemon's cloud keys itself: at the first point, with
+/// its x axis from there towards the points' centroid (a file has no vehicle heading; this one
+/// turns with the points, so the same cloud under any yaw gives the same voxels). Also returns
+/// the frame.
 pub fn voxelise(
     points: &[DVec3],
     p: &Params,
-    origin: Option<DVec3>,
-) -> Result<(Vec<CloudPoint>, bool, DVec3), TooWide> {
+    frame: Option<LocalFrame>,
+) -> Result<(Vec<CloudPoint>, bool, LocalFrame), TooWide> {
     let mut c = VoxelCloud::new(&p.cloud, &p.detect);
-    if let Some(o) = origin {
-        c.set_origin(o);
-    }
-    // Else the cloud's own rule: half a voxel below the first finite point.
-    let origin = origin
+    let frame = frame
         .or_else(|| {
             let first = points.iter().copied().find(|q| q.is_finite())?;
-            Some(first - DVec3::splat(0.5 * p.cloud.voxel_m))
+            let heading = LocalFrame::heading_of(points, p.cloud.voxel_m);
+            Some(LocalFrame::placing(
+                first,
+                DVec3::splat(0.5 * p.cloud.voxel_m),
+                heading,
+            ))
         })
-        .unwrap_or(DVec3::ZERO);
-    c.set_origin(origin);
+        .unwrap_or_default();
+    c.set_frame(frame);
     // The cloud would start over at a point too far away; a file is one site, so say which.
     let reach = scorer::cloud::REBASE_M.min(f64::from(1u32 << 19) * p.cloud.voxel_m);
     if let Some((index, q)) = points
         .iter()
         .enumerate()
-        .find(|(_, q)| q.is_finite() && (**q - origin).abs().max_element() > reach)
+        .find(|(_, q)| q.is_finite() && (**q - frame.origin).abs().max_element() > reach)
     {
         return Err(TooWide {
             index,
             point: *q,
-            origin,
+            origin: frame.origin,
         });
     }
     for q in points {
@@ -100,33 +104,33 @@ pub fn voxelise(
     }
     c.end_line();
     c.flush();
-    Ok((c.points(), c.is_full(), origin))
+    Ok((c.points(), c.is_full(), frame))
 }
 
 /// Scores raw points: finds the candidates, or scores the given poses (world x, y, heading rad).
-/// `origin`: the cloud's own (a daemon snapshot's), else the first point.
+/// `frame`: the cloud's own (a daemon snapshot's), else as [`voxelise`] makes one.
 pub fn score(
     raw: &[DVec3],
     params: &Params,
     at: Option<&[(DVec2, f64)]>,
-    origin: Option<DVec3>,
+    frame: Option<LocalFrame>,
 ) -> Result<Scored, TooWide> {
-    let (points, truncated, origin) = voxelise(raw, params, origin)?;
+    let (points, truncated, local) = voxelise(raw, params, frame)?;
     let (result, top) = match at {
         Some(poses) => {
-            let r = score_poses(&points, origin, params, poses);
+            let r = score_poses(&points, local, params, poses);
             let top = ranking(&r.candidates);
             (r, top)
         }
         None => {
-            let r = score_cloud(&points, origin, params, None, Detail::All);
+            let r = score_cloud(&points, local, params, None, Detail::All);
             let top: Vec<usize> = (0..r.candidates.len().min(params.top_k)).collect();
             (r, top)
         }
     };
     Ok(Scored {
         points,
-        origin,
+        local,
         result,
         top,
         truncated,

@@ -43,6 +43,38 @@ fn f(v: &Value) -> f64 {
 }
 
 /// Every candidate within `tol` m of a circular foot (centre, radius), heading into the pile.
+/// The same candidates in the same order: positions to 1 µm, headings to 1e-6°, scores to 1e-9,
+/// and the same volume to 1e-9 relative.
+fn same_candidates(a: &Value, b: &Value, what: &str) {
+    let (ca, cb) = (
+        a["candidates"].as_array().unwrap(),
+        b["candidates"].as_array().unwrap(),
+    );
+    assert_eq!(ca.len(), cb.len(), "{what}");
+    assert!(
+        (f(&a["volume_m3"]) - f(&b["volume_m3"])).abs() < 1e-9 * f(&b["volume_m3"]),
+        "{what}: volume {} against {}",
+        a["volume_m3"],
+        b["volume_m3"]
+    );
+    for (x, y) in ca.iter().zip(cb) {
+        for k in 0..3 {
+            assert!(
+                (f(&x["position"][k]) - f(&y["position"][k])).abs() < 1e-6,
+                "{what}: {x} {y}"
+            );
+        }
+        assert!(
+            (f(&x["heading_deg"]) - f(&y["heading_deg"])).abs() < 1e-6,
+            "{what}: {x} {y}"
+        );
+        assert!(
+            (f(&x["score"]) - f(&y["score"])).abs() < 1e-9,
+            "{what}: {x} {y}"
+        );
+    }
+}
+
 fn on_foot(out: &Value, centre: DVec2, radius: f64, tol: f64) {
     let cands = out["candidates"].as_array().unwrap();
     assert!(!cands.is_empty());
@@ -246,10 +278,11 @@ fn every_format_gives_the_same_candidates() {
         pile_rows, piles,
         "the export's pile points are the counted ones"
     );
-    // The exported cloud scores the same again (doubles: the same voxels).
+    // The exported cloud scores the same again (doubles: the same voxels, each mean turned out of
+    // the local frame and back, so to rounding, not to the bit).
     let again = json(&eval(&["score", s(&exported), "--json"]));
     assert_eq!(again["counts"], outs[0]["counts"], "the same classes");
-    assert_eq!(again["candidates"], outs[0]["candidates"]);
+    same_candidates(&again, &outs[0], "exported");
     let _ = std::fs::remove_dir_all(dir);
 }
 
@@ -348,15 +381,16 @@ fn exports_keep_full_doubles_and_the_origin_at_utm_coordinates() {
         let r = eval(&["score", s(&input), "--json", "--export", s(&out)]);
         assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
         let bytes = std::fs::read(&out).unwrap();
-        let origin = pilepose_tools::cloudfile::origin_comment(&bytes).expect("an origin");
+        let frame = pilepose_tools::cloudfile::frame_comment(&bytes).expect("a frame");
         assert_eq!(
-            origin.to_array(),
+            frame.origin.to_array(),
             [
                 f(&first["origin"][0]),
                 f(&first["origin"][1]),
                 f(&first["origin"][2])
             ]
         );
+        assert!((frame.yaw.to_degrees() - f(&first["local_heading_deg"])).abs() < 1e-9);
         let back = pilepose_tools::cloudfile::parse(&bytes, s(&out)).unwrap();
         let voxels = pilepose_tools::eval::voxelise(&pts, &scorer::params::Params::default(), None)
             .unwrap()
@@ -372,26 +406,7 @@ fn exports_keep_full_doubles_and_the_origin_at_utm_coordinates() {
         // The same voxels, so the same candidates; to 1e-9 relative, not to the bit: a voxel's
         // mean is stored as origin + mean at 6 500 km, which rounds it by up to 1e-9 m.
         let again = json(&eval(&["score", s(&out), "--json"]));
-        let (a, b) = (
-            again["candidates"].as_array().unwrap(),
-            first["candidates"].as_array().unwrap(),
-        );
-        assert_eq!(a.len(), b.len(), "{ext}");
-        assert!(
-            (f(&again["volume_m3"]) - f(&first["volume_m3"])).abs() < 1e-9 * f(&first["volume_m3"])
-        );
-        for (x, y) in a.iter().zip(b) {
-            for k in 0..3 {
-                assert!(
-                    (f(&x["position"][k]) - f(&y["position"][k])).abs() < 1e-6,
-                    "{ext}: {x} {y}"
-                );
-            }
-            assert!(
-                (f(&x["score"]) - f(&y["score"])).abs() < 1e-9,
-                "{ext}: {x} {y}"
-            );
-        }
+        same_candidates(&again, &first, ext);
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

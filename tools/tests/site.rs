@@ -261,10 +261,13 @@ fn scooped_faces_count_in_the_volume_the_surface_and_ds_patch() {
         let face_x = 7.0 + depth;
         let face_h = cone.pile_height_at(DVec2::new(face_x, 0.0));
         let at = |x: f64| r.frame.to_ground(DVec3::new(x, 0.0, 0.0)).truncate();
-        // (The TIN's vertices are 0.15 m cells' means: the face is an edge one cell wide.)
+        // (The TIN's vertices are 0.15 m cells' means, the cells turned with the cloud's frame,
+        // not with the face: a cell across the face reaches 0.21 m (its diagonal) out of it, and a
+        // triangle from such a vertex one cell further. So the face is an edge at most ~0.35 m
+        // wide.)
         let behind = r.surfaces.tin().height_at(at(face_x + 0.2)).unwrap();
         let want = scene.pile_height_at_time(DVec2::new(face_x + 0.2, 0.0), 1e9);
-        let floor = r.surfaces.tin().height_at(at(face_x - 0.2)).unwrap();
+        let floor = r.surfaces.tin().height_at(at(face_x - 0.35)).unwrap();
         assert!(
             (behind - want).abs() < 0.1,
             "{depth}: {behind} behind the face, want {want}"

@@ -271,7 +271,7 @@ fn score(a: &Args, params: &Params) {
             .map(|f| cloudfile::read_poses(f).unwrap_or_else(|e| fail(2, e)));
     let eval::Scored {
         points,
-        origin,
+        local,
         result,
         top,
         truncated,
@@ -279,7 +279,7 @@ fn score(a: &Args, params: &Params) {
         &raw,
         params,
         poses.as_deref(),
-        cloudfile::origin_comment(&bytes),
+        cloudfile::frame_comment(&bytes),
     )
     .unwrap_or_else(|e| fail(2, format!("{}: {e}", a.cloud)));
     if truncated {
@@ -292,13 +292,13 @@ fn score(a: &Args, params: &Params) {
         let (cl, cu) = (&result.classes, &result.clusters);
         let lower = out.to_ascii_lowercase();
         let bytes = if lower.ends_with(".pcd") {
-            report::pcd(&points, origin, cl, cu)
+            report::pcd(&points, local, cl, cu)
         } else if lower.ends_with(".xyz") || lower.ends_with(".txt") {
-            report::xyz(&points, origin, cl, cu)
+            report::xyz(&points, local, cl, cu)
         } else {
             report::ply(
                 &points,
-                origin,
+                local,
                 cl,
                 cu,
                 &format!("pile-eval score {}", a.cloud),

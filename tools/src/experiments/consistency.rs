@@ -211,7 +211,7 @@ pub fn run(
                 p.bucket.column_origin_m = [u(&mut rng) * c, u(&mut rng) * c];
             }
             let out = sweep(&shot, &p).map_err(|m| format!("{} {label}: {m}", e.name()))?;
-            let r = score_poses(&out.points, out.origin, &p, &poses);
+            let r = score_poses(&out.points, out.local, &p, &poses);
             values.push(
                 r.candidates
                     .iter()

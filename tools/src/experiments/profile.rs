@@ -43,7 +43,7 @@ pub fn fig5(scene: &Scene, setup: &Setup, params: &Params, dir: &str) -> Result<
     );
     let out = sweep(&shot, params)?;
     let poses: Vec<_> = edge.iter().map(|p| (p.at, p.heading)).collect();
-    let r = score_poses(&out.points, out.origin, params, &poses);
+    let r = score_poses(&out.points, out.local, params, &poses);
     let rows: Vec<(f64, [f64; 8])> = edge
         .iter()
         .zip(&r.candidates)

@@ -203,7 +203,7 @@ pub fn run(setup: &Setup, params: &Params, progress: &mut Progress) -> Result<Re
     for (name, shot) in &views {
         progress.set_message(name);
         let out = sweep(shot, params).map_err(|e| format!("{name}: {e}"))?;
-        let r = score_cloud(&out.points, out.origin, params, None, Detail::All);
+        let r = score_cloud(&out.points, out.local, params, None, Detail::All);
         progress.step();
         if r.candidates.is_empty() {
             continue;

@@ -65,7 +65,7 @@ pub fn run(
         for _ in 0..repeats.max(1) {
             let mut t = StageTimes::default();
             let start = Instant::now();
-            let p = prepare(points, sweep_out.origin, params, &mut t);
+            let p = prepare(points, sweep_out.local, params, &mut t);
             t.total_ms = start.elapsed().as_secs_f64() * 1e3;
             stage_runs.push(t);
             prep = Some(p);
