@@ -482,8 +482,11 @@ fn on_an_approach_the_chosen_pose_never_jumps() {
         );
     }
     // The choice moves only when it changes (a won challenge, or a choice fallen clearly behind
-    // the best), and never back. The first sweep's choice is made from a partial view 20 m out;
-    // in the runs seen it changed at most once, and twice is the most allowed here.
+    // the best), and never back. A sweep the first pose arrives in starts the cloud over and
+    // holds no choice, so no choice is made from points placed without a pose. Still, the first
+    // choice is made 20 m out among near-ties round both cones (within 2 % of each other); one on
+    // a far flank can fall behind as the machine closes in and that flank leaves the view. In
+    // three runs it changed 0, 0 and 1 times; twice is the most allowed here.
     let mut places: Vec<DVec2> = Vec::new();
     for w in with_choice.windows(2) {
         let (a, b) = (chosen(w[0]).unwrap(), chosen(w[1]).unwrap());

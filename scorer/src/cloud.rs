@@ -292,8 +292,8 @@ pub struct CloudCounters {
     pub features_widened: u64,
     /// Points dropped because they lie more than ±2²⁰ voxels from the cloud's origin.
     pub out_of_range: u64,
-    /// Times the cloud started over at a new origin, a point having come farther than a site
-    /// is wide from the old one.
+    /// Times the cloud started over at a new origin: a point came farther than a site is wide
+    /// from the old one, or the first vehicle pose came after points placed without one.
     pub rebases: u64,
 }
 
@@ -711,6 +711,14 @@ impl VoxelCloud {
         self.points.clear();
         self.fine.clear();
         self.coarse.clear();
+    }
+
+    /// Starts over, counted as a rebase: what the cloud holds was placed in another frame (points
+    /// registered with no vehicle pose, the vehicle taken to stand at the world origin, when the
+    /// first pose arrives). The next point starts a new local frame.
+    pub fn start_over(&mut self) {
+        self.counters.rebases += 1;
+        self.clear();
     }
 
     /// Forgets everything (a parameter change that alters the grid).

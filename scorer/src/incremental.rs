@@ -117,6 +117,8 @@ pub struct Scorer {
     poses: PoseTrack,
     chooser: Chooser,
     smoother: Smoother,
+    /// The cloud holds points placed with no vehicle pose ever received (at the world origin).
+    unposed: bool,
     open: Option<Open>,
     end_next: bool,
     trig_key: (u64, u64, usize),
@@ -138,6 +140,7 @@ impl Scorer {
             params,
             chooser: Chooser::new(),
             smoother: Smoother::default(),
+            unposed: false,
             open: None,
             end_next: false,
             trig_key: (0, 0, 0),
@@ -267,6 +270,23 @@ impl Scorer {
         let open = self.open.as_mut().expect("opened above");
         open.last_ns = t1;
         open.stale |= p0.stale || p1.stale;
+        if p0.none {
+            self.unposed = true;
+        } else if std::mem::take(&mut self.unposed) && !self.cloud.is_empty() {
+            // The first pose. What the cloud holds was placed as if the vehicle stood at the world
+            // origin: if it does not (by more than a voxel, or 0.06°), start over (a rebase), and
+            // drop a choice and the smoothed scores made from it, so nothing placed by the guess
+            // is published as placed. A fixed scanner whose pose is the identity keeps its cloud.
+            let p = &p0.pose;
+            if p.translation.length() > self.params.cloud.voxel_m
+                || p.rotation.angle_between(glam::DQuat::IDENTITY) > 1e-3
+            {
+                self.cloud.start_over();
+                self.chooser.reset();
+                self.smoother.reset();
+                open.no_pose = false;
+            }
+        }
         open.no_pose |= p0.none;
         // A cloud that starts in this line takes the vehicle's heading for its grids' axes.
         self.cloud.set_heading(p0.pose.heading());
@@ -379,7 +399,20 @@ impl Scorer {
                 volume: c.q.volume,
             })
             .collect();
-        let choice = self.chooser.update(&ranked, &self.params.hysteresis);
+        let rebased = self.cloud.counters().rebases > open.rebases;
+        let choice = if rebased {
+            // The cloud started over during this sweep, so it holds only part of one: its
+            // candidates are published, but a choice to hold waits for a whole sweep (one made
+            // from a sliver of the pile would be replaced by the next).
+            let gone = self.chooser.chosen().is_some();
+            self.chooser.reset();
+            Choice {
+                gone,
+                ..Choice::default()
+            }
+        } else {
+            self.chooser.update(&ranked, &self.params.hysteresis)
+        };
         if let Some(i) = choice.index {
             complete(&result.surfaces, &mut result.candidates[i], &self.params);
         }
@@ -400,7 +433,7 @@ impl Scorer {
             stale_pose: open.stale,
             no_pose: open.no_pose,
             cut,
-            rebased: self.cloud.counters().rebases > open.rebases,
+            rebased,
             voxels,
             cloud: self.cloud.counters(),
             flush_ms,
@@ -691,5 +724,53 @@ mod tests {
                 .iter()
                 .any(|p| { (out.local.to_local(p.position) - DVec3::splat(0.05)).length() < 1e-6 })
         );
+    }
+
+    #[test]
+    fn the_first_pose_starts_the_cloud_over() {
+        // Beams before any pose are placed as if the vehicle stood at the world origin; when the
+        // first pose comes (the machine is 20 m out), those points are of nowhere: the cloud
+        // starts over, and the sweep holds only what was placed with a pose.
+        let mut s = Scorer::new(Params::default(), &mount());
+        one_beam(&mut s, 0, 1_000_000, &[echo(2.0, 0)], false);
+        one_beam(&mut s, 0, 2_000_000, &[echo(3.0, 0)], false);
+        s.push_pose(StampedPose {
+            stamp_ns: 2_500_000,
+            pose: Rigid {
+                rotation: DQuat::IDENTITY,
+                translation: DVec3::new(-20.0, 0.0, 0.0),
+            },
+        });
+        one_beam(&mut s, 0, 3_000_000, &[echo(4.0, 0)], false);
+        let out = s.finish().unwrap();
+        assert_eq!(out.points.len(), 1, "only the posed beam");
+        let x = -20.0 + 4.0 * 30f64.to_radians().cos();
+        assert!(
+            (out.points[0].position.x - x).abs() < 1e-6,
+            "{}",
+            out.points[0].position
+        );
+        assert!(!out.no_pose && out.rebased);
+        assert_eq!(out.cloud.rebases, 1);
+        assert_eq!(out.chosen, None, "no choice held from part of a sweep");
+        // With poses from then on, nothing more starts over.
+        one_beam(&mut s, 1, 4_000_000, &[echo(4.0, 0)], false);
+        let out = s.finish().unwrap();
+        assert!(!out.rebased && out.cloud.rebases == 1);
+    }
+
+    #[test]
+    fn a_first_pose_at_the_origin_keeps_the_cloud() {
+        // A fixed scanner that starts publishing its (identity) pose: nothing was misplaced.
+        let mut s = Scorer::new(Params::default(), &mount());
+        one_beam(&mut s, 0, 1_000_000, &[echo(2.0, 0)], false);
+        s.push_pose(StampedPose {
+            stamp_ns: 1_500_000,
+            pose: Rigid::IDENTITY,
+        });
+        one_beam(&mut s, 0, 2_000_000, &[echo(3.0, 0)], false);
+        let out = s.finish().unwrap();
+        assert_eq!(out.points.len(), 2);
+        assert!(!out.rebased && out.cloud.rebases == 0);
     }
 }
