@@ -11,6 +11,9 @@
 //!     reserved u8; then per beam, per layer: echoes × (distance u16 [, RSSI u16]) [, property u8] [, theta u16]
 //! end CRC-32 (zlib) over every byte before it, u32 LE
 //! ```
+//!
+//! IMU telegrams (command id 2) share the magic and the CRC but nothing else: see
+//! [`crate::compact_imu`].
 
 use std::fmt;
 
@@ -292,12 +295,18 @@ pub enum CompactError {
     },
 }
 
-struct Le<'a> {
+/// A little-endian reader over a telegram that names the field and offset it stops at.
+pub(crate) struct Le<'a> {
     b: &'a [u8],
     pos: usize,
 }
 
-impl Le<'_> {
+impl<'a> Le<'a> {
+    /// Reads `b` from byte `pos`.
+    pub(crate) fn new(b: &'a [u8], pos: usize) -> Self {
+        Le { b, pos }
+    }
+
     fn take<const N: usize>(&mut self, field: &'static str) -> Result<[u8; N], CompactError> {
         let s = self
             .b
@@ -311,19 +320,19 @@ impl Le<'_> {
         out.copy_from_slice(s);
         Ok(out)
     }
-    fn u8(&mut self, f: &'static str) -> Result<u8, CompactError> {
+    pub(crate) fn u8(&mut self, f: &'static str) -> Result<u8, CompactError> {
         Ok(self.take::<1>(f)?[0])
     }
-    fn u16(&mut self, f: &'static str) -> Result<u16, CompactError> {
+    pub(crate) fn u16(&mut self, f: &'static str) -> Result<u16, CompactError> {
         Ok(u16::from_le_bytes(self.take(f)?))
     }
-    fn u32(&mut self, f: &'static str) -> Result<u32, CompactError> {
+    pub(crate) fn u32(&mut self, f: &'static str) -> Result<u32, CompactError> {
         Ok(u32::from_le_bytes(self.take(f)?))
     }
-    fn u64(&mut self, f: &'static str) -> Result<u64, CompactError> {
+    pub(crate) fn u64(&mut self, f: &'static str) -> Result<u64, CompactError> {
         Ok(u64::from_le_bytes(self.take(f)?))
     }
-    fn f32(&mut self, f: &'static str) -> Result<f32, CompactError> {
+    pub(crate) fn f32(&mut self, f: &'static str) -> Result<f32, CompactError> {
         Ok(f32::from_le_bytes(self.take(f)?))
     }
 }
@@ -349,8 +358,17 @@ impl CompactTelegram {
             return Err(CompactError::BadCrc { found, computed });
         }
         let mut r = Le { b: body, pos: 4 };
+        let command_id = r.u32("command id")?;
+        if command_id == crate::compact_imu::COMPACT_IMU_COMMAND {
+            // 64 bytes of IMU data, not a module chain: see `CompactImu` (or `CompactMessage`).
+            return Err(CompactError::Impossible {
+                field: "command id (2 is an IMU telegram)",
+                offset: 4,
+                value: u64::from(command_id),
+            });
+        }
         let mut t = CompactTelegram {
-            command_id: r.u32("command id")?,
+            command_id,
             telegram_counter: r.u64("telegram counter")?,
             timestamp_transmit_us: r.u64("transmit timestamp")?,
             version: r.u32("version")?,

@@ -3,7 +3,8 @@
 //! ```text
 //! CoLa A   02 | 's' ... (any bytes but 03) ... | 03
 //! CoLa B   02 02 02 02 | LEN u32 BE | PAYLOAD (LEN bytes) | XOR of PAYLOAD (u8)
-//! compact  02 02 02 02 | CMD u32 LE (1 or 2) | ... header (32 bytes) | modules | CRC-32 u32 LE
+//! compact  02 02 02 02 | CMD u32 LE 1 | ... header (32 bytes) | modules | CRC-32 u32 LE
+//!          02 02 02 02 | CMD u32 LE 2 | IMU data (52 bytes) | CRC-32 u32 LE: 64 bytes
 //! ```
 //!
 //! The decoder is sans-IO: [`FrameDecoder::push`] appends whatever the transport delivered (one byte, a
@@ -621,6 +622,10 @@ impl FrameDecoder {
         let avail = &self.buf[self.pos..];
         let impossible =
             |length: u64| Step::Issue(FrameIssue::ImpossibleLength { offset, length }, 1);
+        if read_u32_le(avail, 4) == Some(crate::compact_imu::COMPACT_IMU_COMMAND) {
+            // An IMU telegram: 64 bytes, always; no size field to walk.
+            return self.compact_of_length(offset, crate::compact_imu::COMPACT_IMU_LEN);
+        }
         let Some(first) = read_u32_le(avail, 28) else {
             return self.need_more_or_truncated(offset, avail.len());
         };
@@ -649,7 +654,13 @@ impl FrameDecoder {
             module_at += size;
             size = next as usize;
         }
-        let total = module_at + 4;
+        self.compact_of_length(offset, module_at + 4)
+    }
+
+    /// A compact telegram of `total` bytes at the read position, CRC-32 checked over all but its
+    /// last four.
+    fn compact_of_length(&mut self, offset: u64, total: usize) -> Step {
+        let avail = &self.buf[self.pos..];
         if avail.len() < total {
             return self.need_more_or_truncated(offset, avail.len());
         }
@@ -1501,9 +1512,19 @@ mod tests {
             "{whole:?}"
         );
     }
-    /// A compact telegram of `modules` modules, each with `layers` layers of 3 beams.
+    /// A compact scan telegram of `modules` modules, each with `layers` layers of 3 beams; with
+    /// command id 2, an IMU telegram (64 bytes, no modules).
     fn compact(command_id: u32, modules: usize, layers: usize) -> Vec<u8> {
         use crate::compact::{CompactLayer, CompactModule, CompactTelegram};
+        if command_id == crate::compact_imu::COMPACT_IMU_COMMAND {
+            return crate::CompactImu {
+                version: 1,
+                acceleration: [0.0, 0.0, 9.81],
+                timestamp_transmit_us: (modules * 100 + layers) as u64,
+                ..crate::CompactImu::default()
+            }
+            .encode();
+        }
         let layer = CompactLayer {
             distances: vec![vec![1000.0, 2000.0, 3000.0]],
             ..CompactLayer::default()
@@ -1556,10 +1577,20 @@ mod tests {
     fn compact_telegrams_frame_by_their_module_chain_in_any_chunks() {
         let b = encode_cola_b(b"sRA A \x01");
         let one = compact(1, 1, 1);
-        let three = compact(2, 3, 4);
+        let three = compact(1, 3, 4);
         let wide = compact(1, 2, 16);
+        // An IMU telegram between the scans, as a multiScan interleaves them: 64 bytes.
+        let imu = crate::CompactImu {
+            version: 1,
+            acceleration: [0.1, -0.2, 9.81],
+            angular_rate: [0.0, 0.01, 0.5],
+            orientation_wxyz: [1.0, 0.0, 0.0, 0.0],
+            timestamp_transmit_us: 1_714_564_800_123_456,
+        }
+        .encode();
+        assert_eq!(imu.len(), 64);
         let mut stream = b.clone();
-        for t in [&one, &three, &wide] {
+        for t in [&one, &imu, &three, &imu, &wide] {
             stream.extend_from_slice(t);
         }
         stream.extend_from_slice(&b);
@@ -1567,17 +1598,17 @@ mod tests {
             let got = decode_in_chunks(&stream, chunk);
             assert!(got.iter().all(Result::is_ok), "chunks of {chunk}: {got:?}");
             let frames: Vec<Frame> = got.into_iter().map(Result::unwrap).collect();
-            assert_eq!(frames.len(), 5);
+            assert_eq!(frames.len(), 7);
             let mut at = b.len();
-            for (f, t) in frames[1..4].iter().zip([&one, &three, &wide]) {
+            for (f, t) in frames[1..6].iter().zip([&one, &imu, &three, &imu, &wide]) {
                 assert_eq!(f.framing, Framing::Compact);
                 assert_eq!(f.offset, at as u64);
                 assert_eq!(f.wire_len, t.len());
                 assert_eq!(&f.payload, t);
                 at += t.len();
             }
-            assert_eq!(frames[4].offset, at as u64);
-            assert_eq!(frames[4].payload, b"sRA A \x01");
+            assert_eq!(frames[6].offset, at as u64);
+            assert_eq!(frames[6].payload, b"sRA A \x01");
         }
     }
 

@@ -5,6 +5,7 @@
 #![allow(clippy::panic, clippy::expect_used)]
 
 use crate::compact::CompactTelegram;
+use crate::compact_imu::{COMPACT_IMU_LEN, CompactMessage};
 use crate::encoder_datagram::{ENCODER_DATAGRAM_LEN, EncoderDatagram};
 use crate::frame::{Frame, FrameDecoder, Framing, decode_all, encode_cola_a, encode_cola_b};
 use crate::telegram::Telegram;
@@ -49,29 +50,43 @@ fn exercise_whole_frame(wire: &[u8], framing: Framing, payload: &[u8]) {
     }
 }
 
-/// Compact: `data` gets the magic and a correct CRC-32, so the module walk is what is tested. A
-/// telegram that decodes encodes, and one round later encodes the same again.
+/// Compact: `data` gets the magic and a correct CRC-32, so the module walk (or, with command id
+/// 2, the IMU fields) is what is tested. A scan that decodes encodes, and one round later encodes
+/// the same again; an IMU telegram (every 64 bytes with the magic, id 2 and their CRC is one)
+/// decodes and encodes to exactly its bytes.
 pub fn exercise_compact(data: &[u8]) {
     if data.len() < 36 || data.len() > 1 << 20 {
         return;
     }
     let mut b = data.to_vec();
     b[..4].copy_from_slice(&[2, 2, 2, 2]);
+    let imu = b[4..8] == [2, 0, 0, 0];
+    if imu {
+        b.resize(COMPACT_IMU_LEN, 0);
+    }
     let n = b.len() - 4;
     let crc = crc32fast::hash(&b[..n]);
     b[n..].copy_from_slice(&crc.to_le_bytes());
-    let Ok(t) = CompactTelegram::decode(&b) else {
-        return;
-    };
-    let Ok(once) = t.encode() else {
-        panic!("a decoded compact telegram does not encode: {t:?}")
-    };
-    let again = CompactTelegram::decode(&once).expect("its own encoding decodes");
-    assert_eq!(
-        again.encode().expect("encodes"),
-        once,
-        "encoding is not stable"
-    );
+    match CompactMessage::decode(&b) {
+        Ok(CompactMessage::Imu(i)) => {
+            assert_eq!(i.encode(), b, "an IMU telegram does not round-trip")
+        }
+        Ok(CompactMessage::Scan(t)) => {
+            let Ok(once) = t.encode() else {
+                panic!("a decoded compact telegram does not encode: {t:?}")
+            };
+            let again = CompactTelegram::decode(&once).expect("its own encoding decodes");
+            assert_eq!(
+                again.encode().expect("encodes"),
+                once,
+                "encoding is not stable"
+            );
+        }
+        Err(e) => assert!(
+            !imu,
+            "a whole IMU telegram with its CRC does not decode: {e}"
+        ),
+    }
 }
 
 /// Encoder datagrams: 20 bytes of fields get a correct CRC (and half the time the magic and
@@ -114,7 +129,7 @@ pub fn exercise_stream(data: &[u8]) {
 pub fn exercise_frame(frame: &Frame) {
     match frame.framing {
         Framing::Compact => {
-            let _ = CompactTelegram::decode(&frame.payload);
+            let _ = CompactMessage::decode(&frame.payload);
         }
         Framing::ColaA | Framing::ColaB => {
             let Ok(t) = Telegram::decode(frame) else {

@@ -9,7 +9,8 @@
 //! - [`Telegram::decode`] splits a frame into command type, name and typed arguments: one parser per
 //!   telegram, driven by the counts inside, shared by both dialects through [`wire::ArgReader`];
 //! - [`Telegram::encode`] writes every request (and answer, and scan) in either dialect;
-//! - [`CompactTelegram::decode`] reads the compact UDP format;
+//! - [`CompactTelegram::decode`] reads the compact UDP format's scans, [`CompactImu::decode`] its
+//!   IMU telegrams, and [`CompactMessage::decode`] either;
 //! - [`ScanTracker`] and [`ScanClock`] follow scan counters and map device µs to host time.
 //!
 //! The thin IO shell is [`session`]: a TCP session with dialect detection, login, configuration,
@@ -37,6 +38,7 @@
 pub mod answer;
 pub mod clock;
 pub mod compact;
+pub mod compact_imu;
 pub mod config_types;
 pub mod encoder_datagram;
 pub mod frame;
@@ -52,6 +54,7 @@ pub mod wire;
 pub use answer::{Answer, DeviceState, LmsStatus};
 pub use clock::{ClockFit, ClockMapping, ScanClock, ScanTiming, TickUnwrapper};
 pub use compact::{CompactEncodeError, CompactError, CompactLayer, CompactModule, CompactTelegram};
+pub use compact_imu::{COMPACT_IMU_LEN, CompactImu, CompactMessage};
 pub use config_types::{
     OutputRange, ScanConfig, ScanDataConfig, Sector, set_scan_config_status_name,
 };

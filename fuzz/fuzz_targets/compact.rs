@@ -1,4 +1,4 @@
-//! Any bytes with the compact magic and a correct CRC-32: the module walk must not panic or over-allocate, and what decodes encodes stably. (See `driver_sick::fuzzing`.)
+//! Any bytes with the compact magic and a correct CRC-32: the module walk must not panic or over-allocate, what decodes encodes stably, and an IMU telegram (command id 2) round-trips exactly. (See `driver_sick::fuzzing`.)
 #![no_main]
 
 libfuzzer_sys::fuzz_target!(|data: &[u8]| {

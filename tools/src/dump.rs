@@ -4,8 +4,8 @@ use crate::capture::{self, Capture};
 use crate::render::{self, Meta};
 use driver_sick::tracker::fingerprint;
 use driver_sick::{
-    CompactTelegram, Frame, FrameDecoder, FrameIssue, FrameStats, Framing, ScanOrder, ScanTracker,
-    Telegram,
+    CompactImu, CompactMessage, CompactTelegram, Frame, FrameDecoder, FrameIssue, FrameStats,
+    Framing, ScanOrder, ScanTracker, Telegram,
 };
 use serde_json::json;
 use std::collections::BTreeMap;
@@ -228,6 +228,25 @@ impl<'w> Dumper<'w> {
         self.line(&text);
     }
 
+    /// Prints one compact IMU telegram.
+    pub fn compact_imu(&mut self, i: &CompactImu, meta: &Meta) {
+        self.summary.telegrams += 1;
+        *self
+            .summary
+            .per_command
+            .entry("compact IMU".into())
+            .or_default() += 1;
+        if self.opts.summary_only {
+            return;
+        }
+        let text = if self.opts.json {
+            render::compact_imu_json(i, meta).to_string()
+        } else {
+            format!("@{:<9} {i}", meta.offset)
+        };
+        self.line(&text);
+    }
+
     /// Handles one framed item.
     pub fn item(&mut self, item: Result<Frame, FrameIssue>, meta: Meta, tracker: &mut ScanTracker) {
         match item {
@@ -239,8 +258,9 @@ impl<'w> Dumper<'w> {
     /// Decodes and prints one frame.
     pub fn frame(&mut self, frame: &Frame, meta: Meta, tracker: &mut ScanTracker) {
         match frame.framing {
-            Framing::Compact => match CompactTelegram::decode(&frame.payload) {
-                Ok(t) => self.compact(&t, &meta),
+            Framing::Compact => match CompactMessage::decode(&frame.payload) {
+                Ok(CompactMessage::Scan(t)) => self.compact(&t, &meta),
+                Ok(CompactMessage::Imu(i)) => self.compact_imu(&i, &meta),
                 Err(e) => {
                     self.summary.decode_errors += 1;
                     self.problem(&format!(

@@ -2,7 +2,7 @@
 
 use driver_sick::scan::latin1;
 use driver_sick::{
-    Answer, Body, Channel, CompactTelegram, Request, ScanData, Telegram,
+    Answer, Body, Channel, CompactImu, CompactTelegram, Request, ScanData, Telegram,
     set_scan_config_status_name, sopas_error_name,
 };
 use serde_json::{Map, Value, json};
@@ -253,13 +253,8 @@ pub fn compact_json(t: &CompactTelegram, meta: &Meta) -> Value {
     o.insert("type".into(), json!("compact"));
     o.insert(
         "command".into(),
-        json!(if t.command_id == 1 {
-            "scan"
-        } else if t.command_id == 2 {
-            "imu"
-        } else {
-            "other"
-        }),
+        // IMU telegrams (command id 2) are `CompactImu`s: see `compact_imu_json`.
+        json!(if t.command_id == 1 { "scan" } else { "other" }),
     );
     o.insert("direction".into(), json!("event"));
     base(&mut o, meta);
@@ -287,6 +282,29 @@ pub fn compact_json(t: &CompactTelegram, meta: &Meta) -> Value {
         })
         .collect();
     o.insert("modules".into(), Value::Array(modules));
+    Value::Object(o)
+}
+
+/// One JSON object for a compact IMU telegram (command id 2).
+pub fn compact_imu_json(i: &CompactImu, meta: &Meta) -> Value {
+    let mut o = Map::new();
+    o.insert("dialect".into(), json!("compact"));
+    o.insert("type".into(), json!("compact"));
+    o.insert("command".into(), json!("imu"));
+    o.insert("direction".into(), json!("event"));
+    base(&mut o, meta);
+    o.insert(
+        "command_id".into(),
+        json!(driver_sick::compact_imu::COMPACT_IMU_COMMAND),
+    );
+    o.insert("version".into(), json!(i.version));
+    o.insert("acceleration_mps2".into(), json!(i.acceleration));
+    o.insert("angular_rate_radps".into(), json!(i.angular_rate));
+    o.insert("orientation_wxyz".into(), json!(i.orientation_wxyz));
+    o.insert(
+        "timestamp_transmit_us".into(),
+        json!(i.timestamp_transmit_us),
+    );
     Value::Object(o)
 }
 

@@ -138,6 +138,125 @@ fn compact_udp_json_decodes_with_counters() {
     assert_eq!(m["echo_count"], 3);
 }
 
+/// A multiScan/picoScan IMU telegram (command id 2) written byte by byte from SICK's layout:
+/// magic, id, version 1, acceleration, angular rate, orientation w x y z, transmit time, and the
+/// CRC-32 over the 60 bytes before it. Not made by our encoder.
+fn imu_telegram(k: u32) -> Vec<u8> {
+    let mut b = vec![2, 2, 2, 2, 2, 0, 0, 0, 1, 0, 0, 0];
+    let f = |v: f32| v.to_le_bytes();
+    for v in [
+        0.01 * k as f32,
+        -0.02,
+        9.81,
+        0.0,
+        0.001,
+        0.25,
+        1.0,
+        0.0,
+        0.0,
+        0.0,
+    ] {
+        b.extend_from_slice(&f(v));
+    }
+    b.extend_from_slice(&(1_694_442_673_399_117u64 + u64::from(k) * 10_000).to_le_bytes());
+    let crc = crc32fast::hash(&b);
+    b.extend_from_slice(&crc.to_le_bytes());
+    b
+}
+
+#[test]
+fn a_multiscan_stream_of_scans_and_imu_telegrams_decodes_with_no_errors() {
+    let Some(f) = recording("sick_scan_xd__picoscan_compact_udp.json") else {
+        return;
+    };
+    // The real picoScan datagrams (three IP fragments a scan), an IMU datagram after each scan.
+    let text = std::fs::read_to_string(&f).expect("read");
+    let entries: Vec<Value> = serde_json::from_str(&text).expect("a JSON list");
+    let mut mixed = Vec::new();
+    for (i, e) in entries.iter().enumerate() {
+        mixed.push(e.clone());
+        if i % 3 == 2 {
+            let ts = e[0].as_f64().unwrap() + 0.001;
+            let hex: String = imu_telegram(i as u32 / 3)
+                .iter()
+                .map(|b| format!("{b:02x}"))
+                .collect();
+            mixed.push(serde_json::json!([ts, hex]));
+        }
+    }
+    let dir = scratch("multiscan");
+    let file = dir.join("scans_and_imu.json");
+    std::fs::write(&file, serde_json::to_string(&mixed).unwrap()).unwrap();
+    let out = dump(&["--json", path(&file)]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let lines = json_lines(&out);
+    let imu: Vec<&Value> = lines.iter().filter(|o| o["command"] == "imu").collect();
+    let scans = lines.iter().filter(|o| o["command"] == "scan").count();
+    assert_eq!((scans, imu.len()), (96, 96));
+    assert_eq!(imu[3]["version"], 1);
+    let floats = |k: &str| -> Vec<f64> {
+        imu[3][k]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect()
+    };
+    for (k, want) in [
+        ("acceleration_mps2", vec![0.03, -0.02, 9.81]),
+        ("angular_rate_radps", vec![0.0, 0.001, 0.25]),
+        ("orientation_wxyz", vec![1.0, 0.0, 0.0, 0.0]),
+    ] {
+        let got = floats(k);
+        assert_eq!(got.len(), want.len(), "{k}");
+        assert!(
+            got.iter().zip(&want).all(|(a, b)| (a - b).abs() < 1e-6),
+            "{k}: {got:?} against {want:?}"
+        );
+    }
+    assert_eq!(imu[3]["timestamp_transmit_us"], 1_694_442_673_429_117u64);
+    let out = dump(&["--json", "--summary", path(&file)]);
+    let s = &json_lines(&out)[0];
+    assert_eq!(s["per_command"]["compact"], 96);
+    assert_eq!(s["per_command"]["compact IMU"], 96);
+    for k in [
+        "checksum_errors",
+        "length_errors",
+        "resyncs",
+        "decode_errors",
+        "truncated",
+    ] {
+        assert_eq!(s[k], 0, "{k}: {s}");
+    }
+    // As one byte stream (a recording of the UDP payloads back to back), the same.
+    let mut stream = Vec::new();
+    for e in &mixed {
+        let hex = e[1].as_str().unwrap();
+        stream.extend(
+            (0..hex.len())
+                .step_by(2)
+                .map(|i| u8::from_str_radix(&hex[i..i + 2], 16).unwrap()),
+        );
+    }
+    let raw = dir.join("scans_and_imu.raw");
+    std::fs::write(&raw, stream).unwrap();
+    let out = dump(&["--json", "--summary", path(&raw)]);
+    assert_eq!(out.status.code(), Some(0));
+    let s = &json_lines(&out)[0];
+    assert_eq!(s["per_command"]["compact IMU"], 96, "{s}");
+    assert_eq!(
+        (s["checksum_errors"].as_u64(), s["resyncs"].as_u64()),
+        (Some(0), Some(0)),
+        "{s}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn damage_costs_only_the_damaged_frames_and_names_the_offset() {
     let Some(f) = recording("SYNTHETIC_lms111_encoder_colab.stream") else {

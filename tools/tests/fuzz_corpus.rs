@@ -83,10 +83,11 @@ fn the_seeds_reach_past_the_checksums_into_the_decoders() {
         }
     }
     for seed in seeds("compact") {
-        assert_eq!(
-            CompactTelegram::decode(&seed).unwrap().encode().unwrap(),
-            seed
-        );
+        let again = match driver_sick::CompactMessage::decode(&seed).unwrap() {
+            driver_sick::CompactMessage::Scan(t) => t.encode().unwrap(),
+            driver_sick::CompactMessage::Imu(i) => i.encode(),
+        };
+        assert_eq!(again, seed);
     }
     for seed in seeds("encoder_datagram") {
         assert!(EncoderDatagram::decode(&seed).is_ok());
@@ -325,6 +326,18 @@ fn write_seeds() {
     write("compact", "one_module", &compact_seed(1, 5));
     write("compact", "three_modules", &compact_seed(3, 2));
     write("compact", "empty_module", &compact_seed(1, 0));
+    write(
+        "compact",
+        "imu",
+        &driver_sick::CompactImu {
+            version: 1,
+            acceleration: [0.1, -0.2, 9.81],
+            angular_rate: [0.001, -0.002, 0.5],
+            orientation_wxyz: [0.9998, 0.01, -0.01, 0.0150],
+            timestamp_transmit_us: 1_714_564_800_123_456,
+        }
+        .encode(),
+    );
     for (i, d) in [
         (0u16, 0u32, 0u32, 0i32),
         (65535, u32::MAX, 4_294_967_295, -1200),

@@ -23,7 +23,9 @@ INPUT:
                      sick_scan_xd JSON, a JSON list of [time, \"hex\"] UDP payloads,
                      a raw CoLa A / CoLa B / compact byte stream, or a file of hex lines
     tcp://HOST:PORT  a live device: log in, start streaming, print until Ctrl-C or --count
-    udp://ADDR:PORT  listen for picoScan/multiScan compact datagrams on ADDR:PORT
+    udp://ADDR:PORT  listen for picoScan/multiScan compact datagrams on ADDR:PORT (scans,
+                     command id 1, and IMU samples, command id 2: acceleration, angular
+                     rate, orientation, time)
 
 OPTIONS:
     --json             one JSON object per telegram per line (and for the summary)
