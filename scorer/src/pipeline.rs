@@ -249,10 +249,23 @@ pub fn prepare(
         }
     }
     faces_join_piles(points, &mut classes, &mut clusters, d.cluster_radius_m);
+    let g: Vec<DVec3> = points.iter().map(|p| frame.to_ground(p.position)).collect();
+    // How far above the ground plane a level point is pile (a flat top, a toe), not ground noise.
+    let lift = 5.0 * params.ground.sigma_m;
+    if ground.is_some() {
+        let heights: Vec<f64> = g.iter().map(|p| p.z).collect();
+        toes_join_piles(
+            points,
+            &heights,
+            &mut classes,
+            &mut clusters,
+            TOE_SIGMAS * params.ground.sigma_m,
+            d.cluster_radius_m,
+        );
+    }
     times.cluster_ms = ms(t);
 
     let t = Instant::now();
-    let g: Vec<DVec3> = points.iter().map(|p| frame.to_ground(p.position)).collect();
     // The surface. Heights: every point among pile points at its own (pile points, and the ones
     // the PCA could not class or saw as level: a cone's apex, the crease of a hollow, a flat top,
     // unless a level one lies within 5σ of the ground); walls and everything away from the piles
@@ -262,14 +275,12 @@ pub fn prepare(
     let b = &params.bucket;
     let mask_inv = 1.0 / b.column_m;
     let mask = pile_columns(&classes, &g, mask_inv);
-    // How far above the ground plane a level point is pile (a flat top), not ground noise.
-    let lift = 5.0 * params.ground.sigma_m;
     // Every bucket region of a pose at the piles' feet lies within this of the piles: a foot is
-    // at most a metre out from the pile point it slid down from, and a region reaches a bucket's
+    // at most MAX_SLIDE_M out from the pile point it slid down from, and a region reaches a bucket's
     // length plus half its width from its foot. Measured as a distance, not as a box aligned
     // with the world's axes: the surface (and the hull it bridges occlusions with) must not
     // depend on which way those point.
-    let margin = 1.0 + b.length_m + b.width_m / 2.0 + b.column_m;
+    let margin = MAX_SLIDE_M + b.length_m + b.width_m / 2.0 + b.column_m;
     let near = NearPiles::new(&classes, &g, margin);
     let mut surface = Vec::new();
     // One vertex per TIN cell (the mean of its points): fine on the piles, coarse on the flat
@@ -373,6 +384,37 @@ fn faces_join_piles(
     let walls: Vec<usize> = (0..points.len())
         .filter(|&i| classes[i] == Class::Wall)
         .collect();
+    join_piles(points, &walls, classes, clusters, radius);
+}
+
+/// A spread toe is pile: level points (classed ground by their normal) standing more than `lift`
+/// above the ground plane, in a group (connected within `radius`) that touches a pile cluster and
+/// no ramp, join that cluster. A toe's apron at 10° is as level as a drivable floor, but it is
+/// material on the ground, and the pile's foot is where it ends. (A drivable ramp beside a pile
+/// touches no pile cluster, or is a ramp; raised ground noise is under `lift`.)
+fn toes_join_piles(
+    points: &[CloudPoint],
+    heights: &[f64],
+    classes: &mut [Class],
+    clusters: &mut [Option<u32>],
+    lift: f64,
+    radius: f64,
+) {
+    let raised: Vec<usize> = (0..points.len())
+        .filter(|&i| classes[i] == Class::Ground && heights[i] > lift)
+        .collect();
+    join_piles(points, &raised, classes, clusters, radius);
+}
+
+/// The points `members` (walls, or raised level points) join the pile cluster their group
+/// (connected within `radius`) touches most, unless the group touches a ramp.
+fn join_piles(
+    points: &[CloudPoint],
+    walls: &[usize],
+    classes: &mut [Class],
+    clusters: &mut [Option<u32>],
+    radius: f64,
+) {
     if walls.is_empty() || clusters.iter().all(Option::is_none) {
         return;
     }
@@ -581,6 +623,27 @@ fn fill_group(cols: &[[i64; 3]], out: &mut Vec<[i64; 3]>) {
     }
 }
 
+/// A level point this many ground σ above the ground plane, in a group that touches a pile, is
+/// the pile's toe: low enough to follow a 10° apron to within a quarter metre of its edge, and
+/// a group of raised ground noise this high (1 point in 40) does not connect to a pile.
+const TOE_SIGMAS: f64 = 2.0;
+
+/// How far a foot point may lie from the pile point it slid down from, m.
+pub const MAX_SLIDE_M: f64 = 2.0;
+
+/// Whether the surface from `at` (height `z`) along `out` falls as a straight slope to 0 at
+/// `slide`: at every quarter metre on the way the TIN is within `tol` (or a quarter of the
+/// height the line has there) of that line.
+fn keeps_slope(tin: &Tin, at: DVec2, out: DVec2, z: f64, slide: f64, tol: f64) -> bool {
+    let steps = (slide / 0.25).ceil() as usize;
+    (1..steps).all(|k| {
+        let s = k as f64 * slide / steps as f64;
+        let line = z * (1.0 - s / slide);
+        tin.height_at(at + out * s)
+            .is_none_or(|h| (h - line).abs() <= tol.max(0.25 * line))
+    })
+}
+
 /// A foot point: where a pile meets the ground, and which way is into the pile.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Foot {
@@ -593,6 +656,7 @@ pub struct Foot {
 /// The piles' foot points, one per cell of the candidate grid, in cell order (stage 6).
 pub fn feet(prep: &Prepared, points: &[CloudPoint], params: &Params) -> Vec<Foot> {
     let k = &params.candidates;
+    let lift = 5.0 * params.ground.sigma_m;
     let inv = 1.0 / k.spacing_m;
     // Per cell of a fixed grid: Σ foot positions, Σ horizontal normals, count.
     let mut cells: KeyMap<(DVec2, DVec2, u32)> = KeyMap::default();
@@ -626,11 +690,30 @@ pub fn feet(prep: &Prepared, points: &[CloudPoint], params: &Params) -> Vec<Foot
             continue; // level: no flank to face
         }
         let n = h.extend(nz);
-        // Slide down the local slope to where it meets the ground (at most a metre).
+        // Slide down the local slope to where it meets the ground: at most a metre, or up to
+        // MAX_SLIDE_M where the surface on the way keeps to that slope (a spread toe's apron at
+        // 10° reaches 2 m from where it is 0.35 m high; a gentle patch on a rough flank does
+        // not carry its slope down to the ground, and its point slides a metre at most).
         let tan_beta = h.length() / n.z;
         let out = h.normalize();
-        let foot = prep.surfaces.g[i].truncate()
-            + out * (prep.surfaces.g[i].z.max(0.0) / tan_beta).min(1.0);
+        let (at, z) = (prep.surfaces.g[i].truncate(), prep.surfaces.g[i].z.max(0.0));
+        let mut slide = (z / tan_beta).min(MAX_SLIDE_M);
+        if slide > 1.0 && !keeps_slope(&prep.surfaces.tin, at, out, z, slide, lift) {
+            slide = 1.0;
+        }
+        let foot = at + out * slide;
+        // Where it lands must be ground, not more of the pile (a flank's point above a spread
+        // toe slides onto the toe, and the foot is where the toe ends). Not asked of a steep
+        // face: it stands on its foot, and the TIN cell there straddles face and floor.
+        if nz >= 0.5
+            && prep
+                .surfaces
+                .tin
+                .height_at(foot)
+                .is_some_and(|h| h > TOE_SIGMAS * params.ground.sigma_m)
+        {
+            continue;
+        }
         if let Some(c) = cell2(foot, inv) {
             let e = cells.entry(c).or_insert((DVec2::ZERO, DVec2::ZERO, 0));
             e.0 += foot;

@@ -297,15 +297,16 @@ fn the_surfaces_reach_as_far_as_a_bucket_can_and_no_further() {
     let params = Params::default();
     let r = score(&pts);
     let b = &params.bucket;
-    // The pile's extent along −x, and the reach of a bucket at a foot: a foot is up to a metre
-    // out from its pile point, and a bucket region reaches length + width/2 + a column from it.
+    // The pile's extent along −x, and the reach of a bucket at a foot: a foot is up to
+    // MAX_SLIDE_M out from its pile point, and a bucket region reaches length + width/2 + a
+    // column from it.
     let west = pts
         .iter()
         .zip(&r.classes)
         .filter(|(_, c)| **c == Class::Pile)
         .map(|(p, _)| p.position.x)
         .fold(f64::INFINITY, f64::min);
-    let reach = 1.0 + b.length_m + b.width_m / 2.0 + b.column_m;
+    let reach = scorer::pipeline::MAX_SLIDE_M + b.length_m + b.width_m / 2.0 + b.column_m;
     let cols = r.surfaces.columns();
     // Surfaces are in the ground frame: (x, 0.1) of the cloud's, there.
     let ground = |x: f64| r.frame.to_ground(DVec3::new(x, 0.1, 0.0)).truncate();

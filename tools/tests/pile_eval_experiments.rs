@@ -210,7 +210,7 @@ fn regret_ranks_a_below_d_and_names_a_winner() {
     let dir = scratch("regret");
     let out = json(&eval(&["regret", "--json", "--out", dir.to_str().unwrap()]));
     let views = out["views"].as_array().unwrap();
-    assert_eq!(views.len(), 21, "seven scenes, three views each");
+    assert_eq!(views.len(), 42, "fourteen scenes, three views each");
     for v in views {
         // The best achievable useful fill is at most the fill, and a real load.
         let (u, fill) = (f(&v["best_useful_fill_m3"]), f(&v["best_fill_m3"]));
@@ -227,11 +227,11 @@ fn regret_ranks_a_below_d_and_names_a_winner() {
     for r in rankings {
         let l = f(&r["useful_fill_lost_pct"]);
         assert!((0.0..=100.0).contains(&l), "{r}");
-        assert!(r["best_picks"].as_u64().unwrap() <= 21);
+        assert!(r["best_picks"].as_u64().unwrap() <= 42);
         // Per scene, the mean over its three views.
         let by_scene = r["useful_fill_lost_pct_by_scene"].as_object().unwrap();
-        assert_eq!(by_scene.len(), 7, "{r}");
-        let mean = by_scene.values().map(f).sum::<f64>() / 7.0;
+        assert_eq!(by_scene.len(), 14, "{r}");
+        let mean = by_scene.values().map(f).sum::<f64>() / 14.0;
         assert!((mean - l).abs() < 1e-9, "{r}");
     }
     // A balances lateral moment without regard to sideload; D with its sideload term does
@@ -242,8 +242,8 @@ fn regret_ranks_a_below_d_and_names_a_winner() {
         lost("A"),
         lost("D")
     );
-    // The fill method (beyond the paper) aims at the fill itself: it loses the least (1.7 % against
-    // D's 7.9 % when this was written).
+    // The fill method (beyond the paper) aims at the fill itself: it loses the least (1.9 % against
+    // D's 13.6 % when this was written; D loses 87 % on the old scoop's heap).
     assert!(lost("F (fill)") < 3.0 && lost("F (fill)") < lost("D") - 3.0);
     let winner = out["winner"].as_str().unwrap();
     assert_eq!(winner, "F (fill)");

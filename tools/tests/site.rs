@@ -307,3 +307,78 @@ fn scooped_faces_count_in_the_volume_the_surface_and_ds_patch() {
         assert!(at_face > 0, "{depth}: no candidate at the face");
     }
 }
+
+/// The true foot of a scene's piles: 5 cm cells standing more than 1 cm above the ground with a
+/// neighbour that does not, over the box `all_round` scans.
+fn true_foot(scene: &Scene) -> Vec<DVec2> {
+    let step = 0.05;
+    let (x0, y0, n) = (2.0, -10.0, 440);
+    let above = |i: i32, j: i32| {
+        let xy = DVec2::new(x0 + f64::from(i) * step, y0 + f64::from(j) * step);
+        scene.pile_height_at_time(xy, 1e9) - scene.ground.height_at(xy) > 0.01
+    };
+    let mut out = Vec::new();
+    for i in 0..n {
+        for j in 0..n {
+            if above(i, j)
+                && [(1, 0), (-1, 0), (0, 1), (0, -1)]
+                    .iter()
+                    .any(|(di, dj)| !above(i + di, j + dj))
+            {
+                out.push(DVec2::new(
+                    x0 + f64::from(i) * step,
+                    y0 + f64::from(j) * step,
+                ));
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn irregular_heaps_seen_all_round_keep_their_volume_and_their_candidates_on_the_foot() {
+    for name in [
+        "heap-rough-low",
+        "heap-rough-mid",
+        "heap-rough-high",
+        "heap-boulders",
+        "heap-old-scoop",
+        "heap-toe",
+        "heaps-touching",
+    ] {
+        let scene = Scene::builtin(name).unwrap();
+        let truth = true_volume(&scene);
+        let heaps: f64 = scene.heaps.iter().map(|h| h.volume(0.02)).sum();
+        assert!(
+            (truth - heaps).abs() < 0.01 * heaps,
+            "{name}: the grid's {truth} against the heaps' own {heaps}"
+        );
+        let s = all_round(&scene);
+        let r = &s.result;
+        let v = r.pile_volume;
+        let foot = true_foot(&scene);
+        let worst = r
+            .candidates
+            .iter()
+            .map(|c| {
+                foot.iter()
+                    .map(|f| (*f - c.position.truncate()).length())
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .fold(0.0, f64::max);
+        eprintln!(
+            "{name}: volume {v:.2} m³ of {truth:.2} ({:+.1} %), {} candidates, the farthest {worst:.2} m from the foot",
+            100.0 * (v - truth) / truth,
+            r.candidates.len()
+        );
+        assert!(!r.candidates.is_empty(), "{name}: no candidates");
+        assert!(
+            (v - truth).abs() < 0.03 * truth,
+            "{name}: {v:.2} m³ of {truth:.2}"
+        );
+        assert!(
+            worst < 0.5,
+            "{name}: a candidate {worst:.2} m from the foot"
+        );
+    }
+}

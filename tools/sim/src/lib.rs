@@ -5,6 +5,7 @@
 //! daemon can leave it out (`pileposed`'s `sim` feature).
 //!
 //! - [`scene`]: the world (ground, cones, piles, ramps, boxes) and exact ray casting;
+//! - [`heap`]: irregular piles (rough heaps, boulders, old scoops, spread toes) as heightfields;
 //! - [`scanner`]: the tilting lidar, the encoder, noise, dropouts, and the scan telegram;
 //! - [`device`]: the device models (LMS111, LMS511, TiM781) and their limits;
 //! - [`protocol`]: the SOPAS behaviour, sans-IO;
@@ -17,6 +18,7 @@
 pub mod capture;
 pub mod cli;
 pub mod device;
+pub mod heap;
 pub mod protocol;
 pub mod recorded;
 pub mod replay;

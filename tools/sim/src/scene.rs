@@ -1,5 +1,6 @@
 //! Scenes: ground plane, cones, truncated cones, planar ramps, boxes and piles of overlapping cones,
-//! ray-cast exactly (quadrics and convex polyhedra, no meshes).
+//! ray-cast exactly (quadrics and convex polyhedra, no meshes); and irregular heaps (heightfields,
+//! [`crate::heap`]), marched.
 //!
 //! A scene file is TOML, kebab-case, unknown keys rejected; lengths in metres, angles in degrees, the
 //! world frame has z up:
@@ -214,6 +215,9 @@ pub struct Scene {
     /// Boxes.
     #[serde(default, rename = "box")]
     pub boxes: Vec<BoxShape>,
+    /// Irregular piles (heightfields); their truth index follows the cone piles'.
+    #[serde(default, rename = "heap")]
+    pub heaps: Vec<crate::heap::Heap>,
     /// Scoops taken out of the piles over time.
     #[serde(default, rename = "scoop")]
     pub scoops: Vec<Scoop>,
@@ -266,6 +270,13 @@ pub const BUILTIN_NAMES: &[&str] = &[
     "ramp-touching",
     "far-pile",
     "tilted-ground",
+    "heap-rough-low",
+    "heap-rough-mid",
+    "heap-rough-high",
+    "heap-boulders",
+    "heap-old-scoop",
+    "heap-toe",
+    "heaps-touching",
 ];
 
 /// A ray hit.
@@ -357,6 +368,7 @@ pub struct Raycaster {
     ground_d: f64,
     cones: Vec<(ConeGeom, Surface)>,
     solids: Vec<(Polyhedron, Surface)>,
+    heaps: Vec<(crate::heap::Heap, Surface)>,
     /// Scoop boxes and the sim second each happens at.
     scoops: Vec<(Polyhedron, f64)>,
 }
@@ -491,11 +503,18 @@ impl Raycaster {
         for b in &scene.boxes {
             solids.push((box_polyhedron(b, g), Surface::Box));
         }
+        let heaps = scene
+            .heaps
+            .iter()
+            .enumerate()
+            .map(|(k, h)| (h.clone(), Surface::Pile(scene.piles.len() + k)))
+            .collect();
         Raycaster {
             ground_n: n,
             ground_d: n.dot(DVec3::from(g.point)),
             cones,
             solids,
+            heaps,
             scoops: scene
                 .scoops
                 .iter()
@@ -510,7 +529,16 @@ impl Raycaster {
     }
 
     fn in_pile(&self, p: DVec3, ground: &Ground) -> bool {
-        p.z >= ground.height_at(p.truncate()) - 1e-9
+        let g = ground.height_at(p.truncate());
+        if p.z >= g - 1e-9
+            && self.heaps.iter().any(|(h, _)| {
+                let top = h.height_at(p.truncate());
+                top > 0.0 && p.z <= g + top
+            })
+        {
+            return true;
+        }
+        p.z >= g - 1e-9
             && self.cones.iter().any(|(c, what)| {
                 matches!(what, Surface::Pile(_)) && {
                     let r = (p.truncate() - c.apex.truncate()).length();
@@ -588,6 +616,20 @@ impl Raycaster {
         for (p, what) in &self.solids {
             if let Some((t, n)) = p.intersect(o, d) {
                 take(t, n, *what);
+            }
+        }
+        // Heaps last: marched only as far as the nearest hit so far.
+        for (h, what) in &self.heaps {
+            let limit = best.map_or(max_t, |b| b.t);
+            if let Some((t, n)) = h.cast(o, d, limit, ground) {
+                let n = if n.dot(d) > 0.0 { -n } else { n };
+                if t > 1e-9 && t <= max_t && best.is_none_or(|b| t < b.t) {
+                    best = Some(Hit {
+                        t,
+                        normal: n,
+                        what: *what,
+                    });
+                }
             }
         }
         best
@@ -706,6 +748,57 @@ impl Scene {
                 }],
                 ..Scene::default()
             },
+            // Irregular heaps at (12, 0), 3 m high at a 35° angle of repose (foot radius 4.3 m):
+            // fractal roughness of three amplitudes, boulders, an old scoop, a spread toe, and
+            // two heaps touching.
+            "heap-rough-low" => heap_scene(vec![heap(0.05, 11)]),
+            "heap-rough-mid" => heap_scene(vec![heap(0.15, 12)]),
+            "heap-rough-high" => heap_scene(vec![heap(0.30, 13)]),
+            "heap-boulders" => {
+                let mut h = heap(0.05, 14);
+                // 0.3–1 m across the near and side flanks, some at the foot.
+                for (deg, r, size) in [
+                    (180.0, 2.0, 0.6),
+                    (150.0, 3.2, 0.4),
+                    (215.0, 1.2, 1.0),
+                    (250.0, 3.6, 0.3),
+                    (110.0, 2.6, 0.8),
+                    (0.0, 3.0, 0.5),
+                ] {
+                    let a = f64::to_radians(deg);
+                    h.boulders.push(crate::heap::Boulder {
+                        at: [12.0 + r * a.cos(), r * a.sin()],
+                        radius: size,
+                    });
+                }
+                heap_scene(vec![h])
+            }
+            "heap-old-scoop" => {
+                let mut h = heap(0.05, 15);
+                h.old_scoop = Some(crate::heap::OldScoop {
+                    center: [7.9, 0.8],
+                    heading_deg: 0.0,
+                    width: 2.5,
+                    depth: 1.8,
+                    face_deg: 60.0,
+                });
+                heap_scene(vec![h])
+            }
+            "heap-toe" => {
+                let mut h = heap(0.05, 16);
+                h.toe = Some(crate::heap::Toe {
+                    width: 2.0,
+                    slope_deg: 10.0,
+                });
+                heap_scene(vec![h])
+            }
+            "heaps-touching" => {
+                let mut a = heap(0.1, 17);
+                let mut b = heap(0.1, 18);
+                (a.center, a.height, a.name) = ([12.0, -3.2], 2.5, "left".into());
+                (b.center, b.height, b.name) = ([12.0, 3.2], 2.5, "right".into());
+                heap_scene(vec![a, b])
+            }
             other => return Err(SceneError::UnknownBuiltin(other.to_owned())),
         })
     }
@@ -838,7 +931,34 @@ impl Scene {
             }
             z = z.max(base + cz);
         }
+        let g = self.ground.height_at(xy);
+        for h in &self.heaps {
+            z = z.max(g + h.height_at(xy));
+        }
         z
+    }
+}
+
+/// A heap at (12, 0), 3 m high at 35°, with roughness of first-octave amplitude `roughness`.
+fn heap(roughness: f64, seed: u64) -> crate::heap::Heap {
+    crate::heap::Heap {
+        name: "heap".into(),
+        center: [12.0, 0.0],
+        height: 3.0,
+        repose_deg: 35.0,
+        roughness,
+        roughness_scale: 2.0,
+        seed,
+        toe: None,
+        boulders: Vec::new(),
+        old_scoop: None,
+    }
+}
+
+fn heap_scene(heaps: Vec<crate::heap::Heap>) -> Scene {
+    Scene {
+        heaps,
+        ..Scene::default()
     }
 }
 

@@ -24,7 +24,10 @@ DEVICE AND SCENE:
                                     field of view, echoes, RSSI, telegram version and answers
                                     e.g. --device lms511
     --scene builtin:NAME|FILE.toml  the world (default builtin:twin-cones; built-ins: twin-cones,
-                                    cone, flat); see tools/src/sim/scene.rs for the TOML keys
+                                    cone, flat, pile-ramp, far-pile, ramps, ramp-touching,
+                                    tilted-ground, heap-rough-low|mid|high, heap-boulders,
+                                    heap-old-scoop, heap-toe, heaps-touching); see
+                                    tools/sim/src/scene.rs and heap.rs for the TOML keys
                                     e.g. --scene my-site.toml
     --listen ADDR:PORT              where to listen (default 127.0.0.1:2112; port 0 picks one, and
                                     the line `listening ADDR:PORT` on stdout says which)

@@ -84,6 +84,13 @@ pub fn views(setup: &Setup) -> Vec<(String, Shot)> {
         "ramp-touching",
         "tilted-ground",
         "far-pile",
+        "heap-rough-low",
+        "heap-rough-mid",
+        "heap-rough-high",
+        "heap-boulders",
+        "heap-old-scoop",
+        "heap-toe",
+        "heaps-touching",
     ] {
         let Ok(scene) = Scene::builtin(name) else {
             continue;
@@ -93,6 +100,7 @@ pub fn views(setup: &Setup) -> Vec<(String, Shot)> {
             .piles
             .iter()
             .flat_map(|p| p.cones.iter().map(|c| DVec2::from(c.apex)))
+            .chain(scene.heaps.iter().map(|h| DVec2::from(h.center)))
             .collect();
         let centre = cones.iter().copied().sum::<DVec2>() / cones.len().max(1) as f64;
         let dist = (centre - DVec2::new(base.position[0], base.position[1])).length();
