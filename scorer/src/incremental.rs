@@ -293,10 +293,24 @@ impl Scorer {
         let moving = p0.pose != p1.pose;
         let (lo, hi) = (self.params.min_range_m, self.params.max_range_m);
         let mut added = 0u64;
+        let picked: Vec<Option<Echo>> = (0..n)
+            .map(|i| self.pick(&echoes[i * e..(i + 1) * e]))
+            .collect();
+        let mixed = mixed_pixels(
+            &picked
+                .iter()
+                .map(|p| p.map(|e| f64::from(e.range_m)))
+                .collect::<Vec<_>>(),
+            meta.step_rad,
+            self.params.mixed_pixel_deg,
+        );
         for i in 0..n {
-            let Some(echo) = self.pick(&echoes[i * e..(i + 1) * e]) else {
+            let Some(echo) = picked[i] else {
                 continue;
             };
+            if mixed[i] {
+                continue;
+            }
             let r = f64::from(echo.range_m);
             if r < lo || r > hi {
                 continue;
@@ -478,6 +492,31 @@ fn published(k: usize, chosen: Option<usize>) -> (Vec<usize>, Option<usize>) {
         }
     });
     (top, at)
+}
+
+/// Which beams of a scan line are mixed pixels: a beam whose range lies strictly between its two
+/// neighbours' while the segment from it to each neighbour is within `max_deg` of the beam's own
+/// direction. A spot split over a silhouette and what lies behind it returns such a range, in
+/// mid-air; a surface hit as steeply (a wall seen along its face) is as unreliable. Beams `step`
+/// rad apart; `None`: no echo. `max_deg` 0 marks none.
+pub fn mixed_pixels(ranges: &[Option<f64>], step: f64, max_deg: f64) -> Vec<bool> {
+    let mut out = vec![false; ranges.len()];
+    if max_deg <= 0.0 || ranges.len() < 3 {
+        return out;
+    }
+    let tan_max = max_deg.min(89.0).to_radians().tan();
+    let (sin, cos) = step.abs().sin_cos();
+    // The segment from a beam at range r to its neighbour at range q, seen from the beam: across
+    // it q·sin(step), along it q·cos(step) − r.
+    let steep = |r: f64, q: f64| q * sin < tan_max * (q * cos - r).abs();
+    for i in 1..ranges.len() - 1 {
+        let (Some(a), Some(r), Some(b)) = (ranges[i - 1], ranges[i], ranges[i + 1]) else {
+            continue;
+        };
+        let between = (a < r && r < b) || (b < r && r < a);
+        out[i] = between && steep(r, a) && steep(r, b);
+    }
+    out
 }
 
 #[cfg(test)]
@@ -772,5 +811,28 @@ mod tests {
         let out = s.finish().unwrap();
         assert_eq!(out.points.len(), 2);
         assert!(!out.rebased && out.cloud.rebases == 0);
+    }
+
+    #[test]
+    fn a_range_in_mid_air_between_a_silhouette_and_its_background_is_a_mixed_pixel() {
+        let step = 0.25f64.to_radians();
+        // A pile's edge at 10 m, the ground behind it at 18 m, one beam between at 14 m.
+        let line = [10.0, 10.0, 10.0, 14.0, 18.0, 18.0];
+        let r: Vec<Option<f64>> = line.iter().map(|v| Some(*v)).collect();
+        assert_eq!(
+            mixed_pixels(&r, step, 4.0),
+            vec![false, false, false, true, false, false]
+        );
+        // A surface seen across the beams (a flank 10 m out, 1 cm more each beam) is no mixed
+        // pixel: the segment to each neighbour is far from the beam's direction.
+        let flank: Vec<Option<f64>> = (0..6).map(|i| Some(10.0 + 0.01 * f64::from(i))).collect();
+        assert!(mixed_pixels(&flank, step, 4.0).iter().all(|m| !m));
+        // The boundary: from 14 m, the neighbour at 10 m lies 0.62° off the beam and the one at
+        // 18 m 1.12° off (18 m · sin 0.25° over 4 m).
+        assert!(mixed_pixels(&r, step, 1.2)[3] && !mixed_pixels(&r, step, 1.0)[3]);
+        // No echo beside it, or the rule off: kept.
+        let gap = [Some(10.0), Some(14.0), None];
+        assert_eq!(mixed_pixels(&gap, step, 4.0), vec![false; 3]);
+        assert!(mixed_pixels(&r, step, 0.0).iter().all(|m| !m));
     }
 }

@@ -50,6 +50,10 @@ pub struct Params {
     pub min_range_m: f64,
     /// Beams farther than this are skipped, m.
     pub max_range_m: f64,
+    /// A beam lying between its two neighbours in the scan line, the segment to each seen within
+    /// this angle of the beam, is a mixed pixel (a spot split over a silhouette and what is behind
+    /// it) and is dropped, degrees (0: kept). See `scorer::incremental`.
+    pub mixed_pixel_deg: f64,
     /// A vehicle pose older than this at a beam's time is stale (flagged, never silently used), s.
     pub pose_max_age_s: f64,
     /// The rolling cloud.
@@ -74,6 +78,7 @@ impl Default for Params {
             top_k: 8,
             echo: EchoChoice::First,
             min_range_m: 0.5,
+            mixed_pixel_deg: 4.0,
             max_range_m: 40.0,
             pose_max_age_s: 0.5,
             cloud: CloudParams::default(),
@@ -459,6 +464,13 @@ impl Params {
             ),
         );
         range(&mut v, "min-range-m", self.min_range_m, (0.0, 100.0), " m");
+        range(
+            &mut v,
+            "mixed-pixel-deg",
+            self.mixed_pixel_deg,
+            (0.0, 45.0),
+            "° (0: keep mixed pixels)",
+        );
         check(
             &mut v,
             r(self.max_range_m, 0.1, 1000.0) && self.max_range_m > self.min_range_m,
@@ -811,6 +823,8 @@ mod tests {
             ("top-k", |p| p.top_k = 16, true),
             ("top-k", |p| p.top_k = 17, false),
             ("min-range-m", |p| p.min_range_m = 0.0, true),
+            ("mixed-pixel-deg", |p| p.mixed_pixel_deg = 0.0, true),
+            ("mixed-pixel-deg", |p| p.mixed_pixel_deg = 46.0, false),
             ("min-range-m", |p| p.min_range_m = -0.01, false),
             ("min-range-m", |p| p.min_range_m = f64::NAN, false),
             ("max-range-m", |p| p.max_range_m = 1000.0, true),

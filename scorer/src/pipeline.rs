@@ -292,7 +292,9 @@ pub fn prepare(
     {
         for (i, p) in g.iter().enumerate() {
             let xy = p.truncate();
-            if !within[i] {
+            // A point with too few neighbours even within the widened radius is alone in the
+            // air: a dust grain's or a rain drop's echo, not a surface.
+            if !within[i] || points[i].feature.is_none() {
                 continue;
             }
             let on_pile = cell2(xy, mask_inv).is_some_and(|k| mask.contains_key(&k));

@@ -28,6 +28,66 @@ pub enum TiltProfile {
     Sinusoidal,
 }
 
+/// What real beams do that ideal ones do not, each off at 0 (`[scanner.beams]` in a scene):
+///
+/// ```toml
+/// [scanner.beams]
+/// noise-per-m = 0.0005       # range σ grows by 0.5 mm per metre of range …
+/// noise-incidence = 0.005    # … and by 5 mm × tan(incidence), capped at 10×
+/// dropout = 0.03             # a beam returns no echo (wet or dark material)
+/// dust = 0.05                # a beam meets a dust grain (or rain drop) first: a weak echo …
+/// dust-rssi = 0.3            # … this strong against the surface's, and the surface on echo 2
+/// ```
+///
+/// Mixed pixels at silhouettes are `mixed-pixel-probability` (a beam straddling a depth edge
+/// returns a range between both surfaces).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
+pub struct BeamModel {
+    /// Range noise σ added per metre of range, m/m.
+    pub noise_per_m: f64,
+    /// Range noise σ added per unit of tan(incidence), m.
+    pub noise_incidence: f64,
+    /// Probability of no echo at all.
+    pub dropout: f64,
+    /// Probability of a dust echo before the surface.
+    pub dust: f64,
+    /// A dust echo's strength relative to the surface's (0–1).
+    pub dust_rssi: f64,
+}
+
+impl BeamModel {
+    /// Checks the values; `Err((key, why))`.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let bad = |k: &str, w: &str| Err((format!("beams.{k}"), w.to_owned()));
+        for (k, v) in [
+            ("noise-per-m", self.noise_per_m),
+            ("noise-incidence", self.noise_incidence),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return bad(k, "must be a finite number ≥ 0");
+            }
+        }
+        for (k, v) in [
+            ("dropout", self.dropout),
+            ("dust", self.dust),
+            ("dust-rssi", self.dust_rssi),
+        ] {
+            if !(0.0..=1.0).contains(&v) {
+                return bad(k, "must be between 0 and 1");
+            }
+        }
+        Ok(())
+    }
+
+    /// Range noise σ for a hit at range `r` and incidence whose cosine is `cos_inc`, beyond the
+    /// scanner's own `base` σ.
+    pub fn sigma(&self, base: f64, r: f64, cos_inc: f64) -> f64 {
+        let tan = (1.0 - cos_inc * cos_inc).max(0.0).sqrt() / cos_inc.max(0.1);
+        base + self.noise_per_m * r + self.noise_incidence * tan.min(10.0)
+    }
+}
+
 /// The tilt unit, the lidar on it, the encoder and the sensor's imperfections.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
@@ -54,6 +114,8 @@ pub struct ScannerConfig {
     pub grazing_limit_deg: f64,
     /// Probability that a beam at a depth edge returns a mixed pixel (between both surfaces).
     pub mixed_pixel_probability: f64,
+    /// What real beams do besides (`[scanner.beams]`; all off by default).
+    pub beams: BeamModel,
     /// Encoder ticks per radian of tilt.
     pub ticks_per_rad: f64,
     /// Encoder reading at tilt 0.
@@ -76,6 +138,7 @@ impl Default for ScannerConfig {
             max_range_m: 40.0,
             grazing_limit_deg: 86.0,
             mixed_pixel_probability: 0.0,
+            beams: BeamModel::default(),
             // 2^16 ticks per turn.
             ticks_per_rad: 65536.0 / std::f64::consts::TAU,
             encoder_offset_ticks: 0x12340,
@@ -112,6 +175,7 @@ impl ScannerConfig {
         if self.ticks_per_rad.is_nan() || self.ticks_per_rad <= 0.0 {
             return bad("ticks-per-rad", "must be positive");
         }
+        self.beams.validate()?;
         if self.encoder_direction != 1 && self.encoder_direction != -1 {
             return bad("encoder-direction", "must be 1 or -1");
         }
@@ -431,6 +495,8 @@ impl ScanGenerator {
         let mut truth = Vec::with_capacity(n);
         let mut ranges = Vec::with_capacity(n);
         let mut rssi = Vec::with_capacity(n);
+        // The second echo of each beam (range, strength); 0 when there is none.
+        let mut second: Vec<(f64, f64)> = Vec::with_capacity(n);
         for i in 0..n {
             let t = t_start + i as f64 * dt;
             let tilt = self.scanner.tilt_at(t);
@@ -445,24 +511,51 @@ impl ScanGenerator {
                 theta,
                 range: hit.map(|h| h.t),
             });
+            let beams = self.scanner.beams;
             let measured = hit.and_then(|h| {
                 let cos_inc = h.normal.dot(-d).abs();
                 if cos_inc < cos_limit {
                     return None; // grazing incidence: no echo comes back
                 }
-                let r = h.t + self.rng.gaussian() * self.scanner.noise_m;
+                if beams.dropout > 0.0 && self.rng.uniform() < beams.dropout {
+                    return None; // wet or dark material: nothing comes back
+                }
+                let sigma = beams.sigma(self.scanner.noise_m, h.t, cos_inc);
+                let r = h.t + self.rng.gaussian() * sigma;
                 Some((r, cos_inc))
             });
+            let mut dust = None;
+            if beams.dust > 0.0 && self.rng.uniform() < beams.dust {
+                // A grain or drop anywhere from half a metre out to the surface (or the range).
+                let far = hit.map_or(self.scanner.max_range_m, |h| h.t);
+                if far > 0.6 {
+                    dust = Some(0.5 + self.rng.uniform() * (far - 0.55));
+                }
+            }
             match measured {
                 Some((r, cos_inc)) if r > 0.05 => {
-                    ranges.push(r);
-                    rssi.push(
-                        (cos_inc * (1.0 - r / (self.scanner.max_range_m * 1.5))).clamp(0.0, 1.0),
-                    );
+                    let strength =
+                        (cos_inc * (1.0 - r / (self.scanner.max_range_m * 1.5))).clamp(0.0, 1.0);
+                    match dust {
+                        // The dust is the first echo, the surface the second.
+                        Some(dr) if dr < r => {
+                            ranges.push(dr);
+                            rssi.push(strength * beams.dust_rssi);
+                            second.push((r, strength));
+                        }
+                        _ => {
+                            ranges.push(r);
+                            rssi.push(strength);
+                            second.push((0.0, 0.0));
+                        }
+                    }
                 }
                 _ => {
-                    ranges.push(0.0);
-                    rssi.push(0.0);
+                    // Nothing came back from a surface; a dust grain may have echoed alone.
+                    let (dr, strength) = dust.map_or((0.0, 0.0), |dr| (dr, 0.2 * beams.dust_rssi));
+                    ranges.push(dr);
+                    rssi.push(strength);
+                    second.push((0.0, 0.0));
                 }
             }
         }
@@ -474,12 +567,14 @@ impl ScanGenerator {
                     && (a - b).abs() > 0.3
                     && self.rng.uniform() < self.scanner.mixed_pixel_probability
                 {
-                    ranges[i] = (a + b) / 2.0;
+                    // Anywhere between the two surfaces, as the spot's energy splits.
+                    let f = self.rng.uniform();
+                    ranges[i] = a + (b - a) * f;
                 }
             }
         }
         (
-            self.telegram(settings, stamp, t_start, &ranges, &rssi),
+            self.telegram(settings, stamp, t_start, &ranges, &rssi, &second),
             truth,
         )
     }
@@ -491,6 +586,7 @@ impl ScanGenerator {
         t_start: f64,
         ranges: &[f64],
         rssi: &[f64],
+        second: &[(f64, f64)],
     ) -> ScanData {
         let m = &self.model;
         let c = &settings.content;
@@ -519,11 +615,11 @@ impl ScanGenerator {
         let mut channels_8bit = Vec::new();
         for &e in &echoes {
             let (content, scale, offset, start_angle, step) = header(ChannelContent::Dist(e));
-            // Only the first echo sees the surface; later echoes have nothing behind it.
-            let values = if e == 1 {
-                ranges.iter().map(|&r| to_mm(r)).collect()
-            } else {
-                vec![0; ranges.len()]
+            // The first echo; the second is the surface behind a dust echo; nothing behind that.
+            let values = match e {
+                1 => ranges.iter().map(|&r| to_mm(r)).collect(),
+                2 => second.iter().map(|&(r, _)| to_mm(r)).collect(),
+                _ => vec![0; ranges.len()],
             };
             channels_16bit.push(Channel {
                 content,
@@ -539,9 +635,12 @@ impl ScanGenerator {
             for &e in &echoes {
                 let (content, scale, offset, start_angle, step) = header(ChannelContent::Rssi(e));
                 if sixteen {
-                    let values = rssi
-                        .iter()
-                        .map(|&v| if e == 1 { (v * 60000.0) as u16 } else { 0 })
+                    let values = (0..rssi.len())
+                        .map(|i| match e {
+                            1 => (rssi[i] * 60000.0) as u16,
+                            2 => (second[i].1 * 60000.0) as u16,
+                            _ => 0,
+                        })
                         .collect();
                     channels_16bit.push(Channel {
                         content,
@@ -552,9 +651,12 @@ impl ScanGenerator {
                         values,
                     });
                 } else {
-                    let values = rssi
-                        .iter()
-                        .map(|&v| if e == 1 { (v * 254.0) as u8 } else { 0 })
+                    let values = (0..rssi.len())
+                        .map(|i| match e {
+                            1 => (rssi[i] * 254.0) as u8,
+                            2 => (second[i].1 * 254.0) as u8,
+                            _ => 0,
+                        })
                         .collect();
                     channels_8bit.push(Channel {
                         content,

@@ -29,6 +29,9 @@ pub struct Shot {
     pub seed: u64,
     /// Scan frequency (1/100 Hz) and angular resolution (1/10 000°), if not the device's default.
     pub mode: Option<(u32, u32)>,
+    /// Echoes asked for (`LMDscandatacfg` output channels 1…n) and remission with them, as a
+    /// site with dust configures its device; 1: the first echo only, no remission.
+    pub echoes: u8,
 }
 
 /// The device every scan of a run uses, and its mode.
@@ -88,6 +91,7 @@ impl Setup {
             scanner,
             seed,
             mode: self.mode,
+            echoes: 1,
         }
     }
 
@@ -144,6 +148,11 @@ pub fn sweep(shot: &Shot, params: &Params) -> Result<SweepOutput, String> {
     }
     // Ask for the encoder block, as the daemon's session does at start-up.
     settings.content.encoder = [1, 0];
+    if shot.echoes > 1 {
+        let n = shot.echoes.min(shot.model.max_echoes).min(8);
+        settings.content.data_channel = [((1u16 << n) - 1) as u8, 0];
+        settings.content.remission = true;
+    }
     let mut generator = ScanGenerator::new(
         shot.model.clone(),
         &shot.scene,
@@ -227,6 +236,7 @@ mod tests {
             scanner: ScannerConfig::default(),
             seed: 1,
             mode: None,
+            echoes: 1,
         };
         let out = sweep(&shot, &Params::default()).unwrap();
         // From −10° to 30° at 20°/s and 50 Hz: 100 lines, one sweep.
