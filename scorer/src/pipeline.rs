@@ -349,8 +349,10 @@ pub fn prepare(
     let mut index: KeyMap<Vec<u32>> = KeyMap::default();
     for (i, p) in g.iter().enumerate() {
         let xy = p.truncate();
+        // Not a lone echo in mid-air either (no neighbourhood): it would bend the quadric.
         if classes[i] != Class::Wall
             && within[i]
+            && points[i].feature.is_some()
             && let Some(k) = cell2(xy, 1.0 / index_cell)
         {
             index.entry(k).or_default().push(i as u32);

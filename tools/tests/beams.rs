@@ -110,14 +110,10 @@ fn each_real_beam_effect_and_all_together_keep_the_choice_and_the_volume() {
                 .map(|c| (c.position.truncate() - b).length())
                 .fold(f64::INFINITY, f64::min);
             eprintln!("    nearest near-best clean pose {near:.2} m away");
-            // Dust is not held to it yet: a grain just in front of a flank has the flank's
-            // neighbours, so it passes as pile and bends D's patch (issue 14's closing note).
-            if !effect.contains("dust") && effect != "all" {
-                assert!(
-                    near < 0.25,
-                    "{name}, {effect}: best pose {b} {near:.2} m from every near-best clean one"
-                );
-            }
+            assert!(
+                near < 0.25,
+                "{name}, {effect}: best pose {b} {near:.2} m from every near-best clean one"
+            );
         }
     }
 }

@@ -178,6 +178,9 @@ pub struct Measured {
     /// The same statistic for method F's useful fill (beyond the paper): mean over the seeds and
     /// their standard deviation.
     pub fill: (f64, f64),
+    /// How far the table can be trusted (the eight quantities, then F's fill): the statistic over
+    /// three pose sets and the absolute per-pose spread, mean over the seeds.
+    pub trust: super::trust::Trust<9>,
 }
 
 /// Runs one experiment: `options.seeds` times eight scans. `values` are the first seed's.
@@ -196,6 +199,7 @@ pub fn run(
     let mut first_values = Vec::new();
     let mut per_seed = Vec::new();
     let mut fill_per_seed = Vec::new();
+    let mut trust_per_seed = Vec::new();
     for seed in 0..options.seeds.max(1) {
         let mut values = Vec::new();
         let mut fills = Vec::new();
@@ -233,6 +237,22 @@ pub fn run(
         }
         per_seed.push(normalised_deviation(&values));
         fill_per_seed.push(normalised_deviation(&fills)[0]);
+        let nine: Vec<Vec<[f64; 9]>> = values
+            .iter()
+            .zip(&fills)
+            .map(|(v, f)| {
+                v.iter()
+                    .zip(f)
+                    .map(|(q, f)| {
+                        let mut o = [0.0; 9];
+                        o[..8].copy_from_slice(q);
+                        o[8] = f[0];
+                        o
+                    })
+                    .collect()
+            })
+            .collect();
+        trust_per_seed.push(super::trust::measure(&nine, &edge));
         if seed == 0 {
             first_values = values;
         }
@@ -263,6 +283,7 @@ pub fn run(
         consistency,
         spread,
         fill: (fm, fs),
+        trust: super::trust::mean(&trust_per_seed),
     })
 }
 
@@ -341,6 +362,34 @@ pub fn markdown(results: &[Measured]) -> String {
         let _ = write!(s, " {:.3} ± {:.3} | — |", r.fill.0, r.fill.1);
     }
     s.push('\n');
+    s.push_str(&trust_markdown(results));
+    s
+}
+
+/// How far the table can be trusted, per experiment: Table I's statistic over each pose set, and
+/// the per-pose standard deviation over the quantity's typical magnitude.
+pub fn trust_markdown(results: &[Measured]) -> String {
+    use super::trust::POSE_SETS;
+    let mut s = String::from(
+        "\nHow far it can be trusted: Table I's statistic over three pose sets, and an absolute \
+         figure, the per-pose standard deviation over the scans divided by the quantity's typical \
+         magnitude (mean |value|).\n",
+    );
+    for r in results {
+        let _ = write!(s, "\n{}:\n\n| quantity |", r.experiment.name());
+        for (name, _) in POSE_SETS {
+            let _ = write!(s, " {name} |");
+        }
+        s.push_str(" per-pose SD / magnitude |\n|---|---|---|---|---|\n");
+        let names = ROWS.iter().copied().chain(std::iter::once("F (fill)"));
+        for (q, row) in names.enumerate() {
+            let _ = write!(s, "| {row} |");
+            for k in 0..POSE_SETS.len() {
+                let _ = write!(s, " {:.3} |", r.trust.sets[k][q]);
+            }
+            let _ = writeln!(s, " {:.3} |", r.trust.relative[q]);
+        }
+    }
     s
 }
 
@@ -389,6 +438,27 @@ pub fn json(results: &[Measured]) -> String {
             "}}, \"fill\": {{\"consistency\": {}, \"spread\": {}}}",
             num(r.fill.0),
             num(r.fill.1)
+        );
+        // How far it can be trusted: per pose set, and the absolute per-pose spread.
+        let names: Vec<&str> = QUANTITY_NAMES.iter().copied().chain(["F"]).collect();
+        let obj = |v: &[f64; 9]| {
+            let body: Vec<String> = names
+                .iter()
+                .zip(v)
+                .map(|(n, x)| format!("\"{n}\": {}", num(*x)))
+                .collect();
+            format!("{{{}}}", body.join(", "))
+        };
+        let sets: Vec<String> = super::trust::POSE_SETS
+            .iter()
+            .zip(&r.trust.sets)
+            .map(|((name, _), v)| format!("\"{name}\": {}", obj(v)))
+            .collect();
+        let _ = write!(
+            s,
+            ", \"pose_sets\": {{{}}}, \"relative_spread\": {}",
+            sets.join(", "),
+            obj(&r.trust.relative)
         );
         s.push_str(", \"paper\": {");
         for (q, row) in QUANTITY_NAMES.iter().enumerate() {
@@ -591,6 +661,10 @@ mod tests {
             consistency,
             spread: [0.0; 8],
             fill: (0.0, 0.0),
+            trust: crate::experiments::trust::Trust {
+                sets: [[0.0; 9]; 3],
+                relative: [0.0; 9],
+            },
         }
     }
 

@@ -14,3 +14,4 @@ pub mod plot;
 pub mod profile;
 pub mod regret;
 pub mod timing;
+pub mod trust;
