@@ -16,8 +16,11 @@
 use super::consistency::normalised_deviation;
 use super::edge::EdgePoint;
 
+/// Which edge points (by their y, m) a pose set keeps.
+pub type Keep = fn(f64) -> bool;
+
 /// The pose sets, by the edge point's y (m).
-pub const POSE_SETS: [(&str, fn(f64) -> bool); 3] = [
+pub const POSE_SETS: [(&str, Keep); 3] = [
     ("all edge points", |_| true),
     ("without the crease (|y| ≥ 1 m)", |y| y.abs() >= 1.0),
     ("flanks only (|y| ≥ 3 m)", |y| y.abs() >= 3.0),
