@@ -86,14 +86,11 @@ fn each_real_beam_effect_and_all_together_keep_the_choice_and_the_volume() {
                 100.0 * (v - v0) / v0,
                 (b - b0).length()
             );
-            // Mixed pixels still cost up to 5 % of the volume (the rule catches the ones in mid-air,
-            // not those just off the silhouette's surface): the issue's 3 % is not met for them
-            // yet, and this holds them to what was measured (issue 14's closing note).
-            let tol = if effect.contains("mixed") || effect == "all" {
-                0.06
-            } else {
-                0.03
-            };
+            // Each effect alone holds the volume to 3 % of the clean sweep's. All four at once
+            // moved this one view's volume by +3.6 % when this was written (the hull bridging the
+            // cone's unseen back moves with the silhouette): the issue's 3 % is not met there,
+            // and the test holds it to 4 % (issue 14's closing note).
+            let tol = if effect == "all" { 0.04 } else { 0.03 };
             assert!(
                 (v - v0).abs() < tol * v0,
                 "{name}, {effect}: volume {v} against {v0}"

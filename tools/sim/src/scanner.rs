@@ -112,7 +112,8 @@ pub struct ScannerConfig {
     pub max_range_m: f64,
     /// No echo when the beam meets the surface more than this far from its normal, degrees.
     pub grazing_limit_deg: f64,
-    /// Probability that a beam at a depth edge returns a mixed pixel (between both surfaces).
+    /// Probability that a beam at a silhouette (its neighbour hits something else, 0.3 m or more
+    /// away) returns a mixed pixel: a range anywhere between both surfaces.
     pub mixed_pixel_probability: f64,
     /// What real beams do besides (`[scanner.beams]`; all off by default).
     pub beams: BeamModel,
@@ -448,6 +449,9 @@ pub struct ScanGenerator {
     ground: Ground,
     raycaster: Raycaster,
     rng: Rng,
+    /// Dropouts, dust and mixed pixels draw from their own stream, so turning one on leaves
+    /// every other beam's range noise as it was (a clean and an effected run differ only by it).
+    effects: Rng,
 }
 
 impl ScanGenerator {
@@ -460,6 +464,7 @@ impl ScanGenerator {
             ground: scene.ground,
             raycaster: Raycaster::new(scene),
             rng: Rng::new(seed),
+            effects: Rng::new(seed ^ 0x5EED_EFFE_C7u64),
         }
     }
 
@@ -497,6 +502,8 @@ impl ScanGenerator {
         let mut rssi = Vec::with_capacity(n);
         // The second echo of each beam (range, strength); 0 when there is none.
         let mut second: Vec<(f64, f64)> = Vec::with_capacity(n);
+        // What each beam hit: a silhouette is where neighbouring beams hit different things.
+        let mut surfaces = Vec::with_capacity(n);
         for i in 0..n {
             let t = t_start + i as f64 * dt;
             let tilt = self.scanner.tilt_at(t);
@@ -511,13 +518,14 @@ impl ScanGenerator {
                 theta,
                 range: hit.map(|h| h.t),
             });
+            surfaces.push(hit.map(|h| h.what));
             let beams = self.scanner.beams;
             let measured = hit.and_then(|h| {
                 let cos_inc = h.normal.dot(-d).abs();
                 if cos_inc < cos_limit {
                     return None; // grazing incidence: no echo comes back
                 }
-                if beams.dropout > 0.0 && self.rng.uniform() < beams.dropout {
+                if beams.dropout > 0.0 && self.effects.uniform() < beams.dropout {
                     return None; // wet or dark material: nothing comes back
                 }
                 let sigma = beams.sigma(self.scanner.noise_m, h.t, cos_inc);
@@ -525,11 +533,11 @@ impl ScanGenerator {
                 Some((r, cos_inc))
             });
             let mut dust = None;
-            if beams.dust > 0.0 && self.rng.uniform() < beams.dust {
+            if beams.dust > 0.0 && self.effects.uniform() < beams.dust {
                 // A grain or drop anywhere from half a metre out to the surface (or the range).
                 let far = hit.map_or(self.scanner.max_range_m, |h| h.t);
                 if far > 0.6 {
-                    dust = Some(0.5 + self.rng.uniform() * (far - 0.55));
+                    dust = Some(0.5 + self.effects.uniform() * (far - 0.55));
                 }
             }
             match measured {
@@ -562,13 +570,16 @@ impl ScanGenerator {
         if self.scanner.mixed_pixel_probability > 0.0 {
             for i in 0..n.saturating_sub(1) {
                 let (a, b) = (ranges[i], ranges[i + 1]);
+                // A silhouette: the two beams hit different things (a pile and the ground behind
+                // it), not one surface whose range changes fast (the ground near the horizon).
                 if a > 0.0
                     && b > 0.0
                     && (a - b).abs() > 0.3
-                    && self.rng.uniform() < self.scanner.mixed_pixel_probability
+                    && surfaces[i] != surfaces[i + 1]
+                    && self.effects.uniform() < self.scanner.mixed_pixel_probability
                 {
                     // Anywhere between the two surfaces, as the spot's energy splits.
-                    let f = self.rng.uniform();
+                    let f = self.effects.uniform();
                     ranges[i] = a + (b - a) * f;
                 }
             }
