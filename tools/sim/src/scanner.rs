@@ -464,7 +464,7 @@ impl ScanGenerator {
             ground: scene.ground,
             raycaster: Raycaster::new(scene),
             rng: Rng::new(seed),
-            effects: Rng::new(seed ^ 0x5EED_EFFE_C7u64),
+            effects: Rng::new(seed ^ 0x005E_EDEF_FEC7_u64),
         }
     }
 
