@@ -115,6 +115,52 @@ fn the_distance_column_scores_the_fixed_edge_in_eight_registered_scans() {
 }
 
 #[test]
+fn table_i_says_how_far_it_can_be_trusted_and_runs_on_a_heap() {
+    let out = json(&eval(&[
+        "consistency",
+        "--experiment",
+        "distance",
+        "--seeds",
+        "1",
+        "--json",
+    ]));
+    let e = &out["experiments"][0];
+    let sets = e["pose_sets"].as_object().unwrap();
+    assert_eq!(sets.len(), 3);
+    let all = &sets["all edge points"];
+    let no_crease = &sets["without the crease (|y| ≥ 1 m)"];
+    // The statistic over all edge points is the table's own.
+    assert!((f(&all["DC"]) - f(&e["consistency"]["DC"])).abs() < 1e-12);
+    // The crease carries the normaliser: without it D_C's figure is several times larger
+    // (0.05 → 0.8 when this was written), while its absolute per-pose spread stays a few per cent.
+    assert!(f(&no_crease["DC"]) > 4.0 * f(&all["DC"]), "{sets:?}");
+    let rel = &e["relative_spread"];
+    assert!(f(&rel["DC"]) > 0.0 && f(&rel["DC"]) < 0.1, "{rel}");
+    assert!(f(&rel["F"]) > 0.0 && f(&rel["F"]) < 0.1, "{rel}");
+    assert!(f(&rel["BS"]) > f(&rel["DC"]), "{rel}");
+    // And on an irregular heap, through --scene: its front foot, the same table.
+    let out = json(&eval(&[
+        "consistency",
+        "--experiment",
+        "distance",
+        "--seeds",
+        "1",
+        "--scene",
+        "builtin:heap-rough-low",
+        "--json",
+    ]));
+    let e = &out["experiments"][0];
+    // The heap's foot is 4.3 m round: the edge points within y ±6 m that it reaches, −4.25 to 4.25.
+    let ys = e["edge_y"].as_array().unwrap();
+    assert_eq!(ys.len(), 35);
+    assert_eq!((f(&ys[0]), f(&ys[34])), (-4.25, 4.25));
+    for q in ROWS {
+        let v = f(&e["consistency"][q]);
+        assert!(v > 0.0 && v < 1.5, "{q} {v}");
+    }
+}
+
+#[test]
 fn the_paper_like_setup_reproduces_all_four_findings() {
     let out = ok(&eval(&["consistency", "--paper-setup", "--seeds", "1"])).clone();
     let text = String::from_utf8(out.stdout).unwrap();

@@ -19,7 +19,7 @@ experiments on the simulator through the daemon's own code
 USAGE:
     pile-eval score CLOUD [--config FILE] [--json] [--at POSES.csv] [--export FILE.ply]
     pile-eval consistency [--experiment distance|view-angle|sweep-speed|noise|all] [--out DIR] [--json]
-                          [--seeds N] [--grid-jitter] [--paper-setup]
+                          [--seeds N] [--grid-jitter] [--paper-setup] [--scene builtin:NAME|FILE]
     pile-eval profile [--out DIR]
     pile-eval regret [--out DIR] [--json]
     pile-eval bench [--repeats N] [--out DIR]
@@ -54,6 +54,11 @@ consistency (Table I):
     --paper-setup      the setup closest to the paper's: 1° beams (an LMS5xx at 25 Hz), wider
                        neighbourhoods to suit them, a triangulation with holes where points are
                        more than 0.8 m apart, and --grid-jitter (overrides --device and friends)
+    --scene S          another pile than the twin cones (default builtin:twin-cones): a built-in
+                       (builtin:heap-rough-mid, builtin:heaps-touching, ...) or a scene file; the
+                       edge points are its first pile's front foot, y from -6 to 6 m where the
+                       pile reaches
+                       e.g. pile-eval consistency --scene builtin:heap-boulders --seeds 1
     After the table, each of the paper's four findings from Table I, held or not, per column.
 
 profile (Figs. 5 and 6):
@@ -119,6 +124,7 @@ struct Args {
     seeds: usize,
     grid_jitter: bool,
     paper_setup: bool,
+    scene: Option<String>,
 }
 
 fn parse() -> Result<Args, String> {
@@ -158,6 +164,7 @@ fn parse() -> Result<Args, String> {
             Long("seeds") => a.seeds = p.value().map_err(e)?.parse().map_err(e)?,
             Long("grid-jitter") => a.grid_jitter = true,
             Long("paper-setup") => a.paper_setup = true,
+            Long("scene") => a.scene = Some(p.value().map_err(e)?.string().map_err(e)?),
             Long("resolution-deg") => {
                 a.resolution = Some(p.value().map_err(e)?.parse().map_err(e)?)
             }
@@ -340,21 +347,24 @@ fn experiments(a: &Args) -> Vec<Experiment> {
     }
 }
 
+/// The irregular heaps `all` runs Table I's experiments on besides the twin cones.
+const HEAP_SCENES: [&str; 2] = ["heap-rough-mid", "heaps-touching"];
+
 fn twin_cones() -> Scene {
     Scene::builtin("twin-cones").unwrap_or_else(|e| fail(3, e))
 }
 
 fn run_consistency(
     list: &[Experiment],
+    scene: &Scene,
     setup: &Setup,
     params: &Params,
     options: consistency::Options,
     progress: &mut Progress,
 ) -> Vec<consistency::Measured> {
-    let scene = twin_cones();
     list.iter()
         .map(|e| {
-            consistency::run(*e, &scene, setup, params, options, progress)
+            consistency::run(*e, scene, setup, params, options, progress)
                 .unwrap_or_else(|m| fail(3, m))
         })
         .collect()
@@ -392,8 +402,12 @@ fn main() {
             } else {
                 (setup, params, options)
             };
+            let scene = match &a.scene {
+                Some(spec) => Scene::load(spec).unwrap_or_else(|e| fail(2, e)),
+                None => twin_cones(),
+            };
             let mut progress = Progress::new(list.len() * 8 * options.seeds);
-            let results = run_consistency(&list, &setup, &params, options, &mut progress);
+            let results = run_consistency(&list, &scene, &setup, &params, options, &mut progress);
             progress.finish();
             let table = format!(
                 "{}\n{}",
@@ -424,6 +438,7 @@ fn main() {
             progress.step();
             let view = run_consistency(
                 &[Experiment::ViewAngle],
+                &twin_cones(),
                 &setup,
                 &params,
                 options,
@@ -473,10 +488,20 @@ fn main() {
             // all
             let dir = out_dir(&a);
             let started = std::time::Instant::now();
-            let mut progress =
-                Progress::new(2 * 4 * 8 * options.seeds + 1 + regret::views(&setup).len() + 5);
-            let results =
-                run_consistency(&Experiment::ALL, &setup, &params, options, &mut progress);
+            let mut progress = Progress::new(
+                (2 + HEAP_SCENES.len()) * 4 * 8 * options.seeds
+                    + 1
+                    + regret::views(&setup).len()
+                    + 5,
+            );
+            let results = run_consistency(
+                &Experiment::ALL,
+                &twin_cones(),
+                &setup,
+                &params,
+                options,
+                &mut progress,
+            );
             let found = consistency::findings_markdown(&consistency::findings(&results));
             write(
                 &format!("{dir}/consistency.md"),
@@ -494,6 +519,7 @@ fn main() {
             };
             let paper = run_consistency(
                 &Experiment::ALL,
+                &twin_cones(),
                 &paper_setup,
                 &paper_params,
                 paper_options,
@@ -508,6 +534,26 @@ fn main() {
                 &format!("{dir}/consistency-paper-setup.json"),
                 &consistency::json(&paper),
             );
+            // Table I on irregular heaps too (beyond the paper).
+            for name in HEAP_SCENES {
+                let scene = Scene::builtin(name).unwrap_or_else(|e| fail(3, e));
+                let r = run_consistency(
+                    &Experiment::ALL,
+                    &scene,
+                    &setup,
+                    &params,
+                    options,
+                    &mut progress,
+                );
+                write(
+                    &format!("{dir}/consistency-{name}.md"),
+                    &consistency::markdown(&r),
+                );
+                write(
+                    &format!("{dir}/consistency-{name}.json"),
+                    &consistency::json(&r),
+                );
+            }
             progress.set_message("Fig. 5");
             let mut files = profile::fig5(&twin_cones(), &setup, &params, &dir)
                 .unwrap_or_else(|e| fail(3, e))

@@ -16,10 +16,12 @@ pub struct EdgePoint {
     pub heading: f64,
 }
 
-/// The front foot of the first pile of `scene` (cones on level ground) from `y0` to `y1`.
+/// The front foot of the first pile of `scene` (cones on level ground) from `y0` to `y1`; with
+/// no cone piles, of its heaps (the first x along each y where they stand 1 cm above the ground,
+/// heading towards the centre of the nearest heap).
 pub fn front_edge(scene: &Scene, y0: f64, y1: f64, step: f64) -> Vec<EdgePoint> {
     let Some(pile) = scene.piles.first() else {
-        return Vec::new();
+        return heaps_front_edge(scene, y0, y1, step);
     };
     let n = ((y1 - y0) / step).round() as i64;
     (0..=n)
@@ -48,6 +50,41 @@ pub fn front_edge(scene: &Scene, y0: f64, y1: f64, step: f64) -> Vec<EdgePoint> 
         .collect()
 }
 
+fn heaps_front_edge(scene: &Scene, y0: f64, y1: f64, step: f64) -> Vec<EdgePoint> {
+    let heaps = &scene.heaps;
+    let Some(x0) = heaps
+        .iter()
+        .map(|h| h.center[0] - h.reach())
+        .min_by(f64::total_cmp)
+    else {
+        return Vec::new();
+    };
+    let x1 = heaps.iter().map(|h| h.center[0]).fold(f64::MIN, f64::max);
+    let n = ((y1 - y0) / step).round() as i64;
+    (0..=n)
+        .filter_map(|i| {
+            let y = y0 + i as f64 * step;
+            let mut x = x0;
+            while x <= x1 {
+                let at = DVec2::new(x, y);
+                if heaps.iter().any(|h| h.height_at(at) > 0.01) {
+                    let c = heaps
+                        .iter()
+                        .map(|h| DVec2::from(h.center))
+                        .min_by(|a, b| (*a - at).length().total_cmp(&(*b - at).length()))?;
+                    return Some(EdgePoint {
+                        y,
+                        at,
+                        heading: (c - at).to_angle(),
+                    });
+                }
+                x += 0.01;
+            }
+            None
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -64,5 +101,20 @@ mod tests {
         let front = e.iter().find(|p| p.y == -2.0).unwrap();
         assert!((front.at.x - (14.0 - (36.0f64 - 0.04).sqrt())).abs() < 1e-12);
         assert!(front.heading.abs() < 0.05);
+    }
+
+    #[test]
+    fn a_heaps_front_is_where_it_rises_off_the_ground() {
+        let scene = Scene::builtin("heap-rough-low").unwrap();
+        let e = front_edge(&scene, -2.0, 2.0, 1.0);
+        assert_eq!(e.len(), 5);
+        let h = &scene.heaps[0];
+        for p in &e {
+            // On the foot: ground just in front, heap just behind, heading at the centre.
+            assert!(h.height_at(p.at) > 0.01 && h.height_at(p.at - DVec2::X * 0.02) <= 0.01);
+            let r = (p.at - DVec2::from(h.center)).length();
+            assert!((r - h.cone_radius()).abs() < 0.3, "{r}");
+            assert!(((DVec2::from(h.center) - p.at).to_angle() - p.heading).abs() < 1e-12);
+        }
     }
 }
