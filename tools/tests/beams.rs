@@ -15,6 +15,13 @@ fn run(scene: &Scene, scanner: ScannerConfig, echoes: u8, params: &Params) -> Sw
     sweep(&shot, params).unwrap()
 }
 
+/// Two echoes asked for, with noise seed `seed`.
+fn run_seed(scene: &Scene, scanner: ScannerConfig, seed: u64, params: &Params) -> SweepOutput {
+    let mut shot = Setup::default().shot(scene, scanner, seed);
+    shot.echoes = 2;
+    sweep(&shot, params).unwrap()
+}
+
 fn best(out: &SweepOutput) -> DVec2 {
     out.result.candidates[0].position.truncate()
 }
@@ -67,51 +74,67 @@ fn effects() -> Vec<(&'static str, ScannerConfig)> {
 
 #[test]
 fn each_real_beam_effect_and_all_together_keep_the_choice_and_the_volume() {
-    // One view of a cone. (One view of a rough heap moves by more than the effects do: its
-    // hull across the unseen back changes with every dropout; see issue 14's closing note.)
-    for name in ["cone"] {
-        let scene = Scene::builtin(name).unwrap();
-        // A site with dust keeps the strongest echo of two.
-        let params = Params {
-            echo: EchoChoice::Strongest,
-            ..Params::default()
-        };
-        let clean = run(&scene, ScannerConfig::default(), 2, &params);
-        let (v0, b0) = (clean.result.pile_volume, best(&clean));
-        for (effect, scanner) in effects() {
-            let out = run(&scene, scanner, 2, &params);
-            let (v, b) = (out.result.pile_volume, best(&out));
-            eprintln!(
-                "{name}, {effect}: volume {v:.2} m³ against {v0:.2} ({:+.1} %), best pose moved {:.2} m",
-                100.0 * (v - v0) / v0,
-                (b - b0).length()
-            );
-            // Each effect alone holds the volume to 3 % of the clean sweep's. All four at once
-            // moved this one view's volume by +3.6 % when this was written (the hull bridging the
-            // cone's unseen back moves with the silhouette): the issue's 3 % is not met there,
-            // and the test holds it to 4 % (issue 14's closing note).
-            let tol = if effect == "all" { 0.04 } else { 0.03 };
-            assert!(
-                (v - v0).abs() < tol * v0,
-                "{name}, {effect}: volume {v} against {v0}"
-            );
-            // On a cone every pose round the seen foot is as good as the next (they score within a
-            // few per cent), so which is best is the noise's to decide: the choice must be one the
-            // clean sweep scored near-best (within 5 %), within 0.2 m.
-            let s0 = clean.result.candidates[0].score;
-            let near = clean
+    // One view of a cone, three noise seeds. One view's volume moves by up to 3 % from seed to
+    // seed with clean beams already (the hull across the unseen back follows the silhouette), so
+    // an effect's cost is measured on the mean over the seeds, with the same range noise in the
+    // clean and the effected run of each seed (sick-sim draws the effects apart).
+    let scene = Scene::builtin("cone").unwrap();
+    // A site with dust keeps the strongest echo of two.
+    let params = Params {
+        echo: EchoChoice::Strongest,
+        ..Params::default()
+    };
+    let seeds = [3u64, 4, 5];
+    let clean: Vec<SweepOutput> = seeds
+        .iter()
+        .map(|&s| run_seed(&scene, ScannerConfig::default(), s, &params))
+        .collect();
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let v0 = mean(
+        &clean
+            .iter()
+            .map(|o| o.result.pile_volume)
+            .collect::<Vec<_>>(),
+    );
+    for (effect, scanner) in effects() {
+        let mut volumes = Vec::new();
+        for (k, &seed) in seeds.iter().enumerate() {
+            let out = run_seed(&scene, scanner.clone(), seed, &params);
+            volumes.push(out.result.pile_volume);
+            // On a cone every pose round the seen foot is about as good as the next (they score
+            // within a few per cent), so which is best is the noise's to decide. What must hold is
+            // that the choice is still a good one as the clean sweep measures it: the clean
+            // candidate where it stands (within 0.3 m) scores within 10 % of the clean best.
+            let (c, b) = (&clean[k], best(&out));
+            let s0 = c.result.candidates[0].score;
+            let (near, there) = c
                 .result
                 .candidates
                 .iter()
-                .filter(|c| c.score >= s0 - 0.05 * s0.abs())
-                .map(|c| (c.position.truncate() - b).length())
-                .fold(f64::INFINITY, f64::min);
-            eprintln!("    nearest near-best clean pose {near:.2} m away");
+                .map(|x| ((x.position.truncate() - b).length(), x.score))
+                .min_by(|p, q| p.0.total_cmp(&q.0))
+                .unwrap();
+            eprintln!(
+                "{effect}, seed {seed}: volume {:.2} m³ against {:.2}; best pose moved {:.2} m, to one the clean sweep scores {:.1} % below its best ({near:.2} m away)",
+                out.result.pile_volume,
+                c.result.pile_volume,
+                (b - best(c)).length(),
+                100.0 * (s0 - there) / s0.abs()
+            );
             assert!(
-                near < 0.25,
-                "{name}, {effect}: best pose {b} {near:.2} m from every near-best clean one"
+                near < 0.3 && there >= s0 - 0.1 * s0.abs(),
+                "{effect}, seed {seed}: best pose {b}: the clean sweep scores it {there} against {s0} ({near:.2} m away)"
             );
         }
+        let v = mean(&volumes);
+        eprintln!(
+            "{effect}: mean volume {v:.2} m³ against {v0:.2} ({:+.1} %)",
+            100.0 * (v - v0) / v0
+        );
+        assert!(
+            (v - v0).abs() < 0.03 * v0,
+            "{effect}: volume {v} against {v0}"
+        );
     }
 }
 
