@@ -337,15 +337,7 @@ fn true_foot(scene: &Scene) -> Vec<DVec2> {
 
 #[test]
 fn irregular_heaps_seen_all_round_keep_their_volume_and_their_candidates_on_the_foot() {
-    for name in [
-        "heap-rough-low",
-        "heap-rough-mid",
-        "heap-rough-high",
-        "heap-boulders",
-        "heap-old-scoop",
-        "heap-toe",
-        "heaps-touching",
-    ] {
+    for name in pilepose_tools::sim::scene::HEAP_BUILTINS {
         let scene = Scene::builtin(name).unwrap();
         let truth = true_volume(&scene);
         let heaps: f64 = scene.heaps.iter().map(|h| h.volume(0.02)).sum();

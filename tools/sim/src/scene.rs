@@ -260,7 +260,19 @@ pub enum SceneError {
     UnknownBuiltin(String),
 }
 
-/// Names accepted by `builtin:NAME`.
+/// The built-in irregular heaps ([`crate::heap`]), in order of what they add: roughness of three
+/// amplitudes, boulders, an old scoop, a spread toe, two heaps touching.
+pub const HEAP_BUILTINS: [&str; 7] = [
+    "heap-rough-low",
+    "heap-rough-mid",
+    "heap-rough-high",
+    "heap-boulders",
+    "heap-old-scoop",
+    "heap-toe",
+    "heaps-touching",
+];
+
+/// Names accepted by `builtin:NAME`: the shapes, then [`HEAP_BUILTINS`].
 pub const BUILTIN_NAMES: &[&str] = &[
     "twin-cones",
     "cone",
@@ -270,13 +282,13 @@ pub const BUILTIN_NAMES: &[&str] = &[
     "ramp-touching",
     "far-pile",
     "tilted-ground",
-    "heap-rough-low",
-    "heap-rough-mid",
-    "heap-rough-high",
-    "heap-boulders",
-    "heap-old-scoop",
-    "heap-toe",
-    "heaps-touching",
+    HEAP_BUILTINS[0],
+    HEAP_BUILTINS[1],
+    HEAP_BUILTINS[2],
+    HEAP_BUILTINS[3],
+    HEAP_BUILTINS[4],
+    HEAP_BUILTINS[5],
+    HEAP_BUILTINS[6],
 ];
 
 /// A ray hit.

@@ -76,7 +76,7 @@ pub fn settings() -> Vec<Setting> {
 /// side at the same distance from the pile's centre.
 pub fn views(setup: &Setup) -> Vec<(String, Shot)> {
     let mut out = Vec::new();
-    for name in [
+    let shapes = [
         "twin-cones",
         "cone",
         "pile-ramp",
@@ -84,14 +84,8 @@ pub fn views(setup: &Setup) -> Vec<(String, Shot)> {
         "ramp-touching",
         "tilted-ground",
         "far-pile",
-        "heap-rough-low",
-        "heap-rough-mid",
-        "heap-rough-high",
-        "heap-boulders",
-        "heap-old-scoop",
-        "heap-toe",
-        "heaps-touching",
-    ] {
+    ];
+    for name in shapes.into_iter().chain(crate::sim::scene::HEAP_BUILTINS) {
         let Ok(scene) = Scene::builtin(name) else {
             continue;
         };
