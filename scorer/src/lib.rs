@@ -20,6 +20,7 @@ pub mod quantities;
 pub mod ramp;
 pub mod ranking;
 pub mod report;
+pub mod repose;
 pub mod rng;
 pub mod smoothing;
 pub mod surface;

@@ -272,6 +272,11 @@ pub struct BucketParams {
     /// Leave holes instead of triangles with an edge longer than this, m (0: bridge every gap,
     /// so occluded parts are interpolated).
     pub tin_max_edge_m: f64,
+    /// Fill the ground no beam reached near a pile (its hidden back) with the least material a
+    /// pile at rest must have there: the seen points' cones at the angle of repose (the median
+    /// slope of the seen faces; `scorer::repose`). False bridges the gap with the TIN alone, so
+    /// the volume then depends on how far out the surface reaches. Needs `tin-ground`.
+    pub unseen_at_repose: bool,
 }
 
 impl Default for BucketParams {
@@ -285,6 +290,7 @@ impl Default for BucketParams {
             tin_cell_m: 0.15,
             tin_ground: true,
             tin_max_edge_m: 0.0,
+            unseen_at_repose: true,
         }
     }
 }

@@ -23,6 +23,7 @@ use crate::ground::{GroundFit, GroundFrame, fit_ground};
 use crate::params::{Method, Params};
 use crate::quantities::{column_moments, fill, quadric, three_part, trajectory, two_part};
 use crate::ranking::{Quantities, VehicleAt, drive_cost, score};
+use crate::repose::{Envelope, repose_deg, unseen_vertices};
 use crate::surface::{AttackFrame, Columns, Tin};
 use glam::{DVec2, DVec3};
 use std::time::Instant;
@@ -324,6 +325,23 @@ pub fn prepare(
         }
     }
     let cols = Columns::build_at(&surface, b.column_m, DVec2::from(b.column_origin_m));
+    if b.tin_ground && b.unseen_at_repose {
+        let unseen = unseen_back(
+            points,
+            &classes,
+            &clusters,
+            &frame,
+            &g,
+            &thin_fine,
+            coarse,
+            &params.detect,
+        );
+        for q in unseen {
+            if let Some(k) = cell2(q.truncate(), coarse) {
+                thin_coarse.insert(k, (q, 1));
+            }
+        }
+    }
     let mut cells: Vec<(u64, bool, DVec3)> = thin_fine
         .into_iter()
         .map(|(k, (s, n))| (k, false, s / f64::from(n)))
@@ -373,6 +391,43 @@ pub fn prepare(
             index_cell,
         },
     }
+}
+
+/// Vertices for the ground near the piles that no point reached (`scorer::repose`), on the coarse
+/// TIN grid (`inv` cells per m): the seen pile surface's repose envelope, at the median slope of
+/// the pile points.
+#[allow(clippy::too_many_arguments)]
+fn unseen_back(
+    points: &[CloudPoint],
+    classes: &[Class],
+    clusters: &[Option<u32>],
+    frame: &GroundFrame,
+    g: &[DVec3],
+    fine: &KeyMap<(DVec3, u32)>,
+    inv: f64,
+    detect: &crate::params::DetectParams,
+) -> Vec<DVec3> {
+    let slopes: Vec<f64> = (0..points.len())
+        .filter(|&i| classes[i] == Class::Pile && clusters[i].is_some())
+        .filter_map(|i| points[i].feature)
+        .map(|f| {
+            let n = frame.dir_to_ground(DVec3::from(f.normal.map(f64::from)));
+            n.z.abs().min(1.0).acos().to_degrees()
+        })
+        .collect();
+    let Some(beta) = repose_deg(slopes, detect.ground_max_deg, detect.pile_max_deg) else {
+        return Vec::new();
+    };
+    let envelope = Envelope::new(fine.values().map(|(s, n)| *s / f64::from(*n)), beta);
+    let mut seen: KeyMap<()> = KeyMap::default();
+    for (p, q) in points.iter().zip(g) {
+        if p.feature.is_some()
+            && let Some(k) = cell2(q.truncate(), inv)
+        {
+            seen.insert(k, ());
+        }
+    }
+    unseen_vertices(&envelope, &seen, 1.0 / inv)
 }
 
 /// The faces a bucket leaves are pile: a group of wall points (steeper than `pile-max-deg`,

@@ -468,3 +468,53 @@ fn a_flat_topped_pile_holds_its_frustums_volume() {
         assert_eq!(r.piles, 1);
     }
 }
+
+/// A cone seen from its front only, as a scanner below its apex sees it: nothing behind the apex
+/// within the shadow (x > 0.3, |y| < 6.5), the ground beside the shadow seen all the way back.
+fn front_half_of_a_cone() -> Vec<CloudPoint> {
+    cloud(|x, y| cone(x, y, 0.0, 0.0), 12.0, DQuat::IDENTITY)
+        .into_iter()
+        .filter(|p| p.position.x <= 0.3 || p.position.y.abs() >= 6.5)
+        .collect()
+}
+
+fn volume_with(points: &[CloudPoint], edit: impl Fn(&mut Params)) -> f64 {
+    let mut p = Params::default();
+    edit(&mut p);
+    score_cloud(points, LocalFrame::default(), &p, None, Detail::All).pile_volume
+}
+
+#[test]
+fn a_hidden_back_at_repose_holds_the_whole_cone_whatever_the_crop() {
+    let pts = front_half_of_a_cone();
+    let truth = std::f64::consts::PI * R * R * H / 3.0;
+    // A longer bucket reaches further, so the surface is cropped 2 m further out.
+    let short = volume_with(&pts, |_| {});
+    let long = volume_with(&pts, |p| p.bucket.length_m = 3.0);
+    for v in [short, long] {
+        assert!((v - truth).abs() < 0.03 * truth, "{v} against {truth}");
+    }
+    assert!(
+        (short - long).abs() < 0.002 * truth,
+        "{short} against {long}"
+    );
+    // Bridged by the TIN alone, the hidden back is whatever the crop leaves: it loses material
+    // and moves with the crop.
+    let bridged = volume_with(&pts, |p| p.bucket.unseen_at_repose = false);
+    let bridged_long = volume_with(&pts, |p| {
+        p.bucket.unseen_at_repose = false;
+        p.bucket.length_m = 3.0;
+    });
+    println!(
+        "repose {short:.2} / {long:.2}, bridged {bridged:.2} / {bridged_long:.2}, truth {truth:.2}"
+    );
+    assert!((bridged - bridged_long).abs() > 0.02 * truth);
+}
+
+#[test]
+fn the_envelope_leaves_a_cone_seen_all_round_alone() {
+    let pts = cloud(|x, y| cone(x, y, 0.0, 0.0), 12.0, DQuat::IDENTITY);
+    let on = volume_with(&pts, |_| {});
+    let off = volume_with(&pts, |p| p.bucket.unseen_at_repose = false);
+    assert!((on - off).abs() < 1e-9 * off, "{on} against {off}");
+}

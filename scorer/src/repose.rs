@@ -1,0 +1,245 @@
+//! The ground no beam reached near a pile, filled with the least material a pile at rest must
+//! have there.
+//!
+//! Seen from one side, a pile hides its back: a scanner below the apex never sees the ground
+//! behind it. A TIN bridges that shadow with whatever lies at the edge of the points it was given,
+//! so the pile's volume would depend on how far out the cloud was cropped (a cone of 83.8 m³ came
+//! out at 67 m³ with one crop and 78 m³ with another). Granular material cannot stand steeper than
+//! its angle of repose, so every seen point at height z stands on a cone of material spreading at
+//! that angle: at a horizontal distance d the pile is at least z − d·tan β high. Where nothing was
+//! seen, the surface is the upper envelope of those cones. It depends only on the seen points, not
+//! on a crop, and on a pile whose unseen back is at repose (a dumped heap) it is that back.
+//!
+//! β is the median slope of the seen pile faces, so a pile steeper or shallower than the
+//! configured bounds gets its own. Unseen means a coarse cell with no point in it or in any of its
+//! eight neighbours, so gaps between scan lines on a seen face keep the TIN's interpolation.
+//!
+//! Not modelled: a wall behind a pile (a bin) stops the material, but the envelope runs through it.
+
+use crate::cloud::{KeyMap, pack, unpack};
+use glam::{DVec2, DVec3};
+
+/// The sources' bin edge, m: coarse enough that a query visits few bins, fine enough that a bin's
+/// bound prunes most of them.
+const BIN_M: f64 = 1.0;
+
+/// The angle of repose of the seen faces: the median slope (degrees from the ground's normal) of
+/// the pile points, clamped to `[lo, hi]`; `None` without slopes.
+pub fn repose_deg(mut slopes_deg: Vec<f64>, lo: f64, hi: f64) -> Option<f64> {
+    slopes_deg.retain(|s| s.is_finite());
+    if slopes_deg.is_empty() {
+        return None;
+    }
+    let mid = slopes_deg.len() / 2;
+    let (_, m, _) = slopes_deg.select_nth_unstable_by(mid, f64::total_cmp);
+    Some(m.clamp(lo, hi))
+}
+
+/// The seen surface's high points, binned, to evaluate the envelope of their repose cones.
+pub struct Envelope {
+    /// Per bin: the highest source in it, and the sources.
+    bins: Vec<(DVec2, DVec2, f64, Vec<DVec3>)>,
+    tan: f64,
+    top: f64,
+    lo: DVec2,
+    hi: DVec2,
+}
+
+impl Envelope {
+    /// From the surface's vertices on the piles (ground frame, z the pile height) and the angle
+    /// of repose, degrees.
+    pub fn new(sources: impl IntoIterator<Item = DVec3>, repose_deg: f64) -> Self {
+        let tan = repose_deg.to_radians().tan().max(1e-3);
+        let mut map: KeyMap<Vec<DVec3>> = KeyMap::default();
+        let inv = 1.0 / BIN_M;
+        for s in sources {
+            if !(s.z > 0.0 && s.is_finite()) {
+                continue;
+            }
+            if let Some(k) = pack([(s.x * inv).floor() as i64, (s.y * inv).floor() as i64, 0]) {
+                map.entry(k).or_default().push(s);
+            }
+        }
+        let mut bins: Vec<_> = map
+            .into_iter()
+            .map(|(k, v)| {
+                let [i, j, _] = unpack(k);
+                let lo = DVec2::new(i as f64, j as f64) * BIN_M;
+                let top = v.iter().map(|s| s.z).fold(0.0, f64::max);
+                (lo, lo + DVec2::splat(BIN_M), top, v)
+            })
+            .collect();
+        // Highest bins first: the envelope is found early and bounds the rest.
+        bins.sort_by(|a, b| b.2.total_cmp(&a.2).then(a.0.x.total_cmp(&b.0.x)));
+        let top = bins.first().map_or(0.0, |b| b.2);
+        let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+        for b in &bins {
+            lo = lo.min(b.0);
+            hi = hi.max(b.1);
+        }
+        Envelope {
+            bins,
+            tan,
+            top,
+            lo,
+            hi,
+        }
+    }
+
+    /// Where the envelope can be above 0: the sources' box grown by the highest one's reach.
+    pub fn support(&self) -> Option<(DVec2, DVec2)> {
+        if self.bins.is_empty() {
+            return None;
+        }
+        let reach = DVec2::splat(self.top / self.tan);
+        Some((self.lo - reach, self.hi + reach))
+    }
+
+    /// The envelope's height at `q`: max over sources of z − |q − s|·tan β, at least 0.
+    pub fn height(&self, q: DVec2) -> f64 {
+        let mut best = 0.0_f64;
+        for (lo, hi, top, sources) in &self.bins {
+            if *top <= best {
+                break; // sorted by top: no later bin can beat it
+            }
+            let gap = (*lo - q).max(q - *hi).max(DVec2::ZERO).length();
+            if top - gap * self.tan <= best {
+                continue;
+            }
+            for s in sources {
+                best = best.max(s.z - (s.truncate() - q).length() * self.tan);
+            }
+        }
+        best
+    }
+}
+
+/// Vertices for the unseen cells of a `cell`-sized grid (ground frame): every cell with no entry
+/// in `seen` (keys of the same grid holding a point) within one cell, where the envelope stands
+/// above 0 or next to such a cell (so the fill closes at height 0), at the envelope's height.
+pub fn unseen_vertices(envelope: &Envelope, seen: &KeyMap<()>, cell: f64) -> Vec<DVec3> {
+    let Some((lo, hi)) = envelope.support() else {
+        return Vec::new();
+    };
+    let inv = 1.0 / cell;
+    let (i0, j0) = (
+        (lo.x * inv).floor() as i64 - 1,
+        (lo.y * inv).floor() as i64 - 1,
+    );
+    let (i1, j1) = (
+        (hi.x * inv).floor() as i64 + 1,
+        (hi.y * inv).floor() as i64 + 1,
+    );
+    let (ni, nj) = ((i1 - i0 + 1) as usize, (j1 - j0 + 1) as usize);
+    let near_seen = |i: i64, j: i64| {
+        (-1..=1).any(|di| {
+            (-1..=1).any(|dj| pack([i + di, j + dj, 0]).is_some_and(|k| seen.contains_key(&k)))
+        })
+    };
+    let centre = |i: i64, j: i64| DVec2::new(i as f64 + 0.5, j as f64 + 0.5) * cell;
+    // Per cell of the support: its envelope height if unseen.
+    let mut grid: Vec<Option<f64>> = vec![None; ni * nj];
+    for i in i0..=i1 {
+        for j in j0..=j1 {
+            if !near_seen(i, j) {
+                grid[(i - i0) as usize * nj + (j - j0) as usize] =
+                    Some(envelope.height(centre(i, j)));
+            }
+        }
+    }
+    let raised = |a: i64, b: i64| {
+        (0..ni as i64).contains(&a)
+            && (0..nj as i64).contains(&b)
+            && grid[a as usize * nj + b as usize].is_some_and(|h| h > 0.0)
+    };
+    let mut out = Vec::new();
+    for a in 0..ni as i64 {
+        for b in 0..nj as i64 {
+            let Some(h) = grid[a as usize * nj + b as usize] else {
+                continue;
+            };
+            if h > 0.0 || (-1..=1).any(|da| (-1..=1).any(|db| raised(a + da, b + db))) {
+                out.push(centre(i0 + a, j0 + b).extend(h));
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The envelope of one apex at repose is the cone under it.
+    #[test]
+    fn one_apex_spreads_as_a_cone_at_repose() {
+        let e = Envelope::new([DVec3::new(3.0, -2.0, 4.0)], 45.0);
+        for (q, want) in [
+            (DVec2::new(3.0, -2.0), 4.0),
+            (DVec2::new(4.0, -2.0), 3.0),
+            (DVec2::new(3.0, 0.0), 2.0),
+            (DVec2::new(6.0, 2.0), 0.0), // 5 m out: below the ground
+        ] {
+            assert!((e.height(q) - want).abs() < 1e-12, "{q}: {}", e.height(q));
+        }
+        let (lo, hi) = e.support().expect("support");
+        assert!(
+            (lo - DVec2::new(-1.0, -6.0)).abs().max_element() < 1e-12,
+            "{lo}"
+        );
+        assert!(
+            (hi - DVec2::new(8.0, 3.0)).abs().max_element() < 1e-12,
+            "{hi}"
+        );
+    }
+
+    /// The bins' bound prunes, never changes the answer: against a scan over every source.
+    #[test]
+    fn pruned_envelope_matches_every_source() {
+        let mut rng = crate::rng::Rng::new(7);
+        let mut uniform = || rng.below(1 << 20) as f64 / f64::from(1u32 << 20);
+        let sources: Vec<DVec3> = (0..400)
+            .map(|_| DVec3::new(uniform() * 12.0 - 6.0, uniform() * 8.0, uniform() * 3.0))
+            .collect();
+        let e = Envelope::new(sources.iter().copied(), 33.0);
+        let tan = 33f64.to_radians().tan();
+        for _ in 0..300 {
+            let q = DVec2::new(uniform() * 30.0 - 15.0, uniform() * 24.0 - 8.0);
+            let want = sources
+                .iter()
+                .map(|s| s.z - (s.truncate() - q).length() * tan)
+                .fold(0.0, f64::max);
+            assert!((e.height(q) - want).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn repose_is_the_median_slope_clamped() {
+        assert_eq!(repose_deg(vec![30.0, 40.0, 35.0], 12.0, 50.0), Some(35.0));
+        assert_eq!(repose_deg(vec![60.0, 70.0, 55.0], 12.0, 50.0), Some(50.0));
+        assert_eq!(repose_deg(vec![f64::NAN], 12.0, 50.0), None);
+    }
+
+    /// Cells near a seen one keep the TIN's interpolation; the rest of the support is filled,
+    /// closing at 0.
+    #[test]
+    fn only_cells_far_from_any_point_are_filled() {
+        let e = Envelope::new([DVec3::new(0.0, 0.0, 1.0)], 45.0);
+        let mut seen = KeyMap::default();
+        seen.insert(pack([0, 0, 0]).expect("key"), ());
+        let v = unseen_vertices(&e, &seen, 0.5);
+        assert!(!v.is_empty());
+        for p in &v {
+            let (i, j) = ((p.x / 0.5).floor() as i64, (p.y / 0.5).floor() as i64);
+            assert!(i.abs() > 1 || j.abs() > 1, "{p} is next to the seen cell");
+            let want = (1.0 - p.truncate().length()).max(0.0);
+            assert!((p.z - want).abs() < 1e-12);
+        }
+        // A ring closes the fill at 0, and nothing lies beyond it.
+        assert!(v.iter().any(|p| p.z == 0.0 && p.truncate().length() > 1.0));
+        assert!(
+            v.iter()
+                .all(|p| p.truncate().length() < 1.0 + 2.0 * 0.5 * 2f64.sqrt())
+        );
+    }
+}
