@@ -23,7 +23,7 @@ use crate::ground::{GroundFit, GroundFrame, fit_ground};
 use crate::params::{Method, Params};
 use crate::quantities::{column_moments, fill, quadric, three_part, trajectory, two_part};
 use crate::ranking::{Quantities, VehicleAt, drive_cost, score};
-use crate::repose::{Envelope, repose_deg, unseen_vertices};
+use crate::repose::{Envelope, corroborated, repose_deg, unseen_vertices};
 use crate::surface::{AttackFrame, Columns, Tin};
 use glam::{DVec2, DVec3};
 use std::time::Instant;
@@ -333,6 +333,7 @@ pub fn prepare(
             &frame,
             &g,
             &thin_fine,
+            fine,
             coarse,
             &params.detect,
         );
@@ -404,6 +405,7 @@ fn unseen_back(
     frame: &GroundFrame,
     g: &[DVec3],
     fine: &KeyMap<(DVec3, u32)>,
+    fine_inv: f64,
     inv: f64,
     detect: &crate::params::DetectParams,
 ) -> Vec<DVec3> {
@@ -418,7 +420,11 @@ fn unseen_back(
     let Some(beta) = repose_deg(slopes, detect.ground_max_deg, detect.pile_max_deg) else {
         return Vec::new();
     };
-    let envelope = Envelope::new(fine.values().map(|(s, n)| *s / f64::from(*n)), beta);
+    let means: KeyMap<DVec3> = fine
+        .iter()
+        .map(|(k, (s, n))| (*k, *s / f64::from(*n)))
+        .collect();
+    let envelope = Envelope::new(corroborated(&means, beta, 1.0 / fine_inv), beta);
     let mut seen: KeyMap<()> = KeyMap::default();
     for (p, q) in points.iter().zip(g) {
         if p.feature.is_some()

@@ -35,6 +35,39 @@ pub fn repose_deg(mut slopes_deg: Vec<f64>, lo: f64, hi: f64) -> Option<f64> {
     Some(m.clamp(lo, hi))
 }
 
+/// How far a source may stand above the repose cones of the cells around it, m: a few times the
+/// range noise, so a rough face keeps its points and a dust echo above the pile does not.
+pub const SPIKE_SLACK_M: f64 = 0.05;
+
+/// The surface's cells (keyed by [`pack`] on a `cell`-sized grid, each a mean vertex) that can
+/// raise the envelope, each no higher than its eight neighbours allow: at most
+/// [`SPIKE_SLACK_M`] above any neighbour's repose cone. One stray echo above a pile (a dust
+/// grain, a bird) would otherwise stand a whole cone of material on the hidden back; a cell with
+/// no neighbour is such an echo and is left out.
+pub fn corroborated(cells: &KeyMap<DVec3>, repose_deg: f64, cell: f64) -> Vec<DVec3> {
+    let tan = repose_deg.to_radians().tan();
+    let mut out = Vec::with_capacity(cells.len());
+    for (&k, s) in cells {
+        let [i, j, _] = unpack(k);
+        let mut bound = f64::INFINITY;
+        for di in -1..=1 {
+            for dj in -1..=1 {
+                if (di, dj) == (0, 0) {
+                    continue;
+                }
+                if let Some(n) = pack([i + di, j + dj, 0]).and_then(|k| cells.get(&k)) {
+                    let d = (s.truncate() - n.truncate()).length().max(0.5 * cell);
+                    bound = bound.min(n.z + d * tan + SPIKE_SLACK_M);
+                }
+            }
+        }
+        if bound.is_finite() {
+            out.push(s.truncate().extend(s.z.min(bound)));
+        }
+    }
+    out
+}
+
 /// The seen surface's high points, binned, to evaluate the envelope of their repose cones.
 pub struct Envelope {
     /// Per bin: the highest source in it, and the sources.
@@ -211,6 +244,40 @@ mod tests {
                 .fold(0.0, f64::max);
             assert!((e.height(q) - want).abs() < 1e-12);
         }
+    }
+
+    /// A stray echo above a face is clipped to what its neighbours allow; a lone one is dropped;
+    /// a face at repose keeps its heights.
+    #[test]
+    fn a_spike_above_its_neighbours_cannot_raise_the_envelope() {
+        let tan = 30f64.to_radians().tan();
+        let cell = 0.15;
+        let mut cells = KeyMap::default();
+        for i in -3..=3i64 {
+            for j in -3..=3i64 {
+                let p = DVec2::new(i as f64 + 0.5, j as f64 + 0.5) * cell;
+                // A face at repose, falling along +x.
+                let z = 2.0 - p.x * tan;
+                cells.insert(pack([i, j, 0]).expect("key"), p.extend(z));
+            }
+        }
+        let face = corroborated(&cells, 30.0, cell);
+        assert_eq!(face.len(), 49);
+        for p in &face {
+            assert!((p.z - (2.0 - p.x * tan)).abs() < 1e-12, "{p}");
+        }
+        let spike = DVec2::new(0.5, 0.5) * cell;
+        cells.insert(pack([0, 0, 0]).expect("key"), spike.extend(2.5));
+        cells.insert(pack([40, 40, 0]).expect("key"), DVec3::new(6.0, 6.0, 4.0));
+        let got = corroborated(&cells, 30.0, cell);
+        assert_eq!(got.len(), 49, "the lone echo is left out");
+        let s = got
+            .iter()
+            .find(|p| (p.truncate() - spike).length() < 1e-9)
+            .expect("spike");
+        // Its lowest neighbour's cone: the one a cell down the face (+x), at 2 − 1.5·cell·tan.
+        let want = 2.0 - 1.5 * cell * tan + cell * tan + SPIKE_SLACK_M;
+        assert!((s.z - want).abs() < 1e-9, "{} against {want}", s.z);
     }
 
     #[test]
