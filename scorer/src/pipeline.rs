@@ -118,6 +118,8 @@ pub struct Surfaces {
     /// Non-wall points by 2D cell, for the quadric's patches.
     index: KeyMap<Vec<u32>>,
     index_cell: f64,
+    /// The piles' volume, their hidden backs filled at repose, m³.
+    volume: f64,
 }
 
 impl std::fmt::Debug for Surfaces {
@@ -325,8 +327,8 @@ pub fn prepare(
         }
     }
     let cols = Columns::build_at(&surface, b.column_m, DVec2::from(b.column_origin_m));
-    if b.tin_ground && b.unseen_at_repose {
-        let unseen = unseen_back(
+    let unseen = if b.tin_ground && b.unseen_at_repose {
+        unseen_back(
             points,
             &classes,
             &clusters,
@@ -336,13 +338,10 @@ pub fn prepare(
             fine,
             coarse,
             &params.detect,
-        );
-        for q in unseen {
-            if let Some(k) = cell2(q.truncate(), coarse) {
-                thin_coarse.insert(k, (q, 1));
-            }
-        }
-    }
+        )
+    } else {
+        Vec::new()
+    };
     let mut cells: Vec<(u64, bool, DVec3)> = thin_fine
         .into_iter()
         .map(|(k, (s, n))| (k, false, s / f64::from(n)))
@@ -358,11 +357,16 @@ pub fn prepare(
     } else {
         f64::INFINITY
     };
-    let tin = Tin::build_with_holes(
-        cells.into_iter().map(|c| c.2).collect(),
-        2.5 * b.tin_cell_m,
-        max_edge,
-    );
+    let vertices: Vec<DVec3> = cells.into_iter().map(|c| c.2).collect();
+    // The pile's volume counts its hidden back at repose; the quantities at a pose are measured
+    // on the seen surface alone (bridged across what was not seen, as the paper's TIN is).
+    let volume = if unseen.is_empty() {
+        None
+    } else {
+        Some(Tin::volume_with(&vertices, &unseen, max_edge))
+    };
+    let tin = Tin::build_with_holes(vertices, 2.5 * b.tin_cell_m, max_edge);
+    let volume = volume.unwrap_or_else(|| tin.total_volume());
     // The quadric's patches lie at the piles' feet: index the points near the piles only.
     let index_cell = 0.5;
     let mut index: KeyMap<Vec<u32>> = KeyMap::default();
@@ -390,6 +394,7 @@ pub fn prepare(
             cols,
             index,
             index_cell,
+            volume,
         },
     }
 }
@@ -966,7 +971,7 @@ fn result(
     SweepResult {
         ground: prep.ground,
         frame: prep.frame,
-        pile_volume: prep.surfaces.tin.total_volume(),
+        pile_volume: prep.surfaces.volume,
         classes: prep.classes,
         clusters: prep.clusters,
         counts,

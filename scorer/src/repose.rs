@@ -23,10 +23,20 @@ use glam::{DVec2, DVec3};
 /// bound prunes most of them.
 const BIN_M: f64 = 1.0;
 
+/// Granular material stands at 25–45°; pile points shallower than this are an apron, a toe or a
+/// rounded top, not a face at repose, and are left out of the angle's estimate.
+pub const MIN_FACE_DEG: f64 = 20.0;
+
 /// The angle of repose of the seen faces: the median slope (degrees from the ground's normal) of
-/// the pile points, clamped to `[lo, hi]`; `None` without slopes.
+/// the pile points steeper than [`MIN_FACE_DEG`] (of all of them if none is), clamped to
+/// `[lo, hi]`; `None` without slopes. A heap with a spread toe is mostly apron at 10°: its faces
+/// still stand at 34°, and its hidden back is filled at that, not at the apron's slope, which would
+/// spread the top's material over ten times the area.
 pub fn repose_deg(mut slopes_deg: Vec<f64>, lo: f64, hi: f64) -> Option<f64> {
     slopes_deg.retain(|s| s.is_finite());
+    if slopes_deg.iter().any(|s| *s >= MIN_FACE_DEG) {
+        slopes_deg.retain(|s| *s >= MIN_FACE_DEG);
+    }
     if slopes_deg.is_empty() {
         return None;
     }
@@ -285,6 +295,12 @@ mod tests {
         assert_eq!(repose_deg(vec![30.0, 40.0, 35.0], 12.0, 50.0), Some(35.0));
         assert_eq!(repose_deg(vec![60.0, 70.0, 55.0], 12.0, 50.0), Some(50.0));
         assert_eq!(repose_deg(vec![f64::NAN], 12.0, 50.0), None);
+        // An apron at 10° round a face at 34°: the face's angle, however wide the apron.
+        let mut toe = vec![10.0; 600];
+        toe.extend([33.0, 34.0, 35.0]);
+        assert_eq!(repose_deg(toe, 12.0, 50.0), Some(34.0));
+        // Nothing steeper than an apron: its median, clamped.
+        assert_eq!(repose_deg(vec![8.0, 9.0, 10.0], 12.0, 50.0), Some(12.0));
     }
 
     /// Cells near a seen one keep the TIN's interpolation; the rest of the support is filled,

@@ -190,6 +190,31 @@ impl Tin {
         tin
     }
 
+    /// The volume under the surface of `seen` and `inferred` vertices together (the same
+    /// triangulation, edges up to `max_edge`), m³: a pile's volume with its hidden back filled in
+    /// (`scorer::repose`), while what is measured at a pose rests on the seen surface alone.
+    pub fn volume_with(seen: &[DVec3], inferred: &[DVec3], max_edge: f64) -> f64 {
+        let all: Vec<DVec3> = seen.iter().chain(inferred).copied().collect();
+        let input: Vec<TinVertex> = all
+            .iter()
+            .enumerate()
+            .map(|(i, v)| TinVertex {
+                x: v.x,
+                y: v.y,
+                i: i as u32,
+            })
+            .collect();
+        let Ok(dt) = DelaunayTriangulation::<TinVertex>::bulk_load(input) else {
+            return 0.0;
+        };
+        let edge = |p: DVec3, q: DVec3| (p - q).truncate().length();
+        dt.inner_faces()
+            .map(|f| f.vertices().map(|v| all[v.data().i as usize]))
+            .filter(|t| edge(t[0], t[1]).max(edge(t[1], t[2])).max(edge(t[2], t[0])) <= max_edge)
+            .map(|t| volume(&t))
+            .sum()
+    }
+
     /// Triangles.
     pub fn len(&self) -> usize {
         self.triangles.len()

@@ -74,10 +74,10 @@ fn effects() -> Vec<(&'static str, ScannerConfig)> {
 
 #[test]
 fn each_real_beam_effect_and_all_together_keep_the_choice_and_the_volume() {
-    // One view of a cone, three noise seeds. One view's volume moves by up to 3 % from seed to
-    // seed with clean beams already (the hull across the unseen back follows the silhouette), so
-    // an effect's cost is measured on the mean over the seeds, with the same range noise in the
-    // clean and the effected run of each seed (sick-sim draws the effects apart).
+    // One view of a cone, three noise seeds. An effect's cost is measured on the mean over the
+    // seeds, with the same range noise in the clean and the effected run of each seed (sick-sim
+    // draws the effects apart): on one seed, the far flank's grazing beams move the apex, and
+    // the hidden back with it, by up to 3.6 % with every effect on.
     let scene = Scene::builtin("cone").unwrap();
     // A site with dust keeps the strongest echo of two.
     let params = Params {
@@ -89,6 +89,16 @@ fn each_real_beam_effect_and_all_together_keep_the_choice_and_the_volume() {
         .iter()
         .map(|&s| run_seed(&scene, ScannerConfig::default(), s, &params))
         .collect();
+    // Seen from one side, the cone's hidden back is filled at the seen faces' angle of repose
+    // (`scorer::repose`): each clean view holds the cone's own volume, π r² h / 3.
+    let truth = std::f64::consts::PI * 5.0 * 5.0 * 3.0 / 3.0;
+    for (c, s) in clean.iter().zip(seeds) {
+        let v = c.result.pile_volume;
+        assert!(
+            (v - truth).abs() < 0.015 * truth,
+            "seed {s}: one view holds {v:.2} m³ of the cone's {truth:.2}"
+        );
+    }
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     let v0 = mean(
         &clean

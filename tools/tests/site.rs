@@ -374,3 +374,59 @@ fn irregular_heaps_seen_all_round_keep_their_volume_and_their_candidates_on_the_
         );
     }
 }
+
+/// One sweep from a scanner 12 m in front of the pile: its back is never seen, and is filled at
+/// the seen faces' angle of repose (`scorer::repose`). Measured when this was written: cone
+/// −1.1 %, twin cones −2.4 %, the heaps −0.9 to −8.8 % (what the back hides, boulders and a toe,
+/// is not there to be seen); bridged by the TIN alone, −29.6 to +13.5 %, and moving with the
+/// surface's crop.
+#[test]
+fn a_pile_seen_from_one_side_keeps_its_volume() {
+    let bridged = Params {
+        bucket: scorer::params::BucketParams {
+            unseen_at_repose: false,
+            ..Default::default()
+        },
+        ..Params::default()
+    };
+    let (mut sum, mut sum_bridged, mut n) = (0.0, 0.0, 0.0);
+    for name in ["cone", "twin-cones"]
+        .into_iter()
+        .chain(pilepose_tools::sim::scene::HEAP_BUILTINS)
+    {
+        let scene = Scene::builtin(name).unwrap();
+        let truth = true_volume(&scene);
+        let scanner = pilepose_tools::sim::scanner::ScannerConfig {
+            position: [0.0, 0.0, 3.0],
+            ..Default::default()
+        };
+        let shot = Setup::default().shot(&scene, scanner, 1);
+        let out = sweep(&shot, &Params::default()).unwrap();
+        // The same points, their back bridged instead.
+        let b = scorer::pipeline::score_cloud(
+            &out.points,
+            out.local,
+            &bridged,
+            None,
+            scorer::pipeline::Detail::All,
+        );
+        let (v, vb) = (out.result.pile_volume, b.pile_volume);
+        let (err, err_b) = ((v - truth) / truth, (vb - truth) / truth);
+        eprintln!(
+            "{name}: one view holds {v:.2} m³ of {truth:.2} ({:+.1} %), bridged {vb:.2} ({:+.1} %)",
+            100.0 * err,
+            100.0 * err_b
+        );
+        let tolerance = if name.starts_with("heap") { 0.10 } else { 0.03 };
+        assert!(err.abs() < tolerance, "{name}: {v:.2} m³ of {truth:.2}");
+        sum += err.abs();
+        sum_bridged += err_b.abs();
+        n += 1.0;
+    }
+    eprintln!(
+        "mean error {:.1} %, bridged {:.1} %",
+        100.0 * sum / n,
+        100.0 * sum_bridged / n
+    );
+    assert!(sum < 0.6 * sum_bridged, "{sum} against {sum_bridged}");
+}
