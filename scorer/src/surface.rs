@@ -106,6 +106,20 @@ pub struct Tin {
     total: f64,
 }
 
+/// The Delaunay triangulation of `vertices` in xy, each vertex keeping its index.
+fn delaunay(vertices: &[DVec3]) -> Option<DelaunayTriangulation<TinVertex>> {
+    let input: Vec<TinVertex> = vertices
+        .iter()
+        .enumerate()
+        .map(|(i, v)| TinVertex {
+            x: v.x,
+            y: v.y,
+            i: i as u32,
+        })
+        .collect();
+    DelaunayTriangulation::<TinVertex>::bulk_load(input).ok()
+}
+
 fn bin_key(p: DVec2, inv: f64) -> Option<u64> {
     pack([(p.x * inv).floor() as i64, (p.y * inv).floor() as i64, 0])
 }
@@ -120,20 +134,11 @@ impl Tin {
     /// The same, leaving out triangles with an edge longer than `max_edge` (holes where the data
     /// is missing, instead of a surface bridged across them).
     pub fn build_with_holes(vertices: Vec<DVec3>, bin: f64, max_edge: f64) -> Tin {
-        let input: Vec<TinVertex> = vertices
-            .iter()
-            .enumerate()
-            .map(|(i, v)| TinVertex {
-                x: v.x,
-                y: v.y,
-                i: i as u32,
-            })
-            .collect();
         let mut tin = Tin {
             bin,
             ..Tin::default()
         };
-        let Ok(dt) = DelaunayTriangulation::<TinVertex>::bulk_load(input) else {
+        let Some(dt) = delaunay(&vertices) else {
             tin.vertices = vertices;
             return tin;
         };
@@ -195,16 +200,7 @@ impl Tin {
     /// (`scorer::repose`), while what is measured at a pose rests on the seen surface alone.
     pub fn volume_with(seen: &[DVec3], inferred: &[DVec3], max_edge: f64) -> f64 {
         let all: Vec<DVec3> = seen.iter().chain(inferred).copied().collect();
-        let input: Vec<TinVertex> = all
-            .iter()
-            .enumerate()
-            .map(|(i, v)| TinVertex {
-                x: v.x,
-                y: v.y,
-                i: i as u32,
-            })
-            .collect();
-        let Ok(dt) = DelaunayTriangulation::<TinVertex>::bulk_load(input) else {
+        let Some(dt) = delaunay(&all) else {
             return 0.0;
         };
         let edge = |p: DVec3, q: DVec3| (p - q).truncate().length();
