@@ -222,6 +222,7 @@ pub fn run(
                 status.cloud_points = u64::from(c.cloud_points);
                 status.cloud_rebases = c.cloud_rebases;
                 status.cloud_out_of_range = c.cloud_out_of_range;
+                status.mixed_pixels = c.mixed_pixels;
             }
             if let Err(e) = status_pub.send_copy(*status) {
                 log::debug!("status not sent: {e:?}");

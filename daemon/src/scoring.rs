@@ -136,6 +136,7 @@ pub fn message(
         cloud_origin: out.local.origin.to_array(),
         cloud_rebases: out.cloud.rebases,
         cloud_out_of_range: out.cloud.out_of_range,
+        mixed_pixels: out.mixed_pixels,
         pile_volume_m3: r.pile_volume as f32,
         lines: out.lines,
         cloud_points: out.voxels as u32,

@@ -85,6 +85,9 @@ pub struct SweepOutput {
     pub voxels: usize,
     /// The cloud's counters after the sweep.
     pub cloud: CloudCounters,
+    /// Beams left out as mixed pixels since the scorer started (the veil rule,
+    /// [`mixed_pixels`]).
+    pub mixed_pixels: u64,
     /// Time to finish the per-point statistics at the sweep's end, ms.
     pub flush_ms: f64,
     /// The scored cloud (canonical order), for snapshots and `pile-eval`.
@@ -124,6 +127,8 @@ pub struct Scorer {
     trig_key: (u64, u64, usize),
     trig: Vec<(f64, f64)>,
     sweeps: u64,
+    /// Beams left out as mixed pixels (`mixed-pixel-deg`) since the scorer started.
+    mixed_pixels: u64,
 }
 
 fn cloud_for(p: &Params) -> VoxelCloud {
@@ -146,6 +151,7 @@ impl Scorer {
             trig_key: (0, 0, 0),
             trig: Vec::new(),
             sweeps: 0,
+            mixed_pixels: 0,
         }
     }
 
@@ -309,6 +315,7 @@ impl Scorer {
                 continue;
             };
             if mixed[i] {
+                self.mixed_pixels += 1;
                 continue;
             }
             let r = f64::from(echo.range_m);
@@ -450,6 +457,7 @@ impl Scorer {
             rebased,
             voxels,
             cloud: self.cloud.counters(),
+            mixed_pixels: self.mixed_pixels,
             flush_ms,
             points,
             local,
@@ -834,5 +842,42 @@ mod tests {
         let gap = [Some(10.0), Some(14.0), None];
         assert_eq!(mixed_pixels(&gap, step, 4.0), vec![false; 3]);
         assert!(mixed_pixels(&r, step, 0.0).iter().all(|m| !m));
+    }
+
+    /// The scorer leaves mixed pixels out of the cloud and counts them, sweep after sweep.
+    #[test]
+    fn mixed_pixels_are_left_out_and_counted() {
+        let step = 0.25f64.to_radians();
+        let line = [10.0f32, 10.0, 10.0, 14.0, 18.0, 18.0];
+        let echoes: Vec<Echo> = line.iter().map(|r| echo(*r, 50)).collect();
+        let meta = |sweep: u64| LineMeta {
+            sweep_id: sweep,
+            first_beam_ns: 1 + sweep * 1_000_000,
+            beam_interval_ns: 1000.0,
+            start_angle_rad: -0.01,
+            step_rad: step,
+            beam_count: line.len(),
+            echo_count: 1,
+            ends_sweep: false,
+        };
+        let mut s = Scorer::new(Params::default(), &mount());
+        s.push_line(&meta(0), &echoes);
+        let out = s
+            .push_line(&meta(1), &echoes)
+            .expect("a new sweep id ends the first");
+        assert_eq!((out.points_in, out.mixed_pixels), (5, 1));
+        let out = s.finish().expect("the second sweep");
+        assert_eq!((out.points_in, out.mixed_pixels), (5, 2));
+        // The rule off: every beam a point, none counted.
+        let mut s = Scorer::new(
+            Params {
+                mixed_pixel_deg: 0.0,
+                ..Params::default()
+            },
+            &mount(),
+        );
+        s.push_line(&meta(0), &echoes);
+        let out = s.finish().expect("one sweep");
+        assert_eq!((out.points_in, out.mixed_pixels), (6, 0));
     }
 }

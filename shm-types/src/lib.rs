@@ -284,7 +284,7 @@ pub mod method {
 
 /// The top candidates of one sweep, the ground plane and the cloud's state.
 #[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("pilepose::AttackCandidates.v3")]
+#[type_name("pilepose::AttackCandidates.v4")]
 #[repr(C)]
 pub struct AttackCandidates {
     /// The sweep they come from.
@@ -313,7 +313,10 @@ pub struct AttackCandidates {
     pub cloud_rebases: u64,
     /// Points the cloud could not hold (beyond its grid's reach) since the daemon started.
     pub cloud_out_of_range: u64,
-    /// Pile volume above the ground plane, m³.
+    /// Beams left out as mixed pixels (a range between a silhouette and what is behind it) since
+    /// the daemon started.
+    pub mixed_pixels: u64,
+    /// Pile volume above the ground plane, m³ (its hidden back filled at the angle of repose).
     pub pile_volume_m3: f32,
     /// Lines in the sweep.
     pub lines: u32,
@@ -375,7 +378,7 @@ pub const ERROR_TEXT_LEN: usize = 160;
 
 /// The daemon's state and counters.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("pilepose::DaemonStatus.v4")]
+#[type_name("pilepose::DaemonStatus.v5")]
 #[repr(C)]
 pub struct DaemonStatus {
     /// Host time, ns.
@@ -414,6 +417,8 @@ pub struct DaemonStatus {
     pub cloud_rebases: u64,
     /// Points the rolling cloud could not hold (beyond its grid's reach).
     pub cloud_out_of_range: u64,
+    /// Beams the scorer left out as mixed pixels.
+    pub mixed_pixels: u64,
     /// Device restarts seen (the scan counter or the device clock went back; the line after one
     /// carries [`line_flags::DEVICE_RESTART`]).
     pub device_restarts: u64,
@@ -462,6 +467,7 @@ impl Default for DaemonStatus {
             cloud_points: 0,
             cloud_rebases: 0,
             cloud_out_of_range: 0,
+            mixed_pixels: 0,
             device_restarts: 0,
             disconnects: 0,
             connect_failures: 0,
@@ -503,8 +509,8 @@ const _: () = assert!(core::mem::size_of::<Beam>() == 12);
 const _: () = assert!(core::mem::size_of::<TiltSample>() == 48);
 const _: () = assert!(core::mem::size_of::<VehiclePose>() == 72);
 const _: () = assert!(core::mem::size_of::<AttackCandidate>() == 80);
-const _: () = assert!(core::mem::size_of::<AttackCandidates>() == 184 + 80 * MAX_CANDIDATES);
-const _: () = assert!(core::mem::size_of::<DaemonStatus>() == 128 + 9 * 8 + 16 + ERROR_TEXT_LEN);
+const _: () = assert!(core::mem::size_of::<AttackCandidates>() == 192 + 80 * MAX_CANDIDATES);
+const _: () = assert!(core::mem::size_of::<DaemonStatus>() == 128 + 10 * 8 + 16 + ERROR_TEXT_LEN);
 
 #[cfg(test)]
 mod tests {

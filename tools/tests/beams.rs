@@ -111,6 +111,13 @@ fn each_real_beam_effect_and_all_together_keep_the_choice_and_the_volume() {
         for (k, &seed) in seeds.iter().enumerate() {
             let out = run_seed(&scene, scanner.clone(), seed, &params);
             volumes.push(out.result.pile_volume);
+            // The veil rule counts what it leaves out (published as `mixed_pixels`): sick-sim's
+            // mixed pixels, beyond the few a clean silhouette gives.
+            if scanner.mixed_pixel_probability > 0.0 {
+                let (m, m0) = (out.mixed_pixels, clean[k].mixed_pixels);
+                eprintln!("{effect}, seed {seed}: {m} mixed pixels left out, {m0} clean");
+                assert!(m > m0 + 5, "{effect}, seed {seed}: {m} against {m0}");
+            }
             // On a cone every pose round the seen foot is about as good as the next (they score
             // within a few per cent), so which is best is the noise's to decide. What must hold is
             // that the choice is still a good one as the clean sweep measures it: the clean

@@ -224,7 +224,7 @@ fn candidates_json(c: &shm_types::AttackCandidates) -> String {
         })
         .collect();
     format!(
-        "{{\"sweep_id\":{},\"lines\":{},\"cloud_points\":{},\"pile_points\":{},\"ground_points\":{},\"piles\":{},\"pile_volume_m3\":{},\"ground_plane\":{{\"normal\":[{},{},{}],\"offset\":{}}},\"method\":\"{}\",\"count\":{},\"chosen\":{},\"chosen_track\":{},\"flags\":{},\"flag_names\":\"{}\",\"sweep_start_ns\":{},\"sweep_end_ns\":{},\"last_line_ns\":{},\"published_ns\":{},\"sweeps_scored\":{},\"cloud_evictions\":{},\"lines_missed\":{},\"cloud_origin\":[{},{},{}],\"cloud_rebases\":{},\"cloud_out_of_range\":{},\"candidates\":[{}]}}",
+        "{{\"sweep_id\":{},\"lines\":{},\"cloud_points\":{},\"pile_points\":{},\"ground_points\":{},\"piles\":{},\"pile_volume_m3\":{},\"ground_plane\":{{\"normal\":[{},{},{}],\"offset\":{}}},\"method\":\"{}\",\"count\":{},\"chosen\":{},\"chosen_track\":{},\"flags\":{},\"flag_names\":\"{}\",\"sweep_start_ns\":{},\"sweep_end_ns\":{},\"last_line_ns\":{},\"published_ns\":{},\"sweeps_scored\":{},\"cloud_evictions\":{},\"lines_missed\":{},\"cloud_origin\":[{},{},{}],\"cloud_rebases\":{},\"cloud_out_of_range\":{},\"mixed_pixels\":{},\"candidates\":[{}]}}",
         c.sweep_id,
         c.lines,
         c.cloud_points,
@@ -254,6 +254,7 @@ fn candidates_json(c: &shm_types::AttackCandidates) -> String {
         c.cloud_origin[2],
         c.cloud_rebases,
         c.cloud_out_of_range,
+        c.mixed_pixels,
         list.join(",")
     )
 }
@@ -381,7 +382,7 @@ fn main() {
                 let st = *s.payload();
                 if a.json {
                     println!(
-                        "{{\"state\":\"{}\",\"connects\":{},\"reconnects\":{},\"frames\":{},\"checksum_errors\":{},\"resyncs\":{},\"scans\":{},\"scans_lost\":{},\"duplicates\":{},\"watchdog_trips\":{},\"lines_published\":{},\"lines_dropped\":{},\"sweep_id\":{},\"sweeps_scored\":{},\"cloud_points\":{},\"cloud_evictions\":{},\"cloud_rebases\":{},\"cloud_out_of_range\":{},\"device_restarts\":{},\"disconnects\":{},\"connect_failures\":{},\"device_errors\":{},\"tilt_datagrams\":{},\"tilt_foreign\":{},\"tilt_bad\":{},\"scan_rate_hz\":{},\"last_error\":{:?}}}",
+                        "{{\"state\":\"{}\",\"connects\":{},\"reconnects\":{},\"frames\":{},\"checksum_errors\":{},\"resyncs\":{},\"scans\":{},\"scans_lost\":{},\"duplicates\":{},\"watchdog_trips\":{},\"lines_published\":{},\"lines_dropped\":{},\"sweep_id\":{},\"sweeps_scored\":{},\"cloud_points\":{},\"cloud_evictions\":{},\"cloud_rebases\":{},\"cloud_out_of_range\":{},\"mixed_pixels\":{},\"device_restarts\":{},\"disconnects\":{},\"connect_failures\":{},\"device_errors\":{},\"tilt_datagrams\":{},\"tilt_foreign\":{},\"tilt_bad\":{},\"scan_rate_hz\":{},\"last_error\":{:?}}}",
                         daemon_state::name(st.state),
                         st.connects,
                         st.reconnects,
@@ -400,6 +401,7 @@ fn main() {
                         st.cloud_evictions,
                         st.cloud_rebases,
                         st.cloud_out_of_range,
+                        st.mixed_pixels,
                         st.device_restarts,
                         st.disconnects,
                         st.connect_failures,
@@ -412,7 +414,7 @@ fn main() {
                     );
                 } else {
                     println!(
-                        "{:<11} scans {} ({:.0} Hz) lost {} dup {} | connects {} reconnects {} watchdog {} restarts {} | checksum {} resyncs {} | lines {} dropped {} | sweep {} scored {} cloud {} evicted {}{}{}{}",
+                        "{:<11} scans {} ({:.0} Hz) lost {} dup {} | connects {} reconnects {} watchdog {} restarts {} | checksum {} resyncs {} | lines {} dropped {} | sweep {} scored {} cloud {} evicted {}{}{}{}{}",
                         daemon_state::name(st.state),
                         st.scans,
                         st.scan_rate_hz,
@@ -435,6 +437,11 @@ fn main() {
                                 " rebased {} out-of-range {}",
                                 st.cloud_rebases, st.cloud_out_of_range
                             )
+                        } else {
+                            String::new()
+                        },
+                        if st.mixed_pixels > 0 {
+                            format!(" mixed-pixels {}", st.mixed_pixels)
                         } else {
                             String::new()
                         },
