@@ -16,6 +16,12 @@
 //! - the chosen pose is gone: no successor (it left the view), or the successor's trajectory holds
 //!   less than `gone-volume-fraction` of the volume it held when chosen (its material was scooped).
 
+//!
+//! A first choice (at the start, after a reset or a rebase) waits until one place has scored within
+//! the margin of each sweep's best for `confirm-sweeps` consecutive sweeps. The first sweeps of a
+//! cloud see the piles from afar and in part: a far flank can come out best from the few points
+//! on it and fall behind as the machine closes in, and choosing it would cost a jump later.
+
 use crate::params::HysteresisParams;
 use glam::DVec2;
 
@@ -59,6 +65,8 @@ pub struct Choice {
 pub struct Chooser {
     chosen: Option<Chosen>,
     challenger: Option<(Pose, u32)>,
+    /// With nothing chosen: the place a first choice waits on, and the sweeps it has held.
+    pending: Option<(Pose, u32)>,
     tracks: u32,
 }
 
@@ -81,6 +89,7 @@ impl Chooser {
     pub fn reset(&mut self) {
         self.chosen = None;
         self.challenger = None;
+        self.pending = None;
     }
 
     /// The chosen pose, if any.
@@ -98,18 +107,24 @@ impl Chooser {
                 ..Choice::default()
             };
         };
-        let successor = self.chosen.and_then(|c| {
+        let successor_of = |pose: &Pose| {
             ranked
                 .iter()
                 .enumerate()
-                .filter(|(_, k)| within(k, &c.pose, p))
+                .filter(|(_, k)| within(k, pose, p))
                 .min_by(|a, b| {
-                    let da = (a.1.position - c.pose.position).length();
-                    let db = (b.1.position - c.pose.position).length();
+                    let da = (a.1.position - pose.position).length();
+                    let db = (b.1.position - pose.position).length();
                     da.total_cmp(&db)
                 })
-                .map(|(i, k)| (i, *k, c))
-        });
+                .map(|(i, k)| (i, *k))
+        };
+        if self.chosen.is_none() && p.confirm_sweeps > 1 {
+            return self.confirm(ranked, successor_of(&best_pending(self, best)), p);
+        }
+        let successor = self
+            .chosen
+            .and_then(|c| successor_of(&c.pose).map(|(i, k)| (i, k, c)));
         let fresh = |this: &mut Chooser, i: usize, gone: bool| {
             this.tracks += 1;
             this.chosen = Some(Chosen {
@@ -176,6 +191,49 @@ impl Chooser {
     }
 }
 
+/// The place a first choice waits on, or this sweep's best if none.
+fn best_pending(c: &Chooser, best: &Pose) -> Pose {
+    c.pending.map_or(*best, |(q, _)| q)
+}
+
+impl Chooser {
+    /// With nothing chosen: the pending place's successor (`succ`) counts a sweep if it scores
+    /// within the margin of the best, and is chosen once it has `confirm-sweeps` of them; else
+    /// this sweep's best starts waiting.
+    fn confirm(
+        &mut self,
+        ranked: &[Pose],
+        succ: Option<(usize, Pose)>,
+        p: &HysteresisParams,
+    ) -> Choice {
+        let best = ranked[0];
+        let margin = p.margin * best.score.abs();
+        let (index, pose, count) = match (self.pending, succ) {
+            (Some((_, n)), Some((i, k))) if k.score >= best.score - margin => (i, k, n + 1),
+            _ => (0, best, 1),
+        };
+        if count < p.confirm_sweeps {
+            self.pending = Some((pose, count));
+            return Choice::default();
+        }
+        self.pending = None;
+        self.tracks += 1;
+        self.chosen = Some(Chosen {
+            pose,
+            volume_when_chosen: pose.volume,
+            track: self.tracks,
+        });
+        self.challenger = None;
+        Choice {
+            index: Some(index),
+            new: true,
+            held: false,
+            gone: false,
+            track: self.tracks,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -189,6 +247,14 @@ mod tests {
         }
     }
 
+    /// The defaults, a first choice made at once (what these tests are not about).
+    fn at_once() -> HysteresisParams {
+        HysteresisParams {
+            confirm_sweeps: 1,
+            ..HysteresisParams::default()
+        }
+    }
+
     fn ranked(mut v: Vec<Pose>) -> Vec<Pose> {
         v.sort_by(|a, b| b.score.total_cmp(&a.score));
         v
@@ -199,7 +265,7 @@ mod tests {
         let p = HysteresisParams {
             margin: 0.1,
             sweeps: 3,
-            ..HysteresisParams::default()
+            ..at_once()
         };
         let mut c = Chooser::new();
         let first = c.update(&ranked(vec![pose(0.0, 1.0), pose(5.0, 0.9)]), &p);
@@ -229,7 +295,7 @@ mod tests {
             margin: 0.1,
             max_deficit: 10.0,
             sweeps: 3,
-            ..HysteresisParams::default()
+            ..at_once()
         };
         for scale in [0.04, 40.0] {
             let mut c = Chooser::new();
@@ -270,7 +336,7 @@ mod tests {
             margin: 0.1,
             max_deficit: 0.2,
             sweeps: 3,
-            ..HysteresisParams::default()
+            ..at_once()
         };
         let mut c = Chooser::new();
         c.update(&[pose(0.0, 1.0)], &p);
@@ -288,7 +354,7 @@ mod tests {
             margin: 0.1,
             max_deficit: 10.0,
             sweeps: 2,
-            ..HysteresisParams::default()
+            ..at_once()
         };
         let mut c = Chooser::new();
         c.update(&[pose(0.0, 1.0)], &p);
@@ -304,7 +370,7 @@ mod tests {
     fn a_held_choice_follows_its_successor_as_it_drifts() {
         // Each sweep the chosen spot moves by 0.4 of the match distance: always a successor of
         // the last one, yet after ten sweeps four match distances from where it was first chosen.
-        let p = HysteresisParams::default();
+        let p = at_once();
         let step = 0.4 * p.match_distance_m;
         let mut c = Chooser::new();
         let track = c.update(&[pose(0.0, 1.0)], &p).track;
@@ -321,7 +387,7 @@ mod tests {
 
     #[test]
     fn gone_by_leaving_the_view_or_by_scooping() {
-        let p = HysteresisParams::default();
+        let p = at_once();
         let mut c = Chooser::new();
         let t0 = c.update(&[pose(0.0, 1.0), pose(3.0, 0.5)], &p).track;
         // It left the view: the best of what is left, at once.
@@ -336,5 +402,36 @@ mod tests {
         // Nothing at all: no choice.
         let ch = c.update(&[], &p);
         assert!(ch.index.is_none() && ch.gone);
+    }
+
+    #[test]
+    fn a_first_choice_waits_for_a_place_that_holds() {
+        let p = HysteresisParams {
+            margin: 0.1,
+            confirm_sweeps: 2,
+            ..HysteresisParams::default()
+        };
+        let mut c = Chooser::new();
+        // A far flank comes out best from the first sweep's few points: nothing chosen yet.
+        let ch = c.update(&ranked(vec![pose(10.0, 1.2), pose(0.0, 1.0)]), &p);
+        assert_eq!(ch, Choice::default());
+        // Next sweep it has fallen behind by more than the margin: the new best waits instead.
+        let ch = c.update(&ranked(vec![pose(10.1, 0.85), pose(0.1, 1.0)]), &p);
+        assert_eq!(ch.index, None);
+        // The waiting place holds within the margin, though a near-tie is a little better: chosen.
+        let r = ranked(vec![pose(0.15, 0.95), pose(10.1, 1.0)]);
+        let ch = c.update(&r, &p);
+        assert!(ch.new && !ch.held && ch.track == 1, "{ch:?}");
+        assert_eq!(r[ch.index.unwrap()].position.x, 0.15);
+        // From then on it is held as usual.
+        let ch = c.update(&ranked(vec![pose(0.2, 0.97), pose(10.1, 1.0)]), &p);
+        assert!(!ch.new && ch.held && ch.track == 1);
+        // After a reset (a rebase, new settings) a first choice waits again.
+        c.reset();
+        assert_eq!(c.update(&[pose(0.2, 1.0)], &p).index, None);
+        assert!(c.update(&[pose(0.2, 1.0)], &p).new);
+        // With confirm-sweeps = 1, at once.
+        let mut c = Chooser::new();
+        assert!(c.update(&[pose(0.0, 1.0)], &at_once()).new);
     }
 }

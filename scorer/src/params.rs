@@ -416,6 +416,9 @@ pub struct HysteresisParams {
     /// Live scores are averaged over the sweeps a place is seen in: the weight of this sweep's
     /// score (1: no smoothing). See `scorer::smoothing`.
     pub smoothing: f64,
+    /// A first choice (at the start, after a reset or a rebase) is made once one place has scored
+    /// within `margin` of each sweep's best for this many consecutive sweeps (1: at once).
+    pub confirm_sweeps: u32,
 }
 
 impl Default for HysteresisParams {
@@ -428,6 +431,7 @@ impl Default for HysteresisParams {
             match_heading_deg: 15.0,
             gone_volume_fraction: 0.5,
             smoothing: 0.4,
+            confirm_sweeps: 2,
         }
     }
 }
@@ -775,6 +779,12 @@ impl Params {
             (0.01, 1.0),
             " (1: no smoothing)",
         );
+        check(
+            &mut v,
+            (1..=100).contains(&h.confirm_sweeps),
+            "hysteresis.confirm-sweeps",
+            format!("{} is outside 1–100 (1: choose at once)", h.confirm_sweeps),
+        );
         v
     }
 }
@@ -872,6 +882,8 @@ mod tests {
             ("hysteresis.smoothing", |p| p.hysteresis.smoothing = 1.0, true),
             ("hysteresis.max-deficit", |p| p.hysteresis.max_deficit = 0.05, false),
             ("hysteresis.smoothing", |p| p.hysteresis.smoothing = 0.0, false),
+            ("hysteresis.confirm-sweeps", |p| p.hysteresis.confirm_sweeps = 1, true),
+            ("hysteresis.confirm-sweeps", |p| p.hysteresis.confirm_sweeps = 0, false),
         ];
         for (i, (key, change, ok)) in cases.iter().enumerate() {
             let keys = violated(change);
