@@ -223,6 +223,9 @@ pub fn run(
                 status.cloud_rebases = c.cloud_rebases;
                 status.cloud_out_of_range = c.cloud_out_of_range;
                 status.mixed_pixels = c.mixed_pixels;
+                status.poses_accepted = c.poses_accepted;
+                status.poses_rejected_content = c.poses_rejected_content;
+                status.poses_rejected_stamp = c.poses_rejected_stamp;
             }
             if let Err(e) = status_pub.send_copy(*status) {
                 log::debug!("status not sent: {e:?}");

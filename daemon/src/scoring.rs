@@ -4,12 +4,11 @@
 //! snapshots SIGUSR1 asks for.
 
 use crate::iox;
-use glam::{DQuat, DVec3};
 use pilepose_config::{Config, Debug, Mount, Scorer as ScorerParams};
 use scorer::features::Class;
-use scorer::geometry::{Rigid, StampedPose};
 use scorer::incremental::{Echo, Scorer, SweepOutput};
 use scorer::params::Method;
+use scorer::pose_gate::{PoseCounters, PoseGate, PoseInput};
 use shm_types::open;
 use shm_types::{
     AttackCandidate, AttackCandidates, MAX_CANDIDATES, VehiclePose, candidate_flags, method,
@@ -70,6 +69,10 @@ pub fn weights_text(w: &scorer::params::MethodWeights) -> String {
 pub struct Counters {
     /// Scan lines missed (the subscriber's queue overflowed).
     pub lines_missed: u64,
+    /// What the vehicle-pose gate let through and refused.
+    pub poses: PoseCounters,
+    /// A pose was refused since the last candidates were published.
+    pub pose_refused: bool,
 }
 
 /// The candidate message of a scored sweep.
@@ -108,6 +111,9 @@ pub fn message(
     if out.rebased {
         flags |= candidate_flags::REBASED;
     }
+    if counters.pose_refused {
+        flags |= candidate_flags::BAD_POSE;
+    }
     let mut candidates = [AttackCandidate::default(); MAX_CANDIDATES];
     for (slot, &i) in candidates.iter_mut().zip(&out.top) {
         let c = &r.candidates[i];
@@ -137,6 +143,9 @@ pub fn message(
         cloud_rebases: out.cloud.rebases,
         cloud_out_of_range: out.cloud.out_of_range,
         mixed_pixels: out.mixed_pixels,
+        poses_accepted: counters.poses.accepted,
+        poses_rejected_content: counters.poses.rejected_content,
+        poses_rejected_stamp: counters.poses.rejected_stamp,
         pile_volume_m3: r.pile_volume as f32,
         lines: out.lines,
         cloud_points: out.voxels as u32,
@@ -153,23 +162,36 @@ pub fn message(
     }
 }
 
-fn pose_of(p: &VehiclePose) -> Option<StampedPose> {
-    if p.flags & pose_flags::VALID == 0 {
-        return None;
-    }
-    let [x, y, z, w] = p.orientation;
-    let q = DQuat::from_xyzw(x, y, z, w);
-    let t = DVec3::from(p.position);
-    if !(q.is_finite() && t.is_finite()) || (q.length() - 1.0).abs() > 1e-3 {
-        return None;
-    }
-    Some(StampedPose {
+/// A published pose as the gate reads it.
+fn pose_input(p: &VehiclePose) -> PoseInput {
+    PoseInput {
         stamp_ns: p.stamp_ns,
-        pose: Rigid {
-            rotation: q.normalize(),
-            translation: t,
-        },
-    })
+        position: p.position,
+        orientation: p.orientation,
+        valid: p.flags & pose_flags::VALID != 0,
+    }
+}
+
+/// Passes a published pose through the gate into the scorer; a refused one is counted and logged
+/// (the first of them, then at every power of two, so a publisher gone wrong cannot flood the log).
+fn take_pose(p: &VehiclePose, gate: &mut PoseGate, scorer: &mut Scorer, counters: &mut Counters) {
+    match gate.check(&pose_input(p), monotonic_ns()) {
+        Ok(pose) => scorer.push_pose(pose),
+        Err(why) => {
+            counters.pose_refused = true;
+            let c = gate.counters();
+            let n = c.rejected_content + c.rejected_stamp;
+            if n.is_power_of_two() {
+                log::warn!(
+                    "scorer: a vehicle pose refused, {why} (stamp {} ns, position {:?}, orientation {:?}); {n} refused in all",
+                    p.stamp_ns,
+                    p.position,
+                    p.orientation
+                );
+            }
+        }
+    }
+    counters.poses = gate.counters();
 }
 
 fn log_choice(out: &SweepOutput) {
@@ -266,6 +288,7 @@ pub fn run(
     let mut debug = cfg.debug.clone();
     let mut scorer = Scorer::new(params.clone(), &cfg.mount);
     let mut counters = Counters::default();
+    let mut gate = PoseGate::new();
     let mut last_sequence: Option<u64> = None;
     let mut echoes: Vec<Echo> = Vec::new();
     log::info!(
@@ -293,9 +316,7 @@ pub fn run(
         loop {
             // Poses first, so that every line finds the poses up to its own time.
             while let Ok(Some(sample)) = poses.receive() {
-                if let Some(p) = pose_of(sample.payload()) {
-                    scorer.push_pose(p);
-                }
+                take_pose(sample.payload(), &mut gate, &mut scorer, &mut counters);
             }
             let Ok(Some(sample)) = lines.receive() else {
                 break;
@@ -326,6 +347,7 @@ pub fn run(
             if let Err(e) = candidates.send_copy(msg) {
                 log::debug!("candidates not sent: {e:?}");
             }
+            counters.pose_refused = false;
             log_choice(&out);
             let t = &out.result.times;
             log::debug!(

@@ -905,3 +905,93 @@ fn a_position_jump_of_kilometres_costs_only_the_sweeps_it_spans() {
             .any(|s| s.flags & candidate_flags::NEW_CHOICE != 0)
     );
 }
+
+#[test]
+fn bad_vehicle_poses_are_refused_counted_and_flagged() {
+    // The vehicle-pose service is written by another process: each kind of bad pose is refused,
+    // counted in the candidates and the status, and flags the sweep; none moves the cloud.
+    let (sim, truth, scanner) = scene_sim("twin-cones", None, None);
+    let d = scoring_daemon("badp", &sim, &scanner, "");
+    wait_notify(&d, "READY=1", Duration::from_secs(30));
+    let (node, sub) = candidate_sub(&d.prefix);
+    let poses = shm_types::open::vehicle_pose(&node, Default::default()).unwrap();
+    let publisher = poses.publisher_builder().create().unwrap();
+    let unit = [0.0, 0.0, 0.0, 1.0];
+    let pose = |stamp_ns: u64, position: [f64; 3], orientation: [f64; 4], flags: u32| {
+        shm_types::VehiclePose {
+            stamp_ns,
+            position,
+            orientation,
+            position_sigma_m: 0.05,
+            flags,
+        }
+    };
+    let valid = shm_types::pose_flags::VALID;
+    let now = shm_types::monotonic_ns();
+    let sent = [
+        // Good: the machine at the origin (where the sim's scanner stands).
+        pose(now, [0.0; 3], unit, valid),
+        // Refused for their content.
+        pose(now + 1, [f64::NAN, 0.0, 0.0], unit, valid),
+        pose(now + 2, [0.0, f64::INFINITY, 0.0], unit, valid),
+        pose(now + 3, [0.0; 3], [0.0, 0.0, f64::NAN, 1.0], valid),
+        pose(now + 4, [0.0; 3], [0.0, 0.0, 0.3, 1.0], valid),
+        pose(now + 5, [40.0, 0.0, 0.0], unit, 0),
+        // Refused for their stamp: a repeat, time going backwards, five seconds ahead.
+        pose(now, [3.0, 0.0, 0.0], unit, valid),
+        pose(now - 1_000_000_000, [3.0, 0.0, 0.0], unit, valid),
+        pose(now + 5_000_000_000, [3.0, 0.0, 0.0], unit, valid),
+        // Good again.
+        pose(now + 6, [0.0; 3], unit, valid),
+    ];
+    for p in sent {
+        publisher.send_copy(p).unwrap();
+    }
+    let sets = sets_until(&sub, Duration::from_secs(60), |s| {
+        s.iter()
+            .filter(|c| c.poses_rejected_content + c.poses_rejected_stamp == 8)
+            .count()
+            >= 3
+    });
+    let last = sets.last().unwrap();
+    assert_eq!(
+        (
+            last.poses_accepted,
+            last.poses_rejected_content,
+            last.poses_rejected_stamp
+        ),
+        (2, 5, 3),
+        "{last:?}"
+    );
+    // The sweep that saw them is flagged; the ones after are not.
+    let first = sets
+        .iter()
+        .position(|c| c.poses_rejected_content + c.poses_rejected_stamp > 0)
+        .unwrap();
+    assert_ne!(sets[first].flags & candidate_flags::BAD_POSE, 0);
+    let after: Vec<&AttackCandidates> = sets
+        .iter()
+        .filter(|c| c.poses_rejected_content + c.poses_rejected_stamp == 8)
+        .skip(1)
+        .collect();
+    for set in &after {
+        assert_eq!(set.flags & candidate_flags::BAD_POSE, 0, "{:#x}", set.flags);
+    }
+    // None of them moved the cloud: no start-over, and the candidates on the pile's foot.
+    for set in &sets[first..] {
+        assert_eq!(set.cloud_rebases, 0, "{set:?}");
+        check_candidates(set, &truth, &scanner);
+    }
+    let st = wait_status(&d.prefix, Duration::from_secs(20), |st| {
+        st.poses_rejected_content + st.poses_rejected_stamp == 8
+    });
+    assert_eq!(
+        (
+            st.poses_accepted,
+            st.poses_rejected_content,
+            st.poses_rejected_stamp
+        ),
+        (2, 5, 3),
+        "{st:?}"
+    );
+}

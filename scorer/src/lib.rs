@@ -16,6 +16,7 @@ pub mod incremental;
 pub mod params;
 pub mod pipeline;
 pub mod polygon;
+pub mod pose_gate;
 pub mod quantities;
 pub mod ramp;
 pub mod ranking;

@@ -251,6 +251,8 @@ pub mod candidate_flags {
     /// The cloud started over at a new local origin during this sweep (a point came from
     /// farther than a site is wide: a first pose that came late, a position jump of kilometres).
     pub const REBASED: u32 = 1 << 9;
+    /// A vehicle pose was refused during the sweep (see the `poses_rejected_*` counters).
+    pub const BAD_POSE: u32 = 1 << 10;
 }
 
 /// Ranking method codes in [`AttackCandidates::method`].
@@ -316,6 +318,14 @@ pub struct AttackCandidates {
     /// Beams left out as mixed pixels (a range between a silhouette and what is behind it) since
     /// the daemon started.
     pub mixed_pixels: u64,
+    /// Vehicle poses accepted since the daemon started.
+    pub poses_accepted: u64,
+    /// Vehicle poses refused for their content since the daemon started: not flagged valid, a
+    /// field not finite, or a quaternion off unit length by more than 1e-3.
+    pub poses_rejected_content: u64,
+    /// Vehicle poses refused for their stamp since the daemon started: a repeat, older than the
+    /// newest pose, or more than 0.5 s ahead of the host clock.
+    pub poses_rejected_stamp: u64,
     /// Pile volume above the ground plane, m³ (its hidden back filled at the angle of repose).
     pub pile_volume_m3: f32,
     /// Lines in the sweep.
@@ -419,6 +429,12 @@ pub struct DaemonStatus {
     pub cloud_out_of_range: u64,
     /// Beams the scorer left out as mixed pixels.
     pub mixed_pixels: u64,
+    /// Vehicle poses the scorer accepted.
+    pub poses_accepted: u64,
+    /// Vehicle poses refused for their content (see `AttackCandidates`).
+    pub poses_rejected_content: u64,
+    /// Vehicle poses refused for their stamp (see `AttackCandidates`).
+    pub poses_rejected_stamp: u64,
     /// Device restarts seen (the scan counter or the device clock went back; the line after one
     /// carries [`line_flags::DEVICE_RESTART`]).
     pub device_restarts: u64,
@@ -468,6 +484,9 @@ impl Default for DaemonStatus {
             cloud_rebases: 0,
             cloud_out_of_range: 0,
             mixed_pixels: 0,
+            poses_accepted: 0,
+            poses_rejected_content: 0,
+            poses_rejected_stamp: 0,
             device_restarts: 0,
             disconnects: 0,
             connect_failures: 0,
@@ -509,8 +528,8 @@ const _: () = assert!(core::mem::size_of::<Beam>() == 12);
 const _: () = assert!(core::mem::size_of::<TiltSample>() == 48);
 const _: () = assert!(core::mem::size_of::<VehiclePose>() == 72);
 const _: () = assert!(core::mem::size_of::<AttackCandidate>() == 80);
-const _: () = assert!(core::mem::size_of::<AttackCandidates>() == 192 + 80 * MAX_CANDIDATES);
-const _: () = assert!(core::mem::size_of::<DaemonStatus>() == 128 + 10 * 8 + 16 + ERROR_TEXT_LEN);
+const _: () = assert!(core::mem::size_of::<AttackCandidates>() == 216 + 80 * MAX_CANDIDATES);
+const _: () = assert!(core::mem::size_of::<DaemonStatus>() == 128 + 13 * 8 + 16 + ERROR_TEXT_LEN);
 
 #[cfg(test)]
 mod tests {

@@ -134,6 +134,7 @@ fn candidate_flag_names(flags: u32) -> String {
         (f::CUT, "cut"),
         (f::CHOSEN_GONE, "chosen-gone"),
         (f::REBASED, "rebased"),
+        (f::BAD_POSE, "bad-pose"),
     ];
     names
         .iter()
@@ -224,7 +225,7 @@ fn candidates_json(c: &shm_types::AttackCandidates) -> String {
         })
         .collect();
     format!(
-        "{{\"sweep_id\":{},\"lines\":{},\"cloud_points\":{},\"pile_points\":{},\"ground_points\":{},\"piles\":{},\"pile_volume_m3\":{},\"ground_plane\":{{\"normal\":[{},{},{}],\"offset\":{}}},\"method\":\"{}\",\"count\":{},\"chosen\":{},\"chosen_track\":{},\"flags\":{},\"flag_names\":\"{}\",\"sweep_start_ns\":{},\"sweep_end_ns\":{},\"last_line_ns\":{},\"published_ns\":{},\"sweeps_scored\":{},\"cloud_evictions\":{},\"lines_missed\":{},\"cloud_origin\":[{},{},{}],\"cloud_rebases\":{},\"cloud_out_of_range\":{},\"mixed_pixels\":{},\"candidates\":[{}]}}",
+        "{{\"sweep_id\":{},\"lines\":{},\"cloud_points\":{},\"pile_points\":{},\"ground_points\":{},\"piles\":{},\"pile_volume_m3\":{},\"ground_plane\":{{\"normal\":[{},{},{}],\"offset\":{}}},\"method\":\"{}\",\"count\":{},\"chosen\":{},\"chosen_track\":{},\"flags\":{},\"flag_names\":\"{}\",\"sweep_start_ns\":{},\"sweep_end_ns\":{},\"last_line_ns\":{},\"published_ns\":{},\"sweeps_scored\":{},\"cloud_evictions\":{},\"lines_missed\":{},\"cloud_origin\":[{},{},{}],\"cloud_rebases\":{},\"cloud_out_of_range\":{},\"mixed_pixels\":{},\"poses_accepted\":{},\"poses_rejected_content\":{},\"poses_rejected_stamp\":{},\"candidates\":[{}]}}",
         c.sweep_id,
         c.lines,
         c.cloud_points,
@@ -255,6 +256,9 @@ fn candidates_json(c: &shm_types::AttackCandidates) -> String {
         c.cloud_rebases,
         c.cloud_out_of_range,
         c.mixed_pixels,
+        c.poses_accepted,
+        c.poses_rejected_content,
+        c.poses_rejected_stamp,
         list.join(",")
     )
 }
@@ -382,7 +386,7 @@ fn main() {
                 let st = *s.payload();
                 if a.json {
                     println!(
-                        "{{\"state\":\"{}\",\"connects\":{},\"reconnects\":{},\"frames\":{},\"checksum_errors\":{},\"resyncs\":{},\"scans\":{},\"scans_lost\":{},\"duplicates\":{},\"watchdog_trips\":{},\"lines_published\":{},\"lines_dropped\":{},\"sweep_id\":{},\"sweeps_scored\":{},\"cloud_points\":{},\"cloud_evictions\":{},\"cloud_rebases\":{},\"cloud_out_of_range\":{},\"mixed_pixels\":{},\"device_restarts\":{},\"disconnects\":{},\"connect_failures\":{},\"device_errors\":{},\"tilt_datagrams\":{},\"tilt_foreign\":{},\"tilt_bad\":{},\"scan_rate_hz\":{},\"last_error\":{:?}}}",
+                        "{{\"state\":\"{}\",\"connects\":{},\"reconnects\":{},\"frames\":{},\"checksum_errors\":{},\"resyncs\":{},\"scans\":{},\"scans_lost\":{},\"duplicates\":{},\"watchdog_trips\":{},\"lines_published\":{},\"lines_dropped\":{},\"sweep_id\":{},\"sweeps_scored\":{},\"cloud_points\":{},\"cloud_evictions\":{},\"cloud_rebases\":{},\"cloud_out_of_range\":{},\"mixed_pixels\":{},\"poses_accepted\":{},\"poses_rejected_content\":{},\"poses_rejected_stamp\":{},\"device_restarts\":{},\"disconnects\":{},\"connect_failures\":{},\"device_errors\":{},\"tilt_datagrams\":{},\"tilt_foreign\":{},\"tilt_bad\":{},\"scan_rate_hz\":{},\"last_error\":{:?}}}",
                         daemon_state::name(st.state),
                         st.connects,
                         st.reconnects,
@@ -402,6 +406,9 @@ fn main() {
                         st.cloud_rebases,
                         st.cloud_out_of_range,
                         st.mixed_pixels,
+                        st.poses_accepted,
+                        st.poses_rejected_content,
+                        st.poses_rejected_stamp,
                         st.device_restarts,
                         st.disconnects,
                         st.connect_failures,
@@ -414,7 +421,7 @@ fn main() {
                     );
                 } else {
                     println!(
-                        "{:<11} scans {} ({:.0} Hz) lost {} dup {} | connects {} reconnects {} watchdog {} restarts {} | checksum {} resyncs {} | lines {} dropped {} | sweep {} scored {} cloud {} evicted {}{}{}{}{}",
+                        "{:<11} scans {} ({:.0} Hz) lost {} dup {} | connects {} reconnects {} watchdog {} restarts {} | checksum {} resyncs {} | lines {} dropped {} | sweep {} scored {} cloud {} evicted {}{}{}{}{}{}",
                         daemon_state::name(st.state),
                         st.scans,
                         st.scan_rate_hz,
@@ -442,6 +449,16 @@ fn main() {
                         },
                         if st.mixed_pixels > 0 {
                             format!(" mixed-pixels {}", st.mixed_pixels)
+                        } else {
+                            String::new()
+                        },
+                        if st.poses_rejected_content + st.poses_rejected_stamp > 0 {
+                            format!(
+                                " | poses {} refused {} (content) {} (stamp)",
+                                st.poses_accepted,
+                                st.poses_rejected_content,
+                                st.poses_rejected_stamp
+                            )
                         } else {
                             String::new()
                         },
