@@ -355,3 +355,41 @@ fn usage_errors_exit_2_and_say_what_is_wrong() {
     let out = eval(&["regret", "--seeds", "many"]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn robustness_measures_what_each_pose_error_costs() {
+    let dir = scratch("robustness");
+    let out = json(&eval(&[
+        "robustness",
+        "--json",
+        "--out",
+        dir.to_str().unwrap(),
+    ]));
+    let rows = out["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 15, "five models, three levels each");
+    // Perfect poses: the cloud lies on the true surface to the range noise.
+    assert!(f(&out["smear_perfect_m"]) < 0.02, "{out}");
+    assert!(out["sweeps"].as_u64().unwrap() >= 8);
+    let of = |model: &str| -> Vec<&Value> { rows.iter().filter(|r| r["model"] == model).collect() };
+    // Noise, drift and latency smear the cloud more at each level.
+    for model in ["white noise", "drift", "latency"] {
+        let s: Vec<f64> = of(model).iter().map(|r| f(&r["smear_m"])).collect();
+        assert!(s[0] < s[1] && s[1] < s[2], "{model}: {s:?}");
+    }
+    // Latency at 1 m/s: 100 ms puts every beam 10 cm behind, which the cone's 33° flanks show
+    // as a few centimetres vertically.
+    let lat = f(&of("latency")[2]["smear_m"]);
+    assert!(lat > 0.01 && lat < 0.1, "{lat}");
+    // A bias moves the whole cloud rigidly: it misplaces the pile, not its shape, so its volume
+    // holds (measured ≤ 0.4 %), while white noise of 0.2 m and 1° tears it (22 %).
+    for r in of("bias") {
+        assert!(f(&r["volume_err"]) < 0.02, "{r}");
+    }
+    assert!(f(&of("white noise")[2]["volume_err"]) > 0.1);
+    for name in ["robustness.md", "robustness.json", "robustness.svg"] {
+        assert!(dir.join(name).is_file(), "{name}");
+    }
+    let md = std::fs::read_to_string(dir.join("robustness.md")).unwrap();
+    assert!(md.contains("| white noise | σ 0.2 m, 1° |"), "{md}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -19,6 +19,7 @@ pub mod capture;
 pub mod cli;
 pub mod device;
 pub mod heap;
+pub mod pose_error;
 pub mod protocol;
 pub mod recorded;
 pub mod replay;

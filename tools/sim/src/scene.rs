@@ -224,6 +224,9 @@ pub struct Scene {
     /// The scanner, if the file sets it (command-line flags override it).
     #[serde(default)]
     pub scanner: Option<crate::scanner::ScannerConfig>,
+    /// What the simulated localisation adds to the machine's published pose (all off by default).
+    #[serde(default, rename = "pose-errors")]
+    pub pose_errors: crate::pose_error::PoseErrors,
 }
 
 /// Why a scene cannot be used.
@@ -902,6 +905,13 @@ impl Scene {
                 );
             }
         }
+        self.pose_errors
+            .validate()
+            .map_err(|why| SceneError::Invalid {
+                path: path.to_owned(),
+                key: "pose-errors".to_owned(),
+                why,
+            })?;
         if let Some(s) = &self.scanner {
             s.validate().map_err(|(key, why)| SceneError::Invalid {
                 path: path.to_owned(),
@@ -990,6 +1000,32 @@ impl Cone {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn pose_errors_come_from_the_scene_file_and_bad_ones_name_their_key() {
+        let s = Scene::parse(
+            "[pose-errors]\nnoise-m = 0.2\nnoise-heading-deg = 1.0\nlatency-s = 0.05\n",
+            "site.toml",
+        )
+        .unwrap();
+        assert_eq!(
+            (
+                s.pose_errors.noise_m,
+                s.pose_errors.noise_heading_deg,
+                s.pose_errors.latency_s
+            ),
+            (0.2, 1.0, 0.05)
+        );
+        assert!(Scene::parse("", "empty.toml").unwrap().pose_errors.is_off());
+        let e = Scene::parse("[pose-errors]\nlatency-s = -1\n", "bad.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("bad.toml") && e.contains("latency-s"), "{e}");
+        let e = Scene::parse("[pose-errors]\nlag = 1\n", "bad.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("lag"), "{e}");
+    }
 
     #[test]
     fn rays_hit_ground_cone_top_ramp_and_box() {

@@ -8,6 +8,7 @@
 //! clock, which is meant for one client and streams exactly as fast as that client reads.
 
 use crate::device::DeviceModel;
+use crate::pose_error::PoseCorruptor;
 use crate::protocol::{DeviceState, Reply, Responder, raw_answer, recorded_events, refusal};
 use crate::rng::Rng;
 use crate::scanner::{
@@ -725,6 +726,7 @@ fn pose_loop(shared: &Arc<Shared>, prefix: &str) -> Result<(), String> {
         .create()
         .map_err(|e| format!("{e:?}"))?;
     let period = Duration::from_millis(20);
+    let mut errors = PoseCorruptor::new(shared.cfg.scene.pose_errors, shared.cfg.seed);
     while !shared.stop.load(Ordering::SeqCst) {
         let pose = {
             let dev = shared.device();
@@ -741,17 +743,19 @@ fn pose_loop(shared: &Arc<Shared>, prefix: &str) -> Result<(), String> {
                 {
                     p += glam::DVec3::from(by);
                 }
-                let q = glam::DQuat::from_rotation_z(yaw);
-                shm_types::VehiclePose {
-                    stamp_ns: dev.origin_ns + (t * 1e9) as u64,
-                    position: p.to_array(),
+                // The localisation's errors (`[pose-errors]`): late, noisy, or none at all.
+                let e = errors.publish(t, p, yaw)?;
+                let q = glam::DQuat::from_rotation_z(e.heading);
+                Some(shm_types::VehiclePose {
+                    stamp_ns: dev.origin_ns + (e.stamp_s * 1e9) as u64,
+                    position: e.position.to_array(),
                     orientation: [q.x, q.y, q.z, q.w],
                     position_sigma_m: 0.0,
                     flags: shm_types::pose_flags::VALID,
-                }
+                })
             })
         };
-        if let Some(p) = pose
+        if let Some(p) = pose.flatten()
             && publisher.send_copy(p).is_ok()
         {
             shared.stats.poses_published.fetch_add(1, Ordering::Relaxed);

@@ -2,7 +2,7 @@
 
 use pilepose_tools::experiments::chain::Setup;
 use pilepose_tools::experiments::consistency::{self, Experiment};
-use pilepose_tools::experiments::{profile, regret, timing};
+use pilepose_tools::experiments::{profile, regret, robustness, timing};
 use pilepose_tools::progress::Progress;
 use pilepose_tools::sim::scene::Scene;
 use pilepose_tools::{cloudfile, eval};
@@ -22,6 +22,7 @@ USAGE:
                           [--seeds N] [--grid-jitter] [--paper-setup] [--scene builtin:NAME|FILE]
     pile-eval profile [--out DIR]
     pile-eval regret [--out DIR] [--json]
+    pile-eval robustness [--out DIR] [--json]
     pile-eval bench [--repeats N] [--out DIR]
     pile-eval all --out DIR
 
@@ -67,8 +68,14 @@ profile (Figs. 5 and 6):
 
 regret:
     In simulation the true surface is known: the fill and sideload a bucket would really get at
-    every candidate, on five scenes from three viewpoints each. Reports, for each ranking, the
-    useful fill (fill × (1 − sideload)) its choice loses against the best candidate.
+    every candidate, on fourteen scenes from three viewpoints each. Reports, for each ranking,
+    the useful fill (fill × (1 − sideload)) its choice loses against the best candidate.
+
+robustness:
+    What imperfect vehicle poses cost: the approach (20 m to 6 m before the twin cones at 1 m/s)
+    with sick-sim's localisation errors (white noise, bias, drift, latency, dropouts) at three
+    levels each, against perfect poses: the cloud's smear against the true surface, the volume
+    error, how far the chosen pose moves, and its jumps. --out writes robustness.md, .json, .svg.
 
 bench:
     Time per pose of each method and per sweep of each stage on the standard scenes, beside the
@@ -99,6 +106,7 @@ EXAMPLES:
     pile-eval consistency --experiment all --out results/
     pile-eval consistency --paper-setup --seeds 1
     pile-eval profile --out docs/
+    pile-eval robustness --out docs/results
     pile-eval all --out docs/results
 ";
 
@@ -139,7 +147,17 @@ fn parse() -> Result<Args, String> {
         }
         Some(other) => return Err(other.unexpected().to_string()),
     };
-    if !["score", "consistency", "profile", "regret", "bench", "all"].contains(&command.as_str()) {
+    if ![
+        "score",
+        "consistency",
+        "profile",
+        "regret",
+        "robustness",
+        "bench",
+        "all",
+    ]
+    .contains(&command.as_str())
+    {
         return Err(format!(
             "unknown command {command:?} (score, consistency, profile, regret, bench, all; see --help)"
         ));
@@ -470,6 +488,23 @@ fn main() {
                 if let Some(w) = r.winner() {
                     println!("\nleast useful fill lost: {}", w.name);
                 }
+            }
+        }
+        "robustness" => {
+            let mut progress = Progress::new(robustness::runs());
+            let r = robustness::run(&params, 1, &mut progress).unwrap_or_else(|e| fail(3, e));
+            progress.finish();
+            if let Some(dir) = &a.out {
+                std::fs::create_dir_all(dir).unwrap_or_else(|e| fail(2, format!("{dir}: {e}")));
+                write(&format!("{dir}/robustness.md"), &r.markdown());
+                write(&format!("{dir}/robustness.json"), &r.json());
+                r.plot(&format!("{dir}/robustness.svg"))
+                    .unwrap_or_else(|e| fail(3, e));
+            }
+            if a.json {
+                println!("{}", r.json());
+            } else {
+                print!("{}", r.markdown());
             }
         }
         "bench" => {

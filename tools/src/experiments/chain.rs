@@ -4,14 +4,16 @@
 //! iceoryx2 are left out; the clouds the experiments score are the ones the daemon would.
 
 use crate::sim::device::DeviceModel;
-use crate::sim::scanner::{ScanGenerator, ScanSettings, ScanStamp, ScannerConfig};
+use crate::sim::pose_error::{PoseCorruptor, PoseErrors};
+use crate::sim::scanner::{ScanGenerator, ScanSettings, ScanStamp, ScannerConfig, VehiclePath};
 use crate::sim::scene::Scene;
 use assembly::line::Assembler;
 use driver_sick::session::StampedScan;
 use driver_sick::tracker::{ScanOrder, ScanTracker, fingerprint};
 use driver_sick::{Body, Dialect, FrameDecoder, ScanClock, Telegram};
+use glam::DQuat;
 use pilepose_config::{SweepMode, Tilt, TiltSource};
-use scorer::geometry::MountParams;
+use scorer::geometry::{MountParams, Rigid, StampedPose};
 use scorer::incremental::{Scorer, SweepOutput};
 use scorer::params::Params;
 use std::time::{Duration, Instant};
@@ -133,6 +135,54 @@ pub fn mount_config(s: &ScannerConfig) -> MountParams {
 /// Scans one sweep (the tilt from its lower limit to its upper) and scores it. The host clock is
 /// the simulation's (sim seconds as ns, plus a fixed 0.2 ms of transport), so the stamps are exact.
 pub fn sweep(shot: &Shot, params: &Params) -> Result<SweepOutput, String> {
+    let half = shot.scanner.half_period_s();
+    if !half.is_finite() {
+        return Err("the scanner does not nod (sweep speed 0)".into());
+    }
+    let mut first = None;
+    run(shot, params, None, half, |o| {
+        if first.is_none() {
+            first = Some(o);
+        }
+        false
+    })?;
+    first.ok_or_else(|| "no sweep was scored".to_owned())
+}
+
+/// A machine driving `path` with the scanner on it, its localisation publishing the truth
+/// corrupted by `errors` (50 poses a second, seeded by the shot's seed): every sweep scored until
+/// the drive has ended and one more sweep has passed.
+pub fn drive(
+    shot: &Shot,
+    path: &VehiclePath,
+    errors: &PoseErrors,
+    params: &Params,
+) -> Result<Vec<SweepOutput>, String> {
+    let half = shot.scanner.half_period_s();
+    if !half.is_finite() {
+        return Err("the scanner does not nod (sweep speed 0)".into());
+    }
+    errors.validate()?;
+    let mut outs = Vec::new();
+    let until = path.end_s() + 2.0 * half;
+    run(shot, params, Some((path, errors)), until, |o| {
+        outs.push(o);
+        false
+    })?;
+    Ok(outs)
+}
+
+/// Poses a second the simulated localisation publishes.
+const POSE_RATE_HZ: f64 = 50.0;
+
+/// The chain over `duration_s` of sim time; `each` takes every scored sweep (true: stop).
+fn run(
+    shot: &Shot,
+    params: &Params,
+    moving: Option<(&VehiclePath, &PoseErrors)>,
+    duration_s: f64,
+    mut each: impl FnMut(SweepOutput) -> bool,
+) -> Result<(), String> {
     let mut settings = ScanSettings::defaults(&shot.model);
     if let Some((frequency, resolution)) = shot.mode {
         if !shot.model.modes.contains(&(frequency, resolution)) {
@@ -159,6 +209,9 @@ pub fn sweep(shot: &Shot, params: &Params) -> Result<SweepOutput, String> {
         shot.scanner.clone(),
         shot.seed,
     );
+    generator.path = moving.map(|m| *m.0);
+    let mut corruptor = moving.map(|m| PoseCorruptor::new(*m.1, shot.seed));
+    let mut next_pose_s = 0.0;
     let mut decoder = FrameDecoder::new();
     let mut tracker = ScanTracker::new();
     let mut clock = ScanClock::new();
@@ -169,14 +222,26 @@ pub fn sweep(shot: &Shot, params: &Params) -> Result<SweepOutput, String> {
     // An instant the assembler's "waited too long" never trips on: every scan is pushed in order.
     let now = Instant::now();
     let period = settings.period_s();
-    let half = shot.scanner.half_period_s();
-    if !half.is_finite() {
-        return Err("the scanner does not nod (sweep speed 0)".into());
-    }
-    let scans = (half / period).ceil() as u64 + 3;
-    let mut out = None;
+    let scans = (duration_s / period).ceil() as u64 + 3;
     for k in 0..scans {
         let t = k as f64 * period;
+        // The localisation's poses up to the end of this scan (a line is scored once the scan
+        // after it has come, so its poses are in by then), as published: late, noisy, or none.
+        if let (Some(c), Some((path, _))) = (corruptor.as_mut(), moving) {
+            while next_pose_s <= t + period {
+                let (p, yaw) = path.at(next_pose_s);
+                if let Some(q) = c.publish(next_pose_s, p, yaw) {
+                    scorer.push_pose(StampedPose {
+                        stamp_ns: (q.stamp_s * 1e9).round() as u64,
+                        pose: Rigid {
+                            rotation: DQuat::from_rotation_z(q.heading),
+                            translation: q.position,
+                        },
+                    });
+                }
+                next_pose_s += 1.0 / POSE_RATE_HZ;
+            }
+        }
         let start_us = (t * 1e6).round() as u32;
         let stamp = ScanStamp {
             scan_counter: k as u16,
@@ -214,14 +279,16 @@ pub fn sweep(shot: &Shot, params: &Params) -> Result<SweepOutput, String> {
         while let Some(h) = assembler.next_line(now + Duration::ZERO, force, &mut beams) {
             assembly::feed::echoes(&beams, &mut echoes);
             if let Some(o) = scorer.push_line(&assembly::feed::line_meta(&h), &echoes)
-                && out.is_none()
+                && each(o)
             {
-                out = Some(o);
+                return Ok(());
             }
         }
     }
-    out.or_else(|| scorer.finish())
-        .ok_or_else(|| "no sweep was scored".to_owned())
+    if let Some(o) = scorer.finish() {
+        each(o);
+    }
+    Ok(())
 }
 
 #[cfg(test)]

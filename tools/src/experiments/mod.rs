@@ -5,6 +5,7 @@
 //! - [`consistency`]: Table I (distance, view angle, sweep speed, noise);
 //! - [`profile`]: Figs. 5 and 6 as SVG and CSV;
 //! - [`regret`]: which measure really picks the best attack (the true surface is known);
+//! - [`robustness`]: what imperfect vehicle poses cost on the approach;
 //! - [`timing`]: time per pose and per stage, beside the paper's.
 
 pub mod chain;
@@ -13,5 +14,6 @@ pub mod edge;
 pub mod plot;
 pub mod profile;
 pub mod regret;
+pub mod robustness;
 pub mod timing;
 pub mod trust;

@@ -1,0 +1,343 @@
+//! What imperfect vehicle poses cost (issue 16): the approach (20 m to 6 m before the twin cones
+//! at 1 m/s, the daemon's own chain) with the localisation's error models of sick-sim
+//! (`sim::pose_error`) at three levels each, against the same drive with perfect poses.
+//!
+//! Per run:
+//! - **smear**: the RMS of the cloud's vertical distance to the true surface, over every point on
+//!   the piles' footprint in every sweep, minus the same for perfect poses (what the poses add to
+//!   the range noise);
+//! - **volume**: the mean over sweeps of the pile volume's relative error against the perfect run;
+//! - **chosen pose**: at the end of the approach (the last sweep both have a choice in), the
+//!   distance between the chosen attack point and the perfect run's;
+//! - **jumps**: how often the chosen pose moved by more than 0.5 m in the run.
+
+use crate::experiments::chain::{Setup, drive};
+use crate::progress::Progress;
+use crate::sim::pose_error::PoseErrors;
+use crate::sim::scanner::VehiclePath;
+use crate::sim::scene::Scene;
+use glam::DVec2;
+use scorer::incremental::SweepOutput;
+use scorer::params::Params;
+
+/// One error model and its three levels.
+pub struct Model {
+    /// Its name.
+    pub name: &'static str,
+    /// Each level: its label and the errors.
+    pub levels: Vec<(String, PoseErrors)>,
+}
+
+/// The models and levels measured: from what RTK GNSS/INS gives to a poor wheel odometry.
+pub fn models() -> Vec<Model> {
+    let e = PoseErrors::default;
+    let level = |label: String, errors: PoseErrors| (label, errors);
+    Model::list(vec![
+        (
+            "white noise",
+            [(0.02, 0.2), (0.1, 0.5), (0.2, 1.0)]
+                .map(|(m, d)| {
+                    level(
+                        format!("σ {m} m, {d}°"),
+                        PoseErrors {
+                            noise_m: m,
+                            noise_heading_deg: d,
+                            ..e()
+                        },
+                    )
+                })
+                .to_vec(),
+        ),
+        (
+            "bias",
+            [(0.05, 0.2), (0.2, 0.5), (0.5, 1.0)]
+                .map(|(m, d)| {
+                    level(
+                        format!("{m} m, {d}°"),
+                        PoseErrors {
+                            bias_m: [m, m / 2.0],
+                            bias_heading_deg: d,
+                            ..e()
+                        },
+                    )
+                })
+                .to_vec(),
+        ),
+        (
+            "drift",
+            [(0.01, 0.05), (0.03, 0.1), (0.1, 0.3)]
+                .map(|(m, d)| {
+                    level(
+                        format!("{m} m/√s, {d}°/√s"),
+                        PoseErrors {
+                            walk_m: m,
+                            walk_heading_deg: d,
+                            ..e()
+                        },
+                    )
+                })
+                .to_vec(),
+        ),
+        (
+            "latency",
+            [0.02, 0.05, 0.1]
+                .map(|s| {
+                    level(
+                        format!("{} ms", s * 1e3),
+                        PoseErrors {
+                            latency_s: s,
+                            ..e()
+                        },
+                    )
+                })
+                .to_vec(),
+        ),
+        (
+            "dropouts",
+            [(0.5, 4.0), (1.0, 3.0), (2.0, 4.0)]
+                .map(|(d, every)| {
+                    level(
+                        format!("{d} s of every {every} s"),
+                        PoseErrors {
+                            dropout_s: d,
+                            dropout_every_s: every,
+                            ..e()
+                        },
+                    )
+                })
+                .to_vec(),
+        ),
+    ])
+}
+
+impl Model {
+    fn list(v: Vec<(&'static str, Vec<(String, PoseErrors)>)>) -> Vec<Model> {
+        v.into_iter()
+            .map(|(name, levels)| Model { name, levels })
+            .collect()
+    }
+}
+
+/// One run's figures.
+#[derive(Debug, Clone)]
+pub struct Row {
+    /// The model.
+    pub model: String,
+    /// The level.
+    pub level: String,
+    /// Cloud RMS against the true surface, above the perfect run's, m.
+    pub smear_m: f64,
+    /// Mean relative volume error against the perfect run.
+    pub volume_err: f64,
+    /// Distance of the chosen attack point from the perfect run's at the end, m (NaN: no choice).
+    pub chosen_err_m: f64,
+    /// Times the chosen pose moved by more than 0.5 m.
+    pub jumps: usize,
+}
+
+/// The perfect run and every model's.
+pub struct Report {
+    /// Cloud RMS with perfect poses, m.
+    pub smear_perfect_m: f64,
+    /// Jumps with perfect poses.
+    pub jumps_perfect: usize,
+    /// Sweeps per run.
+    pub sweeps: usize,
+    /// One row per model and level.
+    pub rows: Vec<Row>,
+}
+
+fn chosen(o: &SweepOutput) -> Option<DVec2> {
+    o.choice
+        .index
+        .map(|i| o.result.candidates[i].position.truncate())
+}
+
+fn rms_to_truth(outs: &[SweepOutput], scene: &Scene) -> f64 {
+    let (mut s, mut n) = (0.0_f64, 0.0_f64);
+    for o in outs {
+        for p in &o.points {
+            // On the piles' footprint only: the truth knows the piles' surface, not the boxes'
+            // and ramps' of a scene.
+            let xy = p.position.truncate();
+            let surface = scene.pile_height_at(xy);
+            if surface - scene.ground.height_at(xy) < 0.05 {
+                continue;
+            }
+            let d = p.position.z - surface;
+            s += d * d;
+            n += 1.0;
+        }
+    }
+    (s / n.max(1.0)).sqrt()
+}
+
+fn jumps(outs: &[SweepOutput]) -> usize {
+    let mut last: Option<DVec2> = None;
+    let mut n = 0;
+    for c in outs.iter().filter_map(chosen) {
+        if last.is_some_and(|l| (l - c).length() > 0.5) {
+            n += 1;
+        }
+        last = Some(c);
+    }
+    n
+}
+
+/// Runs every model at every level (`seed` for the scans and the pose errors).
+pub fn run(params: &Params, seed: u64, progress: &mut Progress) -> Result<Report, String> {
+    let scene = Scene::builtin("twin-cones").map_err(|e| e.to_string())?;
+    let scanner = scene.scanner.clone().unwrap_or_default();
+    let path = VehiclePath::approach(&scene, &scanner, 20.0, 6.0, 1.0)
+        .ok_or("no pile ahead of the scanner")?;
+    let shot = Setup::default().shot(&scene, scanner, seed);
+    let perfect = drive(&shot, &path, &PoseErrors::default(), params)?;
+    progress.step();
+    let smear0 = rms_to_truth(&perfect, &scene);
+    let mut rows = Vec::new();
+    for m in models() {
+        for (label, errors) in &m.levels {
+            progress.set_message(&format!("{} {label}", m.name));
+            let outs = drive(&shot, &path, errors, params)?;
+            progress.step();
+            let k = outs.len().min(perfect.len());
+            let volume_err = (0..k)
+                .map(|i| {
+                    let v0 = perfect[i].result.pile_volume;
+                    (outs[i].result.pile_volume - v0).abs() / v0.max(1e-9)
+                })
+                .sum::<f64>()
+                / k.max(1) as f64;
+            // At the end of the approach (the last sweep both chose in): where the bucket goes.
+            let chosen_err_m = (0..k)
+                .rev()
+                .find_map(|i| Some((chosen(&outs[i])? - chosen(&perfect[i])?).length()))
+                .unwrap_or(f64::NAN);
+            rows.push(Row {
+                model: m.name.to_owned(),
+                level: label.clone(),
+                smear_m: rms_to_truth(&outs, &scene) - smear0,
+                volume_err,
+                chosen_err_m,
+                jumps: jumps(&outs),
+            });
+        }
+    }
+    Ok(Report {
+        smear_perfect_m: smear0,
+        jumps_perfect: jumps(&perfect),
+        sweeps: perfect.len(),
+        rows,
+    })
+}
+
+/// Runs: the perfect one and three per model.
+pub fn runs() -> usize {
+    1 + models().iter().map(|m| m.levels.len()).sum::<usize>()
+}
+
+impl Report {
+    /// The table as markdown.
+    pub fn markdown(&self) -> String {
+        let mut s = format!(
+            "Approach from 20 m to 6 m before the twin cones at 1 m/s, {} sweeps; with perfect poses the cloud's RMS to the true surface is {:.3} m and the choice jumps {} time(s).\n\n\
+             | model | level | smear (RMS added) | volume error | chosen pose off at the end | jumps |\n|---|---|---|---|---|---|\n",
+            self.sweeps, self.smear_perfect_m, self.jumps_perfect
+        );
+        for r in &self.rows {
+            s += &format!(
+                "| {} | {} | {:.3} m | {:.1} % | {} | {} |\n",
+                r.model,
+                r.level,
+                r.smear_m,
+                100.0 * r.volume_err,
+                if r.chosen_err_m.is_finite() {
+                    format!("{:.2} m", r.chosen_err_m)
+                } else {
+                    "no choice".to_owned()
+                },
+                r.jumps
+            );
+        }
+        s
+    }
+
+    /// The table as JSON.
+    pub fn json(&self) -> String {
+        let num = |v: f64| {
+            if v.is_finite() {
+                format!("{v}")
+            } else {
+                "null".to_owned()
+            }
+        };
+        let rows: Vec<String> = self
+            .rows
+            .iter()
+            .map(|r| {
+                format!(
+                    "{{\"model\":{:?},\"level\":{:?},\"smear_m\":{},\"volume_err\":{},\"chosen_err_m\":{},\"jumps\":{}}}",
+                    r.model,
+                    r.level,
+                    num(r.smear_m),
+                    num(r.volume_err),
+                    num(r.chosen_err_m),
+                    r.jumps
+                )
+            })
+            .collect();
+        format!(
+            "{{\"sweeps\":{},\"smear_perfect_m\":{},\"jumps_perfect\":{},\"rows\":[{}]}}",
+            self.sweeps,
+            num(self.smear_perfect_m),
+            self.jumps_perfect,
+            rows.join(",")
+        )
+    }
+
+    /// A chart: the chosen pose's error and the smear per model, by level (1–3).
+    pub fn plot(&self, path: &str) -> Result<(), String> {
+        use crate::experiments::plot::{Line, chart};
+        use plotters::style::RGBColor;
+        let colours = [
+            RGBColor(31, 119, 180),
+            RGBColor(214, 39, 40),
+            RGBColor(44, 160, 44),
+            RGBColor(148, 103, 189),
+            RGBColor(255, 127, 14),
+        ];
+        let mut lines = Vec::new();
+        let mut right = Vec::new();
+        for (k, m) in models().iter().enumerate() {
+            let rows: Vec<&Row> = self.rows.iter().filter(|r| r.model == m.name).collect();
+            let c = colours[k % colours.len()];
+            lines.push(Line {
+                name: format!("{}: chosen pose off (m)", m.name),
+                color: c,
+                points: rows
+                    .iter()
+                    .enumerate()
+                    .map(|(i, r)| ((i + 1) as f64, r.chosen_err_m))
+                    .collect(),
+            });
+            right.push(Line {
+                name: format!("{}: smear (m)", m.name),
+                color: c,
+                points: rows
+                    .iter()
+                    .enumerate()
+                    .map(|(i, r)| ((i + 1) as f64, r.smear_m))
+                    .collect(),
+            });
+        }
+        chart(
+            path,
+            "What pose errors cost on the approach",
+            "level (1 = RTK-grade … 3 = poor odometry)",
+            "chosen pose off by, m",
+            &lines,
+            &[],
+            Some(("cloud smear (RMS added), m", &right)),
+        )
+    }
+}
