@@ -23,7 +23,7 @@ use crate::ground::{GroundFit, GroundFrame, fit_ground};
 use crate::params::{Method, Params};
 use crate::quantities::{column_moments, fill, quadric, three_part, trajectory, two_part};
 use crate::ranking::{Quantities, VehicleAt, drive_cost, score};
-use crate::repose::{Envelope, corroborated, repose_deg, unseen_vertices};
+use crate::repose::{BRIDGE_CELLS, Envelope, corroborated, repose_deg, unseen_cells};
 use crate::surface::{AttackFrame, Columns, Tin};
 use glam::{DVec2, DVec3};
 use std::time::Instant;
@@ -327,8 +327,23 @@ pub fn prepare(
         }
     }
     let cols = Columns::build_at(&surface, b.column_m, DVec2::from(b.column_origin_m));
+    let mut cells: Vec<(u64, bool, DVec3)> = thin_fine
+        .iter()
+        .map(|(k, (s, n))| (*k, false, *s / f64::from(*n)))
+        .chain(
+            thin_coarse
+                .into_iter()
+                .map(|(k, (s, n))| (k, true, s / f64::from(n))),
+        )
+        .collect();
+    cells.sort_unstable_by_key(|c| (c.1, c.0));
     let unseen = if b.tin_ground && b.unseen_at_repose {
+        let (lo, hi) = cells.iter().fold(
+            (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
+            |(lo, hi), c| (lo.min(c.2.truncate()), hi.max(c.2.truncate())),
+        );
         unseen_back(
+            (lo, hi),
             points,
             &classes,
             &clusters,
@@ -342,31 +357,31 @@ pub fn prepare(
     } else {
         Vec::new()
     };
-    let mut cells: Vec<(u64, bool, DVec3)> = thin_fine
-        .into_iter()
-        .map(|(k, (s, n))| (k, false, s / f64::from(n)))
-        .chain(
-            thin_coarse
-                .into_iter()
-                .map(|(k, (s, n))| (k, true, s / f64::from(n))),
-        )
-        .collect();
-    cells.sort_unstable_by_key(|c| (c.1, c.0));
     let max_edge = if b.tin_max_edge_m > 0.0 {
         b.tin_max_edge_m
     } else {
         f64::INFINITY
     };
-    let vertices: Vec<DVec3> = cells.into_iter().map(|c| c.2).collect();
-    // The pile's volume counts its hidden back at repose; the quantities at a pose are measured
-    // on the seen surface alone (bridged across what was not seen, as the paper's TIN is).
-    let volume = if unseen.is_empty() {
-        None
-    } else {
-        Some(Tin::volume_with(&vertices, &unseen, max_edge))
-    };
-    let tin = Tin::build_with_holes(vertices, 2.5 * b.tin_cell_m, max_edge);
-    let volume = volume.unwrap_or_else(|| tin.total_volume());
+    let tin = Tin::build_with_holes(
+        cells.into_iter().map(|c| c.2).collect(),
+        2.5 * b.tin_cell_m,
+        max_edge,
+    );
+    // The pile's volume counts its hidden back at repose: on each unseen cell the envelope
+    // replaces the TIN's bridge. The quantities at a pose are measured on the TIN alone (bridged
+    // across what was not seen, as the paper's is).
+    let cell_area = (1.0 / coarse).powi(2);
+    let bridge = BRIDGE_CELLS / coarse;
+    let volume = tin.total_volume()
+        + unseen
+            .iter()
+            .filter_map(|q| match tin.height_and_span_at(q.truncate()) {
+                None => Some(q.z),
+                Some((h, span)) if span > bridge => Some(q.z - h),
+                Some(_) => None,
+            })
+            .sum::<f64>()
+            * cell_area;
     // The quadric's patches lie at the piles' feet: index the points near the piles only.
     let index_cell = 0.5;
     let mut index: KeyMap<Vec<u32>> = KeyMap::default();
@@ -404,6 +419,7 @@ pub fn prepare(
 /// the pile points.
 #[allow(clippy::too_many_arguments)]
 fn unseen_back(
+    within: (DVec2, DVec2),
     points: &[CloudPoint],
     classes: &[Class],
     clusters: &[Option<u32>],
@@ -438,7 +454,7 @@ fn unseen_back(
             seen.insert(k, ());
         }
     }
-    unseen_vertices(&envelope, &seen, 1.0 / inv)
+    unseen_cells(&envelope, &seen, 1.0 / inv, within)
 }
 
 /// The faces a bucket leaves are pile: a group of wall points (steeper than `pile-max-deg`,

@@ -10,14 +10,22 @@
 //! seen, the surface is the upper envelope of those cones. It depends only on the seen points, not
 //! on a crop, and on a pile whose unseen back is at repose (a dumped heap) it is that back.
 //!
+//! The pile's volume takes the envelope where nothing was seen instead of the triangulation's
+//! bridge: for each empty cell that a triangle longer than [`BRIDGE_CELLS`] cells spans (or that
+//! lies outside the triangulation), (envelope − bridge) × the cell's area is added to the TIN's
+//! volume. The TIN itself, on which the quantities at a pose are measured, keeps its bridges.
+//!
 //! β is the median slope of the seen pile faces, so a pile steeper or shallower than the
-//! configured bounds gets its own. Unseen means a coarse cell with no point in it or in any of its
-//! eight neighbours, so gaps between scan lines on a seen face keep the TIN's interpolation.
+//! configured bounds gets its own.
 //!
 //! Not modelled: a wall behind a pile (a bin) stops the material, but the envelope runs through it.
 
 use crate::cloud::{KeyMap, pack, unpack};
 use glam::{DVec2, DVec3};
+
+/// A triangle with an edge longer than this many cells bridges a gap no beam reached (a seen
+/// surface's triangles join neighbouring cells, and gaps between scan lines span a cell or two).
+pub const BRIDGE_CELLS: f64 = 2.5;
 
 /// The sources' bin edge, m: coarse enough that a query visits few bins, fine enough that a bin's
 /// bound prunes most of them.
@@ -157,53 +165,31 @@ impl Envelope {
     }
 }
 
-/// Vertices for the unseen cells of a `cell`-sized grid (ground frame): every cell with no entry
-/// in `seen` (keys of the same grid holding a point) within one cell, where the envelope stands
-/// above 0 or next to such a cell (so the fill closes at height 0), at the envelope's height.
-pub fn unseen_vertices(envelope: &Envelope, seen: &KeyMap<()>, cell: f64) -> Vec<DVec3> {
+/// The cells of a `cell`-sized grid (ground frame) within the envelope's support and `within`
+/// (the seen surface's box: where a triangulation would bridge) that hold no point (no entry in
+/// `seen`, keys of the same grid), at their centre and the envelope's height there (0 where no
+/// cone reaches). Which of them were bridged is for the caller to say.
+pub fn unseen_cells(
+    envelope: &Envelope,
+    seen: &KeyMap<()>,
+    cell: f64,
+    within: (DVec2, DVec2),
+) -> Vec<DVec3> {
     let Some((lo, hi)) = envelope.support() else {
         return Vec::new();
     };
+    let (lo, hi) = (lo.min(within.0), hi.max(within.1));
     let inv = 1.0 / cell;
-    let (i0, j0) = (
-        (lo.x * inv).floor() as i64 - 1,
-        (lo.y * inv).floor() as i64 - 1,
-    );
-    let (i1, j1) = (
-        (hi.x * inv).floor() as i64 + 1,
-        (hi.y * inv).floor() as i64 + 1,
-    );
-    let (ni, nj) = ((i1 - i0 + 1) as usize, (j1 - j0 + 1) as usize);
-    let near_seen = |i: i64, j: i64| {
-        (-1..=1).any(|di| {
-            (-1..=1).any(|dj| pack([i + di, j + dj, 0]).is_some_and(|k| seen.contains_key(&k)))
-        })
-    };
-    let centre = |i: i64, j: i64| DVec2::new(i as f64 + 0.5, j as f64 + 0.5) * cell;
-    // Per cell of the support: its envelope height if unseen.
-    let mut grid: Vec<Option<f64>> = vec![None; ni * nj];
+    let (i0, j0) = ((lo.x * inv).floor() as i64, (lo.y * inv).floor() as i64);
+    let (i1, j1) = ((hi.x * inv).floor() as i64, (hi.y * inv).floor() as i64);
+    let mut out = Vec::new();
     for i in i0..=i1 {
         for j in j0..=j1 {
-            if !near_seen(i, j) {
-                grid[(i - i0) as usize * nj + (j - j0) as usize] =
-                    Some(envelope.height(centre(i, j)));
-            }
-        }
-    }
-    let raised = |a: i64, b: i64| {
-        (0..ni as i64).contains(&a)
-            && (0..nj as i64).contains(&b)
-            && grid[a as usize * nj + b as usize].is_some_and(|h| h > 0.0)
-    };
-    let mut out = Vec::new();
-    for a in 0..ni as i64 {
-        for b in 0..nj as i64 {
-            let Some(h) = grid[a as usize * nj + b as usize] else {
+            if pack([i, j, 0]).is_some_and(|k| seen.contains_key(&k)) {
                 continue;
-            };
-            if h > 0.0 || (-1..=1).any(|da| (-1..=1).any(|db| raised(a + da, b + db))) {
-                out.push(centre(i0 + a, j0 + b).extend(h));
             }
+            let q = DVec2::new(i as f64 + 0.5, j as f64 + 0.5) * cell;
+            out.push(q.extend(envelope.height(q)));
         }
     }
     out
@@ -303,26 +289,24 @@ mod tests {
         assert_eq!(repose_deg(vec![8.0, 9.0, 10.0], 12.0, 50.0), Some(12.0));
     }
 
-    /// Cells near a seen one keep the TIN's interpolation; the rest of the support is filled,
-    /// closing at 0.
+    /// Every cell of the support and of the box asked for that holds no point, at the envelope's
+    /// height (0 where no cone reaches).
     #[test]
-    fn only_cells_far_from_any_point_are_filled() {
+    fn every_empty_cell_gets_the_envelope() {
         let e = Envelope::new([DVec3::new(0.0, 0.0, 1.0)], 45.0);
         let mut seen = KeyMap::default();
         seen.insert(pack([0, 0, 0]).expect("key"), ());
-        let v = unseen_vertices(&e, &seen, 0.5);
-        assert!(!v.is_empty());
+        let far = (DVec2::new(-4.0, -4.0), DVec2::new(4.0, 4.0));
+        let v = unseen_cells(&e, &seen, 0.5, far);
+        // The box 8 m a side: 17 × 17 cells with the edges, less the seen one.
+        assert_eq!(v.len(), 17 * 17 - 1);
         for p in &v {
-            let (i, j) = ((p.x / 0.5).floor() as i64, (p.y / 0.5).floor() as i64);
-            assert!(i.abs() > 1 || j.abs() > 1, "{p} is next to the seen cell");
+            assert!(
+                p.x < 0.0 || p.y < 0.0 || p.x > 0.5 || p.y > 0.5,
+                "{p} is the seen cell"
+            );
             let want = (1.0 - p.truncate().length()).max(0.0);
             assert!((p.z - want).abs() < 1e-12);
         }
-        // A ring closes the fill at 0, and nothing lies beyond it.
-        assert!(v.iter().any(|p| p.z == 0.0 && p.truncate().length() > 1.0));
-        assert!(
-            v.iter()
-                .all(|p| p.truncate().length() < 1.0 + 2.0 * 0.5 * 2f64.sqrt())
-        );
     }
 }

@@ -195,22 +195,6 @@ impl Tin {
         tin
     }
 
-    /// The volume under the surface of `seen` and `inferred` vertices together (the same
-    /// triangulation, edges up to `max_edge`), m³: a pile's volume with its hidden back filled in
-    /// (`scorer::repose`), while what is measured at a pose rests on the seen surface alone.
-    pub fn volume_with(seen: &[DVec3], inferred: &[DVec3], max_edge: f64) -> f64 {
-        let all: Vec<DVec3> = seen.iter().chain(inferred).copied().collect();
-        let Some(dt) = delaunay(&all) else {
-            return 0.0;
-        };
-        let edge = |p: DVec3, q: DVec3| (p - q).truncate().length();
-        dt.inner_faces()
-            .map(|f| f.vertices().map(|v| all[v.data().i as usize]))
-            .filter(|t| edge(t[0], t[1]).max(edge(t[1], t[2])).max(edge(t[2], t[0])) <= max_edge)
-            .map(|t| volume(&t))
-            .sum()
-    }
-
     /// Triangles.
     pub fn len(&self) -> usize {
         self.triangles.len()
@@ -340,6 +324,41 @@ impl Tin {
         let w1 = ((c.y - a.y) * (p.x - c.x) + (a.x - c.x) * (p.y - c.y)) / d;
         let w2 = 1.0 - w0 - w1;
         (w0 >= -1e-12 && w1 >= -1e-12 && w2 >= -1e-12).then_some(w0 * a.z + w1 * b.z + w2 * c.z)
+    }
+
+    /// The surface height at a ground-frame point and the longest edge (xy) of the triangle it
+    /// lies in, `None` outside the triangulation: a long edge is a bridge across what was not
+    /// seen.
+    pub fn height_and_span_at(&self, p: DVec2) -> Option<(f64, f64)> {
+        let t = self.triangle_at(p)?;
+        let h = self.height_in(t, p)?;
+        let v = self.triangles[t as usize].map(|i| self.vertices[i as usize].truncate());
+        let span = (v[0] - v[1])
+            .length()
+            .max((v[1] - v[2]).length())
+            .max((v[2] - v[0]).length());
+        Some((h, span))
+    }
+
+    /// The triangle a ground-frame point lies in.
+    fn triangle_at(&self, p: DVec2) -> Option<u32> {
+        let inv = 1.0 / self.bin;
+        let (x, y) = ((p.x * inv).floor() as i64, (p.y * inv).floor() as i64);
+        let reach = (self.reach * inv).ceil() as i64;
+        for dx in -reach..=reach {
+            for dy in -reach..=reach {
+                if let Some(bin) = pack([x + dx, y + dy, 0]).and_then(|k| self.small.get(&k)) {
+                    for &t in &bin.triangles {
+                        if self.height_in(t, p).is_some() {
+                            return Some(t);
+                        }
+                    }
+                }
+            }
+        }
+        pack([x, y, 0])
+            .and_then(|k| self.large.get(&k))
+            .and_then(|ts| ts.iter().copied().find(|&t| self.height_in(t, p).is_some()))
     }
 
     /// The surface height at a ground-frame point, `None` outside the triangulation.
@@ -511,9 +530,17 @@ mod tests {
         // The same grid with a vertex far away: the long triangles to it are holes.
         let mut v = grid(|_, _| 1.0, 0.0, 2.0, 0.5);
         v.push(DVec3::new(9.0, 1.0, 1.0));
-        let holes = Tin::build_with_holes(v, 0.5, 1.0);
+        let holes = Tin::build_with_holes(v.clone(), 0.5, 1.0);
         assert_eq!(holes.len(), 32);
         assert!((holes.total_volume() - 4.0).abs() < 1e-12);
+        // Bridged instead: inside the grid a triangle spans a cell's diagonal; out towards the far
+        // vertex, the bridge's longest edge is the gap; beyond it, nothing.
+        let bridged = Tin::build(v, 0.5);
+        let (h, span) = bridged.height_and_span_at(DVec2::new(0.3, 0.3)).unwrap();
+        assert!((h - 1.0).abs() < 1e-12 && (span - 0.5 * 2f64.sqrt()).abs() < 1e-12);
+        let (h, span) = bridged.height_and_span_at(DVec2::new(5.0, 1.0)).unwrap();
+        assert!((h - 1.0).abs() < 1e-12 && span > 7.0, "{span}");
+        assert!(bridged.height_and_span_at(DVec2::new(5.0, 3.0)).is_none());
     }
 
     proptest::proptest! {

@@ -494,8 +494,11 @@ fn a_hidden_back_at_repose_holds_the_whole_cone_whatever_the_crop() {
     for v in [short, long] {
         assert!((v - truth).abs() < 0.03 * truth, "{v} against {truth}");
     }
+    // (The envelope replaces the bridge cell by cell, on 0.6 m cells, where a triangle longer
+    // than 2.5 cells spans an empty one; which triangles those are near the crop's edge moves a
+    // little with it: 113.78 against 114.12 m³ when this was written.)
     assert!(
-        (short - long).abs() < 0.002 * truth,
+        (short - long).abs() < 0.005 * truth,
         "{short} against {long}"
     );
     // Bridged by the TIN alone, the hidden back is whatever the crop leaves: it loses material

@@ -381,7 +381,7 @@ fn robustness_measures_what_each_pose_error_costs() {
     let lat = f(&of("latency")[2]["smear_m"]);
     assert!(lat > 0.01 && lat < 0.1, "{lat}");
     // A bias moves the whole cloud rigidly: it misplaces the pile, not its shape, so its volume
-    // holds (measured ≤ 0.4 %), while white noise of 0.2 m and 1° tears it (22 %).
+    // holds (measured ≤ 0.3 %), while white noise of 0.2 m and 1° tears it (21 %).
     for r in of("bias") {
         assert!(f(&r["volume_err"]) < 0.02, "{r}");
     }

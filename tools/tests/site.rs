@@ -377,7 +377,7 @@ fn irregular_heaps_seen_all_round_keep_their_volume_and_their_candidates_on_the_
 
 /// One sweep from a scanner 12 m in front of the pile: its back is never seen, and is filled at
 /// the seen faces' angle of repose (`scorer::repose`). Measured when this was written: cone
-/// −1.1 %, twin cones −2.4 %, the heaps −0.9 to −8.8 % (what the back hides, boulders and a toe,
+/// −1.0 %, twin cones −2.3 %, the heaps −8.5 to +4.6 % (what the back hides, boulders and a toe,
 /// is not there to be seen); bridged by the TIN alone, −29.6 to +13.5 %, and moving with the
 /// surface's crop.
 #[test]
