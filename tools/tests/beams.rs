@@ -77,7 +77,7 @@ fn each_real_beam_effect_and_all_together_keep_the_choice_and_the_volume() {
     // One view of a cone, three noise seeds. An effect's cost is measured on the mean over the
     // seeds, with the same range noise in the clean and the effected run of each seed (sick-sim
     // draws the effects apart): on one seed, the far flank's grazing beams move the apex, and
-    // the hidden back with it, by up to 3.6 % with every effect on.
+    // the hidden back with it, by up to 3.4 % with every effect on.
     let scene = Scene::builtin("cone").unwrap();
     // A site with dust keeps the strongest echo of two.
     let params = Params {
@@ -221,7 +221,7 @@ fn on_irregular_heaps_each_effect_keeps_a_good_choice_and_the_volume() {
     // heap-rough-low, and every effect together 15.8 % once on the boulders (a neighbouring foot
     // 0.10 m away, whose quadric meets a boulder). What is asserted is what held: on average a
     // choice under real beams costs 2.7 % of the clean best score (under 5 %), never more than
-    // 20 %, and the volume stays within 5 % (worst −4.1 %, all effects on heap-rough-low).
+    // 20 %, and the volume stays within 5 % (worst −3.9 %, all effects on heap-rough-low).
     let params = Params {
         echo: EchoChoice::Strongest,
         ..Params::default()
