@@ -363,23 +363,7 @@ impl Tin {
 
     /// The surface height at a ground-frame point, `None` outside the triangulation.
     pub fn height_at(&self, p: DVec2) -> Option<f64> {
-        let inv = 1.0 / self.bin;
-        let (x, y) = ((p.x * inv).floor() as i64, (p.y * inv).floor() as i64);
-        let reach = (self.reach * inv).ceil() as i64;
-        for dx in -reach..=reach {
-            for dy in -reach..=reach {
-                if let Some(bin) = pack([x + dx, y + dy, 0]).and_then(|k| self.small.get(&k)) {
-                    for &t in &bin.triangles {
-                        if let Some(h) = self.height_in(t, p) {
-                            return Some(h);
-                        }
-                    }
-                }
-            }
-        }
-        pack([x, y, 0])
-            .and_then(|k| self.large.get(&k))
-            .and_then(|ts| ts.iter().find_map(|&t| self.height_in(t, p)))
+        self.triangle_at(p).and_then(|t| self.height_in(t, p))
     }
 
     /// Area of the triangulation, m².
