@@ -287,23 +287,35 @@ pub fn run(
     })
 }
 
+/// Quantity `q`'s finite values over every scan and point of `values[scan][point][quantity]`.
+pub fn finite_of<const N: usize>(values: &[Vec<[f64; N]>], q: usize) -> Vec<f64> {
+    values
+        .iter()
+        .flat_map(|s| s.iter().map(move |p| p[q]))
+        .filter(|v| v.is_finite())
+        .collect()
+}
+
+/// The sample standard deviation (n − 1), `None` below two values.
+pub fn sample_sd(v: &[f64]) -> Option<f64> {
+    if v.len() < 2 {
+        return None;
+    }
+    let m = v.iter().sum::<f64>() / v.len() as f64;
+    Some((v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt())
+}
+
 /// Table I's statistic for each quantity of `values[scan][point][quantity]`.
 pub fn normalised_deviation<const N: usize>(values: &[Vec<[f64; N]>]) -> [f64; N] {
     let mut out = [f64::NAN; N];
     let points = values.first().map_or(0, Vec::len);
     for (q, slot) in out.iter_mut().enumerate() {
-        let all: Vec<f64> = values
-            .iter()
-            .flat_map(|s| s.iter().map(move |p| p[q]))
-            .filter(|v| v.is_finite())
-            .collect();
-        if all.len() < 2 {
-            continue;
-        }
-        let mean = all.iter().sum::<f64>() / all.len() as f64;
+        let all = finite_of(values, q);
         // Sample deviations (n − 1) here and per point below, as the paper's statistic reads.
-        let sd =
-            (all.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (all.len() - 1) as f64).sqrt();
+        let Some(sd) = sample_sd(&all) else {
+            continue;
+        };
+        let mean = all.iter().sum::<f64>() / all.len() as f64;
         if sd <= 0.0 {
             *slot = 0.0;
             continue;
@@ -315,11 +327,7 @@ pub fn normalised_deviation<const N: usize>(values: &[Vec<[f64; N]>]) -> [f64; N
                 .map(|s| (s[p][q] - mean) / sd)
                 .filter(|v| v.is_finite())
                 .collect();
-            if v.len() >= 2 {
-                let m = v.iter().sum::<f64>() / v.len() as f64;
-                let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64;
-                per_point.push(var.sqrt());
-            }
+            per_point.extend(sample_sd(&v));
         }
         if !per_point.is_empty() {
             *slot = per_point.iter().sum::<f64>() / per_point.len() as f64;

@@ -41,11 +41,7 @@ pub fn relative_spread<const N: usize>(values: &[Vec<[f64; N]>]) -> [f64; N] {
     let mut out = [f64::NAN; N];
     let points = values.first().map_or(0, Vec::len);
     for (q, slot) in out.iter_mut().enumerate() {
-        let all: Vec<f64> = values
-            .iter()
-            .flat_map(|s| s.iter().map(move |p| p[q]))
-            .filter(|v| v.is_finite())
-            .collect();
+        let all = super::consistency::finite_of(values, q);
         if all.is_empty() {
             continue;
         }
@@ -57,11 +53,7 @@ pub fn relative_spread<const N: usize>(values: &[Vec<[f64; N]>]) -> [f64; N] {
                 .filter_map(|s| s.get(p).map(|x| x[q]))
                 .filter(|v| v.is_finite())
                 .collect();
-            if v.len() >= 2 {
-                let m = v.iter().sum::<f64>() / v.len() as f64;
-                let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64;
-                sds.push(var.sqrt());
-            }
+            sds.extend(super::consistency::sample_sd(&v));
         }
         if !sds.is_empty() && magnitude > 0.0 {
             *slot = sds.iter().sum::<f64>() / sds.len() as f64 / magnitude;
