@@ -578,6 +578,8 @@ mod tests {
     }
 }
 
+pub mod layout;
+pub mod python;
 pub mod wait;
 
 /// Opening the services with the QoS every pilepose process uses, so that whoever comes first
@@ -637,6 +639,60 @@ pub mod open {
         s.try_into().map_err(|_| OpenError::Name(s.to_owned()))
     }
 
+    /// What each service is opened with beyond the deployment's [`Limits`]: publishers, the
+    /// samples a late subscriber gets (history), and the samples a subscriber may queue. Every
+    /// service is opened with safe overflow (a slow subscriber loses its oldest samples, never
+    /// blocks the publisher). Also written into the generated Python module (`layout`), so a
+    /// Python process creates a service as the daemon would.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    pub struct Qos {
+        /// Publishers the service allows.
+        pub max_publishers: usize,
+        /// Samples kept for late subscribers.
+        pub history_size: usize,
+        /// Samples a subscriber may queue (`None`: the deployment's `line_buffer`).
+        pub subscriber_max_buffer_size: Option<usize>,
+    }
+
+    impl Qos {
+        /// The samples a subscriber may queue in a deployment.
+        pub fn buffer(&self, l: Limits) -> usize {
+            self.subscriber_max_buffer_size.unwrap_or(l.line_buffer)
+        }
+    }
+
+    /// Scan lines: no history; the queue is the deployment's `line_buffer`.
+    pub const SCAN_LINES_QOS: Qos = Qos {
+        max_publishers: 2,
+        history_size: 0,
+        subscriber_max_buffer_size: None,
+    };
+    /// Tilt samples: a deep queue (encoders run at hundreds of Hz), no history.
+    pub const TILT_QOS: Qos = Qos {
+        max_publishers: 2,
+        history_size: 0,
+        subscriber_max_buffer_size: Some(1024),
+    };
+    /// Status: the latest one is kept for late subscribers.
+    pub const STATUS_QOS: Qos = Qos {
+        max_publishers: 2,
+        history_size: 1,
+        subscriber_max_buffer_size: Some(4),
+    };
+    /// Vehicle poses: the latest is kept for late subscribers, and a subscriber may queue a
+    /// second of them at 100 Hz.
+    pub const VEHICLE_POSE_QOS: Qos = Qos {
+        max_publishers: 2,
+        history_size: 1,
+        subscriber_max_buffer_size: Some(128),
+    };
+    /// Candidates: the latest set is kept for late subscribers.
+    pub const CANDIDATES_QOS: Qos = Qos {
+        max_publishers: 2,
+        history_size: 1,
+        subscriber_max_buffer_size: Some(8),
+    };
+
     /// Scan lines: safe overflow (a slow subscriber loses its oldest lines, never blocks the
     /// publisher), no history.
     pub fn scan_lines(
@@ -647,10 +703,10 @@ pub mod open {
         node.service_builder(&name(services::SCAN_LINES)?)
             .publish_subscribe::<[Beam]>()
             .user_header::<ScanLineHeader>()
-            .max_publishers(2)
+            .max_publishers(SCAN_LINES_QOS.max_publishers)
             .max_subscribers(l.max_subscribers)
-            .subscriber_max_buffer_size(l.line_buffer)
-            .history_size(0)
+            .history_size(SCAN_LINES_QOS.history_size)
+            .subscriber_max_buffer_size(SCAN_LINES_QOS.buffer(l))
             .enable_safe_overflow(true)
             .open_or_create()
             .map_err(OpenError::PubSub)
@@ -673,10 +729,10 @@ pub mod open {
     ) -> Result<publish_subscribe::PortFactory<ipc::Service, TiltSample, ()>, OpenError> {
         node.service_builder(&name(services::TILT)?)
             .publish_subscribe::<TiltSample>()
-            .max_publishers(2)
+            .max_publishers(TILT_QOS.max_publishers)
             .max_subscribers(l.max_subscribers)
-            .subscriber_max_buffer_size(1024)
-            .history_size(0)
+            .history_size(TILT_QOS.history_size)
+            .subscriber_max_buffer_size(TILT_QOS.buffer(l))
             .enable_safe_overflow(true)
             .open_or_create()
             .map_err(OpenError::PubSub)
@@ -689,10 +745,10 @@ pub mod open {
     ) -> Result<publish_subscribe::PortFactory<ipc::Service, DaemonStatus, ()>, OpenError> {
         node.service_builder(&name(services::STATUS)?)
             .publish_subscribe::<DaemonStatus>()
-            .max_publishers(2)
+            .max_publishers(STATUS_QOS.max_publishers)
             .max_subscribers(l.max_subscribers)
-            .history_size(1)
-            .subscriber_max_buffer_size(4)
+            .history_size(STATUS_QOS.history_size)
+            .subscriber_max_buffer_size(STATUS_QOS.buffer(l))
             .enable_safe_overflow(true)
             .open_or_create()
             .map_err(OpenError::PubSub)
@@ -706,10 +762,10 @@ pub mod open {
     ) -> Result<publish_subscribe::PortFactory<ipc::Service, VehiclePose, ()>, OpenError> {
         node.service_builder(&name(services::VEHICLE_POSE)?)
             .publish_subscribe::<VehiclePose>()
-            .max_publishers(2)
+            .max_publishers(VEHICLE_POSE_QOS.max_publishers)
             .max_subscribers(l.max_subscribers)
-            .history_size(1)
-            .subscriber_max_buffer_size(128)
+            .history_size(VEHICLE_POSE_QOS.history_size)
+            .subscriber_max_buffer_size(VEHICLE_POSE_QOS.buffer(l))
             .enable_safe_overflow(true)
             .open_or_create()
             .map_err(OpenError::PubSub)
@@ -722,10 +778,10 @@ pub mod open {
     ) -> Result<publish_subscribe::PortFactory<ipc::Service, AttackCandidates, ()>, OpenError> {
         node.service_builder(&name(services::CANDIDATES)?)
             .publish_subscribe::<AttackCandidates>()
-            .max_publishers(2)
+            .max_publishers(CANDIDATES_QOS.max_publishers)
             .max_subscribers(l.max_subscribers)
-            .history_size(1)
-            .subscriber_max_buffer_size(8)
+            .history_size(CANDIDATES_QOS.history_size)
+            .subscriber_max_buffer_size(CANDIDATES_QOS.buffer(l))
             .enable_safe_overflow(true)
             .open_or_create()
             .map_err(OpenError::PubSub)
