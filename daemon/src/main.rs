@@ -27,6 +27,9 @@ RUN --sim OPTIONS:
     --site X,Y,Z[,YAW]                the scene lies at X,Y,Z in the world the machine's poses are
                                       published in, turned YAW degrees (a site in UTM, say)
     --poses-after S                   the localisation publishes nothing before sim second S
+    --follow-poses                    another process drives the machine: the simulator publishes
+                                      no pose and scans from where pilepose/v1/vehicle/pose says
+                                      the machine is (examples/python/planner.py drives it)
     --prefix NAME                     iceoryx2 prefix (default iox2_, as the tools use)
 
 SOAK OPTIONS:
@@ -68,6 +71,7 @@ EXAMPLES:
     pileposed run --sim --approach 20,6,1           (watch the chosen pose hold its place)
     pileposed run --sim --scoop 12,8,-2.4,0         (a bucket takes the pose at 12 s)
     pileposed run --sim --site 512345.6,6543210.9,120,30   (poses in UTM, turned 30°)
+    pileposed run --sim --follow-poses             (with examples/python/planner.py driving)
     pileposed run --config /etc/pilepose/pileposed.toml
     pileposed check-config config/example.toml
     pileposed bench --device lms511 --frequency-hz 100 --seconds 10
@@ -116,6 +120,7 @@ fn main() {
     let mut scoops = Vec::new();
     let mut site: Option<String> = None;
     let mut poses_after = 0.0f64;
+    let mut follow_poses = false;
     while let Some(arg) = p.next().unwrap_or_else(bad) {
         match arg {
             Long("config") => {
@@ -159,6 +164,7 @@ fn main() {
             Long("poses-after") => {
                 poses_after = p.value().and_then(|v| v.parse()).unwrap_or_else(bad)
             }
+            Long("follow-poses") => follow_poses = true,
             Short('h') | Long("help") => {
                 print!("{HELP}");
                 return;
@@ -185,6 +191,7 @@ fn main() {
                     scoops,
                     site,
                     poses_after,
+                    follow_poses,
                 };
                 let (cfg, handle) = simulated(&device, &scene, opts);
                 (cfg, None, Some(handle))
@@ -219,6 +226,7 @@ struct SimArgs {
     scoops: Vec<String>,
     site: Option<String>,
     poses_after: f64,
+    follow_poses: bool,
 }
 
 #[cfg(feature = "sim")]
@@ -243,6 +251,7 @@ fn simulated(
             .map(|s| simulated::parse_site(&s).unwrap_or_else(bad))
             .unwrap_or_default(),
         poses_after_s: a.poses_after,
+        follow_poses: a.follow_poses,
     };
     let (cfg, handle) =
         simulated::start(device, scene, opts).unwrap_or_else(|(code, e)| fail(code, e));

@@ -31,6 +31,8 @@ pub struct Options {
     pub site: SiteFrame,
     /// No poses before this sim second.
     pub poses_after_s: f64,
+    /// Another process drives the machine: read its poses instead of publishing them.
+    pub follow_poses: bool,
 }
 
 /// Starts a simulator on a loopback port and returns the configuration that drives it.
@@ -41,7 +43,14 @@ pub fn start(device: &str, scene: &str, o: Options) -> Result<(Config, Handle), 
         scoops,
         site,
         poses_after_s,
+        follow_poses,
     } = o;
+    if follow_poses && approach.is_some() {
+        return Err((
+            2,
+            "--follow-poses and --approach both say who drives the machine: give one".to_owned(),
+        ));
+    }
     let prefix = prefix.as_deref();
     let model = DeviceModel::parse(device).ok_or_else(|| {
         (
@@ -59,8 +68,10 @@ pub fn start(device: &str, scene: &str, o: Options) -> Result<(Config, Handle), 
                 .ok_or((2, "--approach: no pile ahead of the scanner".to_owned()))?,
         );
     }
-    // The simulated machine's localisation publishes where the daemon listens.
+    // The simulated machine's localisation publishes where the daemon listens; or, when another
+    // process drives the machine, the simulator reads what it publishes there.
     sc.pose_prefix = Some(prefix.unwrap_or("iox2_").to_owned());
+    sc.follow_poses = follow_poses;
     sc.site = site;
     sc.poses_after_s = poses_after_s;
     let fixed_mount = device.starts_with("tim");

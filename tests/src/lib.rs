@@ -48,6 +48,40 @@ pub fn skip_note(why: &str) {
     );
 }
 
+/// A Python interpreter with iceoryx2's binding (PyPI `iceoryx2`, as
+/// `examples/python/requirements.txt` pins it), or `None` (with a note) when there is none.
+///
+/// It is `$PILEPOSE_PYTHON`; `.ci/run` makes a virtual environment and sets it, with
+/// `PILEPOSE_REQUIRE_PYTHON=1` so that a missing or broken one fails the test instead.
+pub fn python_with_iceoryx2() -> Option<PathBuf> {
+    let required = std::env::var("PILEPOSE_REQUIRE_PYTHON").is_ok_and(|v| v == "1");
+    let why = match std::env::var_os("PILEPOSE_PYTHON").map(PathBuf::from) {
+        None => "PILEPOSE_PYTHON is not set".to_owned(),
+        Some(python) => match std::process::Command::new(&python)
+            .args(["-c", "import iceoryx2"])
+            .output()
+        {
+            Ok(out) if out.status.success() => return Some(python),
+            Ok(out) => format!(
+                "{} cannot import iceoryx2: {}",
+                python.display(),
+                String::from_utf8_lossy(&out.stderr).trim()
+            ),
+            Err(e) => format!("{} does not run: {e}", python.display()),
+        },
+    };
+    if required {
+        panic!("PILEPOSE_REQUIRE_PYTHON=1 but {why}");
+    }
+    use std::io::Write;
+    let test = std::thread::current().name().unwrap_or("a test").to_owned();
+    let _ = writeln!(
+        std::io::stderr().lock(),
+        "SKIPPED {test}: {why} (python3 -m venv V && V/bin/pip install -r examples/python/requirements.txt, then PILEPOSE_PYTHON=V/bin/python)"
+    );
+    None
+}
+
 /// A shared cloud file (`../shared/data/clouds/NAME`), or `None` (with a note) when it is not there.
 /// `PILEPOSE_REQUIRE_DATA=1` makes a missing file fail the test.
 pub fn shared_cloud(name: &str) -> Option<PathBuf> {

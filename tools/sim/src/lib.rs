@@ -18,6 +18,7 @@
 pub mod capture;
 pub mod cli;
 pub mod device;
+pub mod follow;
 pub mod heap;
 pub mod pose_error;
 pub mod protocol;

@@ -446,6 +446,9 @@ pub struct ScanGenerator {
     pub scanner: ScannerConfig,
     /// The machine's drive, if it moves (the scanner is then mounted on it).
     pub path: Option<VehiclePath>,
+    /// A machine another process drives: its published track, and the CLOCK_MONOTONIC ns of sim
+    /// second 0. Takes the place of `path`.
+    pub follow: Option<(crate::follow::PoseTrack, u64)>,
     ground: Ground,
     raycaster: Raycaster,
     rng: Rng,
@@ -461,6 +464,7 @@ impl ScanGenerator {
             model,
             scanner,
             path: None,
+            follow: None,
             ground: scene.ground,
             raycaster: Raycaster::new(scene),
             rng: Rng::new(seed),
@@ -476,10 +480,16 @@ impl ScanGenerator {
     /// Origin and direction of a beam in the world at sim time `t` (the vehicle's pose applied).
     pub fn beam_at(&self, theta: f64, tilt: f64, t: f64) -> (DVec3, DVec3) {
         let (o, d) = self.scanner.beam(theta, tilt);
-        match &self.path {
+        let pose = match (&self.follow, &self.path) {
+            (Some((track, origin_ns)), _) => {
+                track.at(origin_ns.saturating_add((t.max(0.0) * 1e9) as u64))
+            }
+            (None, Some(path)) => Some(path.at(t)),
+            (None, None) => None,
+        };
+        match pose {
             None => (o, d),
-            Some(path) => {
-                let (p, yaw) = path.at(t);
+            Some((p, yaw)) => {
                 let r = DMat3::from_rotation_z(yaw);
                 (p + r * o, r * d)
             }

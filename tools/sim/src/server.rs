@@ -8,6 +8,7 @@
 //! clock, which is meant for one client and streams exactly as fast as that client reads.
 
 use crate::device::DeviceModel;
+use crate::follow::{PoseTrack, TrackPose};
 use crate::pose_error::PoseCorruptor;
 use crate::protocol::{DeviceState, Reply, Responder, raw_answer, recorded_events, refusal};
 use crate::rng::Rng;
@@ -164,6 +165,10 @@ pub struct SimConfig {
     /// Publish the machine's true pose on the `VEHICLE_POSE` iceoryx2 service under this prefix,
     /// 50 times a second, as a localisation system would (real-time clock only).
     pub pose_prefix: Option<String>,
+    /// Instead of publishing poses, read them from that service: another process drives the
+    /// machine (a planner), and the scanner rides where it says (real-time clock only; `path` is
+    /// then unused).
+    pub follow_poses: bool,
     /// Where the scene lies in the world the published poses are in.
     pub site: SiteFrame,
     /// No poses are published before this sim second (a localisation that starts late).
@@ -194,6 +199,7 @@ impl SimConfig {
             replay: None,
             path: None,
             pose_prefix: None,
+            follow_poses: false,
             site: SiteFrame::default(),
             poses_after_s: 0.0,
             pose_jump: None,
@@ -222,6 +228,8 @@ pub struct SimStats {
     pub encoder_datagrams: AtomicU64,
     /// Vehicle poses published.
     pub poses_published: AtomicU64,
+    /// Vehicle poses read from another process and followed (`follow_poses`).
+    pub poses_followed: AtomicU64,
     /// Scoops taken.
     pub scoops: AtomicU64,
     /// Simulated µs of scanning over every power-on (the sum of the scans' periods).
@@ -393,6 +401,8 @@ struct Device {
 
 struct Shared {
     cfg: SimConfig,
+    /// Where another process drives the machine (`follow_poses`).
+    track: PoseTrack,
     scoops: Mutex<Vec<Scoop>>,
     device: Mutex<Device>,
     stats: Arc<SimStats>,
@@ -421,10 +431,14 @@ impl Shared {
 impl Device {
     /// A device just powered on: the first time with the configured counter and clock, after a
     /// power cycle with both at zero.
-    fn new(cfg: &SimConfig, first: bool) -> Self {
+    fn new(cfg: &SimConfig, first: bool, track: &PoseTrack) -> Self {
         let mut generator =
             ScanGenerator::new(cfg.model.clone(), &cfg.scene, cfg.scanner.clone(), cfg.seed);
         generator.path = cfg.path;
+        let origin_ns = shm_types::monotonic_ns();
+        if cfg.follow_poses {
+            generator.follow = Some((track.clone(), origin_ns));
+        }
         Device {
             state: DeviceState::new(cfg.model.clone()),
             generator,
@@ -433,7 +447,7 @@ impl Device {
             telegram_counter: 0,
             clock_start_us: if first { cfg.clock_start_us } else { 0 },
             origin: Instant::now(),
-            origin_ns: shm_types::monotonic_ns(),
+            origin_ns,
             subscribers: Vec::new(),
             replay_at: 0,
             power_off_until: None,
@@ -513,8 +527,10 @@ pub fn start(cfg: SimConfig) -> io::Result<SimHandle> {
     listener.set_nonblocking(true)?;
     let stats = Arc::new(SimStats::default());
     let stop = Arc::new(AtomicBool::new(false));
+    let track = PoseTrack::new();
     let shared = Arc::new(Shared {
-        device: Mutex::new(Device::new(&cfg, true)),
+        device: Mutex::new(Device::new(&cfg, true, &track)),
+        track,
         scoops: Mutex::new(Vec::new()),
         cfg,
         stats: Arc::clone(&stats),
@@ -542,7 +558,12 @@ pub fn start(cfg: SimConfig) -> io::Result<SimHandle> {
         if let Some(prefix) = shared.cfg.pose_prefix.clone() {
             let s = Arc::clone(&shared);
             threads.push(std::thread::spawn(move || {
-                if let Err(e) = pose_loop(&s, &prefix) {
+                let result = if s.cfg.follow_poses {
+                    follow_loop(&s, &prefix)
+                } else {
+                    pose_loop(&s, &prefix)
+                };
+                if let Err(e) = result {
                     log::warn!("sick-sim: no vehicle poses: {e}");
                 }
             }));
@@ -572,7 +593,7 @@ fn accept_loop(mut listener: TcpListener, addr: SocketAddr, shared: &Arc<Shared>
                 // The off window passed before this loop saw it: power on without rebinding.
                 let mut dev = shared.device();
                 let generation = dev.generation;
-                *dev = Device::new(&shared.cfg, false);
+                *dev = Device::new(&shared.cfg, false, &shared.track);
                 dev.generation = generation;
                 shared.stats.recovered(FaultKind::PowerCycle);
             }
@@ -584,7 +605,7 @@ fn accept_loop(mut listener: TcpListener, addr: SocketAddr, shared: &Arc<Shared>
                     listening = true;
                     let mut dev = shared.device();
                     let generation = dev.generation;
-                    *dev = Device::new(&shared.cfg, false);
+                    *dev = Device::new(&shared.cfg, false, &shared.track);
                     dev.generation = generation;
                     shared.stats.recovered(FaultKind::PowerCycle);
                     log::info!("sick-sim: powered on again");
@@ -761,6 +782,52 @@ fn pose_loop(shared: &Arc<Shared>, prefix: &str) -> Result<(), String> {
             shared.stats.poses_published.fetch_add(1, Ordering::Relaxed);
         }
         std::thread::sleep(period);
+    }
+    Ok(())
+}
+
+/// Reads the poses another process publishes (`follow_poses`) into the track the scanner rides on,
+/// 50 times a second. Poses without `VALID`, with non-finite fields, or older than the newest are
+/// left out, as the daemon leaves them out.
+fn follow_loop(shared: &Arc<Shared>, prefix: &str) -> Result<(), String> {
+    use iceoryx2::prelude::*;
+    let mut cfg = iceoryx2::config::Config::default();
+    cfg.global.prefix =
+        FileName::new(prefix.as_bytes()).map_err(|e| format!("{prefix:?}: {e:?}"))?;
+    let node = NodeBuilder::new()
+        .config(&cfg)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| format!("{e:?}"))?;
+    let svc = shm_types::open::vehicle_pose(&node, shm_types::open::Limits::default())
+        .map_err(|e| e.to_string())?;
+    let subscriber = svc
+        .subscriber_builder()
+        .create()
+        .map_err(|e| format!("{e:?}"))?;
+    let site = shared.cfg.site;
+    while !shared.stop.load(Ordering::SeqCst) {
+        while let Ok(Some(sample)) = subscriber.receive() {
+            let pose = *sample.payload();
+            let finite = pose
+                .position
+                .iter()
+                .chain(&pose.orientation)
+                .all(|v| v.is_finite());
+            if pose.flags & shm_types::pose_flags::VALID == 0 || !finite {
+                continue;
+            }
+            let position = site.to_scene(glam::DVec3::from(pose.position));
+            let yaw = crate::follow::yaw_of(pose.orientation) - site.yaw_deg.to_radians();
+            if shared.track.push(TrackPose {
+                stamp_ns: pose.stamp_ns,
+                position,
+                yaw,
+            }) {
+                shared.stats.poses_followed.fetch_add(1, Ordering::Relaxed);
+            }
+        }
+        std::thread::sleep(Duration::from_millis(20));
     }
     Ok(())
 }

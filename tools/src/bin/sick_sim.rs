@@ -58,6 +58,9 @@ A MOVING MACHINE AND A BUCKET (built-ins also: pile-ramp, ramps, ramp-touching, 
                                     are unchanged)          e.g. --site 512345.6,6543210.9,120,30
     --poses-after S                 publish no pose before sim second S (a localisation that
                                     starts late)                          e.g. --poses-after 5
+    --follow-poses                  with --pose-prefix: read the poses another process publishes
+                                    there and scan from where they put the machine, instead of
+                                    publishing any (a planner drives it)
 
 SCANNER (override the scene file's [scanner] table):
     --position X,Y,Z           tilt axis in the world, m (default 0,0,3)   e.g. --position 0,0,2.5
@@ -158,6 +161,7 @@ fn run() -> Result<(), (i32, String)> {
     let mut pose_prefix = None;
     let mut site = None;
     let mut poses_after = 0.0f64;
+    let mut follow_poses = false;
     let mut p = lexopt::Parser::from_env();
     let err = |e: lexopt::Error| (2, e.to_string());
     while let Some(arg) = p.next().map_err(err)? {
@@ -192,6 +196,7 @@ fn run() -> Result<(), (i32, String)> {
                 site = Some(cli::parse_site(&v).map_err(usage)?);
             }
             Long("poses-after") => poses_after = p.value().map_err(err)?.parse().map_err(err)?,
+            Long("follow-poses") => follow_poses = true,
             Long("close-after") => {
                 faults.close_after = Some(p.value().map_err(err)?.parse().map_err(err)?)
             }
@@ -327,6 +332,12 @@ fn run() -> Result<(), (i32, String)> {
                 .ok_or_else(|| usage("--approach: no pile ahead of the scanner".into()))?,
         );
     }
+    if follow_poses && (pose_prefix.is_none() || cfg.path.is_some()) {
+        return Err(usage(
+            "--follow-poses needs --pose-prefix, and no --approach (one of them drives)".into(),
+        ));
+    }
+    cfg.follow_poses = follow_poses;
     cfg.pose_prefix = pose_prefix;
     cfg.site = site.unwrap_or_default();
     cfg.poses_after_s = poses_after;
