@@ -11,8 +11,8 @@ use scorer::params::Method;
 use scorer::pose_gate::{PoseCounters, PoseGate, PoseInput};
 use shm_types::open;
 use shm_types::{
-    AttackCandidate, AttackCandidates, MAX_CANDIDATES, VehiclePose, candidate_flags, method,
-    monotonic_ns, pose_flags,
+    AttackCandidate, AttackCandidates, MAX_CANDIDATES, ScoredCloudHeader, ScoredPoint, VehiclePose,
+    candidate_flags, method, monotonic_ns, point_class, pose_flags,
 };
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
@@ -194,6 +194,58 @@ fn take_pose(p: &VehiclePose, gate: &mut PoseGate, scorer: &mut Scorer, counters
     counters.poses = gate.counters();
 }
 
+// The scored cloud's class codes are the scorer's own.
+const _: () = assert!(
+    Class::Unknown as u8 == point_class::UNKNOWN
+        && Class::Ground as u8 == point_class::GROUND
+        && Class::Pile as u8 == point_class::PILE
+        && Class::Wall as u8 == point_class::WALL
+        && Class::Fragment as u8 == point_class::FRAGMENT
+        && Class::Ramp as u8 == point_class::RAMP
+);
+
+type CloudPublisher = iceoryx2::port::publisher::Publisher<
+    iceoryx2::service::ipc::Service,
+    [ScoredPoint],
+    ScoredCloudHeader,
+>;
+
+/// Publishes the cloud a sweep was scored on, each point with its class, as offsets from the
+/// cloud's local origin (f32 keeps millimetres there, wherever the site is).
+fn publish_cloud(publisher: &CloudPublisher, out: &SweepOutput, last_line_ns: u64) {
+    let origin = out.local.origin;
+    let r = &out.result;
+    let mut sample = match publisher.loan_slice_uninit(out.points.len()) {
+        Ok(s) => s,
+        Err(e) => {
+            log::debug!("scored cloud not sent: {e:?}");
+            return;
+        }
+    };
+    *sample.user_header_mut() = ScoredCloudHeader {
+        sweep_id: out.sweep_id,
+        last_line_ns,
+        published_ns: monotonic_ns(),
+        origin: origin.to_array(),
+        count: out.points.len() as u32,
+        reserved: 0,
+    };
+    let sample = sample.write_from_fn(|i| ScoredPoint {
+        offset: (out.points[i].position - origin).as_vec3().to_array(),
+        cluster: r
+            .clusters
+            .get(i)
+            .copied()
+            .flatten()
+            .unwrap_or(point_class::NO_CLUSTER),
+        class: r.classes.get(i).map_or(point_class::UNKNOWN, |&c| c as u8),
+        reserved: [0; 3],
+    });
+    if let Err(e) = sample.send() {
+        log::debug!("scored cloud not sent: {e:?}");
+    }
+}
+
 fn log_choice(out: &SweepOutput) {
     let Some(i) = out.choice.index else {
         if out.choice.gone {
@@ -269,6 +321,16 @@ pub fn run(
     })?;
     let candidates = iox::retry("the candidate publisher", ipc_cfg, || {
         cand_svc.publisher_builder().create()
+    })?;
+    let cloud_svc = iox::retry("the scored-cloud service", ipc_cfg, || {
+        open::cloud(&node, limits)
+    })?;
+    let cloud = iox::retry("the scored-cloud publisher", ipc_cfg, || {
+        cloud_svc
+            .publisher_builder()
+            .initial_max_slice_len(open::CLOUD_INITIAL_POINTS)
+            .allocation_strategy(iceoryx2::prelude::AllocationStrategy::PowerOfTwo)
+            .create()
     })?;
     let lines_event = iox::retry("the scan-line event", ipc_cfg, || {
         open::scan_line_event(&node)
@@ -348,6 +410,7 @@ pub fn run(
                 log::debug!("candidates not sent: {e:?}");
             }
             counters.pose_refused = false;
+            publish_cloud(&cloud, &out, took);
             log_choice(&out);
             let t = &out.result.times;
             log::debug!(

@@ -705,7 +705,9 @@ fn run_sim_publishes_candidates_from_its_first_sweep() {
     std::fs::create_dir_all(&dir).unwrap();
     let d = spawn_sim_daemon(dir, &prefix, &["--scene", "builtin:twin-cones"]);
     wait_notify(&d, "READY=1", Duration::from_secs(30));
-    let (_node, sub) = candidate_sub(&d.prefix);
+    let (node, sub) = candidate_sub(&d.prefix);
+    let cloud_svc = shm_types::open::cloud(&node, Default::default()).unwrap();
+    let clouds = cloud_svc.subscriber_builder().create().unwrap();
     let sets = sets_until(&sub, Duration::from_secs(60), |s| s.len() >= 3);
     for set in &sets {
         assert_eq!(set.flags & candidate_flags::NO_SCORER, 0);
@@ -713,6 +715,47 @@ fn run_sim_publishes_candidates_from_its_first_sweep() {
     }
     // Candidates from the first sweep; a choice once a place has held for two.
     choices_settle(&sets);
+
+    // The cloud each sweep was scored on comes beside its candidates, each point with its class.
+    let mut checked = 0;
+    while let Some(sample) = clouds.receive().unwrap() {
+        let h = *sample.user_header();
+        let Some(set) = sets.iter().find(|s| s.sweep_id == h.sweep_id) else {
+            continue;
+        };
+        let points = sample.payload();
+        assert_eq!(points.len(), h.count as usize);
+        assert_eq!(h.count, set.cloud_points);
+        let of = |class| points.iter().filter(|p| p.class == class).count() as u32;
+        assert_eq!(of(shm_types::point_class::PILE), set.pile_points);
+        assert_eq!(of(shm_types::point_class::GROUND), set.ground_points);
+        let origin = DVec3::from(h.origin);
+        // The twin cones stand at x = 14, y = ±2.2, 6 m in radius, 3 m high.
+        for p in points
+            .iter()
+            .filter(|p| p.class == shm_types::point_class::PILE)
+        {
+            let w = origin + DVec3::from(p.offset.map(f64::from));
+            assert!(
+                w.x > 7.0 && w.x < 21.0 && w.y.abs() < 9.0 && w.z > -0.05 && w.z < 3.1,
+                "{w}"
+            );
+            assert_ne!(p.cluster, shm_types::point_class::NO_CLUSTER);
+        }
+        // Most ground is level; the rest is the ramp beside the cones and the box's flat top.
+        let level = points
+            .iter()
+            .filter(|p| p.class == shm_types::point_class::GROUND)
+            .filter(|p| (h.origin[2] + f64::from(p.offset[2])).abs() < 0.05)
+            .count() as f64;
+        assert!(
+            level > 0.9 * f64::from(set.ground_points),
+            "{level} level of {}",
+            set.ground_points
+        );
+        checked += 1;
+    }
+    assert!(checked >= 1, "no scored cloud of the {} sweeps", sets.len());
 }
 
 /// A candidate set published in the world `site` puts the scene at, mapped back into the scene's

@@ -201,6 +201,40 @@ class DaemonStatus(ctypes.Structure):
         return "pilepose::DaemonStatus.v5"
 
 
+class ScoredCloudHeader(ctypes.Structure):
+    """`pilepose::ScoredCloudHeader.v1`: 56 bytes."""
+
+    _fields_ = [
+        ("sweep_id", ctypes.c_uint64),
+        ("last_line_ns", ctypes.c_uint64),
+        ("published_ns", ctypes.c_uint64),
+        ("origin", ctypes.c_double * 3),
+        ("count", ctypes.c_uint32),
+        ("reserved", ctypes.c_uint32),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        """The iceoryx2 type name, as the Rust side declares it."""
+        return "pilepose::ScoredCloudHeader.v1"
+
+
+class ScoredPoint(ctypes.Structure):
+    """`pilepose::ScoredPoint.v1`: 20 bytes."""
+
+    _fields_ = [
+        ("offset", ctypes.c_float * 3),
+        ("cluster", ctypes.c_uint32),
+        ("class", ctypes.c_uint8),
+        ("reserved", ctypes.c_uint8 * 3),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        """The iceoryx2 type name, as the Rust side declares it."""
+        return "pilepose::ScoredPoint.v1"
+
+
 # The layout as Rust has it: size, alignment and every field's offset.
 LAYOUT = {
     "ScanLineHeader": (112, 8, {"first_beam_ns": 0, "beam_interval_ns": 8, "received_ns": 16, "published_ns": 24, "device_start_us": 32, "device_transmit_us": 40, "sweep_id": 48, "sequence": 56, "serial": 64, "scan_counter": 68, "telegram_counter": 70, "start_angle_rad": 72, "step_rad": 76, "beam_count": 80, "echo_count": 84, "tilt_first_rad": 88, "tilt_last_rad": 92, "scans_lost_before": 96, "flags": 100, "scan_frequency_hz": 104, "reserved": 108}),
@@ -210,6 +244,8 @@ LAYOUT = {
     "AttackCandidate": (80, 8, {"position": 0, "heading_rad": 24, "score": 32, "volume_m3": 36, "quantities": 40, "coverage": 72, "reserved": 76}),
     "AttackCandidates": (1496, 8, {"sweep_id": 0, "sweep_start_ns": 8, "sweep_end_ns": 16, "last_line_ns": 24, "published_ns": 32, "ground_normal": 40, "ground_offset": 64, "cloud_evictions": 72, "sweeps_scored": 80, "lines_missed": 88, "cloud_origin": 96, "cloud_rebases": 120, "cloud_out_of_range": 128, "mixed_pixels": 136, "poses_accepted": 144, "poses_rejected_content": 152, "poses_rejected_stamp": 160, "pile_volume_m3": 168, "lines": 172, "cloud_points": 176, "pile_points": 180, "ground_points": 184, "piles": 188, "count": 192, "chosen": 196, "chosen_track": 200, "flags": 204, "method": 208, "reserved": 212, "candidates": 216}),
     "DaemonStatus": (408, 8, {"stamp_ns": 0, "connects": 8, "reconnects": 16, "frames": 24, "checksum_errors": 32, "resyncs": 40, "scans": 48, "scans_lost": 56, "duplicates": 64, "watchdog_trips": 72, "lines_published": 80, "lines_dropped": 88, "sweep_id": 96, "sweeps_scored": 104, "cloud_evictions": 112, "cloud_points": 120, "cloud_rebases": 128, "cloud_out_of_range": 136, "mixed_pixels": 144, "poses_accepted": 152, "poses_rejected_content": 160, "poses_rejected_stamp": 168, "device_restarts": 176, "disconnects": 184, "connect_failures": 192, "device_errors": 200, "tilt_datagrams": 208, "tilt_foreign": 216, "tilt_bad": 224, "scan_rate_hz": 232, "state": 236, "last_error_len": 240, "reserved": 244, "last_error": 248}),
+    "ScoredCloudHeader": (56, 8, {"sweep_id": 0, "last_line_ns": 8, "published_ns": 16, "origin": 24, "count": 48, "reserved": 52}),
+    "ScoredPoint": (20, 4, {"offset": 0, "cluster": 12, "class": 16, "reserved": 17}),
 }
 
 
@@ -221,6 +257,7 @@ class services:
     VEHICLE_POSE = "pilepose/v1/vehicle/pose"
     CANDIDATES = "pilepose/v1/scorer/candidates"
     STATUS = "pilepose/v1/daemon/status"
+    CLOUD = "pilepose/v1/scorer/cloud"
 
 
 # What each service is opened with, so that whoever comes first creates it as the daemon
@@ -231,6 +268,7 @@ QOS = {
     services.VEHICLE_POSE: {"max_publishers": 2, "max_subscribers": 8, "history_size": 1, "subscriber_max_buffer_size": 128, "enable_safe_overflow": True},
     services.CANDIDATES: {"max_publishers": 2, "max_subscribers": 8, "history_size": 1, "subscriber_max_buffer_size": 8, "enable_safe_overflow": True},
     services.STATUS: {"max_publishers": 2, "max_subscribers": 8, "history_size": 1, "subscriber_max_buffer_size": 4, "enable_safe_overflow": True},
+    services.CLOUD: {"max_publishers": 2, "max_subscribers": 8, "history_size": 1, "subscriber_max_buffer_size": 2, "enable_safe_overflow": True},
 }
 
 MAX_CANDIDATES = 16
@@ -273,6 +311,18 @@ class line_flags:
     SWEEP_START = 16
     AFTER_RECONNECT = 32
     DEVICE_RESTART = 64
+
+
+class point_class:
+    """ScoredPoint.class."""
+
+    UNKNOWN = 0
+    GROUND = 1
+    PILE = 2
+    WALL = 3
+    FRAGMENT = 4
+    RAMP = 5
+    NO_CLUSTER = 4294967295
 
 
 # DaemonStatus.state, by value.

@@ -278,6 +278,26 @@ pub fn types() -> Vec<TypeLayout> {
                 field!(DaemonStatus, last_error, U8, ERROR_TEXT_LEN),
             ],
         ),
+        layout::<ScoredCloudHeader>(
+            "ScoredCloudHeader",
+            vec![
+                field!(ScoredCloudHeader, sweep_id, U64),
+                field!(ScoredCloudHeader, last_line_ns, U64),
+                field!(ScoredCloudHeader, published_ns, U64),
+                field!(ScoredCloudHeader, origin, F64, 3),
+                field!(ScoredCloudHeader, count, U32),
+                field!(ScoredCloudHeader, reserved, U32),
+            ],
+        ),
+        layout::<ScoredPoint>(
+            "ScoredPoint",
+            vec![
+                field!(ScoredPoint, offset, F32, 3),
+                field!(ScoredPoint, cluster, U32),
+                field!(ScoredPoint, class, U8),
+                field!(ScoredPoint, reserved, U8, 3),
+            ],
+        ),
     ]
 }
 

@@ -35,6 +35,9 @@ pub mod services {
     pub const CANDIDATES: &str = "pilepose/v1/scorer/candidates";
     /// [`DaemonStatus`](crate::DaemonStatus): the daemon's state and counters, at least once a second.
     pub const STATUS: &str = "pilepose/v1/daemon/status";
+    /// [`ScoredCloudHeader`](crate::ScoredCloudHeader) + `[ScoredPoint]`: the cloud each sweep was
+    /// scored on, every point with its class, once per sweep (what a viewer or a recorder shows).
+    pub const CLOUD: &str = "pilepose/v1/scorer/cloud";
 }
 
 /// Beams a scan line may carry: 5 echoes of a 1141-beam LMS5xx scan (0.1667°).
@@ -522,6 +525,72 @@ impl DaemonStatus {
     }
 }
 
+/// The user header of a scored-cloud sample; the payload is `[ScoredPoint]` of `count` elements.
+#[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("pilepose::ScoredCloudHeader.v1")]
+#[repr(C)]
+pub struct ScoredCloudHeader {
+    /// The sweep, as in [`AttackCandidates::sweep_id`].
+    pub sweep_id: u64,
+    /// Host time of the sweep's last scan line, ns.
+    pub last_line_ns: u64,
+    /// Host time published, ns.
+    pub published_ns: u64,
+    /// The world point every [`ScoredPoint::offset`] is from, m (the cloud's local origin, so
+    /// that f32 offsets keep millimetres at UTM-sized coordinates).
+    pub origin: [f64; 3],
+    /// Points in the payload.
+    pub count: u32,
+    /// Reserved, zero.
+    pub reserved: u32,
+}
+
+/// One point of a scored cloud.
+#[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("pilepose::ScoredPoint.v1")]
+#[repr(C)]
+pub struct ScoredPoint {
+    /// World position minus [`ScoredCloudHeader::origin`], world axes, m.
+    pub offset: [f32; 3],
+    /// The pile cluster it belongs to ([`point_class::NO_CLUSTER`]: none).
+    pub cluster: u32,
+    /// Its class ([`point_class`]).
+    pub class: u8,
+    /// Reserved, zero.
+    pub reserved: [u8; 3],
+}
+
+/// [`ScoredPoint::class`] values (the scorer's classes).
+pub mod point_class {
+    /// Too few neighbours, not planar, or linear.
+    pub const UNKNOWN: u8 = 0;
+    /// Level and planar: drivable ground.
+    pub const GROUND: u8 = 1;
+    /// Inclined, in a pile cluster.
+    pub const PILE: u8 = 2;
+    /// Steeper than a pile: walls, machines, box faces.
+    pub const WALL: u8 = 3;
+    /// Pile-like, in a cluster too small to be a pile.
+    pub const FRAGMENT: u8 = 4;
+    /// Pile-like point by point, on a plane over a wide patch: a drivable ramp.
+    pub const RAMP: u8 = 5;
+    /// [`ScoredPoint::cluster`] of a point in no pile cluster.
+    pub const NO_CLUSTER: u32 = u32::MAX;
+
+    /// A lowercase name.
+    pub fn name(class: u8) -> &'static str {
+        match class {
+            UNKNOWN => "unknown",
+            GROUND => "ground",
+            PILE => "pile",
+            WALL => "wall",
+            FRAGMENT => "fragment",
+            RAMP => "ramp",
+            _ => "invalid",
+        }
+    }
+}
+
 // Layout guards: a change here is a wire change, so bump the type name's version with it.
 const _: () = assert!(core::mem::size_of::<ScanLineHeader>() == 112);
 const _: () = assert!(core::mem::size_of::<Beam>() == 12);
@@ -530,6 +599,8 @@ const _: () = assert!(core::mem::size_of::<VehiclePose>() == 72);
 const _: () = assert!(core::mem::size_of::<AttackCandidate>() == 80);
 const _: () = assert!(core::mem::size_of::<AttackCandidates>() == 216 + 80 * MAX_CANDIDATES);
 const _: () = assert!(core::mem::size_of::<DaemonStatus>() == 128 + 13 * 8 + 16 + ERROR_TEXT_LEN);
+const _: () = assert!(core::mem::size_of::<ScoredCloudHeader>() == 56);
+const _: () = assert!(core::mem::size_of::<ScoredPoint>() == 20);
 
 #[cfg(test)]
 mod tests {
@@ -692,6 +763,15 @@ pub mod open {
         history_size: 1,
         subscriber_max_buffer_size: Some(8),
     };
+    /// The scored cloud: the latest is kept for late subscribers; a subscriber queues two.
+    pub const CLOUD_QOS: Qos = Qos {
+        max_publishers: 2,
+        history_size: 1,
+        subscriber_max_buffer_size: Some(2),
+    };
+    /// Points a scored-cloud publisher's first samples hold; bigger clouds grow the samples
+    /// (`AllocationStrategy::PowerOfTwo`).
+    pub const CLOUD_INITIAL_POINTS: usize = 1 << 16;
 
     /// Scan lines: safe overflow (a slow subscriber loses its oldest lines, never blocks the
     /// publisher), no history.
@@ -782,6 +862,26 @@ pub mod open {
             .max_subscribers(l.max_subscribers)
             .history_size(CANDIDATES_QOS.history_size)
             .subscriber_max_buffer_size(CANDIDATES_QOS.buffer(l))
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(OpenError::PubSub)
+    }
+
+    /// The scored cloud of each sweep.
+    pub fn cloud(
+        node: &Node<ipc::Service>,
+        l: Limits,
+    ) -> Result<
+        publish_subscribe::PortFactory<ipc::Service, [ScoredPoint], ScoredCloudHeader>,
+        OpenError,
+    > {
+        node.service_builder(&name(services::CLOUD)?)
+            .publish_subscribe::<[ScoredPoint]>()
+            .user_header::<ScoredCloudHeader>()
+            .max_publishers(CLOUD_QOS.max_publishers)
+            .max_subscribers(l.max_subscribers)
+            .history_size(CLOUD_QOS.history_size)
+            .subscriber_max_buffer_size(CLOUD_QOS.buffer(l))
             .enable_safe_overflow(true)
             .open_or_create()
             .map_err(OpenError::PubSub)

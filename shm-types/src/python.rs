@@ -95,6 +95,7 @@ import ctypes"
         ("VEHICLE_POSE", services::VEHICLE_POSE),
         ("CANDIDATES", services::CANDIDATES),
         ("STATUS", services::STATUS),
+        ("CLOUD", services::CLOUD),
     ] {
         let _ = writeln!(out, "    {name} = \"{value}\"");
     }
@@ -119,6 +120,7 @@ import ctypes"
         ("VEHICLE_POSE", open::VEHICLE_POSE_QOS),
         ("CANDIDATES", open::CANDIDATES_QOS),
         ("STATUS", open::STATUS_QOS),
+        ("CLOUD", open::CLOUD_QOS),
     ] {
         let _ = writeln!(out, "    services.{name}: {},", qos(q));
     }
@@ -170,6 +172,20 @@ import ctypes"
             ("SWEEP_START", line_flags::SWEEP_START.into()),
             ("AFTER_RECONNECT", line_flags::AFTER_RECONNECT.into()),
             ("DEVICE_RESTART", line_flags::DEVICE_RESTART.into()),
+        ],
+    );
+    constants(
+        &mut out,
+        "point_class",
+        "ScoredPoint.class.",
+        &[
+            ("UNKNOWN", point_class::UNKNOWN.into()),
+            ("GROUND", point_class::GROUND.into()),
+            ("PILE", point_class::PILE.into()),
+            ("WALL", point_class::WALL.into()),
+            ("FRAGMENT", point_class::FRAGMENT.into()),
+            ("RAMP", point_class::RAMP.into()),
+            ("NO_CLUSTER", point_class::NO_CLUSTER.into()),
         ],
     );
     let named = |out: &mut String, var: &str, doc: &str, f: fn(u32) -> &'static str| {

@@ -162,7 +162,10 @@ mod tests {
         });
         let (o, d) = g.beam_at(0.3, 0.1, 1.0);
         let turned = glam::DMat3::from_rotation_z(std::f64::consts::FRAC_PI_2);
-        assert!((o - (DVec3::new(0.0, 2.0, 0.0) + turned * o0)).length() < 1e-9, "{o}");
+        assert!(
+            (o - (DVec3::new(0.0, 2.0, 0.0) + turned * o0)).length() < 1e-9,
+            "{o}"
+        );
         assert!((d - turned * d0).length() < 1e-12);
     }
 
