@@ -54,8 +54,11 @@ fn a_field_left_out_of_a_table_is_named() {
 #[test]
 fn a_struct_field_must_name_a_type_listed_before_it() {
     let mut types = layout::types();
-    let n = types.len();
-    types[n - 2].fields.last_mut().unwrap().element = Element::Struct("DaemonStatus");
+    let n = types
+        .iter()
+        .position(|t| t.name == "AttackCandidates")
+        .unwrap();
+    types[n].fields.last_mut().unwrap().element = Element::Struct("DaemonStatus");
     assert_eq!(
         layout::check(&types),
         Err(LayoutError::UnknownElement {
@@ -63,7 +66,7 @@ fn a_struct_field_must_name_a_type_listed_before_it() {
             field: "candidates"
         })
     );
-    types[n - 2].fields.last_mut().unwrap().element = Element::Prim(Prim::U8);
+    types[n].fields.last_mut().unwrap().element = Element::Prim(Prim::U8);
     assert!(layout::check(&types).is_err());
 }
 
