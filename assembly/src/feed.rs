@@ -1,4 +1,5 @@
-//! A scan line (the `SCAN_LINES` payload) as the scorer takes it.
+//! A scan line (the `SCAN_LINES` payload) and a vehicle pose (`VEHICLE_POSE`) as the scorer takes
+//! them.
 
 use scorer::incremental::{Echo, LineMeta};
 use shm_types::{Beam, ScanLineHeader, line_flags};
@@ -25,4 +26,14 @@ pub fn echoes(beams: &[Beam], out: &mut Vec<Echo>) {
         tilt_rad: b.tilt_rad,
         rssi: b.rssi,
     }));
+}
+
+/// A published vehicle pose as the scorer's pose gate takes it.
+pub fn pose_input(p: &shm_types::VehiclePose) -> scorer::pose_gate::PoseInput {
+    scorer::pose_gate::PoseInput {
+        stamp_ns: p.stamp_ns,
+        position: p.position,
+        orientation: p.orientation,
+        valid: p.flags & shm_types::pose_flags::VALID != 0,
+    }
 }

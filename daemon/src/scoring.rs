@@ -8,11 +8,11 @@ use pilepose_config::{Config, Debug, Mount, Scorer as ScorerParams};
 use scorer::features::Class;
 use scorer::incremental::{Echo, Scorer, SweepOutput};
 use scorer::params::Method;
-use scorer::pose_gate::{PoseCounters, PoseGate, PoseInput};
+use scorer::pose_gate::{PoseCounters, PoseGate};
 use shm_types::open;
 use shm_types::{
     AttackCandidate, AttackCandidates, MAX_CANDIDATES, ScoredCloudHeader, ScoredPoint, VehiclePose,
-    candidate_flags, method, monotonic_ns, point_class, pose_flags,
+    candidate_flags, method, monotonic_ns, point_class,
 };
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
@@ -163,19 +163,10 @@ pub fn message(
 }
 
 /// A published pose as the gate reads it.
-fn pose_input(p: &VehiclePose) -> PoseInput {
-    PoseInput {
-        stamp_ns: p.stamp_ns,
-        position: p.position,
-        orientation: p.orientation,
-        valid: p.flags & pose_flags::VALID != 0,
-    }
-}
-
 /// Passes a published pose through the gate into the scorer; a refused one is counted and logged
 /// (the first of them, then at every power of two, so a publisher gone wrong cannot flood the log).
 fn take_pose(p: &VehiclePose, gate: &mut PoseGate, scorer: &mut Scorer, counters: &mut Counters) {
-    match gate.check(&pose_input(p), monotonic_ns()) {
+    match gate.check(&assembly::feed::pose_input(p), monotonic_ns()) {
         Ok(pose) => scorer.push_pose(pose),
         Err(why) => {
             counters.pose_refused = true;

@@ -649,6 +649,7 @@ mod tests {
     }
 }
 
+pub mod bytes;
 pub mod layout;
 pub mod python;
 pub mod wait;
