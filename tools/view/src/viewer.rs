@@ -384,3 +384,42 @@ pub fn run(
     }
     Ok(summary)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The Foxglove layout in docs/ names only topics and frames this viewer serves.
+    #[test]
+    fn the_layout_file_shows_what_the_viewer_serves() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../docs/foxglove/pilepose-layout.json");
+        let text = std::fs::read_to_string(&path).unwrap();
+        let layout: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let served = [
+            topics::SCAN_LINES,
+            topics::CLOUD,
+            topics::GROUND,
+            topics::CANDIDATES,
+            topics::TF,
+            topics::LOG,
+            topics::CANDIDATES_JSON,
+            topics::STATUS_JSON,
+        ];
+        let panels = layout["configById"].as_object().unwrap();
+        let three_d = &panels["3D!pilepose"];
+        assert_eq!(three_d["followTf"], crate::frames::names::SITE);
+        for topic in three_d["topics"].as_object().unwrap().keys() {
+            assert!(served.contains(&topic.as_str()), "{topic}");
+        }
+        for path in text.split('"').filter(|s| s.starts_with("/pilepose/")) {
+            let topic = path.split(['.', '[']).next().unwrap();
+            assert!(served.contains(&topic), "{path}");
+        }
+        // Every panel the layout tree places is configured.
+        let tree = layout["layout"].to_string();
+        for id in panels.keys() {
+            assert!(tree.contains(&format!("\"{id}\"")), "{id} is not placed");
+        }
+    }
+}
