@@ -23,6 +23,8 @@ pub mod driver;
 pub mod iox;
 pub mod logging;
 pub mod notify;
+#[cfg(feature = "replay")]
+pub mod replay;
 pub mod scoring;
 #[cfg(feature = "sim")]
 pub mod simulated;

@@ -13,6 +13,8 @@ USAGE:
     pileposed bench [OPTIONS]         measure publish→receive latency and CPU share (see below)
     pileposed soak [OPTIONS]          hours of faults of every kind against the daemon process,
                                       on sick-sim's accelerated clock, with exact accounting
+    pileposed replay FILE.mcap        a recorded session (pile-view record) scored again and
+                                      published as if live (see below)
     pileposed --help | --version
 
 RUN --sim OPTIONS:
@@ -31,6 +33,16 @@ RUN --sim OPTIONS:
                                       no pose and scans from where pilepose/v1/vehicle/pose says
                                       the machine is (examples/python/planner.py drives it)
     --prefix NAME                     iceoryx2 prefix (default iox2_, as the tools use)
+
+REPLAY OPTIONS:
+    --speed X                         X times the recording's pace (default 1: real time)
+    --max                             as fast as the scorer goes (subscribers may lose lines)
+    --config FILE                     the [scorer] and [mount] to score with (default: the
+                                      configuration the recording kept, else the defaults)
+    --prefix NAME                     iceoryx2 prefix to publish under (default iox2_)
+    --json                            the summary as one JSON object
+  Publishes the recorded scan lines and vehicle poses, and each sweep's candidates and scored
+  cloud as the scorer makes them now, every stamp moved so that the session starts now.
 
 SOAK OPTIONS:
     --sim-minutes M                   simulated time to run (default 60)
@@ -78,6 +90,7 @@ EXAMPLES:
     pileposed bench --wait predict:500
     pileposed soak --sim-minutes 60                (an hour of faults, about 3 minutes)
     pileposed soak --sim-minutes 480 --json > soak.json
+    pileposed replay bug.mcap --speed 4             (a recorded session again, 4× as fast)
     pose-watch lines --count 5        (in another terminal)
 ";
 
@@ -121,6 +134,8 @@ fn main() {
     let mut site: Option<String> = None;
     let mut poses_after = 0.0f64;
     let mut follow_poses = false;
+    let mut speed = 1.0f64;
+    let mut max_speed = false;
     while let Some(arg) = p.next().unwrap_or_else(bad) {
         match arg {
             Long("config") => {
@@ -143,7 +158,12 @@ fn main() {
                 soak_opts.minutes = Some(p.value().and_then(|v| v.parse()).unwrap_or_else(bad))
             }
             Long("speed") => {
-                soak_opts.speed = p.value().and_then(|v| v.parse()).unwrap_or_else(bad)
+                let x = p.value().and_then(|v| v.parse()).unwrap_or_else(bad);
+                if cmd == "replay" {
+                    speed = x;
+                } else {
+                    soak_opts.speed = x;
+                }
             }
             Long("fault-every") => {
                 soak_opts.fault_every = p.value().and_then(|v| v.parse()).unwrap_or_else(bad)
@@ -165,6 +185,7 @@ fn main() {
                 poses_after = p.value().and_then(|v| v.parse()).unwrap_or_else(bad)
             }
             Long("follow-poses") => follow_poses = true,
+            Long("max") => max_speed = true,
             Short('h') | Long("help") => {
                 print!("{HELP}");
                 return;
@@ -210,9 +231,23 @@ fn main() {
         }
         "bench" => bench(&device, frequency, seconds, json, &wait),
         "soak" => soak(&soak_opts, json),
+        "replay" => {
+            let file = positional.unwrap_or_else(|| fail(2, "replay needs a FILE.mcap"));
+            if !(speed.is_finite() && speed > 0.0) {
+                fail(2, format!("--speed {speed}: must be a positive number"));
+            }
+            let pace = if max_speed {
+                Pace::Max
+            } else {
+                Pace::Times(speed)
+            };
+            replay(&file, config_path.as_deref(), prefix, pace, json)
+        }
         other => fail(
             2,
-            format!("unknown command {other:?} (run, check-config, bench, soak; see --help)"),
+            format!(
+                "unknown command {other:?} (run, check-config, bench, soak, replay; see --help)"
+            ),
         ),
     }
 }
@@ -227,6 +262,80 @@ struct SimArgs {
     site: Option<String>,
     poses_after: f64,
     follow_poses: bool,
+}
+
+#[cfg(feature = "replay")]
+use pileposed::replay::Pace;
+
+#[cfg(not(feature = "replay"))]
+#[allow(dead_code)]
+enum Pace {
+    Times(f64),
+    Max,
+}
+
+#[cfg(feature = "replay")]
+fn replay(file: &str, config: Option<&str>, prefix: Option<String>, pace: Pace, json: bool) {
+    let bytes = std::fs::read(file).unwrap_or_else(|e| fail(2, format!("{file}: {e}")));
+    let rec =
+        pilepose_recording::read::read(&bytes).unwrap_or_else(|e| fail(2, format!("{file}: {e}")));
+    for s in &rec.skipped {
+        eprintln!("pileposed: {file}: skipped {s}");
+    }
+    if let Some(d) = &rec.damaged {
+        eprintln!("pileposed: {file}: damaged or cut short {d}; replaying what came before");
+    }
+    let (mut cfg, from) = match (config, &rec.config) {
+        (Some(path), _) => (
+            pilepose_config::load(path).unwrap_or_else(|e| fail(2, e)),
+            path.to_owned(),
+        ),
+        (None, Some(text)) => (
+            pilepose_config::load_str(text, &format!("{file} (its recorded configuration)"))
+                .unwrap_or_else(|e| fail(2, e)),
+            "the recorded configuration".to_owned(),
+        ),
+        (None, None) => (
+            pilepose_config::Config::default(),
+            "the defaults".to_owned(),
+        ),
+    };
+    if let Some(p) = prefix {
+        cfg.ipc.prefix = p;
+    }
+    logging::init(cfg.log.level.parse().unwrap_or(log::LevelFilter::Info));
+    let signals = app::Signals::register()
+        .unwrap_or_else(|e| fail(1, format!("cannot install signal handlers: {e}")));
+    log::info!(
+        "replay: {file}: {} scan lines, {} vehicle poses, {} live sweeps; scoring with {from}",
+        rec.lines(),
+        rec.poses(),
+        rec.live.len()
+    );
+    let summary = pileposed::replay::run(&rec, &cfg, pace, &signals.stop, |c| {
+        log::debug!("replay: sweep {} published", c.sweep_id)
+    })
+    .unwrap_or_else(|e| fail(1, e));
+    if json {
+        println!("{}", summary.json());
+    } else {
+        eprintln!(
+            "pileposed: replayed {} lines, {} poses, {} sweeps in {:.1} s{}",
+            summary.lines,
+            summary.poses,
+            summary.sweeps,
+            summary.seconds,
+            if summary.stopped { " (stopped)" } else { "" }
+        );
+    }
+}
+
+#[cfg(not(feature = "replay"))]
+fn replay(_: &str, _: Option<&str>, _: Option<String>, _: Pace, _: bool) {
+    fail(
+        2,
+        "replay: this pileposed was built without the replay feature",
+    )
 }
 
 #[cfg(feature = "sim")]

@@ -16,6 +16,7 @@ pub mod fuzzing;
 pub mod logging;
 pub mod progress;
 pub mod render;
+pub mod replay;
 /// The simulator, from its own crate (the daemon uses it without the rest of the tools).
 pub use pilepose_sim as sim;
 /// Reading capture files, from the simulator's crate (its replay reads them too).

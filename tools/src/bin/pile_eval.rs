@@ -23,6 +23,7 @@ USAGE:
     pile-eval profile [--out DIR]
     pile-eval regret [--out DIR] [--json]
     pile-eval robustness [--out DIR] [--json]
+    pile-eval replay FILE.mcap [--config FILE] [--json]
     pile-eval bench [--repeats N] [--out DIR]
     pile-eval all --out DIR
 
@@ -77,6 +78,14 @@ robustness:
     levels each, against perfect poses: the cloud's smear against the true surface, the volume
     error, how far the chosen pose moves, and its jumps. --out writes robustness.md, .json, .svg.
 
+replay:
+    A recording of `pile-view record` (or `pile-view --mcap`) scored again: its scan lines and
+    vehicle poses, in the order the daemon's scorer took them, through the daemon's scorer, sweep
+    by sweep. Each sweep beside the candidates the daemon published live, when the file holds them
+    (same choice, largest position and score differences). The configuration: --config FILE, else
+    the one the recording kept, else the defaults (as `pileposed run --sim` runs).
+    --json             one JSON object per sweep, then a summary object (with \"summary\": true)
+
 bench:
     Time per pose of each method and per sweep of each stage on the standard scenes, beside the
     paper's (A_C 1.8 ms, B 1.5 ms, C 5.5 ms, D 1.6 ms per pose).
@@ -107,6 +116,7 @@ EXAMPLES:
     pile-eval consistency --paper-setup --seeds 1
     pile-eval profile --out docs/
     pile-eval robustness --out docs/results
+    pile-eval replay field.mcap --json | jq 'select(.summary)'
     pile-eval all --out docs/results
 ";
 
@@ -153,13 +163,14 @@ fn parse() -> Result<Args, String> {
         "profile",
         "regret",
         "robustness",
+        "replay",
         "bench",
         "all",
     ]
     .contains(&command.as_str())
     {
         return Err(format!(
-            "unknown command {command:?} (score, consistency, profile, regret, bench, all; see --help)"
+            "unknown command {command:?} (score, consistency, profile, regret, robustness, replay, bench, all; see --help)"
         ));
     }
     let mut a = Args {
@@ -191,7 +202,7 @@ fn parse() -> Result<Args, String> {
                 print!("{HELP}");
                 std::process::exit(0);
             }
-            Value(v) if a.command == "score" && a.cloud.is_empty() => {
+            Value(v) if (a.command == "score" || a.command == "replay") && a.cloud.is_empty() => {
                 a.cloud = v.string().map_err(e)?
             }
             other => return Err(other.unexpected().to_string()),
@@ -199,6 +210,9 @@ fn parse() -> Result<Args, String> {
     }
     if a.command == "score" && a.cloud.is_empty() {
         return Err("score needs a CLOUD file (see --help)".into());
+    }
+    if a.command == "replay" && a.cloud.is_empty() {
+        return Err("replay needs a FILE.mcap (see --help)".into());
     }
     if a.command == "all" && a.out.is_none() {
         return Err("all needs --out DIR".into());
@@ -341,6 +355,38 @@ fn score(a: &Args, params: &Params) {
     }
 }
 
+fn replay(a: &Args) {
+    let bytes = std::fs::read(&a.cloud).unwrap_or_else(|e| fail(2, format!("{}: {e}", a.cloud)));
+    let rec = pilepose_recording::read::read(&bytes)
+        .unwrap_or_else(|e| fail(2, format!("{}: {e}", a.cloud)));
+    let (cfg, from) = match (&a.config, &rec.config) {
+        (Some(f), _) => (
+            pilepose_config::load(f).unwrap_or_else(|e| fail(2, e)),
+            f.clone(),
+        ),
+        (None, Some(text)) => (
+            pilepose_config::load_str(text, &format!("{} (its recorded configuration)", a.cloud))
+                .unwrap_or_else(|e| fail(2, e)),
+            "the recorded configuration".to_owned(),
+        ),
+        (None, None) => (
+            pilepose_config::Config::default(),
+            "the defaults".to_owned(),
+        ),
+    };
+    let mut progress = Progress::new(rec.events.len());
+    let report = pilepose_tools::replay::run(&rec, &cfg, &from, &mut progress);
+    progress.finish();
+    if a.json {
+        for s in &report.sweeps {
+            println!("{}", s.json());
+        }
+        println!("{}", report.summary_json());
+    } else {
+        print!("{}", report.text());
+    }
+}
+
 fn out_dir(a: &Args) -> String {
     let dir = a.out.clone().unwrap_or_else(|| ".".into());
     std::fs::create_dir_all(&dir).unwrap_or_else(|e| fail(2, format!("{dir}: {e}")));
@@ -405,6 +451,7 @@ fn main() {
     };
     match a.command.as_str() {
         "score" => score(&a, &params),
+        "replay" => replay(&a),
         "consistency" => {
             let list = experiments(&a);
             let (setup, params, options) = if a.paper_setup {

@@ -31,6 +31,8 @@ pub struct Options {
     pub mount: MountParams,
     /// Stop after this long.
     pub seconds: Option<f64>,
+    /// The daemon's configuration file's text, kept in the MCAP file for a replay.
+    pub config_text: Option<String>,
 }
 
 /// Why the viewer could not run.
@@ -184,12 +186,13 @@ fn ipc<T, E: std::fmt::Debug>(what: &str, r: Result<T, E>) -> Result<T, ViewErro
     r.map_err(|e| ViewError::Ipc(format!("{what}: {e:?}")))
 }
 
-/// Runs until `stop` is raised or `seconds` pass. `listening` hears the WebSocket port once the
-/// server is up (before any data).
+/// Runs until `stop` is raised or `seconds` pass. `ready` is called once the server is up and the
+/// subscriptions exist, before any data, with the WebSocket port if there is a server: from then
+/// on nothing the daemon publishes is missed.
 pub fn run(
     opts: &Options,
     stop: &AtomicBool,
-    listening: impl FnOnce(u16),
+    ready: impl FnOnce(Option<u16>),
 ) -> Result<Summary, ViewError> {
     let ctx = Context::new();
     let channels = Channels::new(&ctx)?;
@@ -206,7 +209,6 @@ pub fn run(
                 .start_blocking()
                 .map_err(|e| ViewError::Server(format!("{host}:{port}: {e}")))?;
             summary.port = Some(handle.port());
-            listening(handle.port());
             Some(handle)
         }
         None => None,
@@ -219,6 +221,18 @@ pub fn run(
             let writer = foxglove::McapWriter::with_options(options)
                 .context(&ctx)
                 .create_new_buffered_file(path)
+                .map_err(|e| ViewError::Mcap(format!("{}: {e}", path.display())))?;
+            let mut meta = BTreeMap::new();
+            meta.insert("prefix".to_owned(), opts.prefix.clone());
+            meta.insert(
+                "writer".to_owned(),
+                format!("pile-view {}", env!("CARGO_PKG_VERSION")),
+            );
+            if let Some(text) = &opts.config_text {
+                meta.insert("config".to_owned(), text.clone());
+            }
+            writer
+                .write_metadata(raw::METADATA, meta)
                 .map_err(|e| ViewError::Mcap(format!("{}: {e}", path.display())))?;
             summary.mcap = Some(path.clone());
             Some(writer)
@@ -249,6 +263,7 @@ pub fn run(
     let cloud_svc = ipc("scored cloud", open::cloud(&node, limits))?;
     let cloud = ipc("scored cloud", cloud_svc.subscriber_builder().create())?;
 
+    ready(summary.port);
     let clock = WallClock::now();
     let mount = Mount::new(&opts.mount);
     let mut track = PoseTrack::new(4096, 0.5);

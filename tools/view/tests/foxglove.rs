@@ -2,6 +2,9 @@
 //! real iceoryx2): a Foxglove WebSocket client decodes every channel it serves, and the MCAP file
 //! `pile-view record` writes reads back with the `mcap` crate.
 
+mod common;
+
+use common::Daemon;
 use foxglove::messages::{FrameTransforms, Log, PointCloud, SceneUpdate};
 use prost::Message;
 use serde_json::Value;
@@ -10,63 +13,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::io::{BufRead, BufReader};
 use std::net::TcpStream;
 use std::process::{Child, Command, Stdio};
-use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
-
-/// `pileposed run --sim` in this process: the simulator and the daemon's threads.
-struct Daemon {
-    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
-    thread: Option<std::thread::JoinHandle<Result<(), String>>>,
-    _sim: pileposed::simulated::Handle,
-    prefix: String,
-}
-
-impl Daemon {
-    fn start(name: &str) -> Daemon {
-        let prefix = format!("ppt{}{name}_", std::process::id());
-        let (cfg, sim) = pileposed::simulated::start(
-            "lms111",
-            "builtin:twin-cones",
-            pileposed::simulated::Options {
-                prefix: Some(prefix.clone()),
-                ..Default::default()
-            },
-        )
-        .unwrap();
-        let signals = pileposed::app::Signals::default();
-        let stop = signals.stop.clone();
-        let thread = std::thread::spawn(move || pileposed::app::run(cfg, None, &signals));
-        Daemon {
-            stop,
-            thread: Some(thread),
-            _sim: sim,
-            prefix,
-        }
-    }
-}
-
-impl Drop for Daemon {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::SeqCst);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
-        remove_iceoryx2_files(&self.prefix);
-    }
-}
-
-fn remove_iceoryx2_files(prefix: &str) {
-    for dir in ["/dev/shm", "/tmp/iceoryx2"] {
-        let Ok(entries) = std::fs::read_dir(dir) else {
-            continue;
-        };
-        for e in entries.flatten() {
-            if e.file_name().to_string_lossy().starts_with(prefix) {
-                let _ = std::fs::remove_file(e.path());
-            }
-        }
-    }
-}
 
 struct Viewer(Child);
 

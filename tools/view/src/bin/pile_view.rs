@@ -22,7 +22,8 @@ OPTIONS:
     --mcap FILE       live: also write FILE.mcap
     --seconds S       stop after S seconds (record: default 60; live: never)
     --config FILE     the daemon's TOML; its [mount] places the scan lines and the lidar frame
-                      (default: the built-in simulator's mount, as `pileposed run --sim` uses)
+                      (default: the built-in simulator's mount, as `pileposed run --sim` uses);
+                      the file is kept in the MCAP, so that a replay scores with it
     --json            print the summary (messages per topic, sweeps) as one JSON object
     -h, --help        this text
 
@@ -125,13 +126,14 @@ fn main() {
     if recording && record.is_none() {
         fail(2, "record needs a FILE.mcap");
     }
-    let mount = match &config {
+    let (mount, config_text) = match &config {
         Some(path) => {
-            pilepose_config::load(path)
-                .unwrap_or_else(|e| fail(2, e))
-                .mount
+            let cfg = pilepose_config::load(path).unwrap_or_else(|e| fail(2, e));
+            let text =
+                std::fs::read_to_string(path).unwrap_or_else(|e| fail(2, format!("{path}: {e}")));
+            (cfg.mount, Some(text))
         }
-        None => Default::default(),
+        None => (Default::default(), None),
     };
     let opts = Options {
         prefix,
@@ -143,6 +145,7 @@ fn main() {
         } else {
             seconds
         },
+        config_text,
     };
     let stop = Arc::new(AtomicBool::new(false));
     for sig in signal_hook::consts::TERM_SIGNALS {
@@ -154,9 +157,12 @@ fn main() {
         eprintln!("pile-view: writing {}", path.display());
     }
     let summary = viewer::run(&opts, &stop, |port| {
-        eprintln!(
-            "pile-view: Foxglove WebSocket on ws://{host}:{port} (in Foxglove: Open connection → Foxglove WebSocket)"
-        )
+        if let Some(port) = port {
+            eprintln!(
+                "pile-view: Foxglove WebSocket on ws://{host}:{port} (in Foxglove: Open connection → Foxglove WebSocket)"
+            );
+        }
+        eprintln!("pile-view: subscribed to pileposed's services (prefix {})", opts.prefix);
     })
     .unwrap_or_else(|e| fail(1, e));
     if json {

@@ -1,0 +1,170 @@
+//! Record `run --sim --approach` with `pile-view record`, then replay it three ways (the recording
+//! crate's replayer, `pileposed replay` publishing as if live, `pile-eval replay`'s report): the
+//! same candidates as the daemon published live, sweep by sweep.
+
+mod common;
+
+use iceoryx2::prelude::*;
+use pilepose_recording::read::{self, Event};
+use pilepose_recording::replay::{self, Replayer};
+use shm_types::AttackCandidates;
+use std::io::{BufRead, BufReader};
+use std::process::{Command, Stdio};
+use std::sync::atomic::AtomicBool;
+
+#[test]
+fn a_recorded_approach_replays_to_the_same_candidates_sweep_by_sweep() {
+    let dir = std::env::temp_dir().join(format!("pile-view-replay-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("approach.mcap");
+    let prefix = format!("ppt{}rec_", std::process::id());
+
+    // The recorder first, so that it holds the daemon's whole life: the replay starts from the
+    // same empty cloud and the same hysteresis as the live scorer did.
+    let mut recorder = Command::new(env!("CARGO_BIN_EXE_pile-view"))
+        .args(["record", file.to_str().unwrap(), "--seconds", "16"])
+        .args(["--prefix", &prefix])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stderr = BufReader::new(recorder.stderr.take().unwrap());
+    let mut line = String::new();
+    while !line.contains("subscribed") {
+        line.clear();
+        assert!(stderr.read_line(&mut line).unwrap() > 0, "pile-view ended");
+    }
+    let daemon = {
+        // The daemon under the recorder's prefix: `Daemon` makes its own, so start it by hand.
+        let (cfg, sim) = pileposed::simulated::start(
+            "lms111",
+            "builtin:twin-cones",
+            pileposed::simulated::Options {
+                prefix: Some(prefix.clone()),
+                approach: Some((20.0, 6.0, 1.0)),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let signals = pileposed::app::Signals::default();
+        let stop = signals.stop.clone();
+        let thread = std::thread::spawn(move || pileposed::app::run(cfg, None, &signals));
+        (stop, thread, sim)
+    };
+    let status = recorder.wait().unwrap();
+    daemon.0.store(true, std::sync::atomic::Ordering::SeqCst);
+    daemon.1.join().unwrap().unwrap();
+    drop(daemon.2);
+    assert!(status.success());
+    let bytes = std::fs::read(&file).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+
+    let rec = read::read(&bytes).unwrap();
+    assert!(rec.skipped.is_empty(), "{:?}", rec.skipped);
+    assert!(rec.lines() > 600, "{} lines in 16 s", rec.lines());
+    assert!(rec.poses() > 600, "{} poses in 16 s", rec.poses());
+    assert!(rec.live.len() >= 5, "{} live sweeps", rec.live.len());
+    // The events come in the scorer's order.
+    assert!(rec.events.windows(2).all(|w| w[0].at_ns() <= w[1].at_ns()));
+    assert!(matches!(rec.events[0], Event::Pose(_) | Event::Line(..)));
+
+    // 1. The replayer, offline.
+    let cfg = pilepose_config::Config::default();
+    let mut r = Replayer::new(&cfg);
+    let replayed: Vec<AttackCandidates> = rec
+        .events
+        .iter()
+        .filter_map(|e| r.push(e))
+        .map(|s| s.message)
+        .collect();
+    assert!(
+        replayed.len() + 1 >= rec.live.len(),
+        "{} replayed, {} live",
+        replayed.len(),
+        rec.live.len()
+    );
+    let mut compared = 0;
+    let mut chosen = 0;
+    for live in &rec.live {
+        let Some(again) = replayed.iter().find(|c| c.sweep_id == live.sweep_id) else {
+            continue;
+        };
+        let c = replay::compare(again, live);
+        assert!(c.same_choice, "sweep {}: {c:?}", live.sweep_id);
+        assert!(c.max_position_m < 1e-3, "sweep {}: {c:?}", live.sweep_id);
+        assert!(c.max_score_rel < 1e-4, "sweep {}: {c:?}", live.sweep_id);
+        assert!(c.volume_rel < 1e-3, "sweep {}: {c:?}", live.sweep_id);
+        compared += 1;
+        chosen += usize::from(live.chosen >= 0);
+    }
+    assert!(
+        compared + 1 >= rec.live.len(),
+        "{compared} of {}",
+        rec.live.len()
+    );
+    assert!(
+        chosen >= 3,
+        "a choice held through the approach in {chosen} sweeps"
+    );
+
+    // 2. `pileposed replay --max`, published: a subscriber gets the replayer's sets.
+    let mut replay_cfg = cfg.clone();
+    replay_cfg.ipc.prefix = format!("ppt{}rpl_", std::process::id());
+    let mut ipc = iceoryx2::config::Config::default();
+    ipc.global.prefix = FileName::new(replay_cfg.ipc.prefix.as_bytes()).unwrap();
+    let node = NodeBuilder::new()
+        .config(&ipc)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .unwrap();
+    let svc = shm_types::open::candidates(&node, Default::default()).unwrap();
+    let sub = svc.subscriber_builder().buffer_size(8).create().unwrap();
+    let mut published = Vec::new();
+    let summary = pileposed::replay::run(
+        &rec,
+        &replay_cfg,
+        pileposed::replay::Pace::Max,
+        &AtomicBool::new(false),
+        |_| {
+            // Take each set as it goes out, before the next can overflow the queue.
+            while let Ok(Some(s)) = sub.receive() {
+                published.push(*s.payload());
+            }
+        },
+    )
+    .unwrap();
+    while let Ok(Some(s)) = sub.receive() {
+        published.push(*s.payload());
+    }
+    assert_eq!(summary.sweeps, replayed.len());
+    assert_eq!((summary.lines, summary.poses), (rec.lines(), rec.poses()));
+    assert_eq!(published.len(), replayed.len());
+    for (p, r) in published.iter().zip(&replayed) {
+        assert_eq!(p.sweep_id, r.sweep_id);
+        let c = replay::compare(p, r);
+        assert!(
+            c.same_choice && c.max_position_m == 0.0 && c.max_score_rel == 0.0,
+            "{c:?}"
+        );
+        // Stamps moved to now, by one offset.
+        assert_eq!(
+            p.sweep_end_ns - p.sweep_start_ns,
+            r.sweep_end_ns - r.sweep_start_ns
+        );
+    }
+    drop(node);
+    common::remove_iceoryx2_files(&replay_cfg.ipc.prefix);
+
+    // 3. `pile-eval replay`'s report.
+    let report = pilepose_tools::replay::run(
+        &rec,
+        &cfg,
+        "the defaults",
+        &mut pilepose_tools::progress::Progress::hidden(rec.events.len()),
+    );
+    let s = report.summary_json();
+    assert_eq!(s["sweeps"], replayed.len());
+    assert_eq!(s["compared"], compared);
+    assert_eq!(s["same_choice"], compared);
+    assert!(s["max_position_m"].as_f64().unwrap() < 1e-3, "{s}");
+    assert!(report.text().contains(" same"));
+}
