@@ -14,6 +14,7 @@
 
 pub mod fuzzing;
 mod locate;
+pub mod reference;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::net::SocketAddr;
