@@ -39,8 +39,7 @@ fn key_value(s: &str) -> Option<(&str, &str)> {
     let (k, v) = s.split_once(" = ")?;
     let (k, v) = (k.trim(), v.trim());
     let bare = !k.is_empty()
-        && k
-            .chars()
+        && k.chars()
             .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
     let value = format!("v = {v}").parse::<toml::Table>().is_ok();
     (bare && value).then_some((k, v))
@@ -164,9 +163,15 @@ mod tests {
             ]
         );
         let md = markdown("[a]\n# Doc.\nx = 1\n# y = 2\n# A \"q\" = here is prose.\nz = 3\n");
-        assert!(md.contains("## `[a]`\n\n| key | default | meaning |"), "{md}");
+        assert!(
+            md.contains("## `[a]`\n\n| key | default | meaning |"),
+            "{md}"
+        );
         assert!(md.contains("| `x` | `1` | Doc. |"), "{md}");
         assert!(md.contains("| `y` | unset (e.g. `2`) | 〃 |"), "{md}");
-        assert!(md.contains("| `z` | `3` | A \"q\" = here is prose. |"), "{md}");
+        assert!(
+            md.contains("| `z` | `3` | A \"q\" = here is prose. |"),
+            "{md}"
+        );
     }
 }

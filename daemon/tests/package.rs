@@ -58,7 +58,10 @@ fn the_package_ships_files_that_exist_and_every_binary_the_workspace_builds() {
     let mut shipped = Vec::new();
     for (src, dst) in &assets {
         if let Some(bin) = src.strip_prefix("../target/release/") {
-            assert!(bins.contains(&bin.to_owned()), "{bin} is no [[bin]] of the workspace");
+            assert!(
+                bins.contains(&bin.to_owned()),
+                "{bin} is no [[bin]] of the workspace"
+            );
             assert_eq!(dst, "usr/bin/");
             shipped.push(bin.to_owned());
         } else {
@@ -75,7 +78,10 @@ fn the_package_ships_files_that_exist_and_every_binary_the_workspace_builds() {
         "usr/lib/tmpfiles.d/pilepose.conf",
         "etc/pilepose/pileposed.toml",
     ] {
-        assert!(assets.iter().any(|(_, d)| d == dst), "nothing installed at /{dst}");
+        assert!(
+            assets.iter().any(|(_, d)| d == dst),
+            "nothing installed at /{dst}"
+        );
     }
     let conf: Vec<&str> = deb["conf-files"]
         .as_array()
@@ -87,17 +93,25 @@ fn the_package_ships_files_that_exist_and_every_binary_the_workspace_builds() {
     // The unit reads the conffile, as the user and with the directories the entries make.
     let unit = std::fs::read_to_string(crate_dir().join("systemd/pileposed.service")).unwrap();
     assert!(unit.contains("--config /etc/pilepose/pileposed.toml"));
-    let sysusers = std::fs::read_to_string(crate_dir().join("systemd/pilepose.sysusers.conf")).unwrap();
+    let sysusers =
+        std::fs::read_to_string(crate_dir().join("systemd/pilepose.sysusers.conf")).unwrap();
     assert!(sysusers.lines().any(|l| l.starts_with("u pilepose ")));
-    let tmpfiles = std::fs::read_to_string(crate_dir().join("systemd/pilepose.tmpfiles.conf")).unwrap();
-    for line in tmpfiles.lines().filter(|l| !l.starts_with('#') && !l.trim().is_empty()) {
+    let tmpfiles =
+        std::fs::read_to_string(crate_dir().join("systemd/pilepose.tmpfiles.conf")).unwrap();
+    for line in tmpfiles
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+    {
         let fields: Vec<&str> = line.split_whitespace().collect();
         assert!(
             matches!(fields[0], "d" | "x") && fields[1].starts_with('/'),
             "tmpfiles.d line {line:?}"
         );
     }
-    assert!(tmpfiles.contains("x /tmp/iceoryx2"), "iceoryx2's files are never aged out");
+    assert!(
+        tmpfiles.contains("x /tmp/iceoryx2"),
+        "iceoryx2's files are never aged out"
+    );
 }
 
 fn built_deb() -> Option<PathBuf> {
@@ -118,13 +132,24 @@ fn a_built_package_holds_what_it_should_and_its_unit_verifies() {
         return;
     };
     let run = |args: &[&str]| {
-        let out = Command::new("dpkg-deb").args(args).arg(&deb).output().unwrap();
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let out = Command::new("dpkg-deb")
+            .args(args)
+            .arg(&deb)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         String::from_utf8(out.stdout).unwrap()
     };
     let contents = run(&["-c"]);
     for bin in workspace_bins() {
-        assert!(contents.contains(&format!("./usr/bin/{bin}\n")), "{bin} missing:\n{contents}");
+        assert!(
+            contents.contains(&format!("./usr/bin/{bin}\n")),
+            "{bin} missing:\n{contents}"
+        );
     }
     for path in [
         "./usr/lib/systemd/system/pileposed.service",
@@ -137,26 +162,54 @@ fn a_built_package_holds_what_it_should_and_its_unit_verifies() {
     }
     let info = run(&["-I"]);
     assert!(info.contains("Package: pilepose"), "{info}");
-    assert!(info.contains("Depends:") && info.contains("systemd"), "{info}");
+    assert!(
+        info.contains("Depends:") && info.contains("systemd"),
+        "{info}"
+    );
     assert!(info.contains("conffiles"), "{info}");
 
     // Unpacked into a root of its own, the unit verifies against the binaries it ships.
     let root = std::env::temp_dir().join(format!("pilepose-deb-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&root);
-    let out = Command::new("dpkg-deb").arg("-x").arg(&deb).arg(&root).output().unwrap();
+    let out = Command::new("dpkg-deb")
+        .arg("-x")
+        .arg(&deb)
+        .arg(&root)
+        .output()
+        .unwrap();
     assert!(out.status.success());
     let unit = root.join("usr/lib/systemd/system/pileposed.service");
     let text = std::fs::read_to_string(&unit).unwrap();
     // The packaged daemon has no simulator.
-    let help = Command::new(root.join("usr/bin/pileposed")).arg("run").arg("--sim").output().unwrap();
-    assert_eq!(help.status.code(), Some(2), "{}", String::from_utf8_lossy(&help.stderr));
+    let help = Command::new(root.join("usr/bin/pileposed"))
+        .arg("run")
+        .arg("--sim")
+        .output()
+        .unwrap();
+    assert_eq!(
+        help.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&help.stderr)
+    );
     let local = root.join("pileposed.service");
     std::fs::write(
         &local,
-        text.replace("/usr/bin/pileposed", root.join("usr/bin/pileposed").to_str().unwrap()),
+        text.replace(
+            "/usr/bin/pileposed",
+            root.join("usr/bin/pileposed").to_str().unwrap(),
+        ),
     )
     .unwrap();
-    let out = Command::new("systemd-analyze").arg("verify").arg(&local).output().unwrap();
+    let out = Command::new("systemd-analyze")
+        .arg("verify")
+        .arg(&local)
+        .output()
+        .unwrap();
     let _ = std::fs::remove_dir_all(&root);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }

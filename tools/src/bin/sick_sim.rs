@@ -27,7 +27,7 @@ DEVICE AND SCENE:
                                     cone, flat, pile-ramp, far-pile, ramps, ramp-touching,
                                     tilted-ground, heap-rough-low|mid|high, heap-boulders,
                                     heap-old-scoop, heap-toe, heaps-touching); see
-                                    tools/sim/src/scene.rs and heap.rs for the TOML keys
+                                    sim/src/scene.rs and heap.rs for the TOML keys
                                     e.g. --scene my-site.toml
     --listen ADDR:PORT              where to listen (default 127.0.0.1:2112; port 0 picks one, and
                                     the line `listening ADDR:PORT` on stdout says which)
