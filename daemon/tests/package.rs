@@ -57,7 +57,7 @@ fn the_package_ships_files_that_exist_and_every_binary_the_workspace_builds() {
     let bins = workspace_bins();
     let mut shipped = Vec::new();
     for (src, dst) in &assets {
-        if let Some(bin) = src.strip_prefix("../target/release/") {
+        if let Some(bin) = src.strip_prefix("target/release/") {
             assert!(
                 bins.contains(&bin.to_owned()),
                 "{bin} is no [[bin]] of the workspace"
@@ -72,9 +72,15 @@ fn the_package_ships_files_that_exist_and_every_binary_the_workspace_builds() {
     let mut all = bins.clone();
     all.sort();
     assert_eq!(shipped, all, "every binary goes in the package");
+    // The unit itself comes in through systemd-units, from systemd/.
+    let units = deb["systemd-units"].as_table().unwrap();
+    assert_eq!(units["unit-name"].as_str(), Some("pileposed"));
+    let dir = units["unit-scripts"].as_str().unwrap();
+    assert!(crate_dir().join(dir).join("pileposed.service").is_file());
+    for f in ["pilepose.sysusers"] {
+        assert!(crate_dir().join(dir).join(f).is_file(), "{dir}{f}");
+    }
     for dst in [
-        "usr/lib/systemd/system/pileposed.service",
-        "usr/lib/sysusers.d/pilepose.conf",
         "usr/lib/tmpfiles.d/pilepose.conf",
         "etc/pilepose/pileposed.toml",
     ] {
@@ -93,8 +99,7 @@ fn the_package_ships_files_that_exist_and_every_binary_the_workspace_builds() {
     // The unit reads the conffile, as the user and with the directories the entries make.
     let unit = std::fs::read_to_string(crate_dir().join("systemd/pileposed.service")).unwrap();
     assert!(unit.contains("--config /etc/pilepose/pileposed.toml"));
-    let sysusers =
-        std::fs::read_to_string(crate_dir().join("systemd/pilepose.sysusers.conf")).unwrap();
+    let sysusers = std::fs::read_to_string(crate_dir().join("systemd/pilepose.sysusers")).unwrap();
     assert!(sysusers.lines().any(|l| l.starts_with("u pilepose ")));
     let tmpfiles =
         std::fs::read_to_string(crate_dir().join("systemd/pilepose.tmpfiles.conf")).unwrap();
