@@ -77,9 +77,7 @@ fn the_package_ships_files_that_exist_and_every_binary_the_workspace_builds() {
     assert_eq!(units["unit-name"].as_str(), Some("pileposed"));
     let dir = units["unit-scripts"].as_str().unwrap();
     assert!(crate_dir().join(dir).join("pileposed.service").is_file());
-    for f in ["pilepose.sysusers"] {
-        assert!(crate_dir().join(dir).join(f).is_file(), "{dir}{f}");
-    }
+    assert!(crate_dir().join(dir).join("pilepose.sysusers").is_file());
     for dst in [
         "usr/lib/tmpfiles.d/pilepose.conf",
         "etc/pilepose/pileposed.toml",
