@@ -1,7 +1,7 @@
 //! Answers a driver needs, typed; every other answer is kept raw.
 
+use crate::command::CommandType;
 use crate::config_types::{OutputRange, ScanConfig, ScanDataConfig};
-use crate::telegram::CommandType;
 use crate::wire::{ArgError, ArgReader, ArgWriter};
 
 /// `SCdevicestate` values.

@@ -37,6 +37,7 @@
 
 pub mod answer;
 pub mod clock;
+pub mod command;
 pub mod compact;
 pub mod compact_imu;
 pub mod config_types;

@@ -1,7 +1,7 @@
 //! Requests a driver sends (and that a device, or the dump tool, reads back).
 
+use crate::command::CommandType;
 use crate::config_types::{OutputRange, ScanConfig, ScanDataConfig};
-use crate::telegram::CommandType;
 use crate::wire::{ArgError, ArgReader, ArgWriter};
 
 /// The default user level for LMS1xx/LMS5xx/TiM5xx/TiM7xx: 3, "authorized client".

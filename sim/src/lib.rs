@@ -29,4 +29,5 @@ pub mod scanner;
 pub mod scene;
 pub mod server;
 pub mod sweep;
+pub mod tilt_unit;
 pub mod truth;

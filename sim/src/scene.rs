@@ -223,7 +223,7 @@ pub struct Scene {
     pub scoops: Vec<Scoop>,
     /// The scanner, if the file sets it (command-line flags override it).
     #[serde(default)]
-    pub scanner: Option<crate::scanner::ScannerConfig>,
+    pub scanner: Option<crate::tilt_unit::ScannerConfig>,
     /// What the simulated localisation adds to the machine's published pose (all off by default).
     #[serde(default, rename = "pose-errors")]
     pub pose_errors: crate::pose_error::PoseErrors,
@@ -720,9 +720,9 @@ impl Scene {
                     name: "twin-cones".into(),
                     cones: vec![cone(26.0, -2.2, 3.0, 6.0), cone(26.0, 2.2, 3.0, 6.0)],
                 }],
-                scanner: Some(crate::scanner::ScannerConfig {
+                scanner: Some(crate::tilt_unit::ScannerConfig {
                     noise_m: 0.05,
-                    ..crate::scanner::ScannerConfig::default()
+                    ..crate::tilt_unit::ScannerConfig::default()
                 }),
                 ..Scene::default()
             },
