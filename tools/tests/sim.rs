@@ -874,3 +874,77 @@ fn the_first_scan_after_run_has_the_content_run_applied() {
         }
     }
 }
+
+/// Reads CoLa A telegrams (`STX … ETX`) off a stream until `f` takes one, or a deadline passes.
+fn next_cola_a(
+    s: &mut std::net::TcpStream,
+    buf: &mut Vec<u8>,
+    mut f: impl FnMut(&str) -> bool,
+) -> Option<String> {
+    use std::io::Read;
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while Instant::now() < deadline {
+        while let Some(end) = buf.iter().position(|&b| b == 0x03) {
+            let start = buf[..end].iter().rposition(|&b| b == 0x02).unwrap_or(0);
+            let t = String::from_utf8_lossy(&buf[start + 1..end]).into_owned();
+            buf.drain(..=end);
+            if f(&t) {
+                return Some(t);
+            }
+        }
+        let mut chunk = [0u8; 65536];
+        match s.read(&mut chunk) {
+            Ok(0) => return None,
+            Ok(n) => buf.extend_from_slice(&chunk[..n]),
+            Err(e)
+                if e.kind() == std::io::ErrorKind::WouldBlock
+                    || e.kind() == std::io::ErrorKind::TimedOut => {}
+            Err(_) => return None,
+        }
+    }
+    None
+}
+
+#[test]
+fn the_first_scan_after_run_carries_the_encoder_block_the_client_asked_for() {
+    // An independent client (not our session): log in, switch the encoder block on with
+    // LMDscandatacfg, start measuring, Run, subscribe. Its very first scan must carry the block,
+    // as every later one does. A race here once lost it in about one connection of three, so 20
+    // fresh devices, each answered request by request, would show it with odds of 3 in 10 000 of
+    // missing it.
+    for run in 0..20 {
+        let sim = sim("lms111", "builtin:cone", |_| {});
+        let mut s = std::net::TcpStream::connect(sim.addr).unwrap();
+        s.set_read_timeout(Some(Duration::from_millis(200)))
+            .unwrap();
+        let mut buf = Vec::new();
+        for req in [
+            "sMN SetAccessMode 03 F4724744",
+            "sWN LMDscandatacfg 01 00 1 1 0 01 00 0 0 0 1 +1",
+            "sMN LMCstartmeas",
+            "sMN Run",
+            "sEN LMDscandata 1",
+        ] {
+            use std::io::Write;
+            s.write_all(&[&[0x02], req.as_bytes(), &[0x03]].concat())
+                .unwrap();
+            let name = req.split(' ').nth(1).unwrap();
+            let answer = next_cola_a(&mut s, &mut buf, |t| {
+                !t.starts_with("sSN") && t.contains(name)
+            });
+            assert!(answer.is_some(), "run {run}: no answer to {req}");
+        }
+        for i in 0..3 {
+            let scan = next_cola_a(&mut s, &mut buf, |t| t.starts_with("sSN LMDscandata"))
+                .unwrap_or_else(|| panic!("run {run}: no scan {i}"));
+            // Token 18 is the number of encoders (0 when the block is off).
+            let encoders = scan.split(' ').nth(18).unwrap();
+            assert_eq!(
+                encoders,
+                "1",
+                "run {run}, scan {i}: {}",
+                &scan[..scan.len().min(160)]
+            );
+        }
+    }
+}
