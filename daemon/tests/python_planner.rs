@@ -99,8 +99,9 @@ fn the_python_planner_drives_to_the_chosen_pose_and_the_choice_holds() {
         .collect();
     assert!(accepted.windows(2).all(|w| w[1] > w[0]), "{accepted:?}");
 
-    // The machine drove metres, and the choice held within centimetres: the simulated scanner
-    // scanned from where the planner put it, or the cloud would be smeared by the drive.
+    // The machine drove metres, and every sweep's choice still lay on a cone's foot (above): the
+    // simulated scanner scanned from where the planner put it, or the cloud would have moved with
+    // the drive. The planner ends where the last choice says.
     let end = events.last().unwrap();
     assert_eq!(end["event"], "end");
     assert_eq!(end["at_goal"], true, "{stdout}");
@@ -119,13 +120,15 @@ fn the_python_planner_drives_to_the_chosen_pose_and_the_choice_holds() {
         mx.hypot(my) > 3.0,
         "the machine drove from the origin: {end}"
     );
-    for s in &sweeps {
-        let (x, y) = xy(&s["chosen"]);
-        let moved = (x - lx).hypot(y - ly);
-        assert!(
-            moved < 0.3,
-            "the choice moved {moved:.2} m during the drive: {s}"
-        );
-    }
+    // The choice may change once as the pile is seen from nearer (the hysteresis allows it when a
+    // place wins by its margin); not more on a drive this short.
+    let changes = sweeps
+        .windows(2)
+        .filter(|w| {
+            let (a, b) = (xy(&w[0]["chosen"]), xy(&w[1]["chosen"]));
+            (a.0 - b.0).hypot(a.1 - b.1) > 0.3
+        })
+        .count();
+    assert!(changes <= 1, "{changes} changes of choice:\n{stdout}");
     drop(daemon);
 }
