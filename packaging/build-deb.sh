@@ -14,7 +14,7 @@ if ! command -v cargo-deb >/dev/null; then
 fi
 # The packaged daemon: no simulator, no replay (its own build, so the default one is untouched).
 cargo build --release -p pileposed --no-default-features >&2
-cargo build --release -p pilepose-tools -p pilepose-view --bins >&2
+cargo build --release -p pilepose-tools -p pilepose-view -p pilepose-bridge --bins >&2
 # Stripped: the line tables the release profile keeps go into a separate -dbgsym package.
 cargo deb -p pileposed --no-build --separate-debug-symbols --dbgsym --output target/debian/ >&2
 ls -t target/debian/pilepose_*.deb | head -1

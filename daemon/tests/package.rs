@@ -39,7 +39,7 @@ fn assets(deb: &toml::Table) -> Vec<(String, String)> {
 fn workspace_bins() -> Vec<String> {
     let root = crate_dir().parent().unwrap();
     let mut bins = Vec::new();
-    for member in ["daemon", "tools", "tools/view"] {
+    for member in ["daemon", "tools", "tools/view", "tools/bridge"] {
         let text = std::fs::read_to_string(root.join(member).join("Cargo.toml")).unwrap();
         let manifest: toml::Table = text.parse().unwrap();
         for b in manifest["bin"].as_array().unwrap() {

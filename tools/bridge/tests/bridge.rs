@@ -1,0 +1,178 @@
+//! Two machines, each a daemon on its simulated scanner (in this process) with its own
+//! `pile-bridge`, and a planner's Zenoh session on loopback in peer mode that hears both.
+
+use std::collections::BTreeMap;
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::Ordering;
+use std::time::{Duration, Instant};
+use zenoh::Wait;
+
+struct Machine {
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    thread: Option<std::thread::JoinHandle<Result<(), String>>>,
+    _sim: pileposed::simulated::Handle,
+    prefix: String,
+}
+
+impl Machine {
+    /// `pileposed run --sim`, its scene placed at `site` in the world its poses are given in.
+    fn start(name: &str, site: &str) -> Machine {
+        let prefix = format!("ppt{}{name}_", std::process::id());
+        let (cfg, sim) = pileposed::simulated::start(
+            "lms111",
+            "builtin:twin-cones",
+            pileposed::simulated::Options {
+                prefix: Some(prefix.clone()),
+                site: pileposed::simulated::parse_site(site).unwrap(),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let signals = pileposed::app::Signals::default();
+        let stop = signals.stop.clone();
+        let thread = std::thread::spawn(move || pileposed::app::run(cfg, None, &signals));
+        Machine {
+            stop,
+            thread: Some(thread),
+            _sim: sim,
+            prefix,
+        }
+    }
+}
+
+impl Drop for Machine {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::SeqCst);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+        for dir in ["/dev/shm", "/tmp/iceoryx2"] {
+            if let Ok(entries) = std::fs::read_dir(dir) {
+                for e in entries.flatten() {
+                    if e.file_name().to_string_lossy().starts_with(&self.prefix) {
+                        let _ = std::fs::remove_file(e.path());
+                    }
+                }
+            }
+        }
+    }
+}
+
+struct Bridge(Child);
+
+impl Drop for Bridge {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// A port on 127.0.0.1 that was free a moment ago (the system's pick for port 0).
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+#[test]
+fn a_planner_hears_two_machines_over_zenoh() {
+    // The planner: a peer listening on loopback; no multicast, no other address.
+    let port = free_port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let mut cfg = zenoh::Config::default();
+    cfg.insert_json5("mode", "\"peer\"").unwrap();
+    cfg.insert_json5("listen/endpoints", &format!("[\"{endpoint}\"]"))
+        .unwrap();
+    cfg.insert_json5("scouting/multicast/enabled", "false")
+        .unwrap();
+    let planner = zenoh::open(cfg).wait().unwrap();
+    let sub = planner.declare_subscriber("pilepose/**").wait().unwrap();
+
+    // Machine 1 at the origin, machine 2 at a UTM-sized site: both their piles on one map.
+    let machines = [
+        ("loader-1", Machine::start("br1", "0,0,0")),
+        ("loader-2", Machine::start("br2", "512300,6543200,120,90")),
+    ];
+    let _bridges: Vec<Bridge> = machines
+        .iter()
+        .map(|(name, m)| {
+            Bridge(
+                Command::new(env!("CARGO_BIN_EXE_pile-bridge"))
+                    .args(["--machine", name, "--prefix", &m.prefix])
+                    .args(["--connect", &endpoint])
+                    .stderr(Stdio::null())
+                    .spawn()
+                    .unwrap(),
+            )
+        })
+        .collect();
+
+    let mut got: BTreeMap<String, Vec<serde_json::Value>> = BTreeMap::new();
+    let deadline = Instant::now() + Duration::from_secs(90);
+    let done = |got: &BTreeMap<String, Vec<serde_json::Value>>| {
+        ["loader-1", "loader-2"].iter().all(|m| {
+            ["candidates", "volume", "status", "pile_map"]
+                .iter()
+                .all(|t| got.contains_key(&format!("pilepose/{m}/{t}")))
+                && got
+                    .get(&format!("pilepose/{m}/candidates"))
+                    .is_some_and(|v| v.iter().any(|c| !c["chosen"].is_null()))
+        })
+    };
+    while Instant::now() < deadline && !done(&got) {
+        let Ok(Some(sample)) = sub.recv_timeout(Duration::from_millis(500)) else {
+            continue;
+        };
+        assert_eq!(sample.encoding(), &zenoh::bytes::Encoding::APPLICATION_JSON);
+        let v: serde_json::Value = serde_json::from_slice(&sample.payload().to_bytes()).unwrap();
+        got.entry(sample.key_expr().as_str().to_owned())
+            .or_default()
+            .push(v);
+    }
+    assert!(
+        done(&got),
+        "heard only {:?}",
+        got.keys().collect::<Vec<_>>()
+    );
+
+    // Each machine's chosen pose on its own twin cones' foot, in the world frame.
+    for (machine, origin, yaw) in [
+        ("loader-1", (0.0, 0.0), 0.0f64),
+        ("loader-2", (512_300.0, 6_543_200.0), 90f64.to_radians()),
+    ] {
+        let sets = &got[&format!("pilepose/{machine}/candidates")];
+        let c = sets.iter().rev().find(|c| !c["chosen"].is_null()).unwrap();
+        assert_eq!(c["machine"], machine);
+        let k = &c["candidates"][c["chosen"].as_u64().unwrap() as usize];
+        let (x, y) = (k["x"].as_f64().unwrap(), k["y"].as_f64().unwrap());
+        // Back into the scene's frame: the cones at (14, ±2.2), 6 m in radius.
+        let (dx, dy) = (x - origin.0, y - origin.1);
+        let (sx, sy) = (
+            dx * yaw.cos() + dy * yaw.sin(),
+            -dx * yaw.sin() + dy * yaw.cos(),
+        );
+        let off = ((14.0 - sx).hypot(2.2 - sy.abs()) - 6.0).abs();
+        assert!(
+            off < 0.5,
+            "{machine}: chosen ({x:.2}, {y:.2}) is {off:.2} m off the foot"
+        );
+        let vol = &got[&format!("pilepose/{machine}/volume")][0];
+        let v = vol["pile_volume_m3"].as_f64().unwrap();
+        assert!(v > 100.0 && v < 250.0, "{machine}: {v} m³");
+        let status = &got[&format!("pilepose/{machine}/status")]
+            .last()
+            .unwrap()
+            .clone();
+        assert_eq!(status["machine"], machine);
+        let map = &got[&format!("pilepose/{machine}/pile_map")][0];
+        assert_eq!(map["cell_m"], 0.5);
+        assert!(
+            map["cells"].as_array().unwrap().len() > 50,
+            "{machine}: {map}"
+        );
+        assert!(c["unix_ns"].as_u64().unwrap() > 1_577_836_800_000_000_000);
+    }
+    drop(machines);
+}
