@@ -54,16 +54,22 @@ pub fn skip_note(why: &str) {
 /// It is `$PILEPOSE_PYTHON`; `.ci/run` makes a virtual environment and sets it, with
 /// `PILEPOSE_REQUIRE_PYTHON=1` so that a missing or broken one fails the test instead.
 pub fn python_with_iceoryx2() -> Option<PathBuf> {
+    python_with("iceoryx2")
+}
+
+/// A Python interpreter that can import `module` (from `examples/python/requirements.txt`), or
+/// `None` (with a note); as [`python_with_iceoryx2`], `PILEPOSE_REQUIRE_PYTHON=1` makes it required.
+pub fn python_with(module: &str) -> Option<PathBuf> {
     let required = std::env::var("PILEPOSE_REQUIRE_PYTHON").is_ok_and(|v| v == "1");
     let why = match std::env::var_os("PILEPOSE_PYTHON").map(PathBuf::from) {
         None => "PILEPOSE_PYTHON is not set".to_owned(),
         Some(python) => match std::process::Command::new(&python)
-            .args(["-c", "import iceoryx2"])
+            .args(["-c", &format!("import {module}")])
             .output()
         {
             Ok(out) if out.status.success() => return Some(python),
             Ok(out) => format!(
-                "{} cannot import iceoryx2: {}",
+                "{} cannot import {module}: {}",
                 python.display(),
                 String::from_utf8_lossy(&out.stderr).trim()
             ),

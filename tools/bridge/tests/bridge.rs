@@ -90,6 +90,27 @@ fn a_planner_hears_two_machines_over_zenoh() {
     let planner = zenoh::open(cfg).wait().unwrap();
     let sub = planner.declare_subscriber("pilepose/**").wait().unwrap();
 
+    // And, where PyPI's eclipse-zenoh is installed, the Python site planner beside it.
+    let python = pilepose_tests::python_with("zenoh");
+    let py_endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    let site_planner = python.as_ref().map(|py| {
+        let examples =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/python");
+        Command::new(py)
+            .current_dir(examples)
+            .args([
+                "site_planner.py",
+                "--listen",
+                &py_endpoint,
+                "--machines",
+                "2",
+            ])
+            .args(["--seconds", "90", "--json"])
+            .stdout(Stdio::piped())
+            .spawn()
+            .unwrap()
+    });
+
     // Machine 1 at the origin, machine 2 at a UTM-sized site: both their piles on one map.
     let machines = [
         ("loader-1", Machine::start("br1", "0,0,0")),
@@ -101,7 +122,7 @@ fn a_planner_hears_two_machines_over_zenoh() {
             Bridge(
                 Command::new(env!("CARGO_BIN_EXE_pile-bridge"))
                     .args(["--machine", name, "--prefix", &m.prefix])
-                    .args(["--connect", &endpoint])
+                    .args(["--connect", &endpoint, "--connect", &py_endpoint])
                     .stderr(Stdio::null())
                     .spawn()
                     .unwrap(),
@@ -173,6 +194,21 @@ fn a_planner_hears_two_machines_over_zenoh() {
             "{machine}: {map}"
         );
         assert!(c["unix_ns"].as_u64().unwrap() > 1_577_836_800_000_000_000);
+    }
+    if let Some(child) = site_planner {
+        let out = child.wait_with_output().unwrap();
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success(),
+            "site_planner.py: {:?}\n{stdout}",
+            out.status
+        );
+        let heard: std::collections::BTreeSet<String> = stdout
+            .lines()
+            .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+            .map(|v| v["machine"].as_str().unwrap().to_owned())
+            .collect();
+        assert_eq!(heard.len(), 2, "{stdout}");
     }
     drop(machines);
 }
