@@ -256,6 +256,29 @@ pub mod candidate_flags {
     pub const REBASED: u32 = 1 << 9;
     /// A vehicle pose was refused during the sweep (see the `poses_rejected_*` counters).
     pub const BAD_POSE: u32 = 1 << 10;
+
+    /// Every flag with its name, in bit order.
+    pub const ALL: [(u32, &str); 11] = [
+        (NO_SCORER, "NO_SCORER"),
+        (NO_PILE, "NO_PILE"),
+        (HELD, "HELD"),
+        (NEW_CHOICE, "NEW_CHOICE"),
+        (STALE_POSE, "STALE_POSE"),
+        (NO_POSE, "NO_POSE"),
+        (NO_GROUND, "NO_GROUND"),
+        (CUT, "CUT"),
+        (CHOSEN_GONE, "CHOSEN_GONE"),
+        (REBASED, "REBASED"),
+        (BAD_POSE, "BAD_POSE"),
+    ];
+
+    /// The names of the flags set in `flags`, in bit order.
+    pub fn names(flags: u32) -> Vec<&'static str> {
+        ALL.iter()
+            .filter(|(bit, _)| flags & bit != 0)
+            .map(|(_, n)| *n)
+            .collect()
+    }
 }
 
 /// Ranking method codes in [`AttackCandidates::method`].
@@ -687,6 +710,8 @@ pub mod open {
     /// Why a service could not be opened.
     #[derive(Debug)]
     pub enum OpenError {
+        /// The prefix is not a valid iceoryx2 file name, or the node could not be made.
+        Node(String),
         /// The name is not a valid service name.
         Name(String),
         /// Publish-subscribe open or create failed.
@@ -698,6 +723,7 @@ pub mod open {
     impl core::fmt::Display for OpenError {
         fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
             match self {
+                OpenError::Node(e) => write!(f, "{e}"),
                 OpenError::Name(n) => write!(f, "invalid service name {n:?}"),
                 OpenError::PubSub(e) => write!(f, "{e:?}"),
                 OpenError::Event(e) => write!(f, "{e:?}"),
@@ -706,6 +732,20 @@ pub mod open {
     }
 
     impl std::error::Error for OpenError {}
+
+    /// A node under the iceoryx2 `prefix` (the daemon's `[ipc] prefix`), without iceoryx2's own
+    /// signal handlers: every pilepose process handles its signals itself.
+    pub fn node(prefix: &str) -> Result<Node<ipc::Service>, OpenError> {
+        use iceoryx2::prelude::*;
+        let mut cfg = iceoryx2::config::Config::default();
+        cfg.global.prefix = FileName::new(prefix.as_bytes())
+            .map_err(|e| OpenError::Node(format!("prefix {prefix:?}: {e:?}")))?;
+        NodeBuilder::new()
+            .config(&cfg)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|e| OpenError::Node(format!("node under prefix {prefix:?}: {e:?}")))
+    }
 
     fn name(s: &str) -> Result<ServiceName, OpenError> {
         s.try_into().map_err(|_| OpenError::Name(s.to_owned()))

@@ -146,19 +146,10 @@ import ctypes"
         &mut out,
         "candidate_flags",
         "AttackCandidates.flags.",
-        &[
-            ("NO_SCORER", candidate_flags::NO_SCORER.into()),
-            ("NO_PILE", candidate_flags::NO_PILE.into()),
-            ("HELD", candidate_flags::HELD.into()),
-            ("NEW_CHOICE", candidate_flags::NEW_CHOICE.into()),
-            ("STALE_POSE", candidate_flags::STALE_POSE.into()),
-            ("NO_POSE", candidate_flags::NO_POSE.into()),
-            ("NO_GROUND", candidate_flags::NO_GROUND.into()),
-            ("CUT", candidate_flags::CUT.into()),
-            ("CHOSEN_GONE", candidate_flags::CHOSEN_GONE.into()),
-            ("REBASED", candidate_flags::REBASED.into()),
-            ("BAD_POSE", candidate_flags::BAD_POSE.into()),
-        ],
+        &candidate_flags::ALL
+            .iter()
+            .map(|(bit, name)| (*name, u64::from(*bit)))
+            .collect::<Vec<_>>(),
     );
     constants(
         &mut out,

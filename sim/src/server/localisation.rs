@@ -6,15 +6,7 @@ use super::*;
 /// Publishes the machine's true pose 50 times a second, stamped on CLOCK_MONOTONIC at the sim time
 /// it holds for (what a localisation system would publish).
 pub(super) fn pose_loop(shared: &Arc<Shared>, prefix: &str) -> Result<(), String> {
-    use iceoryx2::prelude::*;
-    let mut cfg = iceoryx2::config::Config::default();
-    cfg.global.prefix =
-        FileName::new(prefix.as_bytes()).map_err(|e| format!("{prefix:?}: {e:?}"))?;
-    let node = NodeBuilder::new()
-        .config(&cfg)
-        .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<ipc::Service>()
-        .map_err(|e| format!("{e:?}"))?;
+    let node = shm_types::open::node(prefix).map_err(|e| e.to_string())?;
     let svc = shm_types::open::vehicle_pose(&node, shm_types::open::Limits::default())
         .map_err(|e| e.to_string())?;
     let publisher = svc
@@ -65,15 +57,7 @@ pub(super) fn pose_loop(shared: &Arc<Shared>, prefix: &str) -> Result<(), String
 /// 50 times a second. Poses without `VALID`, with non-finite fields, or older than the newest are
 /// left out, as the daemon leaves them out.
 pub(super) fn follow_loop(shared: &Arc<Shared>, prefix: &str) -> Result<(), String> {
-    use iceoryx2::prelude::*;
-    let mut cfg = iceoryx2::config::Config::default();
-    cfg.global.prefix =
-        FileName::new(prefix.as_bytes()).map_err(|e| format!("{prefix:?}: {e:?}"))?;
-    let node = NodeBuilder::new()
-        .config(&cfg)
-        .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<ipc::Service>()
-        .map_err(|e| format!("{e:?}"))?;
+    let node = shm_types::open::node(prefix).map_err(|e| e.to_string())?;
     let svc = shm_types::open::vehicle_pose(&node, shm_types::open::Limits::default())
         .map_err(|e| e.to_string())?;
     let subscriber = svc

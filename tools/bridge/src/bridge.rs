@@ -1,7 +1,6 @@
 //! The IO shell: iceoryx2 subscriptions in, Zenoh puts out.
 
 use crate::encode;
-use iceoryx2::prelude::*;
 use shm_types::open;
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -131,15 +130,7 @@ pub fn run(o: &Options, stop: &AtomicBool, ready: impl FnOnce()) -> Result<Summa
         publisher("pile_map")?,
     );
 
-    let mut cfg = iceoryx2::config::Config::default();
-    cfg.global.prefix = ipc("--prefix", FileName::new(o.prefix.as_bytes()))?;
-    let node = ipc(
-        "node",
-        NodeBuilder::new()
-            .config(&cfg)
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<ipc::Service>(),
-    )?;
+    let node = ipc("node", open::node(&o.prefix))?;
     let limits = open::Limits::default();
     let cand_svc = ipc("candidates", open::candidates(&node, limits))?;
     let cands = ipc("candidates", cand_svc.subscriber_builder().create())?;

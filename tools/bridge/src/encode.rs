@@ -26,26 +26,6 @@ pub fn valid_machine(name: &str) -> bool {
             .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.')
 }
 
-fn flags(f: u32) -> Vec<&'static str> {
-    [
-        (candidate_flags::NO_SCORER, "NO_SCORER"),
-        (candidate_flags::NO_PILE, "NO_PILE"),
-        (candidate_flags::HELD, "HELD"),
-        (candidate_flags::NEW_CHOICE, "NEW_CHOICE"),
-        (candidate_flags::STALE_POSE, "STALE_POSE"),
-        (candidate_flags::NO_POSE, "NO_POSE"),
-        (candidate_flags::NO_GROUND, "NO_GROUND"),
-        (candidate_flags::CUT, "CUT"),
-        (candidate_flags::CHOSEN_GONE, "CHOSEN_GONE"),
-        (candidate_flags::REBASED, "REBASED"),
-        (candidate_flags::BAD_POSE, "BAD_POSE"),
-    ]
-    .into_iter()
-    .filter(|(b, _)| f & b != 0)
-    .map(|(_, n)| n)
-    .collect()
-}
-
 /// `pilepose/<machine>/candidates`: the sweep's attack poses, best first, and the chosen one.
 pub fn candidates(machine: &str, c: &AttackCandidates, unix_ns: u64) -> Vec<u8> {
     let n = (c.count as usize).min(c.candidates.len());
@@ -65,7 +45,7 @@ pub fn candidates(machine: &str, c: &AttackCandidates, unix_ns: u64) -> Vec<u8> 
         "unix_ns": unix_ns,
         "monotonic_ns": c.last_line_ns,
         "chosen": (c.chosen >= 0 && (c.chosen as usize) < n).then_some(c.chosen),
-        "flags": flags(c.flags),
+        "flags": candidate_flags::names(c.flags),
         "candidates": list,
     })
     .to_string()

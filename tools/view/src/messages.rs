@@ -349,27 +349,6 @@ pub fn choice_log(c: &AttackCandidates, clock: &WallClock) -> Option<Log> {
     })
 }
 
-/// The names of the flags set.
-pub fn flag_names(flags: u32) -> Vec<&'static str> {
-    [
-        (candidate_flags::NO_SCORER, "NO_SCORER"),
-        (candidate_flags::NO_PILE, "NO_PILE"),
-        (candidate_flags::HELD, "HELD"),
-        (candidate_flags::NEW_CHOICE, "NEW_CHOICE"),
-        (candidate_flags::STALE_POSE, "STALE_POSE"),
-        (candidate_flags::NO_POSE, "NO_POSE"),
-        (candidate_flags::NO_GROUND, "NO_GROUND"),
-        (candidate_flags::CUT, "CUT"),
-        (candidate_flags::CHOSEN_GONE, "CHOSEN_GONE"),
-        (candidate_flags::REBASED, "REBASED"),
-        (candidate_flags::BAD_POSE, "BAD_POSE"),
-    ]
-    .into_iter()
-    .filter(|(bit, _)| flags & bit != 0)
-    .map(|(_, n)| n)
-    .collect()
-}
-
 /// A candidate set as JSON, every field with its monotonic stamps (Foxglove's Raw Messages and
 /// Plot panels read it).
 pub fn candidates_json(c: &AttackCandidates) -> serde_json::Value {
@@ -398,7 +377,7 @@ pub fn candidates_json(c: &AttackCandidates) -> serde_json::Value {
         "scoring_ms": (c.published_ns.saturating_sub(c.last_line_ns)) as f64 / 1e6,
         "chosen": (c.chosen >= 0).then_some(c.chosen),
         "chosen_track": c.chosen_track,
-        "flags": flag_names(c.flags),
+        "flags": candidate_flags::names(c.flags),
         "method": shm_types::method::name(c.method),
         "pile_volume_m3": c.pile_volume_m3,
         "piles": c.piles,

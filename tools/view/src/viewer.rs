@@ -8,7 +8,6 @@ use crate::raw;
 use foxglove::messages::{FrameTransforms, Log, PointCloud, SceneUpdate};
 use foxglove::{Channel, Context, RawChannel, Schema};
 use glam::DVec3;
-use iceoryx2::prelude::*;
 use scorer::geometry::{Mount, MountParams, PoseTrack};
 use scorer::pose_gate::PoseGate;
 use shm_types::{DaemonStatus, monotonic_ns, open};
@@ -240,15 +239,7 @@ pub fn run(
         None => None,
     };
 
-    let mut cfg = iceoryx2::config::Config::default();
-    cfg.global.prefix = ipc("--prefix", FileName::new(opts.prefix.as_bytes()))?;
-    let node = ipc(
-        "node",
-        NodeBuilder::new()
-            .config(&cfg)
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<ipc::Service>(),
-    )?;
+    let node = ipc("node", open::node(&opts.prefix))?;
     let limits = open::Limits::default();
     let lines_svc = ipc("scan lines", open::scan_lines(&node, limits))?;
     let lines = ipc("scan lines", lines_svc.subscriber_builder().create())?;
