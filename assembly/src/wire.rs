@@ -73,6 +73,10 @@ pub fn message(
     if counters.pose_refused {
         flags |= candidate_flags::BAD_POSE;
     }
+    let reg = &out.registration;
+    if reg.degenerate {
+        flags |= candidate_flags::REGISTRATION_HELD;
+    }
     let mut candidates = [AttackCandidate::default(); MAX_CANDIDATES];
     for (slot, &i) in candidates.iter_mut().zip(&out.top) {
         let c = &r.candidates[i];
@@ -105,6 +109,10 @@ pub fn message(
         poses_accepted: counters.poses.accepted,
         poses_rejected_content: counters.poses.rejected_content,
         poses_rejected_stamp: counters.poses.rejected_stamp,
+        registration_translation: reg.correction.translation.to_array(),
+        registration_yaw_rad: reg.correction.heading(),
+        registration_chunks: reg.chunks,
+        registration_held_chunks: reg.degenerate_chunks,
         pile_volume_m3: r.pile_volume as f32,
         lines: out.lines,
         cloud_points: out.voxels as u32,

@@ -52,9 +52,16 @@ pub fn weights_text(w: &scorer::params::MethodWeights) -> String {
 
 /// Passes a published pose through the gate into the scorer; a refused one is counted and logged
 /// (the first of them, then at every power of two, so a publisher gone wrong cannot flood the log).
-fn take_pose(p: &VehiclePose, gate: &mut PoseGate, scorer: &mut Scorer, counters: &mut Counters) {
+/// Returns a sweep that the lines waiting for this pose ended.
+fn take_pose(
+    p: &VehiclePose,
+    gate: &mut PoseGate,
+    scorer: &mut Scorer,
+    counters: &mut Counters,
+) -> Option<SweepOutput> {
+    let mut out = None;
     match gate.check(&assembly::feed::pose_input(p), monotonic_ns()) {
-        Ok(pose) => scorer.push_pose(pose),
+        Ok(pose) => out = scorer.push_pose(pose),
         Err(why) => {
             counters.pose_refused = true;
             let c = gate.counters();
@@ -70,6 +77,7 @@ fn take_pose(p: &VehiclePose, gate: &mut PoseGate, scorer: &mut Scorer, counters
         }
     }
     counters.poses = gate.counters();
+    out
 }
 
 type CloudPublisher = iceoryx2::port::publisher::Publisher<
@@ -223,10 +231,59 @@ pub fn run(
             debug = d;
         }
         let mut got = false;
+        // Everything a scored sweep goes out as: the candidates, the cloud, the log, a snapshot.
+        let publish = |out: &SweepOutput,
+                       took: u64,
+                       sweeps: u64,
+                       params: &ScorerParams,
+                       counters: &mut Counters,
+                       debug: &Debug| {
+            let mut msg = message(out, params, counters, took);
+            msg.sweeps_scored = sweeps;
+            msg.published_ns = monotonic_ns();
+            if let Err(e) = candidates.send_copy(msg) {
+                log::debug!("candidates not sent: {e:?}");
+            }
+            counters.pose_refused = false;
+            publish_cloud(&cloud, out, took);
+            log_choice(out);
+            let t = &out.result.times;
+            log::debug!(
+                "sweep {}: {} lines, {} voxels, {} piles, {} candidates, {:.1} ms to publish (statistics {:.1}, classes {:.1}, ground {:.1}, clusters {:.1}, surfaces {:.1}, candidates {:.1})",
+                out.sweep_id,
+                out.lines,
+                out.voxels,
+                out.result.piles,
+                out.result.candidates.len(),
+                (msg.published_ns - took) as f64 / 1e6,
+                out.flush_ms,
+                t.classify_ms,
+                t.ground_ms,
+                t.cluster_ms,
+                t.surface_ms,
+                t.candidates_ms
+            );
+            if snapshot_wanted.swap(false, Ordering::SeqCst) {
+                match &debug.snapshot_dir {
+                    Some(dir) => match snapshot(dir, out) {
+                        Ok((ply, json)) => log::info!("snapshot: {ply}, {json}"),
+                        Err(e) => log::error!("snapshot failed: {e}"),
+                    },
+                    None => log::warn!("SIGUSR1: no [debug] snapshot-dir configured"),
+                }
+            }
+        };
         loop {
-            // Poses first, so that every line finds the poses up to its own time.
+            // Poses first, so that every line finds the poses up to its own time (a line that
+            // still waits for its pose is placed when the pose comes).
             while let Ok(Some(sample)) = poses.receive() {
-                take_pose(sample.payload(), &mut gate, &mut scorer, &mut counters);
+                let took = monotonic_ns();
+                if let Some(out) =
+                    take_pose(sample.payload(), &mut gate, &mut scorer, &mut counters)
+                {
+                    let sweeps = scorer.sweeps_scored();
+                    publish(&out, took, sweeps, &params, &mut counters, &debug);
+                }
             }
             let Ok(Some(sample)) = lines.receive() else {
                 break;
@@ -248,42 +305,9 @@ pub fn run(
             assembly::feed::echoes(sample.payload(), &mut echoes);
             drop(sample);
             let took = monotonic_ns();
-            let Some(out) = scorer.push_line(&meta, &echoes) else {
-                continue;
-            };
-            let mut msg = message(&out, &params, &counters, took);
-            msg.sweeps_scored = scorer.sweeps_scored();
-            msg.published_ns = monotonic_ns();
-            if let Err(e) = candidates.send_copy(msg) {
-                log::debug!("candidates not sent: {e:?}");
-            }
-            counters.pose_refused = false;
-            publish_cloud(&cloud, &out, took);
-            log_choice(&out);
-            let t = &out.result.times;
-            log::debug!(
-                "sweep {}: {} lines, {} voxels, {} piles, {} candidates, {:.1} ms to publish (statistics {:.1}, classes {:.1}, ground {:.1}, clusters {:.1}, surfaces {:.1}, candidates {:.1})",
-                out.sweep_id,
-                out.lines,
-                out.voxels,
-                out.result.piles,
-                out.result.candidates.len(),
-                (msg.published_ns - took) as f64 / 1e6,
-                out.flush_ms,
-                t.classify_ms,
-                t.ground_ms,
-                t.cluster_ms,
-                t.surface_ms,
-                t.candidates_ms
-            );
-            if snapshot_wanted.swap(false, Ordering::SeqCst) {
-                match &debug.snapshot_dir {
-                    Some(dir) => match snapshot(dir, &out) {
-                        Ok((ply, json)) => log::info!("snapshot: {ply}, {json}"),
-                        Err(e) => log::error!("snapshot failed: {e}"),
-                    },
-                    None => log::warn!("SIGUSR1: no [debug] snapshot-dir configured"),
-                }
+            if let Some(out) = scorer.push_line(&meta, &echoes) {
+                let sweeps = scorer.sweeps_scored();
+                publish(&out, took, sweeps, &params, &mut counters, &debug);
             }
         }
         if !got {

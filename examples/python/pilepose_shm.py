@@ -114,7 +114,7 @@ class AttackCandidate(ctypes.Structure):
 
 
 class AttackCandidates(ctypes.Structure):
-    """`pilepose::AttackCandidates.v4`: 1496 bytes."""
+    """`pilepose::AttackCandidates.v5`: 1544 bytes."""
 
     _fields_ = [
         ("sweep_id", ctypes.c_uint64),
@@ -134,6 +134,10 @@ class AttackCandidates(ctypes.Structure):
         ("poses_accepted", ctypes.c_uint64),
         ("poses_rejected_content", ctypes.c_uint64),
         ("poses_rejected_stamp", ctypes.c_uint64),
+        ("registration_translation", ctypes.c_double * 3),
+        ("registration_yaw_rad", ctypes.c_double),
+        ("registration_chunks", ctypes.c_uint64),
+        ("registration_held_chunks", ctypes.c_uint64),
         ("pile_volume_m3", ctypes.c_float),
         ("lines", ctypes.c_uint32),
         ("cloud_points", ctypes.c_uint32),
@@ -152,7 +156,7 @@ class AttackCandidates(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The iceoryx2 type name, as the Rust side declares it."""
-        return "pilepose::AttackCandidates.v4"
+        return "pilepose::AttackCandidates.v5"
 
 
 class DaemonStatus(ctypes.Structure):
@@ -242,7 +246,7 @@ LAYOUT = {
     "TiltSample": (48, 8, {"received_ns": 0, "device_us": 8, "angle_rad": 16, "rate_rad_s": 24, "ticks": 32, "source": 36, "sweep_id": 40}),
     "VehiclePose": (72, 8, {"stamp_ns": 0, "position": 8, "orientation": 32, "position_sigma_m": 64, "flags": 68}),
     "AttackCandidate": (80, 8, {"position": 0, "heading_rad": 24, "score": 32, "volume_m3": 36, "quantities": 40, "coverage": 72, "reserved": 76}),
-    "AttackCandidates": (1496, 8, {"sweep_id": 0, "sweep_start_ns": 8, "sweep_end_ns": 16, "last_line_ns": 24, "published_ns": 32, "ground_normal": 40, "ground_offset": 64, "cloud_evictions": 72, "sweeps_scored": 80, "lines_missed": 88, "cloud_origin": 96, "cloud_rebases": 120, "cloud_out_of_range": 128, "mixed_pixels": 136, "poses_accepted": 144, "poses_rejected_content": 152, "poses_rejected_stamp": 160, "pile_volume_m3": 168, "lines": 172, "cloud_points": 176, "pile_points": 180, "ground_points": 184, "piles": 188, "count": 192, "chosen": 196, "chosen_track": 200, "flags": 204, "method": 208, "reserved": 212, "candidates": 216}),
+    "AttackCandidates": (1544, 8, {"sweep_id": 0, "sweep_start_ns": 8, "sweep_end_ns": 16, "last_line_ns": 24, "published_ns": 32, "ground_normal": 40, "ground_offset": 64, "cloud_evictions": 72, "sweeps_scored": 80, "lines_missed": 88, "cloud_origin": 96, "cloud_rebases": 120, "cloud_out_of_range": 128, "mixed_pixels": 136, "poses_accepted": 144, "poses_rejected_content": 152, "poses_rejected_stamp": 160, "registration_translation": 168, "registration_yaw_rad": 192, "registration_chunks": 200, "registration_held_chunks": 208, "pile_volume_m3": 216, "lines": 220, "cloud_points": 224, "pile_points": 228, "ground_points": 232, "piles": 236, "count": 240, "chosen": 244, "chosen_track": 248, "flags": 252, "method": 256, "reserved": 260, "candidates": 264}),
     "DaemonStatus": (408, 8, {"stamp_ns": 0, "connects": 8, "reconnects": 16, "frames": 24, "checksum_errors": 32, "resyncs": 40, "scans": 48, "scans_lost": 56, "duplicates": 64, "watchdog_trips": 72, "lines_published": 80, "lines_dropped": 88, "sweep_id": 96, "sweeps_scored": 104, "cloud_evictions": 112, "cloud_points": 120, "cloud_rebases": 128, "cloud_out_of_range": 136, "mixed_pixels": 144, "poses_accepted": 152, "poses_rejected_content": 160, "poses_rejected_stamp": 168, "device_restarts": 176, "disconnects": 184, "connect_failures": 192, "device_errors": 200, "tilt_datagrams": 208, "tilt_foreign": 216, "tilt_bad": 224, "scan_rate_hz": 232, "state": 236, "last_error_len": 240, "reserved": 244, "last_error": 248}),
     "ScoredCloudHeader": (56, 8, {"sweep_id": 0, "last_line_ns": 8, "published_ns": 16, "origin": 24, "count": 48, "reserved": 52}),
     "ScoredPoint": (20, 4, {"offset": 0, "cluster": 12, "class": 16, "reserved": 17}),
@@ -299,6 +303,7 @@ class candidate_flags:
     CHOSEN_GONE = 256
     REBASED = 512
     BAD_POSE = 1024
+    REGISTRATION_HELD = 2048
 
 
 class line_flags:

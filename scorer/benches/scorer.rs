@@ -218,3 +218,46 @@ fn pca_50k(b: divan::Bencher) {
     let params = Params::default();
     b.bench_local(|| cloud(&pts, &params).len());
 }
+
+/// The registration's reference from the 50k cloud (built once per sweep, at its end).
+#[divan::bench(sample_count = 10)]
+fn registration_reference_50k(b: divan::Bencher) {
+    let f = fixture();
+    let params = scorer::registration::RegistrationParams::default();
+    b.bench_local(|| reference(&f.points, &params).len());
+}
+
+fn reference(
+    points: &[CloudPoint],
+    params: &scorer::registration::RegistrationParams,
+) -> scorer::registration::Reference {
+    let tangents = points.iter().filter_map(|p| {
+        let f = p.feature?;
+        Some((
+            p.position,
+            DVec3::from(f.normal.map(f64::from)),
+            f.lambda.map(f64::from),
+        ))
+    });
+    scorer::registration::Reference::from_tangents(tangents, LocalFrame::default(), params)
+}
+
+/// A sweep's registration on the 50k cloud: 50k new points (the same surface, 3 cm and 0.1°
+/// off) aligned as four chunks, as the scorer does at `chunk-s` 0.5 over a 2 s sweep.
+#[divan::bench(sample_count = 10)]
+fn registration_sweep_50k(b: divan::Bencher) {
+    let f = fixture();
+    let params = scorer::registration::RegistrationParams::default();
+    let r = reference(&f.points, &params);
+    let turn = glam::DQuat::from_rotation_z(0.1f64.to_radians());
+    let seen: Vec<DVec3> = points(50_000)
+        .into_iter()
+        .map(|p| turn * p + DVec3::new(0.03, -0.02, 0.01))
+        .collect();
+    b.bench_local(|| {
+        seen.chunks(seen.len().div_ceil(4))
+            .filter_map(|c| scorer::registration::align(c, &r, &params))
+            .map(|a| a.paired)
+            .sum::<usize>()
+    });
+}

@@ -226,6 +226,8 @@ pub struct PoseTrack {
     poses: VecDeque<StampedPose>,
     capacity: usize,
     max_age_ns: u64,
+    /// Half the smoothing window, ns (0: poses are interpolated as they are).
+    smooth_half_ns: u64,
 }
 
 impl PoseTrack {
@@ -235,7 +237,19 @@ impl PoseTrack {
             poses: VecDeque::with_capacity(capacity.min(4096)),
             capacity: capacity.max(2),
             max_age_ns: (max_age_s * 1e9) as u64,
+            smooth_half_ns: 0,
         }
+    }
+
+    /// Smooths poses over a window this wide, centred on each beam, s (0: off). See
+    /// [`crate::pose_smoothing`].
+    pub fn set_smoothing(&mut self, window_s: f64) {
+        self.smooth_half_ns = (window_s * 0.5e9) as u64;
+    }
+
+    /// Half the smoothing window, ns: how far past a beam the poses must reach before it is placed.
+    pub fn smoothing_half_ns(&self) -> u64 {
+        self.smooth_half_ns
     }
 
     /// Changes the staleness limit.
@@ -303,14 +317,43 @@ impl PoseTrack {
         }
         let i = self.poses.partition_point(|q| q.stamp_ns <= t_ns);
         let (a, b) = (&self.poses[i - 1], &self.poses[i]);
-        let f = (t_ns - a.stamp_ns) as f64 / (b.stamp_ns - a.stamp_ns) as f64;
         // A gap wider than twice the age limit between the two poses: the middle is a guess.
         let gap = b.stamp_ns - a.stamp_ns;
+        let mut pose = self.interpolated(t_ns);
+        if self.smooth_half_ns > 0 {
+            let from = self
+                .poses
+                .partition_point(|q| q.stamp_ns + self.smooth_half_ns < t_ns);
+            let window = self.poses.range(from..).copied();
+            if let Some(s) =
+                crate::pose_smoothing::smoothed(window, t_ns, self.smooth_half_ns, |t| {
+                    self.interpolated(t)
+                })
+            {
+                pose = s;
+            }
+        }
         PoseAt {
-            pose: a.pose.lerp(&b.pose, f),
+            pose,
             stale: gap > 2 * self.max_age_ns,
             none: false,
         }
+    }
+
+    /// The pose interpolated between the two around `t_ns` (held beyond the ends); the track is
+    /// not empty.
+    fn interpolated(&self, t_ns: u64) -> Rigid {
+        let (first, last) = (self.poses[0], self.poses[self.poses.len() - 1]);
+        if t_ns <= first.stamp_ns {
+            return first.pose;
+        }
+        if t_ns >= last.stamp_ns {
+            return last.pose;
+        }
+        let i = self.poses.partition_point(|q| q.stamp_ns <= t_ns);
+        let (a, b) = (&self.poses[i - 1], &self.poses[i]);
+        let f = (t_ns - a.stamp_ns) as f64 / (b.stamp_ns - a.stamp_ns) as f64;
+        a.pose.lerp(&b.pose, f)
     }
 }
 

@@ -9,6 +9,13 @@
 //! A sweep ends when a line of the next sweep arrives, right after a line that holds the tilt
 //! reversal (so the last line's sweep is scored without waiting for one more line), when it has
 //! lasted `max-sweep-s` (a stopped tilt unit, a fixed mount), or when the cloud is full.
+//!
+//! A line is placed once a vehicle pose stamped at or after its last beam is in, or once the lines
+//! have run `pose-wait-s` past it without one (a late or dead localisation; the last pose is then
+//! held). So each beam is interpolated between the poses around it, never the last one held for
+//! want of waiting, and the cloud does not depend on whether the scorer thread happened to take a
+//! pose before or after a line: a replay of the same messages places every beam the same. Before
+//! any pose arrives, lines are placed at once (a fixed scanner has no localisation).
 
 use crate::cloud::{CloudCounters, CloudPoint, VoxelCloud};
 use crate::frame::LocalFrame;
@@ -16,8 +23,10 @@ use crate::geometry::{Mount, MountParams, PoseTrack, StampedPose};
 use crate::hysteresis::{Choice, Chooser, Pose};
 use crate::params::{EchoChoice, Params};
 use crate::pipeline::{Detail, SweepResult, complete, score_cloud};
+use crate::registration::{Reference, Registrar, RegistrationState};
 use crate::smoothing::Smoother;
-use glam::DVec2;
+use glam::{DVec2, DVec3};
+use std::collections::VecDeque;
 use std::time::Instant;
 
 /// What the scorer needs to know of a scan line.
@@ -95,6 +104,9 @@ pub struct SweepOutput {
     /// The cloud's local frame (its voxels and the ground frame's grids are anchored and turned
     /// there).
     pub local: LocalFrame,
+    /// The sweep-to-cloud registration: the correction the sweep was placed with, and whether
+    /// geometry left a direction held (`[scorer.registration]`).
+    pub registration: RegistrationState,
 }
 
 #[derive(Debug, Clone)]
@@ -129,6 +141,20 @@ pub struct Scorer {
     sweeps: u64,
     /// Beams left out as mixed pixels (`mixed-pixel-deg`) since the scorer started.
     mixed_pixels: u64,
+    /// Lines waiting for the pose after their last beam, oldest first.
+    pending: VecDeque<(LineMeta, Vec<Echo>)>,
+    /// Echo buffers of lines placed, for the next lines to wait in.
+    spare: Vec<Vec<Echo>>,
+    /// The newest line's first beam, host ns.
+    newest_line_ns: u64,
+    /// Sweeps scored and not yet returned (a call that ended two returns one).
+    ready: VecDeque<SweepOutput>,
+    /// Lines posed and waiting to be aligned as one chunk (`[scorer.registration]`).
+    chunk: Vec<(LineMeta, Vec<Echo>)>,
+    /// The registration's reference and correction.
+    registrar: Registrar,
+    /// A line's points, reused.
+    line_buf: Vec<(DVec3, u64)>,
 }
 
 fn cloud_for(p: &Params) -> VoxelCloud {
@@ -140,7 +166,11 @@ impl Scorer {
     pub fn new(params: Params, mount: &MountParams) -> Self {
         Scorer {
             cloud: cloud_for(&params),
-            poses: PoseTrack::new(4096, params.pose_max_age_s),
+            poses: {
+                let mut t = PoseTrack::new(4096, params.pose_max_age_s);
+                t.set_smoothing(params.pose_smoothing_s);
+                t
+            },
             mount: Mount::new(mount),
             params,
             chooser: Chooser::new(),
@@ -152,6 +182,13 @@ impl Scorer {
             trig: Vec::new(),
             sweeps: 0,
             mixed_pixels: 0,
+            pending: VecDeque::new(),
+            spare: Vec::new(),
+            newest_line_ns: 0,
+            ready: VecDeque::new(),
+            chunk: Vec::new(),
+            registrar: Registrar::default(),
+            line_buf: Vec::new(),
         }
     }
 
@@ -172,20 +209,34 @@ impl Scorer {
             self.cloud.set_window(&params.cloud);
         }
         self.poses.set_max_age(params.pose_max_age_s);
+        self.poses.set_smoothing(params.pose_smoothing_s);
         self.params = params;
     }
 
     /// Takes a new mount (the cloud restarts: old points were placed with the old one).
     pub fn set_mount(&mut self, mount: &MountParams) {
         self.mount = Mount::new(mount);
+        // Lines still waiting were measured through the old mount too.
+        self.pending.clear();
+        self.chunk.clear();
+        self.registrar.reset();
         self.cloud.clear();
         self.smoother.reset();
         self.open = None;
     }
 
-    /// A vehicle pose from the localisation.
-    pub fn push_pose(&mut self, p: StampedPose) {
+    /// A vehicle pose from the localisation. Places the lines that waited for it, and returns a
+    /// scored sweep if one of them ended one.
+    #[must_use = "a scored sweep is returned"]
+    pub fn push_pose(&mut self, p: StampedPose) -> Option<SweepOutput> {
         self.poses.push(p);
+        self.place_waiting(false);
+        self.ready.pop_front()
+    }
+
+    /// Lines waiting for a vehicle pose.
+    pub fn lines_waiting(&self) -> usize {
+        self.pending.len()
     }
 
     /// Sweeps scored so far.
@@ -238,9 +289,111 @@ impl Scorer {
         }
     }
 
-    /// Adds one scan line (`echoes` beam-major, `echo_count` per beam). Returns a scored sweep when
-    /// this line ended one (the previous sweep, or this line's own if the tilt reversed in it).
+    /// Adds one scan line (`echoes` beam-major, `echo_count` per beam), placed now or once its
+    /// pose is in (see the [module docs](self)). Returns a scored sweep when a line placed ended
+    /// one (the previous sweep, or a line's own if the tilt reversed in it). At most one per call:
+    /// when a call ends two, the next call returns the second.
+    #[must_use = "a scored sweep is returned"]
     pub fn push_line(&mut self, meta: &LineMeta, echoes: &[Echo]) -> Option<SweepOutput> {
+        self.newest_line_ns = self.newest_line_ns.max(meta.first_beam_ns);
+        if self.pending.is_empty() && self.may_place(meta) {
+            self.place_line(meta, echoes);
+        } else {
+            let mut buf = self.spare.pop().unwrap_or_default();
+            buf.clear();
+            buf.extend_from_slice(echoes);
+            self.pending.push_back((*meta, buf));
+        }
+        self.place_waiting(false);
+        self.ready.pop_front()
+    }
+
+    /// Host ns of a line's last beam.
+    fn last_beam_ns(meta: &LineMeta) -> u64 {
+        let n = meta.beam_count.max(1);
+        meta.first_beam_ns + (meta.beam_interval_ns * (n - 1) as f64).max(0.0) as u64
+    }
+
+    /// Whether a line may be placed: a pose at or after its last beam (plus half the smoothing
+    /// window) is in, the lines have run `pose-wait-s` past that, or there is no localisation to
+    /// wait for.
+    fn may_place(&self, meta: &LineMeta) -> bool {
+        let wait_ns = (self.params.pose_wait_s * 1e9) as u64;
+        let Some(newest) = self.poses.newest() else {
+            return true;
+        };
+        let needed = Self::last_beam_ns(meta) + self.poses.smoothing_half_ns();
+        wait_ns == 0 || newest.stamp_ns >= needed || self.newest_line_ns > needed + wait_ns
+    }
+
+    /// Places the waiting lines that may be placed (all of them if `all`), oldest first.
+    fn place_waiting(&mut self, all: bool) {
+        while let Some((meta, _)) = self.pending.front() {
+            if !all && !self.may_place(meta) {
+                break;
+            }
+            let (meta, echoes) = self.pending.pop_front().expect("a front");
+            self.place_line(&meta, &echoes);
+            self.spare.push(echoes);
+        }
+    }
+
+    /// Places a line whose pose is in: at once, or (registration on, with a reference) into
+    /// the chunk, which is aligned and placed when it spans `chunk-s` or a sweep ends in it.
+    fn place_line(&mut self, meta: &LineMeta, echoes: &[Echo]) {
+        let (enabled, chunk_s) = (
+            self.params.registration.enabled,
+            self.params.registration.chunk_s,
+        );
+        if !(enabled && self.registrar.has_reference()) && self.chunk.is_empty() {
+            let out = self.place_line_inner(meta, echoes);
+            self.ready.extend(out);
+            return;
+        }
+        // A chunk holds one sweep's lines: the sweep before is scored when the next one starts.
+        if self
+            .chunk
+            .last()
+            .is_some_and(|(m, _)| m.sweep_id != meta.sweep_id)
+        {
+            self.place_chunk();
+        }
+        let mut buf = self.spare.pop().unwrap_or_default();
+        buf.clear();
+        buf.extend_from_slice(echoes);
+        self.chunk.push((*meta, buf));
+        let first = self.chunk[0].0;
+        let span_s = meta.first_beam_ns.saturating_sub(first.first_beam_ns) as f64 * 1e-9;
+        if meta.ends_sweep || span_s >= chunk_s {
+            self.place_chunk();
+        }
+    }
+
+    /// Aligns the chunk's points to the last sweep's surface, then places its lines with the
+    /// correction.
+    fn place_chunk(&mut self) {
+        let chunk = std::mem::take(&mut self.chunk);
+        if chunk.is_empty() {
+            return;
+        }
+        if self.params.registration.enabled {
+            let mut all = Vec::new();
+            let mut line = Vec::new();
+            for (meta, echoes) in &chunk {
+                self.line_points(meta, echoes, &mut line);
+                all.extend(line.iter().map(|&(p, _)| p));
+            }
+            let params = self.params.registration.clone();
+            self.registrar.register(&all, &params);
+        }
+        for (meta, echoes) in chunk {
+            let out = self.place_line_inner(&meta, &echoes);
+            self.ready.extend(out);
+            self.spare.push(echoes);
+        }
+    }
+
+    fn place_line_inner(&mut self, meta: &LineMeta, echoes: &[Echo]) -> Option<SweepOutput> {
         let mut out = None;
         if let Some(o) = &self.open {
             let long = o.started.elapsed().as_secs_f64() > self.params.cloud.max_sweep_s
@@ -288,6 +441,7 @@ impl Scorer {
                 || p.rotation.angle_between(glam::DQuat::IDENTITY) > 1e-3
             {
                 self.cloud.start_over();
+                self.registrar.reset();
                 self.chooser.reset();
                 self.smoother.reset();
                 open.no_pose = false;
@@ -296,9 +450,47 @@ impl Scorer {
         open.no_pose |= p0.none;
         // A cloud that starts in this line takes the vehicle's heading for its grids' axes.
         self.cloud.set_heading(p0.pose.heading());
+        let mut points = std::mem::take(&mut self.line_buf);
+        self.mixed_pixels += self.line_points(meta, echoes, &mut points);
+        let correction = self.registrar.correction();
+        for &(p, t) in &points {
+            self.cloud.insert(correction.apply(p), t);
+        }
+        let added = points.len() as u64;
+        self.line_buf = points;
+        self.cloud.end_line();
+        if let Some(o) = self.open.as_mut() {
+            o.points += added;
+        }
+        if meta.ends_sweep {
+            if out.is_none() {
+                out = self.end_sweep(false);
+            } else {
+                self.end_next = true;
+            }
+        }
+        out
+    }
+
+    /// The world points of a line's beams, as the vehicle poses place them, with their times
+    /// (into `out`). Returns the mixed pixels left out.
+    fn line_points(
+        &mut self,
+        meta: &LineMeta,
+        echoes: &[Echo],
+        out: &mut Vec<(DVec3, u64)>,
+    ) -> u64 {
+        out.clear();
+        let n = meta.beam_count;
+        let e = meta.echo_count.max(1);
+        if echoes.len() < n * e || n == 0 {
+            return 0;
+        }
+        self.trig_for(meta);
+        let t0 = meta.first_beam_ns;
+        let (p0, p1) = (self.poses.at(t0), self.poses.at(Self::last_beam_ns(meta)));
         let moving = p0.pose != p1.pose;
         let (lo, hi) = (self.params.min_range_m, self.params.max_range_m);
-        let mut added = 0u64;
         let picked: Vec<Option<Echo>> = (0..n)
             .map(|i| self.pick(&echoes[i * e..(i + 1) * e]))
             .collect();
@@ -310,12 +502,13 @@ impl Scorer {
             meta.step_rad,
             self.params.mixed_pixel_deg,
         );
+        let mut left_out = 0;
         for i in 0..n {
             let Some(echo) = picked[i] else {
                 continue;
             };
             if mixed[i] {
-                self.mixed_pixels += 1;
+                left_out += 1;
                 continue;
             }
             let r = f64::from(echo.range_m);
@@ -335,26 +528,21 @@ impl Scorer {
                 p0.pose
             };
             let t = t0 + (meta.beam_interval_ns * i as f64) as u64;
-            self.cloud.insert(pose.apply(pv), t);
-            added += 1;
+            out.push((pose.apply(pv), t));
         }
-        self.cloud.end_line();
-        if let Some(o) = self.open.as_mut() {
-            o.points += added;
-        }
-        if meta.ends_sweep {
-            if out.is_none() {
-                out = self.end_sweep(false);
-            } else {
-                self.end_next = true;
-            }
-        }
-        out
+        left_out
     }
 
-    /// Scores the open sweep now (the stream stopped, or the daemon is stopping).
+    /// Places every waiting line and scores the open sweep now (the stream stopped, or the daemon
+    /// is stopping). Returns one sweep per call: call it until it returns `None`.
+    #[must_use = "a scored sweep is returned"]
     pub fn finish(&mut self) -> Option<SweepOutput> {
-        self.end_sweep(false)
+        self.place_waiting(true);
+        self.place_chunk();
+        if let Some(out) = self.end_sweep(false) {
+            self.ready.push_back(out);
+        }
+        self.ready.pop_front()
     }
 
     fn end_sweep(&mut self, cut: bool) -> Option<SweepOutput> {
@@ -363,7 +551,9 @@ impl Scorer {
         self.cloud.flush();
         let flush_ms = t.elapsed().as_secs_f64() * 1e3;
         let points = self.cloud.points();
-        let vehicle = self.poses.newest().map(|p| p.pose);
+        // The vehicle where the cloud has it (the registration's correction applied).
+        let correction = self.registrar.correction();
+        let vehicle = self.poses.newest().map(|p| correction.compose(&p.pose));
         let local = self.cloud.frame();
         let mut result = score_cloud(
             &points,
@@ -441,6 +631,27 @@ impl Scorer {
         let voxels = points.len();
         self.cloud.next_sweep(open.last_ns);
         self.sweeps += 1;
+        let registration = self.registrar.state();
+        if self.params.registration.enabled {
+            // This sweep's surface is what the next sweep's chunks are aligned to. A cloud that
+            // started over dropped what the correction was relative to.
+            if rebased {
+                self.registrar.reset();
+            }
+            let tangents = points.iter().filter_map(|p| {
+                let f = p.feature?;
+                Some((
+                    p.position,
+                    DVec3::from(f.normal.map(f64::from)),
+                    f.lambda.map(f64::from),
+                ))
+            });
+            self.registrar.set_reference(Reference::from_tangents(
+                tangents,
+                local,
+                &self.params.registration,
+            ));
+        }
         Some(SweepOutput {
             sweep_id: open.id,
             lines: open.lines,
@@ -461,6 +672,7 @@ impl Scorer {
             flush_ms,
             points,
             local,
+            registration,
         })
     }
 }
@@ -673,7 +885,7 @@ mod tests {
             translation: DVec3::new(10.0 * f, 0.0, 0.0),
         };
         for (t, f) in [(1_000_000_000u64, 0.0), (3_000_000_000, 1.0)] {
-            s.push_pose(StampedPose {
+            let _ = s.push_pose(StampedPose {
                 stamp_ns: t,
                 pose: pose(f),
             });
@@ -688,7 +900,7 @@ mod tests {
             echo_count: 1,
             ends_sweep: false,
         };
-        s.push_line(&meta, &[echo(3.0, 0); 5]);
+        let _ = s.push_line(&meta, &[echo(3.0, 0); 5]);
         let out = s.finish().unwrap();
         assert_eq!(out.points.len(), 5);
         let m = Mount::new(&mount());
@@ -714,7 +926,7 @@ mod tests {
         let mut s = Scorer::new(Params::default(), &mount());
         // The vehicle turns 90° left and moves 10 m along x between t = 0 and t = 1 s.
         for (t, x, yaw) in [(0u64, 0.0, 0.0), (1_000_000_000, 10.0, 90f64.to_radians())] {
-            s.push_pose(StampedPose {
+            let _ = s.push_pose(StampedPose {
                 stamp_ns: t,
                 pose: Rigid {
                     rotation: DQuat::from_rotation_z(yaw),
@@ -742,6 +954,115 @@ mod tests {
         assert!(s.finish().unwrap().stale_pose);
     }
 
+    /// The vehicle drives along x at 2 m/s, a pose every 20 ms from t = 0.
+    fn driving_pose(k: u64) -> StampedPose {
+        StampedPose {
+            stamp_ns: k * 20_000_000,
+            pose: Rigid {
+                rotation: DQuat::IDENTITY,
+                translation: DVec3::new(0.04 * k as f64, 0.0, 0.0),
+            },
+        }
+    }
+
+    #[test]
+    fn a_line_waits_for_the_pose_after_it_so_arrival_order_does_not_matter() {
+        // A line every 20 ms, its beam 5 ms after a pose. Live, the scorer may take the pose
+        // after the line or before it: both must place the beam the same, between the poses.
+        let line_t = |k: u64| k * 20_000_000 + 5_000_000;
+        let mut late = Scorer::new(Params::default(), &mount());
+        let mut early = Scorer::new(Params::default(), &mount());
+        let _ = late.push_pose(driving_pose(0));
+        let _ = early.push_pose(driving_pose(0));
+        for k in 0..20u64 {
+            let _ = early.push_pose(driving_pose(k + 1));
+            assert!(one_beam(&mut early, 0, line_t(k), &[echo(2.0, 0)], false).is_none());
+            assert!(one_beam(&mut late, 0, line_t(k), &[echo(2.0, 0)], false).is_none());
+            assert_eq!(
+                late.lines_waiting(),
+                1,
+                "line {k} waits for the pose after it"
+            );
+            let _ = late.push_pose(driving_pose(k + 1));
+            assert_eq!(late.lines_waiting(), 0, "line {k} is placed by its pose");
+        }
+        let (a, b) = (late.finish().unwrap(), early.finish().unwrap());
+        assert_eq!(a.points.len(), b.points.len());
+        for (p, q) in a.points.iter().zip(&b.points) {
+            assert_eq!(p.position, q.position);
+        }
+        // Placed at once, the late arrangement holds each line's last pose: 1 cm behind.
+        let mut hasty = Scorer::new(
+            Params {
+                pose_wait_s: 0.0,
+                ..Params::default()
+            },
+            &mount(),
+        );
+        let _ = hasty.push_pose(driving_pose(0));
+        for k in 0..20u64 {
+            let _ = one_beam(&mut hasty, 0, line_t(k), &[echo(2.0, 0)], false);
+            let _ = hasty.push_pose(driving_pose(k + 1));
+        }
+        let c = hasty.finish().unwrap();
+        let sum = |o: &SweepOutput| o.points.iter().map(|p| p.position.x).sum::<f64>();
+        let n = a.points.len() as f64;
+        assert!(
+            (sum(&a) - sum(&c)) / n > 0.005,
+            "waiting places the beams ahead of a held pose: {} vs {}",
+            sum(&a) / n,
+            sum(&c) / n
+        );
+    }
+
+    #[test]
+    fn a_pose_that_never_comes_holds_a_line_back_only_pose_wait_s() {
+        let mut s = Scorer::new(Params::default(), &mount()); // pose-wait-s 0.1
+        let _ = s.push_pose(driving_pose(0));
+        // Lines every 20 ms, and no pose after the first: each waits until the lines have run
+        // 0.1 s past it, then goes in with the last pose held.
+        for k in 0..10u64 {
+            let _ = one_beam(
+                &mut s,
+                0,
+                5_000_000 + k * 20_000_000,
+                &[echo(2.0, 0)],
+                false,
+            );
+        }
+        // The line at 185 ms has let those before 85 ms go (5, 25, 45 and 65 ms).
+        assert_eq!(s.lines_waiting(), 6);
+        let out = s.finish().unwrap();
+        assert_eq!(out.points_in, 10, "finish places what still waits");
+        // A scorer that never had a pose does not wait at all.
+        let mut fixed = Scorer::new(Params::default(), &mount());
+        let _ = one_beam(&mut fixed, 0, 5_000_000, &[echo(2.0, 0)], false);
+        assert_eq!(fixed.lines_waiting(), 0);
+        // Nor with pose-wait-s = 0.
+        let mut now = Scorer::new(
+            Params {
+                pose_wait_s: 0.0,
+                ..Params::default()
+            },
+            &mount(),
+        );
+        let _ = now.push_pose(driving_pose(0));
+        let _ = one_beam(&mut now, 0, 5_000_000, &[echo(2.0, 0)], false);
+        assert_eq!(now.lines_waiting(), 0);
+    }
+
+    #[test]
+    fn a_sweep_ended_by_a_waiting_line_is_returned_by_the_pose_that_places_it() {
+        let mut s = Scorer::new(Params::default(), &mount());
+        let _ = s.push_pose(driving_pose(0));
+        assert!(one_beam(&mut s, 0, 5_000_000, &[echo(2.0, 0)], true).is_none());
+        let out = s
+            .push_pose(driving_pose(1))
+            .expect("the sweep its last line ended");
+        assert_eq!((out.sweep_id, out.points_in), (0, 1));
+        assert!(s.finish().is_none());
+    }
+
     #[test]
     fn the_clouds_grids_take_the_vehicles_heading_when_it_starts() {
         // The vehicle faces 40° when the first line arrives: the cloud's frame takes that heading
@@ -749,7 +1070,7 @@ mod tests {
         // vehicle turns on, so one sweep's voxels stay put.
         let mut s = Scorer::new(Params::default(), &mount());
         for (t, yaw) in [(0u64, 40f64), (10_000_000_000, 130.0)] {
-            s.push_pose(StampedPose {
+            let _ = s.push_pose(StampedPose {
                 stamp_ns: t,
                 pose: Rigid {
                     rotation: DQuat::from_rotation_z(yaw.to_radians()),
@@ -781,7 +1102,7 @@ mod tests {
         let mut s = Scorer::new(Params::default(), &mount());
         one_beam(&mut s, 0, 1_000_000, &[echo(2.0, 0)], false);
         one_beam(&mut s, 0, 2_000_000, &[echo(3.0, 0)], false);
-        s.push_pose(StampedPose {
+        let _ = s.push_pose(StampedPose {
             stamp_ns: 2_500_000,
             pose: Rigid {
                 rotation: DQuat::IDENTITY,
@@ -811,7 +1132,7 @@ mod tests {
         // A fixed scanner that starts publishing its (identity) pose: nothing was misplaced.
         let mut s = Scorer::new(Params::default(), &mount());
         one_beam(&mut s, 0, 1_000_000, &[echo(2.0, 0)], false);
-        s.push_pose(StampedPose {
+        let _ = s.push_pose(StampedPose {
             stamp_ns: 1_500_000,
             pose: Rigid::IDENTITY,
         });
@@ -861,7 +1182,7 @@ mod tests {
             ends_sweep: false,
         };
         let mut s = Scorer::new(Params::default(), &mount());
-        s.push_line(&meta(0), &echoes);
+        let _ = s.push_line(&meta(0), &echoes);
         let out = s
             .push_line(&meta(1), &echoes)
             .expect("a new sweep id ends the first");
@@ -876,7 +1197,7 @@ mod tests {
             },
             &mount(),
         );
-        s.push_line(&meta(0), &echoes);
+        let _ = s.push_line(&meta(0), &echoes);
         let out = s.finish().expect("one sweep");
         assert_eq!((out.points_in, out.mixed_pixels), (6, 0));
     }

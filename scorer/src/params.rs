@@ -56,6 +56,15 @@ pub struct Params {
     pub mixed_pixel_deg: f64,
     /// A vehicle pose older than this at a beam's time is stale (flagged, never silently used), s.
     pub pose_max_age_s: f64,
+    /// A scan line waits for a vehicle pose stamped at or after its last beam at most this long,
+    /// in the lines' own time, before it is placed with the last pose held, s (0: placed at once).
+    /// See `scorer::incremental`.
+    pub pose_wait_s: f64,
+    /// Vehicle poses are smoothed over a window this wide, centred on each beam (a least-squares
+    /// line through the poses in it), s (0: interpolated as published). For a localisation that
+    /// publishes raw, noisy fixes; a line then waits for the poses half a window after it. See
+    /// `scorer::pose_smoothing`.
+    pub pose_smoothing_s: f64,
     /// The rolling cloud.
     pub cloud: CloudParams,
     /// Pile detection (paper II-B).
@@ -70,6 +79,8 @@ pub struct Params {
     pub ranking: RankingParams,
     /// Hysteresis on the chosen pose.
     pub hysteresis: HysteresisParams,
+    /// Sweep-to-cloud registration.
+    pub registration: crate::registration::RegistrationParams,
 }
 
 impl Default for Params {
@@ -81,6 +92,8 @@ impl Default for Params {
             mixed_pixel_deg: 4.0,
             max_range_m: 40.0,
             pose_max_age_s: 0.5,
+            pose_wait_s: 0.1,
+            pose_smoothing_s: 0.0,
             cloud: CloudParams::default(),
             detect: DetectParams::default(),
             ground: GroundParams::default(),
@@ -88,6 +101,7 @@ impl Default for Params {
             bucket: BucketParams::default(),
             ranking: RankingParams::default(),
             hysteresis: HysteresisParams::default(),
+            registration: crate::registration::RegistrationParams::default(),
         }
     }
 }
@@ -493,6 +507,99 @@ impl Params {
             self.pose_max_age_s,
             (0.001, 60.0),
             " s",
+        );
+        range(
+            &mut v,
+            "pose-wait-s",
+            self.pose_wait_s,
+            (0.0, 2.0),
+            " s (0: place each line at once)",
+        );
+        range(
+            &mut v,
+            "pose-smoothing-s",
+            self.pose_smoothing_s,
+            (0.0, 5.0),
+            " s (0: off)",
+        );
+        let g = &self.registration;
+        range(
+            &mut v,
+            "registration.chunk-s",
+            g.chunk_s,
+            (0.05, 10.0),
+            " s",
+        );
+        range(&mut v, "registration.cell-m", g.cell_m, (0.1, 5.0), " m");
+        range(
+            &mut v,
+            "registration.min-cell-points",
+            f64::from(g.min_cell_points),
+            (3.0, 1e6),
+            "",
+        );
+        range(
+            &mut v,
+            "registration.planarity",
+            g.planarity,
+            (0.0, 1.0),
+            "",
+        );
+        range(
+            &mut v,
+            "registration.max-points",
+            g.max_points as f64,
+            (50.0, 1e7),
+            "",
+        );
+        range(
+            &mut v,
+            "registration.max-distance-m",
+            g.max_distance_m,
+            (0.01, 5.0),
+            " m",
+        );
+        range(
+            &mut v,
+            "registration.iterations",
+            f64::from(g.iterations),
+            (1.0, 100.0),
+            "",
+        );
+        range(
+            &mut v,
+            "registration.min-information",
+            g.min_information,
+            (0.0, 1.0),
+            "",
+        );
+        range(
+            &mut v,
+            "registration.min-step-m",
+            g.min_step_m,
+            (0.0, 1.0),
+            " m",
+        );
+        range(
+            &mut v,
+            "registration.min-step-deg",
+            g.min_step_deg,
+            (0.0, 5.0),
+            "°",
+        );
+        range(
+            &mut v,
+            "registration.max-step-m",
+            g.max_step_m,
+            (0.0, 5.0),
+            " m",
+        );
+        range(
+            &mut v,
+            "registration.max-step-deg",
+            g.max_step_deg,
+            (0.0, 10.0),
+            "°",
         );
         let c = &self.cloud;
         range(&mut v, "cloud.voxel-m", c.voxel_m, (0.01, 1.0), " m");

@@ -256,9 +256,12 @@ pub mod candidate_flags {
     pub const REBASED: u32 = 1 << 9;
     /// A vehicle pose was refused during the sweep (see the `poses_rejected_*` counters).
     pub const BAD_POSE: u32 = 1 << 10;
+    /// The registration's last chunk held a direction the geometry did not constrain (flat
+    /// ground: x, y and yaw); the correction kept its value there.
+    pub const REGISTRATION_HELD: u32 = 1 << 11;
 
     /// Every flag with its name, in bit order.
-    pub const ALL: [(u32, &str); 11] = [
+    pub const ALL: [(u32, &str); 12] = [
         (NO_SCORER, "NO_SCORER"),
         (NO_PILE, "NO_PILE"),
         (HELD, "HELD"),
@@ -270,6 +273,7 @@ pub mod candidate_flags {
         (CHOSEN_GONE, "CHOSEN_GONE"),
         (REBASED, "REBASED"),
         (BAD_POSE, "BAD_POSE"),
+        (REGISTRATION_HELD, "REGISTRATION_HELD"),
     ];
 
     /// The names of the flags set in `flags`, in bit order.
@@ -312,7 +316,7 @@ pub mod method {
 
 /// The top candidates of one sweep, the ground plane and the cloud's state.
 #[derive(Debug, Default, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("pilepose::AttackCandidates.v4")]
+#[type_name("pilepose::AttackCandidates.v5")]
 #[repr(C)]
 pub struct AttackCandidates {
     /// The sweep they come from.
@@ -352,6 +356,17 @@ pub struct AttackCandidates {
     /// Vehicle poses refused for their stamp since the daemon started: a repeat, older than the
     /// newest pose, or more than 0.5 s ahead of the host clock.
     pub poses_rejected_stamp: u64,
+    /// The sweep-to-cloud registration's correction (`[scorer.registration]`), from the world as
+    /// the vehicle poses place it to the cloud's world: p_cloud = Rz(yaw)·p + translation, m.
+    /// Candidates and the cloud are in the cloud's world; the vehicle there is the correction
+    /// applied to its published pose. Zero with registration off.
+    pub registration_translation: [f64; 3],
+    /// The correction's turn about z, rad.
+    pub registration_yaw_rad: f64,
+    /// Chunks of lines the registration aligned since the cloud started.
+    pub registration_chunks: u64,
+    /// Of those, chunks that held a direction (see [`candidate_flags::REGISTRATION_HELD`]).
+    pub registration_held_chunks: u64,
     /// Pile volume above the ground plane, m³ (its hidden back filled at the angle of repose).
     pub pile_volume_m3: f32,
     /// Lines in the sweep.
@@ -620,7 +635,7 @@ const _: () = assert!(core::mem::size_of::<Beam>() == 12);
 const _: () = assert!(core::mem::size_of::<TiltSample>() == 48);
 const _: () = assert!(core::mem::size_of::<VehiclePose>() == 72);
 const _: () = assert!(core::mem::size_of::<AttackCandidate>() == 80);
-const _: () = assert!(core::mem::size_of::<AttackCandidates>() == 216 + 80 * MAX_CANDIDATES);
+const _: () = assert!(core::mem::size_of::<AttackCandidates>() == 264 + 80 * MAX_CANDIDATES);
 const _: () = assert!(core::mem::size_of::<DaemonStatus>() == 128 + 13 * 8 + 16 + ERROR_TEXT_LEN);
 const _: () = assert!(core::mem::size_of::<ScoredCloudHeader>() == 56);
 const _: () = assert!(core::mem::size_of::<ScoredPoint>() == 20);

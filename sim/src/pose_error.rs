@@ -7,7 +7,9 @@
 //! - `bias-m`, `bias-heading-deg`: a constant offset (x, y; heading);
 //! - `walk-m`, `walk-heading-deg`: a random walk, σ after one second (it grows with √t);
 //! - `latency-s`: each pose is stamped this much after the time it holds for;
-//! - `dropout-s` every `dropout-every-s`: no pose for that long, then poses again.
+//! - `dropout-s` every `dropout-every-s`: no pose for that long, then poses again;
+//! - `jump-m`, `jump-heading-deg` from `jump-at-s` on: an offset that appears at once and stays
+//!   (an RTK fix after float, a GNSS fix after dead reckoning).
 
 use crate::rng::Rng;
 use glam::{DVec2, DVec3};
@@ -35,6 +37,12 @@ pub struct PoseErrors {
     pub dropout_s: f64,
     /// …once in every this many seconds (0: never), s.
     pub dropout_every_s: f64,
+    /// An offset (x, y) that appears at `jump-at-s` and stays, m.
+    pub jump_m: [f64; 2],
+    /// Its heading offset, degrees.
+    pub jump_heading_deg: f64,
+    /// When it appears (0: never), s.
+    pub jump_at_s: f64,
 }
 
 impl PoseErrors {
@@ -53,6 +61,7 @@ impl PoseErrors {
             ("latency-s", self.latency_s),
             ("dropout-s", self.dropout_s),
             ("dropout-every-s", self.dropout_every_s),
+            ("jump-at-s", self.jump_at_s),
         ];
         for (key, v) in finite_non_negative {
             if !(v.is_finite() && v >= 0.0) {
@@ -61,6 +70,9 @@ impl PoseErrors {
         }
         if !(self.bias_m.iter().all(|v| v.is_finite()) && self.bias_heading_deg.is_finite()) {
             return Err("pose-errors.bias-m / bias-heading-deg must be finite".into());
+        }
+        if !(self.jump_m.iter().all(|v| v.is_finite()) && self.jump_heading_deg.is_finite()) {
+            return Err("pose-errors.jump-m / jump-heading-deg must be finite".into());
         }
         if self.dropout_every_s > 0.0 && self.dropout_s >= self.dropout_every_s {
             return Err(format!(
@@ -126,11 +138,21 @@ impl PoseCorruptor {
         {
             return None;
         }
-        let offset = DVec2::from(e.bias_m) + self.walk.0 + noise;
+        let jumped = e.jump_at_s > 0.0 && t >= e.jump_at_s;
+        let (jump, jump_heading) = if jumped {
+            (DVec2::from(e.jump_m), e.jump_heading_deg.to_radians())
+        } else {
+            (DVec2::ZERO, 0.0)
+        };
+        let offset = DVec2::from(e.bias_m) + self.walk.0 + noise + jump;
         Some(PublishedPose {
             stamp_s: t + e.latency_s,
             position: position + offset.extend(0.0),
-            heading: heading + e.bias_heading_deg.to_radians() + self.walk.1 + heading_noise,
+            heading: heading
+                + e.bias_heading_deg.to_radians()
+                + self.walk.1
+                + heading_noise
+                + jump_heading,
         })
     }
 }
@@ -198,6 +220,22 @@ mod tests {
         });
         assert_eq!(v.len(), 4000);
         assert!(v.iter().all(|(t, _)| t.rem_euclid(5.0) < 4.0));
+        // A jump: nothing before 30 s, the whole offset from then on.
+        let v = run(PoseErrors {
+            jump_m: [0.3, -0.2],
+            jump_heading_deg: 1.0,
+            jump_at_s: 30.0,
+            ..Default::default()
+        });
+        for (t, p) in &v {
+            let want = if *t >= 30.0 {
+                (0.3, 1f64.to_radians())
+            } else {
+                (0.0, 0.0)
+            };
+            assert!((p.position.x - want.0).abs() < 1e-12, "{t}: {p:?}");
+            assert!((p.heading - want.1).abs() < 1e-12, "{t}: {p:?}");
+        }
         // The walk: its spread after 100 s is σ·√100, over many seeds.
         let ends: Vec<f64> = (0..200u64)
             .map(|seed| {

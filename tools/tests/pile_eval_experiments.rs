@@ -366,30 +366,66 @@ fn robustness_measures_what_each_pose_error_costs() {
         dir.to_str().unwrap(),
     ]));
     let rows = out["rows"].as_array().unwrap();
-    assert_eq!(rows.len(), 15, "five models, three levels each");
+    assert_eq!(rows.len(), 21, "seven models, three levels each");
     // Perfect poses: the cloud lies on the true surface to the range noise.
     assert!(f(&out["smear_perfect_m"]) < 0.02, "{out}");
     assert!(out["sweeps"].as_u64().unwrap() >= 8);
     let of = |model: &str| -> Vec<&Value> { rows.iter().filter(|r| r["model"] == model).collect() };
+    let raw = |r: &Value, key: &str| f(&r["raw"][key]);
+    let fixed = |r: &Value, key: &str| f(&r["corrected"][key]);
     // Noise, drift and latency smear the cloud more at each level.
     for model in ["white noise", "drift", "latency"] {
-        let s: Vec<f64> = of(model).iter().map(|r| f(&r["smear_m"])).collect();
+        let s: Vec<f64> = of(model).iter().map(|r| raw(r, "smear_m")).collect();
         assert!(s[0] < s[1] && s[1] < s[2], "{model}: {s:?}");
     }
     // Latency at 1 m/s: 100 ms puts every beam 10 cm behind, which the cone's 33° flanks show
     // as a few centimetres vertically.
-    let lat = f(&of("latency")[2]["smear_m"]);
+    let lat = raw(of("latency")[2], "smear_m");
     assert!(lat > 0.01 && lat < 0.1, "{lat}");
     // A bias moves the whole cloud rigidly: it misplaces the pile, not its shape, so its volume
     // holds (measured ≤ 0.3 %), while white noise of 0.2 m and 1° tears it (21 %).
     for r in of("bias") {
-        assert!(f(&r["volume_err"]) < 0.02, "{r}");
+        assert!(raw(r, "volume_err") < 0.02, "{r}");
     }
-    assert!(f(&of("white noise")[2]["volume_err"]) > 0.1);
+    let worst = of("white noise")[2];
+    assert!(raw(worst, "volume_err") > 0.1, "{worst}");
+    // Smoothed and registered, the same noise leaves the volume within 3 % (measured 1.0 %)
+    // and the smear under half (0.083 → 0.032 m); with 50 ms of latency on top, no jump (4 as
+    // published).
+    assert!(fixed(worst, "volume_err") < 0.03, "{worst}");
+    assert!(
+        fixed(worst, "smear_m") < raw(worst, "smear_m") / 2.0,
+        "{worst}"
+    );
+    let goal = of("noise + latency")[2];
+    assert!(fixed(goal, "volume_err") < 0.03, "{goal}");
+    assert_eq!(goal["corrected"]["jumps"], 0, "{goal}");
+    // Registration takes out most of a drift's smear (0.092 → 0.059 m) and of a 1 s dropout's
+    // (0.053 → 0.009 m), where smoothing alone cannot.
+    let drift = of("drift")[2];
+    assert!(
+        fixed(drift, "smear_m") < raw(drift, "smear_m") * 0.8,
+        "{drift}"
+    );
+    // A GNSS fix that moves the pose by 0.1 m and 0.2° mid-drive: registered back to the cloud
+    // (0.035 → 0.001 m).
+    let fix = of("jump")[0];
+    assert!(
+        raw(fix, "smear_m") > 0.02 && fixed(fix, "smear_m") < 0.01,
+        "{fix}"
+    );
+    let gap = of("dropouts")[1];
+    assert!(fixed(gap, "smear_m") < raw(gap, "smear_m") * 0.5, "{gap}");
+    // Perfect poses: the corrections leave the cloud where it was (measured +0.000 m, 0.04 %).
+    let p = &out["perfect_corrected"];
+    assert!(
+        f(&p["smear_m"]).abs() < 0.003 && f(&p["volume_err"]) < 0.01,
+        "{p}"
+    );
     for name in ["robustness.md", "robustness.json", "robustness.svg"] {
         assert!(dir.join(name).is_file(), "{name}");
     }
     let md = std::fs::read_to_string(dir.join("robustness.md")).unwrap();
-    assert!(md.contains("| white noise | σ 0.2 m, 1° |"), "{md}");
+    assert!(md.contains("| white noise | σ 0.2 m, 1° | 0.0"), "{md}");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -43,16 +43,20 @@ impl Replayer {
         }
     }
 
-    /// Takes one event; a line that ends a sweep gives the sweep.
+    /// Takes one event; a line that ends a sweep (or the pose a waiting line was placed with)
+    /// gives the sweep.
     pub fn push(&mut self, e: &Event) -> Option<Sweep> {
-        match e {
+        let output = match e {
             Event::Pose(p) => {
-                match self.gate.check(&assembly::feed::pose_input(p), e.at_ns()) {
+                let out = match self.gate.check(&assembly::feed::pose_input(p), e.at_ns()) {
                     Ok(pose) => self.scorer.push_pose(pose),
-                    Err(_) => self.counters.pose_refused = true,
-                }
+                    Err(_) => {
+                        self.counters.pose_refused = true;
+                        None
+                    }
+                };
                 self.counters.poses = self.gate.counters();
-                None
+                out
             }
             Event::Line(h, beams) => {
                 if let Some(prev) = self.last_sequence
@@ -64,14 +68,23 @@ impl Replayer {
                 self.last_sequence = Some(h.sequence);
                 let meta = assembly::feed::line_meta(h);
                 assembly::feed::echoes(beams, &mut self.echoes);
-                let output = self.scorer.push_line(&meta, &self.echoes)?;
-                let mut message =
-                    wire::message(&output, &self.params, &self.counters, h.published_ns);
-                message.sweeps_scored = self.scorer.sweeps_scored();
-                self.counters.pose_refused = false;
-                Some(Sweep { message, output })
+                self.scorer.push_line(&meta, &self.echoes)
             }
-        }
+        }?;
+        Some(self.sweep(output, e.at_ns()))
+    }
+
+    /// Scores what is still open (the recording ended); call it until it returns `None`.
+    pub fn finish(&mut self, at_ns: u64) -> Option<Sweep> {
+        let output = self.scorer.finish()?;
+        Some(self.sweep(output, at_ns))
+    }
+
+    fn sweep(&mut self, output: SweepOutput, took_ns: u64) -> Sweep {
+        let mut message = wire::message(&output, &self.params, &self.counters, took_ns);
+        message.sweeps_scored = self.scorer.sweeps_scored();
+        self.counters.pose_refused = false;
+        Sweep { message, output }
     }
 }
 

@@ -230,14 +230,17 @@ fn run(
         if let (Some(c), Some((path, _))) = (corruptor.as_mut(), moving) {
             while next_pose_s <= t + period {
                 let (p, yaw) = path.at(next_pose_s);
-                if let Some(q) = c.publish(next_pose_s, p, yaw) {
-                    scorer.push_pose(StampedPose {
+                if let Some(q) = c.publish(next_pose_s, p, yaw)
+                    && let Some(o) = scorer.push_pose(StampedPose {
                         stamp_ns: (q.stamp_s * 1e9).round() as u64,
                         pose: Rigid {
                             rotation: DQuat::from_rotation_z(q.heading),
                             translation: q.position,
                         },
-                    });
+                    })
+                    && each(o)
+                {
+                    return Ok(());
                 }
                 next_pose_s += 1.0 / POSE_RATE_HZ;
             }
@@ -285,8 +288,10 @@ fn run(
             }
         }
     }
-    if let Some(o) = scorer.finish() {
-        each(o);
+    while let Some(o) = scorer.finish() {
+        if each(o) {
+            break;
+        }
     }
     Ok(())
 }

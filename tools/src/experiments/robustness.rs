@@ -10,6 +10,11 @@
 //! - **chosen pose**: at the end of the approach (the last sweep both have a choice in), the
 //!   distance between the chosen attack point and the perfect run's;
 //! - **jumps**: how often the chosen pose moved by more than 0.5 m in the run.
+//!
+//! Each run twice: with the poses placed as published, and corrected (the scorer's
+//! `pose-smoothing-s` at [`CORRECTED_SMOOTHING_S`] and `[scorer.registration]` on), both against
+//! the perfect run as published.
+//! The perfect poses are corrected too, to show what the correction costs when nothing is wrong.
 
 use crate::experiments::chain::{Setup, drive};
 use crate::progress::Progress;
@@ -19,6 +24,32 @@ use crate::sim::scene::Scene;
 use glam::DVec2;
 use scorer::incremental::SweepOutput;
 use scorer::params::Params;
+
+/// Candidates scoring within this fraction of the best are near-ties.
+pub const TIE: f64 = 0.05;
+
+/// The smoothing window of the corrected runs (which also register each chunk to the cloud), s.
+pub const CORRECTED_SMOOTHING_S: f64 = 0.5;
+
+/// The scorer settings of the corrected runs.
+pub fn corrected(params: &Params) -> Params {
+    let mut p = Params {
+        pose_smoothing_s: CORRECTED_SMOOTHING_S,
+        ..params.clone()
+    };
+    p.registration.enabled = true;
+    p
+}
+
+/// The scorer settings of the runs as published: no smoothing, no registration.
+pub fn as_published(params: &Params) -> Params {
+    let mut p = Params {
+        pose_smoothing_s: 0.0,
+        ..params.clone()
+    };
+    p.registration.enabled = false;
+    p
+}
 
 /// One error model and its three levels.
 pub struct Model {
@@ -93,6 +124,38 @@ pub fn models() -> Vec<Model> {
                 .to_vec(),
         ),
         (
+            "noise + latency",
+            [(0.05, 0.2, 0.02), (0.1, 0.5, 0.05), (0.2, 1.0, 0.05)]
+                .map(|(m, d, l)| {
+                    level(
+                        format!("σ {m} m, {d}°, {} ms", l * 1e3),
+                        PoseErrors {
+                            noise_m: m,
+                            noise_heading_deg: d,
+                            latency_s: l,
+                            ..e()
+                        },
+                    )
+                })
+                .to_vec(),
+        ),
+        (
+            "jump",
+            [(0.1, 0.2), (0.3, 0.5), (1.0, 1.0)]
+                .map(|(m, d)| {
+                    level(
+                        format!("{m} m, {d}° at 8 s"),
+                        PoseErrors {
+                            jump_m: [m, -m / 2.0],
+                            jump_heading_deg: d,
+                            jump_at_s: 8.0,
+                            ..e()
+                        },
+                    )
+                })
+                .to_vec(),
+        ),
+        (
             "dropouts",
             [(0.5, 4.0), (1.0, 3.0), (2.0, 4.0)]
                 .map(|(d, every)| {
@@ -118,21 +181,34 @@ impl Model {
     }
 }
 
-/// One run's figures.
-#[derive(Debug, Clone)]
-pub struct Row {
-    /// The model.
-    pub model: String,
-    /// The level.
-    pub level: String,
+/// One run's figures against the perfect run.
+#[derive(Debug, Clone, Copy)]
+pub struct Figures {
     /// Cloud RMS against the true surface, above the perfect run's, m.
     pub smear_m: f64,
     /// Mean relative volume error against the perfect run.
     pub volume_err: f64,
     /// Distance of the chosen attack point from the perfect run's at the end, m (NaN: no choice).
     pub chosen_err_m: f64,
+    /// Distance of the chosen attack point from the nearest of the perfect run's published
+    /// candidates that score within [`TIE`] of its best, at the end, m: on the twin cones several
+    /// places are near-ties, and a choice of another one is not an error of the poses.
+    pub tie_err_m: f64,
     /// Times the chosen pose moved by more than 0.5 m.
     pub jumps: usize,
+}
+
+/// One model at one level, as published and corrected.
+#[derive(Debug, Clone)]
+pub struct Row {
+    /// The model.
+    pub model: String,
+    /// The level.
+    pub level: String,
+    /// The poses placed as published.
+    pub raw: Figures,
+    /// The poses corrected by the scorer.
+    pub corrected: Figures,
 }
 
 /// The perfect run and every model's.
@@ -141,6 +217,8 @@ pub struct Report {
     pub smear_perfect_m: f64,
     /// Jumps with perfect poses.
     pub jumps_perfect: usize,
+    /// The perfect poses, corrected, against themselves as published.
+    pub perfect_corrected: Figures,
     /// Sweeps per run.
     pub sweeps: usize,
     /// One row per model and level.
@@ -184,79 +262,128 @@ fn jumps(outs: &[SweepOutput]) -> usize {
     n
 }
 
-/// Runs every model at every level (`seed` for the scans and the pose errors).
+fn figures(outs: &[SweepOutput], perfect: &[SweepOutput], smear0: f64, scene: &Scene) -> Figures {
+    let k = outs.len().min(perfect.len());
+    let volume_err = (0..k)
+        .map(|i| {
+            let v0 = perfect[i].result.pile_volume;
+            (outs[i].result.pile_volume - v0).abs() / v0.max(1e-9)
+        })
+        .sum::<f64>()
+        / k.max(1) as f64;
+    // At the end of the approach (the last sweep both chose in): where the bucket goes.
+    let chosen_err_m = (0..k)
+        .rev()
+        .find_map(|i| Some((chosen(&outs[i])? - chosen(&perfect[i])?).length()))
+        .unwrap_or(f64::NAN);
+    let tie_err_m = (0..k)
+        .rev()
+        .find_map(|i| {
+            let c = chosen(&outs[i])?;
+            chosen(&perfect[i])?;
+            let p = &perfect[i];
+            let best = p
+                .top
+                .iter()
+                .map(|&j| p.result.candidates[j].score)
+                .fold(f64::MIN, f64::max);
+            p.top
+                .iter()
+                .map(|&j| &p.result.candidates[j])
+                .filter(|t| t.score >= best * (1.0 - TIE))
+                .map(|t| (t.position.truncate() - c).length())
+                .min_by(f64::total_cmp)
+        })
+        .unwrap_or(f64::NAN);
+    Figures {
+        smear_m: rms_to_truth(outs, scene) - smear0,
+        volume_err,
+        chosen_err_m,
+        tie_err_m,
+        jumps: jumps(outs),
+    }
+}
+
+/// Runs every model at every level (`seed` for the scans and the pose errors), as published
+/// and corrected.
 pub fn run(params: &Params, seed: u64, progress: &mut Progress) -> Result<Report, String> {
     let scene = Scene::builtin("twin-cones").map_err(|e| e.to_string())?;
     let scanner = scene.scanner.clone().unwrap_or_default();
     let path = VehiclePath::approach(&scene, &scanner, 20.0, 6.0, 1.0)
         .ok_or("no pile ahead of the scanner")?;
     let shot = Setup::default().shot(&scene, scanner, seed);
+    let fixed = corrected(params);
+    let params = &as_published(params);
     let perfect = drive(&shot, &path, &PoseErrors::default(), params)?;
     progress.step();
     let smear0 = rms_to_truth(&perfect, &scene);
+    let perfect_fixed = drive(&shot, &path, &PoseErrors::default(), &fixed)?;
+    progress.step();
     let mut rows = Vec::new();
     for m in models() {
         for (label, errors) in &m.levels {
             progress.set_message(&format!("{} {label}", m.name));
-            let outs = drive(&shot, &path, errors, params)?;
+            let raw = drive(&shot, &path, errors, params)?;
             progress.step();
-            let k = outs.len().min(perfect.len());
-            let volume_err = (0..k)
-                .map(|i| {
-                    let v0 = perfect[i].result.pile_volume;
-                    (outs[i].result.pile_volume - v0).abs() / v0.max(1e-9)
-                })
-                .sum::<f64>()
-                / k.max(1) as f64;
-            // At the end of the approach (the last sweep both chose in): where the bucket goes.
-            let chosen_err_m = (0..k)
-                .rev()
-                .find_map(|i| Some((chosen(&outs[i])? - chosen(&perfect[i])?).length()))
-                .unwrap_or(f64::NAN);
+            let fixed_outs = drive(&shot, &path, errors, &fixed)?;
+            progress.step();
             rows.push(Row {
                 model: m.name.to_owned(),
                 level: label.clone(),
-                smear_m: rms_to_truth(&outs, &scene) - smear0,
-                volume_err,
-                chosen_err_m,
-                jumps: jumps(&outs),
+                raw: figures(&raw, &perfect, smear0, &scene),
+                corrected: figures(&fixed_outs, &perfect, smear0, &scene),
             });
         }
     }
     Ok(Report {
         smear_perfect_m: smear0,
         jumps_perfect: jumps(&perfect),
+        perfect_corrected: figures(&perfect_fixed, &perfect, smear0, &scene),
         sweeps: perfect.len(),
         rows,
     })
 }
 
-/// Runs: the perfect one and three per model.
+/// Runs: the perfect one and three per model, each as published and corrected.
 pub fn runs() -> usize {
-    1 + models().iter().map(|m| m.levels.len()).sum::<usize>()
+    2 * (1 + models().iter().map(|m| m.levels.len()).sum::<usize>())
 }
 
 impl Report {
     /// The table as markdown.
     pub fn markdown(&self) -> String {
+        let p = &self.perfect_corrected;
         let mut s = format!(
-            "Approach from 20 m to 6 m before the twin cones at 1 m/s, {} sweeps; with perfect poses the cloud's RMS to the true surface is {:.3} m and the choice jumps {} time(s).\n\n\
-             | model | level | smear (RMS added) | volume error | chosen pose off at the end | jumps |\n|---|---|---|---|---|---|\n",
-            self.sweeps, self.smear_perfect_m, self.jumps_perfect
+            "Approach from 20 m to 6 m before the twin cones at 1 m/s, {} sweeps; with perfect poses the cloud's RMS to the true surface is {:.3} m and the choice jumps {} time(s). \
+             Each cell: as published → corrected (`pose-smoothing-s = {CORRECTED_SMOOTHING_S}` and `[scorer.registration]` on). \
+             Perfect poses corrected: smear {:+.3} m, volume {:.2} %, chosen pose {} from the uncorrected run's ({} from a near-tie of it, within {:.0} % of its best score), {} jump(s).\n\n\
+             | model | level | smear (RMS added) | volume error | chosen pose off at the end | off the nearest near-tie | jumps |\n|---|---|---|---|---|---|---|\n",
+            self.sweeps,
+            self.smear_perfect_m,
+            self.jumps_perfect,
+            p.smear_m,
+            100.0 * p.volume_err,
+            metres(p.chosen_err_m),
+            metres(p.tie_err_m),
+            100.0 * TIE,
+            p.jumps
         );
         for r in &self.rows {
+            let (a, b) = (&r.raw, &r.corrected);
             s += &format!(
-                "| {} | {} | {:.3} m | {:.1} % | {} | {} |\n",
+                "| {} | {} | {:.3} → {:.3} m | {:.1} → {:.1} % | {} → {} | {} → {} | {} → {} |\n",
                 r.model,
                 r.level,
-                r.smear_m,
-                100.0 * r.volume_err,
-                if r.chosen_err_m.is_finite() {
-                    format!("{:.2} m", r.chosen_err_m)
-                } else {
-                    "no choice".to_owned()
-                },
-                r.jumps
+                a.smear_m,
+                b.smear_m,
+                100.0 * a.volume_err,
+                100.0 * b.volume_err,
+                metres(a.chosen_err_m),
+                metres(b.chosen_err_m),
+                metres(a.tie_err_m),
+                metres(b.tie_err_m),
+                a.jumps,
+                b.jumps
             );
         }
         s
@@ -271,26 +398,36 @@ impl Report {
                 "null".to_owned()
             }
         };
+        let fig = |f: &Figures| {
+            format!(
+                "{{\"smear_m\":{},\"volume_err\":{},\"chosen_err_m\":{},\"tie_err_m\":{},\"jumps\":{}}}",
+                num(f.smear_m),
+                num(f.volume_err),
+                num(f.chosen_err_m),
+                num(f.tie_err_m),
+                f.jumps
+            )
+        };
         let rows: Vec<String> = self
             .rows
             .iter()
             .map(|r| {
                 format!(
-                    "{{\"model\":{:?},\"level\":{:?},\"smear_m\":{},\"volume_err\":{},\"chosen_err_m\":{},\"jumps\":{}}}",
+                    "{{\"model\":{:?},\"level\":{:?},\"raw\":{},\"corrected\":{}}}",
                     r.model,
                     r.level,
-                    num(r.smear_m),
-                    num(r.volume_err),
-                    num(r.chosen_err_m),
-                    r.jumps
+                    fig(&r.raw),
+                    fig(&r.corrected)
                 )
             })
             .collect();
         format!(
-            "{{\"sweeps\":{},\"smear_perfect_m\":{},\"jumps_perfect\":{},\"rows\":[{}]}}",
+            "{{\"sweeps\":{},\"smear_perfect_m\":{},\"jumps_perfect\":{},\"corrected_smoothing_s\":{},\"perfect_corrected\":{},\"rows\":[{}]}}",
             self.sweeps,
             num(self.smear_perfect_m),
             self.jumps_perfect,
+            CORRECTED_SMOOTHING_S,
+            fig(&self.perfect_corrected),
             rows.join(",")
         )
     }
@@ -305,6 +442,8 @@ impl Report {
             RGBColor(44, 160, 44),
             RGBColor(148, 103, 189),
             RGBColor(255, 127, 14),
+            RGBColor(140, 86, 75),
+            RGBColor(23, 190, 207),
         ];
         let mut lines = Vec::new();
         let mut right = Vec::new();
@@ -317,7 +456,16 @@ impl Report {
                 points: rows
                     .iter()
                     .enumerate()
-                    .map(|(i, r)| ((i + 1) as f64, r.chosen_err_m))
+                    .map(|(i, r)| ((i + 1) as f64, r.raw.chosen_err_m))
+                    .collect(),
+            });
+            lines.push(Line {
+                name: format!("{}: corrected", m.name),
+                color: c,
+                points: rows
+                    .iter()
+                    .enumerate()
+                    .map(|(i, r)| ((i + 1) as f64, r.corrected.chosen_err_m))
                     .collect(),
             });
             right.push(Line {
@@ -326,7 +474,7 @@ impl Report {
                 points: rows
                     .iter()
                     .enumerate()
-                    .map(|(i, r)| ((i + 1) as f64, r.smear_m))
+                    .map(|(i, r)| ((i + 1) as f64, r.raw.smear_m))
                     .collect(),
             });
         }
@@ -339,5 +487,13 @@ impl Report {
             &[],
             Some(("cloud smear (RMS added), m", &right)),
         )
+    }
+}
+
+fn metres(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v:.2} m")
+    } else {
+        "no choice".to_owned()
     }
 }

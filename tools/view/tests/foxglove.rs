@@ -229,12 +229,17 @@ fn a_foxglove_client_decodes_every_channel_pile_view_serves() {
         got["/tf"][0]["children"],
         serde_json::json!(["site", "vehicle", "tilt_unit", "lidar"])
     );
-    assert!(got["/pilepose/log"].iter().any(|l| {
-        l["message"]
-            .as_str()
-            .unwrap()
-            .starts_with("daemon streaming")
-    }));
+    // The daemon's state change, or (when the viewer saw it stream before this client had
+    // subscribed: a log is not replayed to a late subscriber) the first choice it logged.
+    let logs: Vec<&str> = got["/pilepose/log"]
+        .iter()
+        .map(|l| l["message"].as_str().unwrap())
+        .collect();
+    assert!(
+        logs.iter().any(|m| m.starts_with("daemon streaming")
+            || (m.starts_with("sweep ") && m.contains(": attack at ("))),
+        "{logs:?}"
+    );
     assert!(
         got["/pilepose/status_json"]
             .iter()
@@ -307,7 +312,7 @@ fn pile_view_record_writes_an_mcap_that_reads_back_sweep_by_sweep() {
         ),
         (
             "/pilepose/raw/candidates",
-            "pilepose::AttackCandidates.v4+pilepose::AttackCandidate.v2",
+            "pilepose::AttackCandidates.v5+pilepose::AttackCandidate.v2",
             "pilepose-shm",
         ),
         (

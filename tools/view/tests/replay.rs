@@ -92,7 +92,7 @@ fn a_recorded_approach_replays_to_the_same_candidates_sweep_by_sweep() {
         assert!(c.same_choice, "sweep {}: {c:?}", live.sweep_id);
         assert!(c.max_position_m < 1e-3, "sweep {}: {c:?}", live.sweep_id);
         assert!(c.max_score_rel < 1e-4, "sweep {}: {c:?}", live.sweep_id);
-        assert!(c.volume_rel < 1e-3, "sweep {}: {c:?}", live.sweep_id);
+        assert!(c.volume_rel < 1e-5, "sweep {}: {c:?}", live.sweep_id);
         compared += 1;
         chosen += usize::from(live.chosen >= 0);
     }

@@ -1,0 +1,91 @@
+//! The sweep-to-cloud registration through the whole chain (sick-sim's telegrams, the driver, the
+//! assembly, the live scorer): what flat ground cannot fix is held and flagged, and a GNSS fix
+//! that moves the published pose mid-drive is registered back.
+
+use glam::DVec3;
+use pilepose_tools::experiments::chain::{Setup, drive};
+use pilepose_tools::sim::pose_error::PoseErrors;
+use pilepose_tools::sim::scanner::VehiclePath;
+use pilepose_tools::sim::scene::Scene;
+use scorer::params::Params;
+
+#[test]
+fn flat_ground_holds_x_y_and_yaw_and_flags_it() {
+    let scene = Scene::builtin("flat").unwrap();
+    let scanner = scene.scanner.clone().unwrap_or_default();
+    let path = VehiclePath {
+        start: [-10.0, 0.0],
+        heading_deg: 0.0,
+        speed_m_s: 1.0,
+        distance_m: 8.0,
+        start_s: 0.0,
+    };
+    let shot = Setup::default().shot(&scene, scanner, 5);
+    // The localisation drifts in x, y and heading: nothing on flat ground can see it.
+    let errors = PoseErrors {
+        walk_m: 0.05,
+        walk_heading_deg: 0.2,
+        ..PoseErrors::default()
+    };
+    let outs = drive(&shot, &path, &errors, &Params::default()).unwrap();
+    assert!(outs.len() >= 4, "{} sweeps", outs.len());
+    let aligned: Vec<_> = outs.iter().filter(|o| o.registration.chunks > 0).collect();
+    assert!(aligned.len() >= 3, "{} sweeps aligned", aligned.len());
+    for o in &aligned {
+        let r = &o.registration;
+        assert!(r.degenerate && r.held >= 3, "sweep {}: {r:?}", o.sweep_id);
+        assert_eq!(r.degenerate_chunks, r.chunks, "sweep {}: {r:?}", o.sweep_id);
+        // Held, not guessed: no slide in x or y and no turn.
+        let c = r.correction;
+        assert!(c.translation.truncate().length() < 1e-9, "{c:?}");
+        assert!(c.heading().abs() < 1e-12, "{c:?}");
+    }
+}
+
+#[test]
+fn a_gnss_fix_mid_drive_is_registered_back_to_the_cloud() {
+    let scene = Scene::builtin("twin-cones").unwrap();
+    let scanner = scene.scanner.clone().unwrap_or_default();
+    let path = VehiclePath::approach(&scene, &scanner, 20.0, 6.0, 1.0).unwrap();
+    let shot = Setup::default().shot(&scene, scanner, 1);
+    // At 8 s the published pose moves by (0.1, −0.05) m and turns 0.2°, and stays so.
+    let errors = PoseErrors {
+        jump_m: [0.1, -0.05],
+        jump_heading_deg: 0.2,
+        jump_at_s: 8.0,
+        ..PoseErrors::default()
+    };
+    let outs = drive(&shot, &path, &errors, &Params::default()).unwrap();
+    let last = outs.last().unwrap();
+    let c = last.registration.correction;
+    assert!(
+        last.registration.chunks > last.registration.degenerate_chunks,
+        "{:?}",
+        last.registration
+    );
+    // The correction undoes the jump where the piles are: a point high on a pile (the cloud is
+    // in the frame of the sweeps before the jump, which is the scene's), seen through the jumped
+    // pose from where the machine ended, maps back to itself.
+    let (end, _) = path.at(path.end_s());
+    let turn = glam::DQuat::from_rotation_z(0.2f64.to_radians());
+    let jump = |x: DVec3| turn * (x - end) + end + DVec3::new(0.1, -0.05, 0.0);
+    let fullest = outs
+        .iter()
+        .rev()
+        .take(3)
+        .max_by_key(|o| o.points.len())
+        .unwrap();
+    let high: Vec<DVec3> = fullest
+        .points
+        .iter()
+        .map(|p| p.position)
+        .filter(|p| p.z > 1.5)
+        .collect();
+    assert!(high.len() > 100, "{} points high on the piles", high.len());
+    for &x in high.iter().step_by(high.len() / 10) {
+        let back = c.apply(jump(x));
+        assert!((back - x).length() < 0.03, "{x}: {back} ({c:?})");
+    }
+    // The correction turned back by the jump's 0.2°, to 0.1°.
+    assert!((c.heading().to_degrees() + 0.2).abs() < 0.1, "{c:?}");
+}
