@@ -231,15 +231,7 @@ fn reference(
     points: &[CloudPoint],
     params: &scorer::registration::RegistrationParams,
 ) -> scorer::registration::Reference {
-    let tangents = points.iter().filter_map(|p| {
-        let f = p.feature?;
-        Some((
-            p.position,
-            DVec3::from(f.normal.map(f64::from)),
-            f.lambda.map(f64::from),
-        ))
-    });
-    scorer::registration::Reference::from_tangents(tangents, LocalFrame::default(), params)
+    scorer::registration::Reference::from_cloud(points, LocalFrame::default(), params)
 }
 
 /// A sweep's registration on the 50k cloud: 50k new points (the same surface, 3 cm and 0.1°

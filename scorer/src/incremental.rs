@@ -638,16 +638,8 @@ impl Scorer {
             if rebased {
                 self.registrar.reset();
             }
-            let tangents = points.iter().filter_map(|p| {
-                let f = p.feature?;
-                Some((
-                    p.position,
-                    DVec3::from(f.normal.map(f64::from)),
-                    f.lambda.map(f64::from),
-                ))
-            });
-            self.registrar.set_reference(Reference::from_tangents(
-                tangents,
+            self.registrar.set_reference(Reference::from_cloud(
+                &points,
                 local,
                 &self.params.registration,
             ));

@@ -28,11 +28,15 @@
 //!
 //! The correction is a rigid map from the world as the vehicle poses place it to the world as
 //! the cloud has it (the first sweep's frame): points, candidates and the cloud are in the
-//! cloud's; a planner driving to a candidate with the published vehicle pose applies the inverse,
-//! or uses the corrected vehicle pose the scorer publishes beside the candidates.
+//! cloud's, and the correction goes out with each candidate set (`AttackCandidates`'
+//! `registration_translation` and `registration_yaw_rad`): a planner driving to a candidate by the
+//! published vehicle poses applies the correction to the vehicle's pose (or its inverse to the
+//! candidate).
 
+use crate::cloud::CloudPoint;
 use crate::cloud::KeyMap;
-use crate::eigen::{Sym3, eigen_sym3};
+use crate::eigen::eigen_sym3;
+use crate::features::Moments;
 use crate::frame::LocalFrame;
 use crate::geometry::Rigid;
 use glam::{DQuat, DVec3};
@@ -132,37 +136,20 @@ impl Reference {
     pub fn build(points: &[DVec3], frame: LocalFrame, params: &RegistrationParams) -> Reference {
         let inv = 1.0 / params.cell_m;
         // Sums per cell of offsets from the cell's first point (no E[xx] − E[x]² cancellation).
-        let mut cells: KeyMap<(DVec3, u32, DVec3, Sym3)> = KeyMap::default();
+        let mut cells: KeyMap<(DVec3, Moments)> = KeyMap::default();
         for &p in points {
             let q = frame.to_local(p);
             let Some(k) = cell_key(q, inv) else { continue };
-            let c = cells.entry(k).or_insert((q, 0, DVec3::ZERO, [0.0; 6]));
-            let d = q - c.0;
-            c.1 += 1;
-            c.2 += d;
-            let o = &mut c.3;
-            o[0] += d.x * d.x;
-            o[1] += d.x * d.y;
-            o[2] += d.x * d.z;
-            o[3] += d.y * d.y;
-            o[4] += d.y * d.z;
-            o[5] += d.z * d.z;
+            let c = cells.entry(k).or_insert((q, Moments::default()));
+            c.1.add(q - c.0);
         }
         let mut planes = KeyMap::default();
-        for (k, (first, n, sum, outer)) in cells {
-            if n < params.min_cell_points {
+        for (k, (first, m)) in cells {
+            if m.n < params.min_cell_points {
                 continue;
             }
-            let nf = f64::from(n);
-            let m = sum / nf;
-            let cov = [
-                outer[0] / nf - m.x * m.x,
-                outer[1] / nf - m.x * m.y,
-                outer[2] / nf - m.x * m.z,
-                outer[3] / nf - m.y * m.y,
-                outer[4] / nf - m.y * m.z,
-                outer[5] / nf - m.z * m.z,
-            ];
+            let cov = m.covariance();
+            let mean = m.sum / f64::from(m.n);
             let Some(e) = eigen_sym3(&cov) else { continue };
             if e.values[0] > params.planarity * e.values[1] {
                 continue;
@@ -170,7 +157,7 @@ impl Reference {
             planes.insert(
                 k,
                 vec![Plane {
-                    mean: first + m,
+                    mean: first + mean,
                     normal: e.smallest,
                 }],
             );
@@ -223,6 +210,24 @@ impl Reference {
             planes,
             count,
         }
+    }
+
+    /// The tangent planes of a scored cloud's points (their neighbourhood features), binned in
+    /// `frame`. See [`Reference::from_tangents`].
+    pub fn from_cloud(
+        points: &[CloudPoint],
+        frame: LocalFrame,
+        params: &RegistrationParams,
+    ) -> Reference {
+        let tangents = points.iter().filter_map(|p| {
+            let f = p.feature?;
+            Some((
+                p.position,
+                DVec3::from(f.normal.map(f64::from)),
+                f.lambda.map(f64::from),
+            ))
+        });
+        Reference::from_tangents(tangents, frame, params)
     }
 
     /// Planes held.
