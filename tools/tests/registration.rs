@@ -89,3 +89,40 @@ fn a_gnss_fix_mid_drive_is_registered_back_to_the_cloud() {
     // The correction turned back by the jump's 0.2°, to 0.1°.
     assert!((c.heading().to_degrees() + 0.2).abs() < 0.1, "{c:?}");
 }
+
+#[test]
+fn a_bucket_bite_between_sweeps_does_not_move_the_cloud() {
+    // The machine stands 12 m before the twin cones; at 7 s a bite 2.5 m wide and 1.5 m deep is
+    // taken out of the left cone's front. The surface the chunks are aligned to changed there:
+    // the rest of it must hold the correction where it was.
+    let mut scene = Scene::builtin("twin-cones").unwrap();
+    scene.scoops.push(pilepose_tools::sim::scene::Scoop {
+        at_s: 7.0,
+        center: [8.5, 2.2],
+        heading_deg: 0.0,
+        width: 2.5,
+        depth: 1.5,
+        behind: 1.0,
+    });
+    let scanner = scene.scanner.clone().unwrap_or_default();
+    let mut path = VehiclePath::approach(&scene, &scanner, 12.0, 11.5, 1.0).unwrap();
+    path.start_s = 14.0; // it stands still until then
+    let shot = Setup::default().shot(&scene, scanner, 2);
+    let outs = drive(&shot, &path, &PoseErrors::default(), &Params::default()).unwrap();
+    assert!(outs.len() >= 6, "{} sweeps", outs.len());
+    let before = outs[1].result.pile_volume;
+    let last = outs.last().unwrap();
+    assert!(
+        last.result.pile_volume < before - 1.0,
+        "the bite is seen: {before:.1} → {:.1} m³",
+        last.result.pile_volume
+    );
+    for o in &outs {
+        let c = o.registration.correction;
+        assert!(
+            c.translation.length() < 0.02 && c.heading().to_degrees().abs() < 0.05,
+            "sweep {}: {c:?}",
+            o.sweep_id
+        );
+    }
+}

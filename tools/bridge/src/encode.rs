@@ -46,6 +46,10 @@ pub fn candidates(machine: &str, c: &AttackCandidates, unix_ns: u64) -> Vec<u8> 
         "monotonic_ns": c.last_line_ns,
         "chosen": (c.chosen >= 0 && (c.chosen as usize) < n).then_some(c.chosen),
         "flags": candidate_flags::names(c.flags),
+        "registration": {
+            "translation": c.registration_translation,
+            "yaw_deg": c.registration_yaw_rad.to_degrees(),
+        },
         "candidates": list,
     })
     .to_string()

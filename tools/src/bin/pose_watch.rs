@@ -174,6 +174,19 @@ fn candidates_text(c: &shm_types::AttackCandidates) -> String {
             f => format!("  [{f}]"),
         }
     );
+    if c.registration_chunks > 0 {
+        let t = c.registration_translation;
+        let _ = writeln!(
+            s,
+            "  registration: ({:+.3}, {:+.3}, {:+.3}) m, {:+.3}° over {} chunks ({} held)",
+            t[0],
+            t[1],
+            t[2],
+            c.registration_yaw_rad.to_degrees(),
+            c.registration_chunks,
+            c.registration_held_chunks
+        );
+    }
     let names = shm_types::quantity::NAMES;
     for (i, k) in c.candidates[..(c.count as usize).min(c.candidates.len())]
         .iter()
@@ -225,7 +238,7 @@ fn candidates_json(c: &shm_types::AttackCandidates) -> String {
         })
         .collect();
     format!(
-        "{{\"sweep_id\":{},\"lines\":{},\"cloud_points\":{},\"pile_points\":{},\"ground_points\":{},\"piles\":{},\"pile_volume_m3\":{},\"ground_plane\":{{\"normal\":[{},{},{}],\"offset\":{}}},\"method\":\"{}\",\"count\":{},\"chosen\":{},\"chosen_track\":{},\"flags\":{},\"flag_names\":\"{}\",\"sweep_start_ns\":{},\"sweep_end_ns\":{},\"last_line_ns\":{},\"published_ns\":{},\"sweeps_scored\":{},\"cloud_evictions\":{},\"lines_missed\":{},\"cloud_origin\":[{},{},{}],\"cloud_rebases\":{},\"cloud_out_of_range\":{},\"mixed_pixels\":{},\"poses_accepted\":{},\"poses_rejected_content\":{},\"poses_rejected_stamp\":{},\"candidates\":[{}]}}",
+        "{{\"sweep_id\":{},\"lines\":{},\"cloud_points\":{},\"pile_points\":{},\"ground_points\":{},\"piles\":{},\"pile_volume_m3\":{},\"ground_plane\":{{\"normal\":[{},{},{}],\"offset\":{}}},\"method\":\"{}\",\"count\":{},\"chosen\":{},\"chosen_track\":{},\"flags\":{},\"flag_names\":\"{}\",\"sweep_start_ns\":{},\"sweep_end_ns\":{},\"last_line_ns\":{},\"published_ns\":{},\"sweeps_scored\":{},\"cloud_evictions\":{},\"lines_missed\":{},\"cloud_origin\":[{},{},{}],\"cloud_rebases\":{},\"cloud_out_of_range\":{},\"mixed_pixels\":{},\"poses_accepted\":{},\"poses_rejected_content\":{},\"poses_rejected_stamp\":{},\"registration\":{{\"translation\":[{},{},{}],\"yaw_deg\":{},\"chunks\":{},\"held_chunks\":{}}},\"candidates\":[{}]}}",
         c.sweep_id,
         c.lines,
         c.cloud_points,
@@ -259,6 +272,12 @@ fn candidates_json(c: &shm_types::AttackCandidates) -> String {
         c.poses_accepted,
         c.poses_rejected_content,
         c.poses_rejected_stamp,
+        c.registration_translation[0],
+        c.registration_translation[1],
+        c.registration_translation[2],
+        c.registration_yaw_rad.to_degrees(),
+        c.registration_chunks,
+        c.registration_held_chunks,
         list.join(",")
     )
 }
