@@ -204,9 +204,15 @@ impl Scorer {
         if self.cloud.needs_rebuild(&params.cloud, d) {
             self.cloud.rebuild(&params.cloud, d);
             self.smoother.reset();
+            self.registrar.reset();
             self.open = None;
         } else {
             self.cloud.set_window(&params.cloud);
+        }
+        // Registration turned off: the lines from now on go where the poses put them (a
+        // correction kept would go on moving them, with nothing left to update it).
+        if !params.registration.enabled {
+            self.registrar.reset();
         }
         self.poses.set_max_age(params.pose_max_age_s);
         self.poses.set_smoothing(params.pose_smoothing_s);
@@ -1053,6 +1059,36 @@ mod tests {
             .expect("the sweep its last line ended");
         assert_eq!((out.sweep_id, out.points_in), (0, 1));
         assert!(s.finish().is_none());
+    }
+
+    #[test]
+    fn registration_turned_off_drops_its_correction() {
+        let mut s = Scorer::new(Params::default(), &mount());
+        // A correction of −5 cm in z: ground seen 5 cm above where the last sweep had it.
+        let ground: Vec<DVec3> = (0..40)
+            .flat_map(|i| {
+                (0..40).map(move |j| DVec3::new(f64::from(i) * 0.1, f64::from(j) * 0.1, 0.0))
+            })
+            .collect();
+        let params = s.params.registration.clone();
+        s.registrar
+            .set_reference(crate::registration::Reference::build(
+                &ground,
+                LocalFrame::default(),
+                &params,
+            ));
+        let raised: Vec<DVec3> = ground
+            .iter()
+            .map(|p| *p + DVec3::new(0.0, 0.0, 0.05))
+            .collect();
+        s.registrar.register(&raised, &params);
+        let z = s.registrar.correction().translation.z;
+        assert!((z + 0.05).abs() < 1e-3, "{z}");
+        let mut off = Params::default();
+        off.registration.enabled = false;
+        s.set_params(off);
+        assert_eq!(s.registrar.correction(), crate::geometry::Rigid::IDENTITY);
+        assert!(!s.registrar.has_reference());
     }
 
     #[test]
