@@ -101,6 +101,13 @@ impl Default for RegistrationParams {
     }
 }
 
+/// A step along a direction must be this many standard errors from zero to be taken.
+const SIGNIFICANCE: f64 = 3.0;
+
+/// Paired points counted as one independent sample in the standard error (neighbouring beams
+/// share the surface's and the sweep's errors).
+const NEIGHBOURS_PER_SAMPLE: f64 = 4.0;
+
 /// A tangent plane's neighbourhood must spread this much in its second direction against its
 /// first (λ₂ ≥ this·λ₃).
 const MIN_SPREAD: f64 = 0.1;
@@ -348,7 +355,12 @@ pub fn align(
             return None;
         }
         let eig = SymmetricEigen::new(h / n as f64);
-        // Solve in the eigenbasis, leaving out what the geometry does not constrain.
+        // Solve in the eigenbasis, leaving out what the geometry does not constrain, and what
+        // the noise does not let it tell from zero: a step along a direction is kept only when it
+        // is SIGNIFICANCE standard errors (rms / √(n_eff·λ), neighbouring points counted as one
+        // in NEIGHBOURS_PER_SAMPLE) from zero. Without that a far, noisy pile random-walked the
+        // correction of a standing machine by centimetres a chunk.
+        let n_eff = n as f64 / NEIGHBOURS_PER_SAMPLE;
         let mut x = Vector4::<f64>::zeros();
         held = 0;
         for i in 0..4 {
@@ -358,8 +370,12 @@ pub fn align(
                 held += 1;
                 continue;
             }
-            let gi = v.dot(&(g / n as f64));
-            x -= v * (gi / lambda);
+            let step = -v.dot(&(g / n as f64)) / lambda;
+            let standard_error = rms / (n_eff * lambda).sqrt();
+            if step.abs() < SIGNIFICANCE * standard_error {
+                continue;
+            }
+            x += v * step;
         }
         let d_yaw = x[0] / LEVER_M;
         let dt = DVec3::new(x[1], x[2], x[3]);

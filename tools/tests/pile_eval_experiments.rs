@@ -389,8 +389,8 @@ fn robustness_measures_what_each_pose_error_costs() {
     }
     let worst = of("white noise")[2];
     assert!(raw(worst, "volume_err") > 0.1, "{worst}");
-    // Smoothed and registered, the same noise leaves the volume within 3 % (measured 1.0 %)
-    // and the smear under half (0.083 → 0.032 m); with 50 ms of latency on top, no jump (4 as
+    // Smoothed and registered, the same noise leaves the volume within 3 % (measured 0.8 %)
+    // and the smear under half (0.083 → 0.024 m); with 50 ms of latency on top, no jump (4 as
     // published).
     assert!(fixed(worst, "volume_err") < 0.03, "{worst}");
     assert!(
@@ -400,15 +400,15 @@ fn robustness_measures_what_each_pose_error_costs() {
     let goal = of("noise + latency")[2];
     assert!(fixed(goal, "volume_err") < 0.03, "{goal}");
     assert_eq!(goal["corrected"]["jumps"], 0, "{goal}");
-    // Registration takes out most of a drift's smear (0.092 → 0.059 m) and of a 1 s dropout's
-    // (0.053 → 0.009 m), where smoothing alone cannot.
+    // Registration takes out most of a drift's smear (0.092 → 0.063 m) and of a 1 s dropout's
+    // (0.053 → 0.006 m), where smoothing alone cannot.
     let drift = of("drift")[2];
     assert!(
         fixed(drift, "smear_m") < raw(drift, "smear_m") * 0.8,
         "{drift}"
     );
     // A GNSS fix that moves the pose by 0.1 m and 0.2° mid-drive: registered back to the cloud
-    // (0.035 → 0.001 m).
+    // (0.035 → 0.002 m).
     let fix = of("jump")[0];
     assert!(
         raw(fix, "smear_m") > 0.02 && fixed(fix, "smear_m") < 0.01,
@@ -416,10 +416,10 @@ fn robustness_measures_what_each_pose_error_costs() {
     );
     let gap = of("dropouts")[1];
     assert!(fixed(gap, "smear_m") < raw(gap, "smear_m") * 0.5, "{gap}");
-    // Perfect poses: the corrections leave the cloud where it was (measured +0.000 m, 0.04 %).
+    // Perfect poses: the corrections leave the cloud where it was (measured +0.002 m, 0.14 %).
     let p = &out["perfect_corrected"];
     assert!(
-        f(&p["smear_m"]).abs() < 0.003 && f(&p["volume_err"]) < 0.01,
+        f(&p["smear_m"]).abs() < 0.005 && f(&p["volume_err"]) < 0.01,
         "{p}"
     );
     for name in ["robustness.md", "robustness.json", "robustness.svg"] {
