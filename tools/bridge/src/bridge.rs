@@ -183,3 +183,33 @@ pub fn run(o: &Options, stop: &AtomicBool, ready: impl FnOnce()) -> Result<Summa
     summary.seconds = started.elapsed().as_secs_f64();
     Ok(summary)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn options(listen: &[&str]) -> Options {
+        Options {
+            machine: "loader-1".into(),
+            prefix: "iox2_".into(),
+            connect: Vec::new(),
+            listen: listen.iter().map(|s| (*s).to_owned()).collect(),
+            multicast: false,
+            seconds: None,
+        }
+    }
+
+    #[test]
+    fn it_listens_only_where_it_is_told() {
+        // By default nowhere (an empty list, checked by hand with `ss -ltn`: no socket), and no
+        // multicast scouting.
+        let c = zenoh_config(&options(&[])).unwrap();
+        assert_eq!(c.get_json("listen/endpoints").unwrap(), "[]");
+        assert_eq!(c.get_json("scouting/multicast/enabled").unwrap(), "false");
+        let c = zenoh_config(&options(&["tcp/127.0.0.1:0"])).unwrap();
+        assert_eq!(
+            c.get_json("listen/endpoints").unwrap(),
+            r#"["tcp/127.0.0.1:0"]"#
+        );
+    }
+}

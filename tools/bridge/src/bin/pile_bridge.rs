@@ -14,7 +14,8 @@ OPTIONS:
     --machine NAME     this machine's key chunk: pilepose/NAME/... (letters, digits, - _ .)
     --prefix NAME      iceoryx2 prefix of the machine's pileposed (default iox2_)
     --connect EP       a Zenoh endpoint to connect to, e.g. tcp/10.0.0.5:7447 (repeatable)
-    --listen EP        a Zenoh endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable)
+    --listen EP        a Zenoh endpoint to listen on, e.g. tcp/10.0.0.7:7447, this machine's
+                       site-network address (repeatable; none by default: it listens nowhere)
     --multicast        find peers by multicast scouting (off unless asked; a site names them)
     --seconds S        stop after S seconds (default: until SIGTERM)
     --json             print what went out (samples, bytes, bytes per second) as JSON at the end
@@ -31,7 +32,7 @@ EXIT STATUS:
 
 EXAMPLES:
     pile-bridge --machine loader-7 --connect tcp/10.0.0.5:7447
-    pile-bridge --machine loader-7 --listen tcp/0.0.0.0:7447
+    pile-bridge --machine loader-7 --listen tcp/10.0.0.7:7447
     z_sub -k 'pilepose/*/candidates'          (any Zenoh subscriber, on the planner's side)
 ";
 
