@@ -23,10 +23,11 @@ use crate::geometry::{Mount, MountParams, PoseTrack, StampedPose};
 use crate::hysteresis::{Choice, Chooser, Pose};
 use crate::params::{EchoChoice, Params};
 use crate::pipeline::{Detail, SweepResult, complete, score_cloud};
-use crate::registration::{Reference, Registrar, RegistrationState};
+use crate::registration::{Registrar, RegistrationState};
 use crate::smoothing::Smoother;
 use glam::{DVec2, DVec3};
 use std::collections::VecDeque;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// What the scorer needs to know of a scan line.
@@ -99,8 +100,9 @@ pub struct SweepOutput {
     pub mixed_pixels: u64,
     /// Time to finish the per-point statistics at the sweep's end, ms.
     pub flush_ms: f64,
-    /// The scored cloud (canonical order), for snapshots and `pile-eval`.
-    pub points: Vec<CloudPoint>,
+    /// The scored cloud (canonical order), for snapshots and `pile-eval` (shared with the
+    /// registration, which builds the next sweep's reference from it).
+    pub points: Arc<Vec<CloudPoint>>,
     /// The cloud's local frame (its voxels and the ground frame's grids are anchored and turned
     /// there).
     pub local: LocalFrame,
@@ -556,7 +558,7 @@ impl Scorer {
         let t = Instant::now();
         self.cloud.flush();
         let flush_ms = t.elapsed().as_secs_f64() * 1e3;
-        let points = self.cloud.points();
+        let points = Arc::new(self.cloud.points());
         // The vehicle where the cloud has it (the registration's correction applied).
         let correction = self.registrar.correction();
         let vehicle = self.poses.newest().map(|p| correction.compose(&p.pose));
@@ -644,11 +646,8 @@ impl Scorer {
             if rebased {
                 self.registrar.reset();
             }
-            self.registrar.set_reference(Reference::from_cloud(
-                &points,
-                local,
-                &self.params.registration,
-            ));
+            self.registrar
+                .set_reference_cloud(Arc::clone(&points), local);
         }
         Some(SweepOutput {
             sweep_id: open.id,
@@ -986,7 +985,7 @@ mod tests {
         }
         let (a, b) = (late.finish().unwrap(), early.finish().unwrap());
         assert_eq!(a.points.len(), b.points.len());
-        for (p, q) in a.points.iter().zip(&b.points) {
+        for (p, q) in a.points.iter().zip(b.points.iter()) {
             assert_eq!(p.position, q.position);
         }
         // Placed at once, the late arrangement holds each line's last pose: 1 cm behind.

@@ -42,6 +42,7 @@ use crate::geometry::Rigid;
 use glam::{DQuat, DVec3};
 use nalgebra::{Matrix4, SymmetricEigen, Vector4};
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
 /// `[scorer.registration]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -458,6 +459,9 @@ impl Default for RegistrationState {
 #[derive(Debug, Clone, Default)]
 pub struct Registrar {
     reference: Option<Reference>,
+    /// A scored sweep's cloud the next reference is to be built from, when the next chunk needs
+    /// it: off the path from a sweep's last line to its candidates.
+    source: Option<(Arc<Vec<CloudPoint>>, LocalFrame)>,
     state: RegistrationState,
 }
 
@@ -469,17 +473,30 @@ impl Registrar {
 
     /// The surface the next chunks are aligned to (a sweep's points, world frame, corrected).
     pub fn set_reference(&mut self, reference: Reference) {
+        self.source = None;
         self.reference = Some(reference);
     }
 
-    /// Whether there is a reference to align to.
+    /// The next chunks are aligned to the tangent planes of this scored cloud (see
+    /// [`Reference::from_cloud`]); they are taken when the first of those chunks is aligned, so a
+    /// sweep's candidates are not held back by it.
+    pub fn set_reference_cloud(&mut self, points: Arc<Vec<CloudPoint>>, frame: LocalFrame) {
+        self.reference = None;
+        self.source = Some((points, frame));
+    }
+
+    /// Whether there is a reference to align to (or a cloud to build it from).
     pub fn has_reference(&self) -> bool {
-        self.reference.as_ref().is_some_and(|r| !r.is_empty())
+        self.source.as_ref().is_some_and(|(p, _)| !p.is_empty())
+            || self.reference.as_ref().is_some_and(|r| !r.is_empty())
     }
 
     /// Aligns a chunk (world frame as the poses place it) and updates the correction; the chunk
     /// is then placed with [`Registrar::correction`].
     pub fn register(&mut self, points: &[DVec3], params: &RegistrationParams) {
+        if let Some((cloud, frame)) = self.source.take() {
+            self.reference = Some(Reference::from_cloud(&cloud, frame, params));
+        }
         let Some(reference) = &self.reference else {
             return;
         };

@@ -234,7 +234,7 @@ fn chosen(o: &SweepOutput) -> Option<DVec2> {
 fn rms_to_truth(outs: &[SweepOutput], scene: &Scene) -> f64 {
     let (mut s, mut n) = (0.0_f64, 0.0_f64);
     for o in outs {
-        for p in &o.points {
+        for p in o.points.iter() {
             // On the piles' footprint only: the truth knows the piles' surface, not the boxes'
             // and ramps' of a scene.
             let xy = p.position.truncate();
