@@ -13,6 +13,7 @@ pub mod geometry;
 pub mod ground;
 pub mod hysteresis;
 pub mod incremental;
+mod near;
 pub mod params;
 pub mod pipeline;
 pub mod polygon;

@@ -20,6 +20,7 @@ use crate::features::{Class, classify};
 use crate::frame::LocalFrame;
 use crate::geometry::Rigid;
 use crate::ground::{GroundFit, GroundFrame, fit_ground};
+use crate::near::NearPiles;
 use crate::params::{Method, Params};
 use crate::quantities::{column_moments, fill, quadric, three_part, trajectory, two_part};
 use crate::ranking::{Quantities, VehicleAt, drive_cost, score};
@@ -284,7 +285,7 @@ pub fn prepare(
     // with the world's axes: the surface (and the hull it bridges occlusions with) must not
     // depend on which way those point.
     let margin = MAX_SLIDE_M + b.length_m + b.width_m / 2.0 + b.column_m;
-    let near = NearPiles::new(&classes, &g, margin);
+    let near = NearPiles::new(classes.iter().map(|c| *c == Class::Pile), &g, margin);
     let mut surface = Vec::new();
     // One vertex per TIN cell (the mean of its points): fine on the piles, coarse on the flat
     // ground around them, whose height is 0 anyway.
@@ -568,46 +569,6 @@ fn join_piles(
             classes[i] = Class::Pile;
             clusters[i] = Some(c);
         }
-    }
-}
-
-/// The pile points' xy, indexed to answer "is this within `reach` of a pile point?".
-struct NearPiles {
-    cells: KeyMap<Vec<DVec2>>,
-    reach: f64,
-}
-
-impl NearPiles {
-    fn new(classes: &[Class], g: &[DVec3], reach: f64) -> Self {
-        let mut cells: KeyMap<Vec<DVec2>> = KeyMap::default();
-        let inv = 1.0 / reach;
-        for (c, p) in classes.iter().zip(g) {
-            if *c == Class::Pile
-                && let Some(k) = cell2(p.truncate(), inv)
-            {
-                cells.entry(k).or_default().push(p.truncate());
-            }
-        }
-        NearPiles { cells, reach }
-    }
-
-    fn contains(&self, q: DVec2) -> bool {
-        if self.cells.is_empty() {
-            return false;
-        }
-        let inv = 1.0 / self.reach;
-        let (x, y) = ((q.x * inv).floor() as i64, (q.y * inv).floor() as i64);
-        let r2 = self.reach * self.reach;
-        for dx in -1..=1 {
-            for dy in -1..=1 {
-                if let Some(ps) = pack([x + dx, y + dy, 0]).and_then(|k| self.cells.get(&k))
-                    && ps.iter().any(|p| (*p - q).length_squared() <= r2)
-                {
-                    return true;
-                }
-            }
-        }
-        false
     }
 }
 
@@ -1149,21 +1110,6 @@ mod tests {
         assert!(has(14.2, -3.0), "the ring grown");
         assert!(!has(15.2, -3.0) && !has(10.0, 2.2), "beyond it");
     }
-    #[test]
-    fn near_piles_is_a_distance_whatever_the_axes() {
-        let g = [DVec3::new(3.0, 4.0, 1.0), DVec3::new(50.0, 0.0, 0.0)];
-        let near = NearPiles::new(&[Class::Pile, Class::Ground], &g, 2.0);
-        for k in 0..16 {
-            let a = f64::from(k) * std::f64::consts::PI / 8.0;
-            let at = |r: f64| DVec2::new(3.0, 4.0) + DVec2::from_angle(a) * r;
-            assert!(near.contains(at(1.99)), "1.99 m at {a} rad");
-            assert!(!near.contains(at(2.01)), "2.01 m at {a} rad");
-        }
-        // Ground points are no pile points; no pile at all holds nothing.
-        assert!(!near.contains(DVec2::new(50.0, 0.0)));
-        assert!(!NearPiles::new(&[Class::Ground], &g[1..], 2.0).contains(DVec2::ZERO));
-    }
-
     #[test]
     fn far_apart_groups_are_filled_each_in_its_own_box() {
         // Two rings of columns 4 km apart (8000 columns of 0.5 m): each hole is filled, and

@@ -29,40 +29,66 @@ impl Region {
     }
 }
 
-/// Clips a polygon (x = u, y = v, z = height) against one half-plane `sign·(coord − at) ≥ 0` of
-/// axis `axis` (0 = u, 1 = v).
-fn clip_half(poly: &[DVec3], axis: usize, at: f64, sign: f64, out: &mut Vec<DVec3>) {
-    out.clear();
-    let n = poly.len();
-    if n == 0 {
-        return;
-    }
-    let side = |p: &DVec3| sign * (if axis == 0 { p.x } else { p.y } - at);
-    for i in 0..n {
-        let a = poly[i];
-        let b = poly[(i + 1) % n];
-        let (sa, sb) = (side(&a), side(&b));
-        if sa >= 0.0 {
-            out.push(a);
-        }
-        if (sa >= 0.0) != (sb >= 0.0) {
-            let t = sa / (sa - sb);
-            out.push(a + (b - a) * t);
-        }
+/// Most vertices a clipped polygon has: a square (4) gains at most one per half-plane of the box.
+const MAX_VERTICES: usize = 8;
+
+/// A polygon of at most [`MAX_VERTICES`] vertices, on the stack (clipping runs per TIN triangle
+/// and per column square, millions of times a sweep).
+#[derive(Debug, Clone, Copy)]
+pub struct Clipped {
+    v: [DVec3; MAX_VERTICES],
+    n: usize,
+}
+
+impl std::ops::Deref for Clipped {
+    type Target = [DVec3];
+    fn deref(&self) -> &[DVec3] {
+        &self.v[..self.n]
     }
 }
 
-/// Clips a convex or concave polygon against a box (Sutherland–Hodgman: the box is convex, so the
-/// result is exact for any simple subject). `scratch` avoids allocations in hot loops.
-pub fn clip_to_region(poly: &[DVec3], r: &Region, scratch: &mut [Vec<DVec3>; 2]) -> Vec<DVec3> {
-    let [a, b] = scratch;
-    a.clear();
-    a.extend_from_slice(poly);
-    clip_half(a, 0, r.u0, 1.0, b);
-    clip_half(b, 0, r.u1, -1.0, a);
-    clip_half(a, 1, r.v0, 1.0, b);
-    clip_half(b, 1, r.v1, -1.0, a);
-    a.clone()
+/// Clips a polygon (x = u, y = v, z = height) against one half-plane `sign·(coord − at) ≥ 0` of
+/// axis `axis` (0 = u, 1 = v). A polygon wholly inside comes back as it is.
+fn clip_half(poly: &Clipped, axis: usize, at: f64, sign: f64) -> Clipped {
+    let side = |p: &DVec3| sign * (if axis == 0 { p.x } else { p.y } - at);
+    let mut out = Clipped {
+        v: [DVec3::ZERO; MAX_VERTICES],
+        n: 0,
+    };
+    let n = poly.n;
+    if poly.iter().all(|p| side(p) >= 0.0) {
+        return *poly;
+    }
+    for i in 0..n {
+        let a = poly.v[i];
+        let b = poly.v[(i + 1) % n];
+        let (sa, sb) = (side(&a), side(&b));
+        if sa >= 0.0 && out.n < MAX_VERTICES {
+            out.v[out.n] = a;
+            out.n += 1;
+        }
+        if (sa >= 0.0) != (sb >= 0.0) && out.n < MAX_VERTICES {
+            let t = sa / (sa - sb);
+            out.v[out.n] = a + (b - a) * t;
+            out.n += 1;
+        }
+    }
+    out
+}
+
+/// Clips a convex polygon of up to four vertices (a triangle, a square) against a box
+/// (Sutherland–Hodgman; the box is convex, so the result is exact). More vertices than four: the
+/// first four are taken.
+pub fn clip_to_region(poly: &[DVec3], r: &Region) -> Clipped {
+    let mut a = Clipped {
+        v: [DVec3::ZERO; MAX_VERTICES],
+        n: poly.len().min(4),
+    };
+    a.v[..a.n].copy_from_slice(&poly[..a.n]);
+    let a = clip_half(&a, 0, r.u0, 1.0);
+    let a = clip_half(&a, 0, r.u1, -1.0);
+    let a = clip_half(&a, 1, r.v0, 1.0);
+    clip_half(&a, 1, r.v1, -1.0)
 }
 
 /// Signed area in the uv plane (counter-clockwise positive).
@@ -125,8 +151,7 @@ mod tests {
             v0: 0.0,
             v1: 10.0,
         };
-        let mut s = [Vec::new(), Vec::new()];
-        let c = clip_to_region(&square((0.0, 1.0), 0.5, 2.0), &r, &mut s);
+        let c = clip_to_region(&square((0.0, 1.0), 0.5, 2.0), &r);
         let (a, cv) = area_and_centroid_v(&c);
         assert!((a - 0.5).abs() < 1e-12 && (cv - 1.0).abs() < 1e-12);
         assert!((volume(&c) - 1.0).abs() < 1e-12, "height 2 over 0.5 m²");
@@ -135,10 +160,10 @@ mod tests {
             .iter()
             .map(|&(x, y)| DVec3::new(x, y, 1.0))
             .collect();
-        let c = clip_to_region(&d, &r, &mut s);
+        let c = clip_to_region(&d, &r);
         assert!((area(&c) - 0.5).abs() < 1e-12, "{c:?}");
         // Fully outside: nothing.
-        assert!(clip_to_region(&square((20.0, 20.0), 1.0, 1.0), &r, &mut s).is_empty());
+        assert!(clip_to_region(&square((20.0, 20.0), 1.0, 1.0), &r).is_empty());
     }
 
     #[test]
@@ -155,8 +180,7 @@ mod tests {
             v0: -5.0,
             v1: 5.0,
         };
-        let mut s = [Vec::new(), Vec::new()];
-        let c = clip_to_region(&t, &r, &mut s);
+        let c = clip_to_region(&t, &r);
         // ∫_0^1 u (2 − u) du = 1 − 1/3.
         assert!((volume(&c) - 2.0 / 3.0).abs() < 1e-12, "{}", volume(&c));
     }

@@ -64,7 +64,6 @@ pub fn column_moments(cols: &Columns, f: &AttackFrame, b: &BucketParams) -> Colu
     let left = Region { v0: 0.0, ..traj };
     let right = Region { v1: 0.0, ..traj };
     let (lo, hi) = f.bbox(&traj);
-    let mut scratch = [Vec::with_capacity(8), Vec::with_capacity(8)];
     let (mut clipped, mut discrete, mut volume) = (0.0, 0.0, 0.0);
     let (mut centred, mut seen) = (0u32, 0u32);
     let (mut heights, mut lateral) = (0.0, 0.0);
@@ -82,7 +81,7 @@ pub fn column_moments(cols: &Columns, f: &AttackFrame, b: &BucketParams) -> Colu
         let Some(h) = h else { return };
         let square = cols.square(i, j, h).map(|p| f.local(p));
         for half in [&left, &right] {
-            let piece = clip_to_region(&square, half, &mut scratch);
+            let piece = clip_to_region(&square, half);
             let (a, v) = area_and_centroid_v(&piece);
             clipped += h * a * v.abs();
             volume += h * a;

@@ -103,6 +103,9 @@ pub struct Tin {
     large: KeyMap<Vec<u32>>,
     /// Each large triangle's lowest bin (x, y), keyed by triangle.
     large_min: KeyMap<(i64, i64)>,
+    /// The small triangles listed in every cell of edge `bin / 2` their box overlaps: a point is
+    /// in one of its own cell's (or a large one), found in a handful of tests.
+    locate: KeyMap<Vec<u32>>,
     total: f64,
 }
 
@@ -164,6 +167,12 @@ impl Tin {
                 .iter()
                 .map(|p| (p.truncate() - centre).length())
                 .fold(0.0, f64::max);
+            let lo = t
+                .iter()
+                .fold(DVec2::splat(f64::INFINITY), |m, p| m.min(p.truncate()));
+            let hi = t
+                .iter()
+                .fold(DVec2::splat(f64::NEG_INFINITY), |m, p| m.max(p.truncate()));
             if radius <= bin
                 && let Some(k) = bin_key(centre, inv)
             {
@@ -172,14 +181,18 @@ impl Tin {
                 e.volume += vol;
                 e.reach = e.reach.max(radius);
                 tin.reach = tin.reach.max(radius);
+                let li = 2.0 * inv;
+                let (x0, y0) = ((lo.x * li).floor() as i64, (lo.y * li).floor() as i64);
+                let (x1, y1) = ((hi.x * li).floor() as i64, (hi.y * li).floor() as i64);
+                for x in x0..=x1 {
+                    for y in y0..=y1 {
+                        if let Some(k) = pack([x, y, 0]) {
+                            tin.locate.entry(k).or_default().push(idx);
+                        }
+                    }
+                }
                 continue;
             }
-            let lo = t
-                .iter()
-                .fold(DVec2::splat(f64::INFINITY), |m, p| m.min(p.truncate()));
-            let hi = t
-                .iter()
-                .fold(DVec2::splat(f64::NEG_INFINITY), |m, p| m.max(p.truncate()));
             let (x0, y0) = ((lo.x * inv).floor() as i64, (lo.y * inv).floor() as i64);
             let (x1, y1) = ((hi.x * inv).floor() as i64, (hi.y * inv).floor() as i64);
             tin.large_min.insert(u64::from(idx), (x0, y0));
@@ -211,13 +224,7 @@ impl Tin {
     }
 
     /// One triangle's volume inside `r`: whole if inside, clipped if across, 0 if outside.
-    fn triangle_in(
-        &self,
-        t: u32,
-        frame: &AttackFrame,
-        r: &Region,
-        scratch: &mut [Vec<DVec3>; 2],
-    ) -> f64 {
+    fn triangle_in(&self, t: u32, frame: &AttackFrame, r: &Region) -> f64 {
         let [a, b, c] = self.triangles[t as usize];
         let l = [
             frame.local(self.vertices[a as usize]),
@@ -238,7 +245,7 @@ impl Tin {
         if umax < r.u0 || umin > r.u1 || vmax < r.v0 || vmin > r.v1 {
             return 0.0;
         }
-        volume(&clip_to_region(&l, r, scratch))
+        volume(&clip_to_region(&l, r))
     }
 
     /// Volume under the surface within region `r` of `frame`, m³: bins wholly inside count their
@@ -246,7 +253,6 @@ impl Tin {
     pub fn volume_in(&self, frame: &AttackFrame, r: &Region) -> f64 {
         let (lo, hi) = frame.bbox(r);
         let inv = 1.0 / self.bin;
-        let mut scratch = [Vec::with_capacity(8), Vec::with_capacity(8)];
         let mut v = 0.0;
         // Small triangles: their centroids lie within `reach` of the region.
         let (x0, x1) = (
@@ -290,7 +296,7 @@ impl Tin {
                     continue;
                 }
                 for &t in &bin.triangles {
-                    v += self.triangle_in(t, frame, r, &mut scratch);
+                    v += self.triangle_in(t, frame, r);
                 }
             }
         }
@@ -306,7 +312,7 @@ impl Tin {
                 for &t in ts {
                     let (mx, my) = self.large_min[&u64::from(t)];
                     if (mx.max(x0), my.max(y0)) == (x, y) {
-                        v += self.triangle_in(t, frame, r, &mut scratch);
+                        v += self.triangle_in(t, frame, r);
                     }
                 }
             }
@@ -342,20 +348,15 @@ impl Tin {
 
     /// The triangle a ground-frame point lies in.
     fn triangle_at(&self, p: DVec2) -> Option<u32> {
+        let li = 2.0 / self.bin;
+        let found = pack([(p.x * li).floor() as i64, (p.y * li).floor() as i64, 0])
+            .and_then(|k| self.locate.get(&k))
+            .and_then(|ts| ts.iter().copied().find(|&t| self.height_in(t, p).is_some()));
+        if found.is_some() {
+            return found;
+        }
         let inv = 1.0 / self.bin;
         let (x, y) = ((p.x * inv).floor() as i64, (p.y * inv).floor() as i64);
-        let reach = (self.reach * inv).ceil() as i64;
-        for dx in -reach..=reach {
-            for dy in -reach..=reach {
-                if let Some(bin) = pack([x + dx, y + dy, 0]).and_then(|k| self.small.get(&k)) {
-                    for &t in &bin.triangles {
-                        if self.height_in(t, p).is_some() {
-                            return Some(t);
-                        }
-                    }
-                }
-            }
-        }
         pack([x, y, 0])
             .and_then(|k| self.large.get(&k))
             .and_then(|ts| ts.iter().copied().find(|&t| self.height_in(t, p).is_some()))
@@ -548,9 +549,8 @@ mod tests {
             let tin = Tin::build_with_holes(vertices.clone(), bin, max_edge);
             let frame = AttackFrame::new(DVec2::new(ox, oy), angle);
             let r = Region { u0: 0.0, u1, v0: -v, v1: v };
-            let mut scratch = [Vec::new(), Vec::new()];
             let scan: f64 = (0..tin.len() as u32)
-                .map(|t| tin.triangle_in(t, &frame, &r, &mut scratch))
+                .map(|t| tin.triangle_in(t, &frame, &r))
                 .sum();
             let got = tin.volume_in(&frame, &r);
             proptest::prop_assert!((got - scan).abs() < 1e-9 * (1.0 + scan), "{} vs {}", got, scan);
