@@ -191,7 +191,8 @@ fn halves(tin: &Tin, f: &AttackFrame, u0: f64, u1: f64, half: f64) -> (f64, f64)
         v1: 0.0,
         ..left
     };
-    (tin.volume_in(f, &left), tin.volume_in(f, &right))
+    let [l, r] = tin.volumes_in(f, &[left, right]);
+    (l, r)
 }
 
 /// The two-part bucket slid along the heading until a front corner touches the pile: each corner's
@@ -310,31 +311,30 @@ pub fn three_part(tin: &Tin, f: &AttackFrame, b: &BucketParams) -> ThreePart {
     let t = trajectory(b);
     let third = b.width_m / 3.0;
     let half = b.width_m / 2.0;
-    ThreePart {
-        left: tin.volume_in(
-            f,
-            &Region {
+    let [left, centre, right] = tin.volumes_in(
+        f,
+        &[
+            Region {
                 v0: half - third,
                 v1: half,
                 ..t
             },
-        ),
-        centre: tin.volume_in(
-            f,
-            &Region {
+            Region {
                 v0: -third / 2.0,
                 v1: third / 2.0,
                 ..t
             },
-        ),
-        right: tin.volume_in(
-            f,
-            &Region {
+            Region {
                 v0: -half,
                 v1: -half + third,
                 ..t
             },
-        ),
+        ],
+    );
+    ThreePart {
+        left,
+        centre,
+        right,
     }
 }
 

@@ -77,12 +77,24 @@ impl HasPosition for TinVertex {
 
 /// Triangles binned by centroid (with their bin's total volume), small enough to stay within a
 /// bin of their centroid.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 struct Bin {
     triangles: Vec<u32>,
     volume: f64,
-    /// Farthest one of its triangles reaches from its centroid.
-    reach: f64,
+    /// The box of its triangles' corners.
+    lo: DVec2,
+    hi: DVec2,
+}
+
+impl Default for Bin {
+    fn default() -> Self {
+        Bin {
+            triangles: Vec::new(),
+            volume: 0.0,
+            lo: DVec2::splat(f64::INFINITY),
+            hi: DVec2::splat(f64::NEG_INFINITY),
+        }
+    }
 }
 
 /// A triangulated surface with a bin index over its triangles.
@@ -95,6 +107,8 @@ struct Bin {
 pub struct Tin {
     vertices: Vec<DVec3>,
     triangles: Vec<[u32; 3]>,
+    /// Each triangle's corners, beside the indices (the volume queries read them in bin order).
+    corners: Vec<[DVec3; 3]>,
     tri_volume: Vec<f64>,
     bin: f64,
     small: KeyMap<Bin>,
@@ -160,6 +174,7 @@ impl Tin {
             let vol = volume(&t);
             let idx = tin.triangles.len() as u32;
             tin.triangles.push([a, b, c]);
+            tin.corners.push(t);
             tin.tri_volume.push(vol);
             tin.total += vol;
             let centre = (t[0] + t[1] + t[2]).truncate() / 3.0;
@@ -179,7 +194,8 @@ impl Tin {
                 let e = tin.small.entry(k).or_default();
                 e.triangles.push(idx);
                 e.volume += vol;
-                e.reach = e.reach.max(radius);
+                e.lo = e.lo.min(lo);
+                e.hi = e.hi.max(hi);
                 tin.reach = tin.reach.max(radius);
                 let li = 2.0 * inv;
                 let (x0, y0) = ((lo.x * li).floor() as i64, (lo.y * li).floor() as i64);
@@ -225,12 +241,16 @@ impl Tin {
 
     /// One triangle's volume inside `r`: whole if inside, clipped if across, 0 if outside.
     fn triangle_in(&self, t: u32, frame: &AttackFrame, r: &Region) -> f64 {
-        let [a, b, c] = self.triangles[t as usize];
-        let l = [
-            frame.local(self.vertices[a as usize]),
-            frame.local(self.vertices[b as usize]),
-            frame.local(self.vertices[c as usize]),
-        ];
+        self.local_triangle_in(t, &self.local_corners(t, frame), r)
+    }
+
+    /// Triangle `t`'s corners in `frame`.
+    fn local_corners(&self, t: u32, frame: &AttackFrame) -> [DVec3; 3] {
+        self.corners[t as usize].map(|p| frame.local(p))
+    }
+
+    /// [`Tin::triangle_in`] with the corners `l` in the region's frame already.
+    fn local_triangle_in(&self, t: u32, l: &[DVec3; 3], r: &Region) -> f64 {
         if l.iter().all(|p| r.contains(p.x, p.y)) {
             return self.tri_volume[t as usize];
         }
@@ -245,43 +265,53 @@ impl Tin {
         if umax < r.u0 || umin > r.u1 || vmax < r.v0 || vmin > r.v1 {
             return 0.0;
         }
-        volume(&clip_to_region(&l, r))
+        volume(&clip_to_region(l, r))
     }
 
     /// Volume under the surface within region `r` of `frame`, m³: bins wholly inside count their
     /// total, triangles on the boundary are clipped (Sutherland–Hodgman) and integrated exactly.
     pub fn volume_in(&self, frame: &AttackFrame, r: &Region) -> f64 {
-        let (lo, hi) = frame.bbox(r);
+        self.volumes_in(frame, &[*r])[0]
+    }
+
+    /// [`Tin::volume_in`] of several regions of one frame (a bucket's halves or thirds): the bins
+    /// are looked up, and a boundary bin's triangles turned into the frame, once for all of them.
+    /// Each region's sum is taken in the same order as alone, so the volumes are the same to the
+    /// bit.
+    pub fn volumes_in<const N: usize>(
+        &self,
+        frame: &AttackFrame,
+        regions: &[Region; N],
+    ) -> [f64; N] {
         let inv = 1.0 / self.bin;
-        let mut v = 0.0;
-        // Small triangles: their centroids lie within `reach` of the region.
-        let (x0, x1) = (
-            ((lo.x - self.reach) * inv).floor() as i64,
-            ((hi.x + self.reach) * inv).floor() as i64,
-        );
-        let (y0, y1) = (
-            ((lo.y - self.reach) * inv).floor() as i64,
-            ((hi.y + self.reach) * inv).floor() as i64,
-        );
+        let mut v = [0.0; N];
+        // Each region's range of bins: small triangles' centroids lie within `reach` of it.
+        let boxes = regions.map(|r| frame.bbox(&r));
+        let ranges = boxes.map(|(lo, hi)| {
+            (
+                ((lo.x - self.reach) * inv).floor() as i64,
+                ((hi.x + self.reach) * inv).floor() as i64,
+                ((lo.y - self.reach) * inv).floor() as i64,
+                ((hi.y + self.reach) * inv).floor() as i64,
+            )
+        });
+        let x0 = ranges.iter().map(|r| r.0).min().unwrap_or(0);
+        let x1 = ranges.iter().map(|r| r.1).max().unwrap_or(-1);
+        let y0 = ranges.iter().map(|r| r.2).min().unwrap_or(0);
+        let y1 = ranges.iter().map(|r| r.3).max().unwrap_or(-1);
         for x in x0..=x1 {
             for y in y0..=y1 {
                 let Some(bin) = pack([x, y, 0]).and_then(|k| self.small.get(&k)) else {
                     continue;
                 };
-                let grow = bin.reach;
-                // The bin grown by the reach, in the attack frame.
-                let (bx, by) = (x as f64 * self.bin - grow, y as f64 * self.bin - grow);
-                let side = self.bin + 2.0 * grow;
+                // The box of the bin's triangles, in the attack frame.
+                let (lo, hi) = (bin.lo, bin.hi);
                 let corners = [
-                    frame.local(DVec3::new(bx, by, 0.0)),
-                    frame.local(DVec3::new(bx + side, by, 0.0)),
-                    frame.local(DVec3::new(bx + side, by + side, 0.0)),
-                    frame.local(DVec3::new(bx, by + side, 0.0)),
+                    frame.local(DVec3::new(lo.x, lo.y, 0.0)),
+                    frame.local(DVec3::new(hi.x, lo.y, 0.0)),
+                    frame.local(DVec3::new(hi.x, hi.y, 0.0)),
+                    frame.local(DVec3::new(lo.x, hi.y, 0.0)),
                 ];
-                if corners.iter().all(|c| r.contains(c.x, c.y)) {
-                    v += bin.volume;
-                    continue;
-                }
                 let umin = corners.iter().map(|c| c.x).fold(f64::INFINITY, f64::min);
                 let umax = corners
                     .iter()
@@ -292,27 +322,49 @@ impl Tin {
                     .iter()
                     .map(|c| c.y)
                     .fold(f64::NEG_INFINITY, f64::max);
-                if umax < r.u0 || umin > r.u1 || vmax < r.v0 || vmin > r.v1 {
+                let mut across = [false; N];
+                for (k, r) in regions.iter().enumerate() {
+                    let (rx0, rx1, ry0, ry1) = ranges[k];
+                    if x < rx0 || x > rx1 || y < ry0 || y > ry1 {
+                        continue;
+                    }
+                    if corners.iter().all(|c| r.contains(c.x, c.y)) {
+                        v[k] += bin.volume;
+                    } else {
+                        across[k] = !(umax < r.u0 || umin > r.u1 || vmax < r.v0 || vmin > r.v1);
+                    }
+                }
+                if !across.contains(&true) {
                     continue;
                 }
                 for &t in &bin.triangles {
-                    v += self.triangle_in(t, frame, r);
+                    let l = self.local_corners(t, frame);
+                    for (k, r) in regions.iter().enumerate() {
+                        if across[k] {
+                            v[k] += self.local_triangle_in(t, &l, r);
+                        }
+                    }
                 }
             }
         }
         // Large triangles: each in every bin it overlaps; take it in the first of those the query
         // visits, so it counts once.
-        let (x0, x1) = ((lo.x * inv).floor() as i64, (hi.x * inv).floor() as i64);
-        let (y0, y1) = ((lo.y * inv).floor() as i64, (hi.y * inv).floor() as i64);
-        for x in x0..=x1 {
-            for y in y0..=y1 {
-                let Some(ts) = pack([x, y, 0]).and_then(|k| self.large.get(&k)) else {
-                    continue;
-                };
-                for &t in ts {
-                    let (mx, my) = self.large_min[&u64::from(t)];
-                    if (mx.max(x0), my.max(y0)) == (x, y) {
-                        v += self.triangle_in(t, frame, r);
+        if !self.large.is_empty() {
+            for (k, r) in regions.iter().enumerate() {
+                let (lo, hi) = boxes[k];
+                let (x0, x1) = ((lo.x * inv).floor() as i64, (hi.x * inv).floor() as i64);
+                let (y0, y1) = ((lo.y * inv).floor() as i64, (hi.y * inv).floor() as i64);
+                for x in x0..=x1 {
+                    for y in y0..=y1 {
+                        let Some(ts) = pack([x, y, 0]).and_then(|k| self.large.get(&k)) else {
+                            continue;
+                        };
+                        for &t in ts {
+                            let (mx, my) = self.large_min[&u64::from(t)];
+                            if (mx.max(x0), my.max(y0)) == (x, y) {
+                                v[k] += self.triangle_in(t, frame, r);
+                            }
+                        }
                     }
                 }
             }
@@ -554,6 +606,14 @@ mod tests {
                 .sum();
             let got = tin.volume_in(&frame, &r);
             proptest::prop_assert!((got - scan).abs() < 1e-9 * (1.0 + scan), "{} vs {}", got, scan);
+            // Several regions at once: each the same to the bit as alone.
+            let left = Region { v0: 0.0, ..r };
+            let far = Region { u0: u1 * 0.5, u1: u1 * 1.5, ..r };
+            let together = tin.volumes_in(&frame, &[r, left, far]);
+            let alone = [r, left, far].map(|q| tin.volume_in(&frame, &q));
+            proptest::prop_assert_eq!(together, alone);
+            let scan_left: f64 = (0..tin.len() as u32).map(|t| tin.triangle_in(t, &frame, &left)).sum();
+            proptest::prop_assert!((together[1] - scan_left).abs() < 1e-9 * (1.0 + scan_left));
             let at = |p: DVec2| (0..tin.len() as u32).find_map(|t| tin.height_in(t, p));
             let points = queries
                 .iter()
