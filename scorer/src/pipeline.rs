@@ -22,7 +22,7 @@ use crate::geometry::Rigid;
 use crate::ground::{GroundFit, GroundFrame, fit_ground};
 use crate::near::NearPiles;
 use crate::params::{Method, Params};
-use crate::quantities::{column_moments, fill, quadric, three_part, trajectory, two_part};
+use crate::quantities::{buckets, column_moments, fill, quadric, three_part, trajectory, two_part};
 use crate::ranking::{Quantities, VehicleAt, drive_cost, score};
 use crate::repose::{BRIDGE_CELLS, Envelope, corroborated, repose_deg, unseen_cells};
 use crate::surface::{AttackFrame, Columns, Tin};
@@ -856,21 +856,29 @@ fn measure_some(
         column_volume: cm.volume,
         ..Quantities::default()
     };
-    if wants(Method::C) {
-        let three = three_part(&s.tin, f, b);
+    // All three at once share one query of the TIN; a ranking that weighs some measures those.
+    let (two, pass, three) = if wants(Method::B) && wants(Method::Fill) && wants(Method::C) {
+        let (two, pass, three) = buckets(&s.tin, f, b, b.tin_cell_m);
+        (Some(two), Some(pass), Some(three))
+    } else {
+        (
+            wants(Method::B).then(|| two_part(&s.tin, f, b, b.tin_cell_m)),
+            wants(Method::Fill).then(|| fill(&s.tin, f, b, b.tin_cell_m)),
+            wants(Method::C).then(|| three_part(&s.tin, f, b)),
+        )
+    };
+    if let Some(three) = three {
         q.cc = three.convexity();
         q.cs = three.sideload();
         q.c_side = three.side();
         q.volume = three.total();
     }
-    if wants(Method::B) {
-        let two = two_part(&s.tin, f, b, b.tin_cell_m);
+    if let Some(two) = two {
         q.bc = two.convexity();
         q.bs = two.sideload();
         q.b_side = two.side();
     }
-    if wants(Method::Fill) {
-        let pass = fill(&s.tin, f, b, b.tin_cell_m);
+    if let Some(pass) = pass {
         q.fill = pass.useful();
         q.fill_side = pass.side();
     }

@@ -48,21 +48,24 @@ impl std::ops::Deref for Clipped {
 }
 
 /// Clips a polygon (x = u, y = v, z = height) against one half-plane `sign·(coord − at) ≥ 0` of
-/// axis `axis` (0 = u, 1 = v). A polygon wholly inside comes back as it is.
-fn clip_half(poly: &Clipped, axis: usize, at: f64, sign: f64) -> Clipped {
-    let side = |p: &DVec3| sign * (if axis == 0 { p.x } else { p.y } - at);
-    let mut out = Clipped {
-        v: [DVec3::ZERO; MAX_VERTICES],
-        n: 0,
-    };
+/// axis `axis` (0 = u, 1 = v) into `out`. Returns false, leaving `out` alone, when the polygon lies
+/// wholly inside (the polygon is its own clip).
+fn clip_half(poly: &Clipped, axis: usize, at: f64, sign: f64, out: &mut Clipped) -> bool {
     let n = poly.n;
-    if poly.iter().all(|p| side(p) >= 0.0) {
-        return *poly;
+    let mut sides = [0.0; MAX_VERTICES];
+    let mut inside = true;
+    for (s, p) in sides.iter_mut().zip(&poly.v[..n]) {
+        *s = sign * (if axis == 0 { p.x } else { p.y } - at);
+        inside &= *s >= 0.0;
     }
+    if inside {
+        return false;
+    }
+    out.n = 0;
     for i in 0..n {
-        let a = poly.v[i];
-        let b = poly.v[(i + 1) % n];
-        let (sa, sb) = (side(&a), side(&b));
+        let j = if i + 1 == n { 0 } else { i + 1 };
+        let (a, b) = (poly.v[i], poly.v[j]);
+        let (sa, sb) = (sides[i], sides[j]);
         if sa >= 0.0 && out.n < MAX_VERTICES {
             out.v[out.n] = a;
             out.n += 1;
@@ -73,7 +76,7 @@ fn clip_half(poly: &Clipped, axis: usize, at: f64, sign: f64) -> Clipped {
             out.n += 1;
         }
     }
-    out
+    true
 }
 
 /// Clips a convex polygon of up to four vertices (a triangle, a square) against a box
@@ -85,10 +88,21 @@ pub fn clip_to_region(poly: &[DVec3], r: &Region) -> Clipped {
         n: poly.len().min(4),
     };
     a.v[..a.n].copy_from_slice(&poly[..a.n]);
-    let a = clip_half(&a, 0, r.u0, 1.0);
-    let a = clip_half(&a, 0, r.u1, -1.0);
-    let a = clip_half(&a, 1, r.v0, 1.0);
-    clip_half(&a, 1, r.v1, -1.0)
+    let mut b = Clipped {
+        v: [DVec3::ZERO; MAX_VERTICES],
+        n: 0,
+    };
+    for (axis, at, sign) in [
+        (0, r.u0, 1.0),
+        (0, r.u1, -1.0),
+        (1, r.v0, 1.0),
+        (1, r.v1, -1.0),
+    ] {
+        if clip_half(&a, axis, at, sign, &mut b) {
+            std::mem::swap(&mut a, &mut b);
+        }
+    }
+    a
 }
 
 /// Signed area in the uv plane (counter-clockwise positive).

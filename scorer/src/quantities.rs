@@ -178,8 +178,8 @@ fn first_rise(above: impl Fn(f64) -> bool, from: f64, to: f64, step: f64) -> Res
     Ok(to)
 }
 
-/// The TIN's volume in `u0..u1` of `f`, left (0..half) and right (−half..0) of its centre line.
-fn halves(tin: &Tin, f: &AttackFrame, u0: f64, u1: f64, half: f64) -> (f64, f64) {
+/// `u0..u1` of an attack frame, left (0..half) and right (−half..0) of its centre line.
+fn halves(u0: f64, u1: f64, half: f64) -> [Region; 2] {
     let left = Region {
         u0,
         u1,
@@ -191,8 +191,7 @@ fn halves(tin: &Tin, f: &AttackFrame, u0: f64, u1: f64, half: f64) -> (f64, f64)
         v1: 0.0,
         ..left
     };
-    let [l, r] = tin.volumes_in(f, &[left, right]);
-    (l, r)
+    [left, right]
 }
 
 /// The two-part bucket slid along the heading until a front corner touches the pile: each corner's
@@ -201,6 +200,17 @@ fn halves(tin: &Tin, f: &AttackFrame, u0: f64, u1: f64, half: f64) -> (f64, f64)
 /// [`TOUCH_TOLERANCE_M`]. (Stopping at the march's lattice put the bucket up to a step past the
 /// touch point: at the 0.15 m TIN cell, up to 0.03 m³ against convexity signals of 0.005 m³.)
 pub fn two_part(tin: &Tin, f: &AttackFrame, b: &BucketParams, step: f64) -> TwoPart {
+    let front_u = two_part_front(tin, f, b, step);
+    let [left, right] = tin.volumes_in(f, &two_part_regions(front_u, b));
+    TwoPart {
+        left,
+        right,
+        front_u,
+    }
+}
+
+/// Where B's front corners touch (see [`two_part`]).
+fn two_part_front(tin: &Tin, f: &AttackFrame, b: &BucketParams, step: f64) -> f64 {
     let half = b.width_m / 2.0;
     let touch = |v: f64| {
         let above = |u: f64| {
@@ -210,13 +220,12 @@ pub fn two_part(tin: &Tin, f: &AttackFrame, b: &BucketParams, step: f64) -> TwoP
         // A corner already on the pile a bucket length behind touches there.
         first_rise(above, -b.length_m, b.depth_m, step).unwrap_or(-b.length_m)
     };
-    let front_u = touch(half).min(touch(-half));
-    let (left, right) = halves(tin, f, front_u - b.length_m, front_u, half);
-    TwoPart {
-        left,
-        right,
-        front_u,
-    }
+    touch(half).min(touch(-half))
+}
+
+/// B's halves with its front at `front_u`.
+fn two_part_regions(front_u: f64, b: &BucketParams) -> [Region; 2] {
+    halves(front_u - b.length_m, front_u, b.width_m / 2.0)
 }
 
 /// What a bucket pass would take (method F, beyond the paper): the TIN's volume over the
@@ -251,19 +260,29 @@ impl Fill {
 /// from its first step), so a foot estimated a little off the pile's edge
 /// neither gains nor loses: what the fill judges is the place along the edge and the heading.
 pub fn fill(tin: &Tin, f: &AttackFrame, b: &BucketParams, step: f64) -> Fill {
+    let start = fill_start(tin, f, b, step);
+    let [left, right] = tin.volumes_in(f, &fill_regions(start, b));
+    Fill {
+        left,
+        right,
+        start_u: start,
+    }
+}
+
+/// Where F's pass begins (see [`fill`]).
+fn fill_start(tin: &Tin, f: &AttackFrame, b: &BucketParams, step: f64) -> f64 {
     let above = |u: f64| {
         tin.height_at(f.ground(u, 0.0))
             .is_some_and(|h| h > TOUCH_HEIGHT_M)
     };
     // Already on the pile a bucket length behind: the attack point stands on it (or faces away
     // from it), and the pass begins where it stands.
-    let start = first_rise(above, -b.length_m, b.depth_m, step).unwrap_or(0.0);
-    let (left, right) = halves(tin, f, start, start + b.depth_m, b.width_m / 2.0);
-    Fill {
-        left,
-        right,
-        start_u: start,
-    }
+    first_rise(above, -b.length_m, b.depth_m, step).unwrap_or(0.0)
+}
+
+/// F's halves for a pass from `start`.
+fn fill_regions(start: f64, b: &BucketParams) -> [Region; 2] {
+    halves(start, start + b.depth_m, b.width_m / 2.0)
 }
 
 /// The three-part bucket (C) over the trajectory.
@@ -308,34 +327,69 @@ impl ThreePart {
 
 /// The three thirds of the trajectory.
 pub fn three_part(tin: &Tin, f: &AttackFrame, b: &BucketParams) -> ThreePart {
-    let t = trajectory(b);
-    let third = b.width_m / 3.0;
-    let half = b.width_m / 2.0;
-    let [left, centre, right] = tin.volumes_in(
-        f,
-        &[
-            Region {
-                v0: half - third,
-                v1: half,
-                ..t
-            },
-            Region {
-                v0: -third / 2.0,
-                v1: third / 2.0,
-                ..t
-            },
-            Region {
-                v0: -half,
-                v1: -half + third,
-                ..t
-            },
-        ],
-    );
+    let [left, centre, right] = tin.volumes_in(f, &three_part_regions(b));
     ThreePart {
         left,
         centre,
         right,
     }
+}
+
+/// C's thirds: left, centre, right.
+fn three_part_regions(b: &BucketParams) -> [Region; 3] {
+    let t = trajectory(b);
+    let third = b.width_m / 3.0;
+    let half = b.width_m / 2.0;
+    [
+        Region {
+            v0: half - third,
+            v1: half,
+            ..t
+        },
+        Region {
+            v0: -third / 2.0,
+            v1: third / 2.0,
+            ..t
+        },
+        Region {
+            v0: -half,
+            v1: -half + third,
+            ..t
+        },
+    ]
+}
+
+/// B, F and C at one pose in one query of the TIN (their seven regions share the bins and the
+/// boundary triangles' turn into the attack frame): each the same to the bit as alone.
+pub fn buckets(
+    tin: &Tin,
+    f: &AttackFrame,
+    b: &BucketParams,
+    step: f64,
+) -> (TwoPart, Fill, ThreePart) {
+    let front_u = two_part_front(tin, f, b, step);
+    let start = fill_start(tin, f, b, step);
+    let [bl, br] = two_part_regions(front_u, b);
+    let [fl, fr] = fill_regions(start, b);
+    let [cl, cc, cr] = three_part_regions(b);
+    let [vbl, vbr, vfl, vfr, vcl, vcc, vcr] = tin.volumes_in(f, &[bl, br, fl, fr, cl, cc, cr]);
+    (
+        TwoPart {
+            left: vbl,
+            right: vbr,
+            front_u,
+        },
+        Fill {
+            left: vfl,
+            right: vfr,
+            start_u: start,
+        },
+        ThreePart {
+            left: vcl,
+            centre: vcc,
+            right: vcr,
+        },
+    )
 }
 
 /// The rotated principal quadric z = a x² + b xy + c y² + d x + e y + f of a patch (Algorithm 1).
@@ -790,6 +844,23 @@ mod tests {
             "{cf:?} {ch:?}"
         );
         assert!(cf.sideload() < 0.1 && ch.sideload() < 0.05, "{cf:?} {ch:?}");
+    }
+
+    #[test]
+    fn b_f_and_c_in_one_query_are_each_alone_to_the_bit() {
+        let b = bucket();
+        let pile = shape(twin, DVec2::new(-9.0, -9.0), DVec2::new(9.0, 9.0), 0.1);
+        let (flank, hollow) = flank_and_hollow();
+        for f in [flank, hollow, AttackFrame::new(DVec2::new(-7.0, 1.0), 0.4)] {
+            let (two, pass, three) = buckets(&pile.tin, &f, &b, 0.15);
+            assert_eq!(two, two_part(&pile.tin, &f, &b, 0.15));
+            assert_eq!(pass, fill(&pile.tin, &f, &b, 0.15));
+            assert_eq!(three, three_part(&pile.tin, &f, &b));
+            assert!(
+                two.convexity() > 0.0 && three.total() > 0.0,
+                "{two:?} {three:?}"
+            );
+        }
     }
 
     #[test]

@@ -602,20 +602,29 @@ fn parse_xyz(bytes: &[u8], path: &str) -> Result<Vec<DVec3>, CloudError> {
         if line.is_empty() || line.starts_with('#') || line.starts_with("//") {
             continue;
         }
-        let vals: Vec<&str> = line
-            .split(|c: char| c.is_whitespace() || c == ',' || c == ';')
-            .filter(|s| !s.is_empty())
-            .collect();
-        let nums: Option<Vec<f64>> = vals.iter().take(3).map(|v| v.parse().ok()).collect();
-        match nums {
-            Some(n) if n.len() == 3 => {
-                let p = DVec3::new(n[0], n[1], n[2]);
+        // No allocation per line: a field capture has millions of them.
+        let values = || {
+            line.split(|c: char| c.is_whitespace() || c == ',' || c == ';')
+                .filter(|s| !s.is_empty())
+        };
+        let mut n = [0.0f64; 3];
+        let mut parsed = 0;
+        for (slot, v) in n.iter_mut().zip(values()) {
+            match v.parse() {
+                Ok(x) => *slot = x,
+                Err(_) => break,
+            }
+            parsed += 1;
+        }
+        match parsed {
+            3 => {
+                let p = DVec3::from_array(n);
                 if p.is_finite() {
                     out.push(p);
                 }
             }
             // A header row of column names is allowed first.
-            _ if out.is_empty() && vals.iter().all(|v| v.parse::<f64>().is_err()) => {}
+            _ if out.is_empty() && values().all(|v| v.parse::<f64>().is_err()) => {}
             _ => {
                 return Err(CloudError::Line {
                     path: path.to_owned(),
