@@ -301,60 +301,17 @@ pub struct CloudCounters {
 /// is smaller, and the grid keys reach further (±2¹⁹ voxels at least).
 pub const REBASE_M: f64 = 10_000.0;
 
-/// A neighbourhood's points as f32 offsets from a point near them, in three arrays, so the
-/// radius test runs four or eight points to an instruction. It only screens: a point it passes
-/// is tested again in f64, and its margin (1 mm, against f32 errors of 10⁻⁷ m at the few metres a
-/// neighbourhood spans) passes every point within the radius, so the neighbours, and the sums
-/// over them, are the f64 test's alone.
-#[derive(Debug, Clone, Default)]
-struct Screen {
-    origin: DVec3,
-    x: Vec<f32>,
-    y: Vec<f32>,
-    z: Vec<f32>,
-    d2: Vec<f32>,
-}
-
-/// The screen's margin on the radius, m.
-const SCREEN_MARGIN_M: f64 = 1e-3;
-
-impl Screen {
-    fn fill(&mut self, near: &[DVec3]) {
-        self.origin = near.first().copied().unwrap_or(DVec3::ZERO);
-        self.x.clear();
-        self.y.clear();
-        self.z.clear();
-        for p in near {
-            let d = *p - self.origin;
-            self.x.push(d.x as f32);
-            self.y.push(d.y as f32);
-            self.z.push(d.z as f32);
+/// The moments of the points of `near` within `r` of `q`, relative to `q`.
+fn moments_within(near: &[DVec3], q: DVec3, r: f64) -> Moments {
+    let r2 = r * r;
+    let mut m = Moments::default();
+    for p in near {
+        let d = *p - q;
+        if d.length_squared() <= r2 {
+            m.add(d);
         }
-        self.d2.resize(near.len(), 0.0);
     }
-
-    /// The moments of the points of `near` (the points the screen was filled with) within `r` of
-    /// `q`, relative to `q`.
-    fn moments_within(&mut self, near: &[DVec3], q: DVec3, r: f64) -> Moments {
-        let o = q - self.origin;
-        let (qx, qy, qz) = (o.x as f32, o.y as f32, o.z as f32);
-        for (((d2, x), y), z) in self.d2.iter_mut().zip(&self.x).zip(&self.y).zip(&self.z) {
-            let (dx, dy, dz) = (x - qx, y - qy, z - qz);
-            *d2 = dx * dx + dy * dy + dz * dz;
-        }
-        let screen = ((r + SCREEN_MARGIN_M) * (r + SCREEN_MARGIN_M)) as f32;
-        let r2 = r * r;
-        let mut m = Moments::default();
-        for (p, d2) in near.iter().zip(&self.d2) {
-            if *d2 <= screen {
-                let d = *p - q;
-                if d.length_squared() <= r2 {
-                    m.add(d);
-                }
-            }
-        }
-        m
-    }
+    m
 }
 
 /// One voxel's point and statistics, as the scorer's pipeline sees them.
@@ -396,7 +353,6 @@ pub struct VoxelCloud {
     counters: CloudCounters,
     scratch: Vec<DVec3>,
     scratch_wide: Vec<DVec3>,
-    screen: Screen,
 }
 
 impl VoxelCloud {
@@ -424,7 +380,6 @@ impl VoxelCloud {
             counters: CloudCounters::default(),
             scratch: Vec::new(),
             scratch_wide: Vec::new(),
-            screen: Screen::default(),
         }
     }
 
@@ -617,11 +572,10 @@ impl VoxelCloud {
     fn compute_fine(&mut self, c: u32) {
         let mut near = std::mem::take(&mut self.scratch);
         self.fine.gather(c, &self.points, &mut near);
-        self.screen.fill(&near);
         for k in 0..self.fine.cells[c as usize].voxels.len() {
             let v = self.fine.cells[c as usize].voxels[k] as usize;
             let q = self.points[v];
-            let m = self.screen.moments_within(&near, q, self.radius);
+            let m = moments_within(&near, q, self.radius);
             let sparse = m.n < self.min_neighbours && self.widen;
             self.voxels[v].sparse = sparse;
             self.counters.features_computed += 1;
@@ -644,12 +598,11 @@ impl VoxelCloud {
         }
         let mut wide = std::mem::take(&mut self.scratch_wide);
         self.coarse.gather(c, &self.points, &mut wide);
-        self.screen.fill(&wide);
         for k in 0..self.coarse.cells[c as usize].voxels.len() {
             let v = self.coarse.cells[c as usize].voxels[k] as usize;
             if self.voxels[v].sparse {
                 let q = self.points[v];
-                let m = self.screen.moments_within(&wide, q, 2.0 * self.radius);
+                let m = moments_within(&wide, q, 2.0 * self.radius);
                 self.voxels[v].feature = Feature::from_moments(&m, self.min_neighbours);
                 self.counters.features_widened += 1;
             }
