@@ -4,8 +4,9 @@
 //! queries never need it: a finer grid (edge `reach / 8`) over the piles' box is classified once,
 //! each fine cell *inside* (every point of it lies within `reach` of a pile point in some occupied
 //! cell), *outside* (no occupied cell comes within `reach` of it) or on the boundary, and only
-//! boundary cells take the exact test. So the answer is the exact test's, at a table lookup for
-//! most points (it was an eighth of `pile-eval score`'s time on a 50k-point cloud).
+//! boundary cells take the exact test, over the pile points of the fine cells that can reach them.
+//! So the answer is the exact test's, at a table lookup for most points (the scan was an eighth of
+//! `pile-eval score`'s time on a 50k-point cloud).
 
 use crate::cloud::{KeyMap, pack};
 use glam::{DVec2, DVec3};
@@ -29,6 +30,9 @@ struct Classified {
     height: usize,
     inv: f64,
     class: Vec<u8>,
+    /// The pile points by fine cell: cell i's are `points[start[i]..start[i + 1]]`.
+    start: Vec<u32>,
+    points: Vec<DVec2>,
 }
 
 impl Classified {
@@ -71,6 +75,25 @@ impl Classified {
                 }
             }
         }
+        // A counting sort of the points by cell.
+        let index = |p: DVec2| {
+            let (x, y) = cell(p);
+            (y - lo.1) as usize * width + (x - lo.0) as usize
+        };
+        let mut start = vec![0u32; width * height + 1];
+        for &p in piles {
+            start[index(p) + 1] += 1;
+        }
+        for i in 1..start.len() {
+            start[i] += start[i - 1];
+        }
+        let mut fill = start.clone();
+        let mut points = vec![DVec2::ZERO; piles.len()];
+        for &p in piles {
+            let i = index(p);
+            points[fill[i] as usize] = p;
+            fill[i] += 1;
+        }
         Some(Classified {
             x0: lo.0,
             y0: lo.1,
@@ -78,7 +101,43 @@ impl Classified {
             height,
             inv,
             class,
+            start,
+            points,
         })
+    }
+
+    /// The exact test for a boundary cell's point: the pile points in the cells that can reach it.
+    fn contains_exactly(&self, q: DVec2, reach: f64) -> bool {
+        let (qx, qy) = (
+            (q.x * self.inv).floor() as i64 - self.x0,
+            (q.y * self.inv).floor() as i64 - self.y0,
+        );
+        let k = FINE_PER_REACH as i64 + 1;
+        let r2 = reach * reach;
+        let cells = FINE_PER_REACH * FINE_PER_REACH;
+        let near = |d: i64| (d.abs() - 1).max(0) as f64;
+        for dy in -k..=k {
+            let y = qy + dy;
+            if y < 0 || y as usize >= self.height {
+                continue;
+            }
+            for dx in -k..=k {
+                let x = qx + dx;
+                if x < 0 || x as usize >= self.width || near(dx).powi(2) + near(dy).powi(2) > cells
+                {
+                    continue;
+                }
+                let i = y as usize * self.width + x as usize;
+                let (a, b) = (self.start[i] as usize, self.start[i + 1] as usize);
+                if self.points[a..b]
+                    .iter()
+                    .any(|p| (*p - q).length_squared() <= r2)
+                {
+                    return true;
+                }
+            }
+        }
+        false
     }
 
     fn class_of(&self, q: DVec2) -> u8 {
@@ -134,10 +193,13 @@ impl NearPiles {
         if self.cells.is_empty() {
             return false;
         }
-        match self.classified.as_ref().map(|c| c.class_of(q)) {
-            Some(INSIDE) => true,
-            Some(OUTSIDE) => false,
-            _ => self.contains_exactly(q),
+        match &self.classified {
+            Some(c) => match c.class_of(q) {
+                INSIDE => true,
+                OUTSIDE => false,
+                _ => c.contains_exactly(q, self.reach),
+            },
+            None => self.contains_exactly(q),
         }
     }
 
@@ -204,6 +266,8 @@ mod tests {
             let brute = g.iter().any(|p| (p.truncate() - q).length() <= reach);
             assert_eq!(near.contains(q), brute, "at {q}");
             assert_eq!(near.contains_exactly(q), brute, "at {q}");
+            let by_cells = near.classified.as_ref().unwrap().contains_exactly(q, reach);
+            assert_eq!(by_cells, brute, "at {q}");
             match near.classified.as_ref().map(|c| c.class_of(q)) {
                 Some(INSIDE) => inside += 1,
                 Some(OUTSIDE) => outside += 1,
