@@ -395,6 +395,15 @@ pub fn candidates_json(c: &AttackCandidates) -> serde_json::Value {
     })
 }
 
+/// The monotonic stamp of a message logged on a typed channel (see `topics::STAMPS`).
+pub fn stamp_json(topic: &str, log_time_ns: u64, monotonic_ns: u64) -> serde_json::Value {
+    serde_json::json!({
+        "topic": topic,
+        "log_time_ns": log_time_ns,
+        "monotonic_ns": monotonic_ns,
+    })
+}
+
 /// A status as JSON.
 pub fn status_json(s: &DaemonStatus) -> serde_json::Value {
     serde_json::json!({

@@ -100,6 +100,19 @@ pub mod topics {
     pub const CANDIDATES_JSON: &str = "/pilepose/candidates_json";
     /// Each status as JSON, with its monotonic stamp.
     pub const STATUS_JSON: &str = "/pilepose/status_json";
+    /// Prefix of the channels holding the daemon's CLOCK_MONOTONIC stamp of every message on the
+    /// typed channels above (their Foxglove schemas have no field for it): `/pilepose/stamps` +
+    /// the typed channel's topic (`/pilepose/stamps/tf`, ...), one JSON `{topic, log_time_ns,
+    /// monotonic_ns}` at each message's log time, so their log times go forward as the typed
+    /// channel's do. The JSON and raw channels carry theirs inline.
+    pub const STAMPS: &str = "/pilepose/stamps";
+    /// The typed channels, each with its stamps channel.
+    pub const TYPED: [&str; 6] = [SCAN_LINES, CLOUD, GROUND, CANDIDATES, TF, LOG];
+
+    /// The stamps channel of typed channel `topic`.
+    pub fn stamps_of(topic: &str) -> String {
+        format!("{STAMPS}{topic}")
+    }
 }
 
 struct Channels {
@@ -111,6 +124,8 @@ struct Channels {
     log: Channel<Log>,
     candidates_json: Arc<RawChannel>,
     status_json: Arc<RawChannel>,
+    /// Typed topic → its stamps channel.
+    stamps: BTreeMap<&'static str, Arc<RawChannel>>,
     raw_lines: Arc<RawChannel>,
     raw_tilt: Arc<RawChannel>,
     raw_pose: Arc<RawChannel>,
@@ -154,6 +169,15 @@ impl Channels {
             log: ctx.channel_builder(topics::LOG).build(),
             candidates_json: json_channel(ctx, topics::CANDIDATES_JSON, "pilepose.Candidates")?,
             status_json: json_channel(ctx, topics::STATUS_JSON, "pilepose.Status")?,
+            stamps: topics::TYPED
+                .iter()
+                .map(|&t| {
+                    Ok((
+                        t,
+                        json_channel(ctx, &topics::stamps_of(t), "pilepose.Stamp")?,
+                    ))
+                })
+                .collect::<Result<_, ViewError>>()?,
             raw_lines: raw_channel(ctx, raw::topics::SCAN_LINES, &["ScanLineHeader", "Beam"])?,
             raw_tilt: raw_channel(ctx, raw::topics::TILT, &["TiltSample"])?,
             raw_pose: raw_channel(ctx, raw::topics::VEHICLE_POSE, &["VehiclePose"])?,
@@ -179,6 +203,28 @@ impl Counts {
 
 fn log_raw(channel: &RawChannel, bytes: &[u8], unix_ns: u64) {
     channel.log_with_meta(bytes, foxglove::PartialMetadata::with_log_time(unix_ns));
+}
+
+impl Channels {
+    /// Logs `msg` on the typed `channel` (topic `topic`) at `unix_ns`, and its monotonic stamp
+    /// on the topic's stamps channel at the same log time.
+    fn log_stamped<T: foxglove::Encode>(
+        &self,
+        channel: &Channel<T>,
+        topic: &'static str,
+        msg: &T,
+        unix_ns: u64,
+        monotonic_ns: u64,
+        counts: &mut Counts,
+    ) {
+        channel.log_with_time(msg, unix_ns);
+        counts.add(topic);
+        if let Some(stamps) = self.stamps.get(topic) {
+            let stamp = messages::stamp_json(topic, unix_ns, monotonic_ns);
+            log_raw(stamps, stamp.to_string().as_bytes(), unix_ns);
+            counts.add(&topics::stamps_of(topic));
+        }
+    }
 }
 
 fn ipc<T, E: std::fmt::Debug>(what: &str, r: Result<T, E>) -> Result<T, ViewError> {
@@ -302,8 +348,8 @@ pub fn run(
                 site.anchor(DVec3::ZERO);
             }
             if let Some(pc) = messages::scan_line(&h, s.payload(), &mount, &track, &site, &clock) {
-                channels.scan_lines.log_with_time(&pc, t);
-                counts.add(topics::SCAN_LINES);
+                let ch = &channels.scan_lines;
+                channels.log_stamped(ch, topics::SCAN_LINES, &pc, t, h.first_beam_ns, &mut counts);
             }
             // The frame tree once a line, at its first beam: the tilt moves the lidar frame at
             // the line rate, and the pose there is the one its points were placed with. Never
@@ -318,8 +364,8 @@ pub fn run(
                 &opts.mount,
                 clock.timestamp(tf_ns),
             );
-            channels.tf.log_with_time(&tree, clock.unix_ns(tf_ns));
-            counts.add(topics::TF);
+            let tf_unix = clock.unix_ns(tf_ns);
+            channels.log_stamped(&channels.tf, topics::TF, &tree, tf_unix, tf_ns, &mut counts);
         }
         while let Ok(Some(s)) = candidates.receive() {
             got = true;
@@ -328,14 +374,19 @@ pub fn run(
             site.anchor(DVec3::from(c.cloud_origin));
             log_raw(&channels.raw_candidates, shm_types::bytes::of(&c), t);
             counts.add(raw::topics::CANDIDATES);
-            channels
-                .ground
-                .log_with_time(&messages::ground(&c, &site, &clock), t);
-            counts.add(topics::GROUND);
-            channels
-                .candidates
-                .log_with_time(&messages::candidates(&c, &site, &clock), t);
-            counts.add(topics::CANDIDATES);
+            let mono = c.last_line_ns;
+            let ground = messages::ground(&c, &site, &clock);
+            channels.log_stamped(
+                &channels.ground,
+                topics::GROUND,
+                &ground,
+                t,
+                mono,
+                &mut counts,
+            );
+            let arrows = messages::candidates(&c, &site, &clock);
+            let ch = &channels.candidates;
+            channels.log_stamped(ch, topics::CANDIDATES, &arrows, t, mono, &mut counts);
             log_raw(
                 &channels.candidates_json,
                 messages::candidates_json(&c).to_string().as_bytes(),
@@ -343,8 +394,7 @@ pub fn run(
             );
             counts.add(topics::CANDIDATES_JSON);
             if let Some(l) = messages::choice_log(&c, &clock) {
-                channels.log.log_with_time(&l, t);
-                counts.add(topics::LOG);
+                channels.log_stamped(&channels.log, topics::LOG, &l, t, mono, &mut counts);
             }
             summary.sweeps += 1;
         }
@@ -353,10 +403,8 @@ pub fn run(
             let h = *s.user_header();
             site.anchor(DVec3::from(h.origin));
             let pc = messages::scored_cloud(&h, s.payload(), &site, &clock);
-            channels
-                .cloud
-                .log_with_time(&pc, clock.unix_ns(h.last_line_ns));
-            counts.add(topics::CLOUD);
+            let (t, mono) = (clock.unix_ns(h.last_line_ns), h.last_line_ns);
+            channels.log_stamped(&channels.cloud, topics::CLOUD, &pc, t, mono, &mut counts);
         }
         while let Ok(Some(s)) = status.receive() {
             got = true;
@@ -371,8 +419,7 @@ pub fn run(
             );
             counts.add(topics::STATUS_JSON);
             for l in messages::status_logs(last_status.as_ref(), &st, &clock) {
-                channels.log.log_with_time(&l, t);
-                counts.add(topics::LOG);
+                channels.log_stamped(&channels.log, topics::LOG, &l, t, st.stamp_ns, &mut counts);
             }
             last_status = Some(st);
         }

@@ -296,6 +296,20 @@ fn pile_view_record_writes_an_mcap_that_reads_back_sweep_by_sweep() {
         ("/pilepose/candidates_json", "pilepose.Candidates", "json"),
         ("/pilepose/status_json", "pilepose.Status", "json"),
         (
+            "/pilepose/stamps/pilepose/scan_lines",
+            "pilepose.Stamp",
+            "json",
+        ),
+        ("/pilepose/stamps/pilepose/cloud", "pilepose.Stamp", "json"),
+        ("/pilepose/stamps/pilepose/ground", "pilepose.Stamp", "json"),
+        (
+            "/pilepose/stamps/pilepose/candidates",
+            "pilepose.Stamp",
+            "json",
+        ),
+        ("/pilepose/stamps/tf", "pilepose.Stamp", "json"),
+        ("/pilepose/stamps/pilepose/log", "pilepose.Stamp", "json"),
+        (
             "/pilepose/raw/scan_lines",
             "pilepose::ScanLineHeader.v1+pilepose::Beam.v1",
             "pilepose-shm",
@@ -392,6 +406,39 @@ fn pile_view_record_writes_an_mcap_that_reads_back_sweep_by_sweep() {
         "{clouds_matched} of {}",
         raw.len()
     );
+
+    // Every message on a typed channel has its monotonic stamp on its stamps channel, at its log
+    // time; for a sweep's scene it is the candidates' last line.
+    let stamps = |topic: &str| -> Vec<Value> {
+        per_topic[&format!("/pilepose/stamps{topic}")]
+            .iter()
+            .map(|(_, b)| serde_json::from_slice(b).unwrap())
+            .collect()
+    };
+    for topic in [
+        "/pilepose/scan_lines",
+        "/pilepose/cloud",
+        "/pilepose/ground",
+        "/pilepose/candidates",
+        "/tf",
+        "/pilepose/log",
+    ] {
+        let of_topic = stamps(topic);
+        assert_eq!(of_topic.len(), per_topic[topic].len(), "{topic}");
+        for (v, (t, _)) in of_topic.iter().zip(&per_topic[topic]) {
+            assert_eq!(v["topic"], topic);
+            assert_eq!(v["log_time_ns"].as_u64(), Some(*t), "{topic}");
+            assert!(v["monotonic_ns"].as_u64().is_some_and(|m| m > 0 && m < *t));
+        }
+    }
+    let scene_stamps = stamps("/pilepose/candidates");
+    for (t, c) in &raw {
+        let stamp = scene_stamps
+            .iter()
+            .find(|v| v["log_time_ns"].as_u64() == Some(*t))
+            .unwrap();
+        assert_eq!(stamp["monotonic_ns"].as_u64(), Some(c.last_line_ns));
+    }
 
     // The raw scan lines read back whole, in sequence, with their poses around them.
     let lines: Vec<_> = per_topic["/pilepose/raw/scan_lines"]
