@@ -35,6 +35,8 @@ CHANNELS:
     /tf                     FrameTransforms: world → site → vehicle → tilt_unit → lidar
     /pilepose/log           Log: state changes, errors, choices
     /pilepose/candidates_json, /pilepose/status_json   every field, with monotonic stamps
+    /pilepose/stamps/<topic>  the daemon's CLOCK_MONOTONIC stamp of each message on <topic> (the
+                            typed channels above), at its log time
     /pilepose/raw/*         (MCAP only) the iceoryx2 samples byte for byte, for replay
   Points and markers are in the `site` frame (the first place the data showed), so that UTM-sized
   coordinates keep millimetres in Foxglove's f32 drawing. Log times are wall-clock; the daemon's
