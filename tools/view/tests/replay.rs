@@ -7,7 +7,7 @@ mod common;
 use iceoryx2::prelude::*;
 use pilepose_recording::read::{self, Event};
 use pilepose_recording::replay::{self, Replayer};
-use shm_types::AttackCandidates;
+use shm_types::{AttackCandidates, candidate_flags};
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
 use std::sync::atomic::AtomicBool;
@@ -84,10 +84,22 @@ fn a_recorded_approach_replays_to_the_same_candidates_sweep_by_sweep() {
     );
     let mut compared = 0;
     let mut chosen = 0;
+    let first_sweep = rec.live.iter().map(|c| c.sweep_id).min();
+    let mut started_over = 0;
     for live in &rec.live {
         let Some(again) = replayed.iter().find(|c| c.sweep_id == live.sweep_id) else {
             continue;
         };
+        // The recorder subscribes before the daemon starts, the daemon's scorer when it does: if
+        // the scorer's first lines came before its first pose (its thread started late, under
+        // load), it placed them unposed and started over at that pose, flagging its first sweep,
+        // which the replay (every pose from the start) does not do. Only the first sweep may be
+        // so; every later one must agree.
+        if live.flags & (candidate_flags::NO_POSE | candidate_flags::REBASED) != 0 {
+            assert_eq!(Some(live.sweep_id), first_sweep, "{:#x}", live.flags);
+            started_over += 1;
+            continue;
+        }
         let c = replay::compare(again, live);
         assert!(c.same_choice, "sweep {}: {c:?}", live.sweep_id);
         assert!(c.max_position_m < 1e-3, "sweep {}: {c:?}", live.sweep_id);
@@ -97,7 +109,7 @@ fn a_recorded_approach_replays_to_the_same_candidates_sweep_by_sweep() {
         chosen += usize::from(live.chosen >= 0);
     }
     assert!(
-        compared + 1 >= rec.live.len(),
+        compared + started_over + 1 >= rec.live.len(),
         "{compared} of {}",
         rec.live.len()
     );
@@ -163,8 +175,22 @@ fn a_recorded_approach_replays_to_the_same_candidates_sweep_by_sweep() {
     );
     let s = report.summary_json();
     assert_eq!(s["sweeps"], replayed.len());
-    assert_eq!(s["compared"], compared);
-    assert_eq!(s["same_choice"], compared);
-    assert!(s["max_position_m"].as_f64().unwrap() < 1e-3, "{s}");
+    assert_eq!(s["compared"], compared + started_over);
+    for sweep in &report.sweeps {
+        let Some(l) = &sweep.live else { continue };
+        if started_over > 0 && Some(sweep.message.sweep_id) == first_sweep {
+            continue; // the live scorer's start-over, above
+        }
+        assert!(l.same_choice, "sweep {}: {l:?}", sweep.message.sweep_id);
+        assert!(
+            l.max_position_m < 1e-3,
+            "sweep {}: {l:?}",
+            sweep.message.sweep_id
+        );
+    }
+    if started_over == 0 {
+        assert_eq!(s["same_choice"], compared);
+        assert!(s["max_position_m"].as_f64().unwrap() < 1e-3, "{s}");
+    }
     assert!(report.text().contains(" same"));
 }
