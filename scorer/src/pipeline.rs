@@ -985,36 +985,56 @@ pub fn score_cloud(
     let t = Instant::now();
     let feet = feet(&prep, points, params);
     let v = vehicle.map(|v| vehicle_in_ground(&prep.frame, v));
-    let mut out = Vec::new();
-    for (fi, foot) in feet.iter().enumerate() {
-        for &off in &params.candidates.heading_offsets_deg {
-            let heading = foot.heading + off.to_radians();
-            let f = AttackFrame::new(foot.at, heading);
-            let only = (detail == Detail::Ranking).then_some(&params.ranking.weights);
-            let q = measure_some(&prep.surfaces, &f, params, only);
-            if q.coverage < params.candidates.min_coverage {
-                continue;
-            }
-            let drive = v.map(|v| drive_cost(&v, foot.at, heading, &params.ranking));
-            let Some(s) = score(&q, &params.bucket, &params.ranking, drive) else {
-                continue;
-            };
-            out.push(candidate(
-                &prep,
-                foot.at,
-                heading,
-                off,
-                fi,
-                q,
-                s,
-                only.is_none(),
-            ));
+    let poses: Vec<(usize, DVec2, f64, f64)> = feet
+        .iter()
+        .enumerate()
+        .flat_map(|(fi, foot)| {
+            params
+                .candidates
+                .heading_offsets_deg
+                .iter()
+                .map(move |&off| (fi, foot.at, foot.heading + off.to_radians(), off))
+        })
+        .collect();
+    let only = (detail == Detail::Ranking).then_some(&params.ranking.weights);
+    let measured = |&(fi, at, heading, off): &(usize, DVec2, f64, f64)| {
+        let f = AttackFrame::new(at, heading);
+        let q = measure_some(&prep.surfaces, &f, params, only);
+        if q.coverage < params.candidates.min_coverage {
+            return None;
         }
-    }
+        let drive = v.map(|v| drive_cost(&v, at, heading, &params.ranking));
+        let s = score(&q, &params.bucket, &params.ranking, drive)?;
+        Some(candidate(&prep, at, heading, off, fi, q, s, only.is_none()))
+    };
+    let mut out = on_two_cores(&poses, measured);
     out.sort_by(best_first);
     times.candidates_ms = ms(t);
     times.total_ms = ms(start);
     result(prep, feet.len(), out, times)
+}
+
+/// `f` of every item, in their order, with the second half on a second thread when the process
+/// may run on two cores or more: the candidates are measured independently, and halving their
+/// time shortens the wait from a sweep's last line to its poses (the work, and the result, are
+/// the same).
+fn on_two_cores<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> Option<R> + Sync) -> Vec<R> {
+    /// Fewer than this, a thread costs more than it saves.
+    const MIN_ITEMS: usize = 64;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if cores < 2 || items.len() < MIN_ITEMS {
+        return items.iter().filter_map(&f).collect();
+    }
+    let (first, second) = items.split_at(items.len() / 2);
+    std::thread::scope(|s| {
+        let other = s.spawn(|| second.iter().filter_map(&f).collect::<Vec<R>>());
+        let mut out: Vec<R> = first.iter().filter_map(&f).collect();
+        match other.join() {
+            Ok(rest) => out.extend(rest),
+            Err(panic) => std::panic::resume_unwind(panic),
+        }
+        out
+    })
 }
 
 /// Scores given attack poses (world x, y and heading in rad) instead of finding them: the
@@ -1077,6 +1097,16 @@ pub fn ranking(candidates: &[Candidate]) -> Vec<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn two_cores_give_what_one_gives_in_the_same_order() {
+        let items: Vec<u32> = (0..1000).collect();
+        let f = |i: &u32| (i % 3 != 0).then_some(u64::from(*i) * 7);
+        let one: Vec<u64> = items.iter().filter_map(f).collect();
+        assert_eq!(on_two_cores(&items, f), one);
+        assert_eq!(on_two_cores(&items[..10], f), one[..6].to_vec());
+        assert!(on_two_cores(&[] as &[u32], f).is_empty());
+    }
 
     #[test]
     fn stage_times_are_in_milliseconds() {
