@@ -1101,7 +1101,7 @@ mod tests {
     #[test]
     fn two_cores_give_what_one_gives_in_the_same_order() {
         let items: Vec<u32> = (0..1000).collect();
-        let f = |i: &u32| (i % 3 != 0).then_some(u64::from(*i) * 7);
+        let f = |i: &u32| (!i.is_multiple_of(3)).then_some(u64::from(*i) * 7);
         let one: Vec<u64> = items.iter().filter_map(f).collect();
         assert_eq!(on_two_cores(&items, f), one);
         assert_eq!(on_two_cores(&items[..10], f), one[..6].to_vec());
