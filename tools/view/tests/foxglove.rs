@@ -415,14 +415,15 @@ fn pile_view_record_writes_an_mcap_that_reads_back_sweep_by_sweep() {
             .map(|(_, b)| serde_json::from_slice(b).unwrap())
             .collect()
     };
-    for topic in [
-        "/pilepose/scan_lines",
-        "/pilepose/cloud",
-        "/pilepose/ground",
-        "/pilepose/candidates",
-        "/tf",
-        "/pilepose/log",
-    ] {
+    // The typed channels, as the schema list above names them.
+    assert_eq!(
+        pilepose_view::viewer::topics::TYPED
+            .iter()
+            .filter(|t| schemas.get(**t).is_some_and(|s| s.1 == "protobuf"))
+            .count(),
+        6
+    );
+    for topic in pilepose_view::viewer::topics::TYPED {
         let of_topic = stamps(topic);
         assert_eq!(of_topic.len(), per_topic[topic].len(), "{topic}");
         for (v, (t, _)) in of_topic.iter().zip(&per_topic[topic]) {
