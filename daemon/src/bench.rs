@@ -30,6 +30,9 @@ pub struct BenchResult {
     pub frequency_hz: f64,
     /// How the subscriber waited.
     pub wait: String,
+    /// The simulated machine published vehicle poses (50 Hz, standing), so each line waited for
+    /// the pose after its last beam (`scorer.pose-wait-s`) as on a machine with a localisation.
+    pub localisation: bool,
     /// The subscriber's CPU while waiting, % of one core (its thread's, from /proc).
     pub cpu_subscriber_percent: f64,
     /// Lines received.
@@ -45,15 +48,23 @@ pub struct BenchResult {
     /// From the scorer taking a sweep's last line to its candidates being published, ms:
     /// median, p99 (the largest of few), max.
     pub scoring_ms: [f64; 3],
+    /// From a sweep's last beam (its host time) to its candidates being published, ms: the
+    /// scoring plus the line's transfer and decoding, and its wait for the pose after it.
+    pub beam_to_candidates_ms: [f64; 3],
 }
 
 impl BenchResult {
     /// One line of text.
     pub fn to_text(&self) -> String {
         format!(
-            "{} at {} Hz: {} lines; publish→receive latency ({} wait, subscriber {:.1}% of a core) median {:.0} µs, p99 {:.0} µs, max {:.0} µs; {} sweeps scored, last line → candidates published median {:.1} ms, max {:.1} ms; CPU {:.1}% of one core for the process, {:.1}% for the simulator with a bare session, so the daemon's share (driver and scorer) ≈ {:.1}%",
+            "{} at {} Hz{}: {} lines; publish→receive latency ({} wait, subscriber {:.1}% of a core) median {:.0} µs, p99 {:.0} µs, max {:.0} µs; {} sweeps scored, last line → candidates published median {:.1} ms, max {:.1} ms (from its last beam: median {:.1} ms, max {:.1} ms); CPU {:.1}% of one core for the process, {:.1}% for the simulator with a bare session, so the daemon's share (driver and scorer) ≈ {:.1}%",
             self.device,
             self.frequency_hz,
+            if self.localisation {
+                " with a 50 Hz localisation"
+            } else {
+                ""
+            },
             self.lines,
             self.wait,
             self.cpu_subscriber_percent,
@@ -63,6 +74,8 @@ impl BenchResult {
             self.sweeps,
             self.scoring_ms[0],
             self.scoring_ms[2],
+            self.beam_to_candidates_ms[0],
+            self.beam_to_candidates_ms[2],
             self.cpu_total_percent,
             self.cpu_sim_percent,
             (self.cpu_total_percent - self.cpu_sim_percent).max(0.0)
@@ -72,10 +85,11 @@ impl BenchResult {
     /// One JSON object.
     pub fn to_json(&self) -> String {
         format!(
-            "{{\"device\":\"{}\",\"frequency_hz\":{},\"wait\":\"{}\",\"subscriber_cpu_percent\":{:.2},\"lines\":{},\"latency_median_us\":{:.1},\"latency_p99_us\":{:.1},\"latency_max_us\":{:.1},\"sweeps\":{},\"scoring_median_ms\":{:.2},\"scoring_p99_ms\":{:.2},\"scoring_max_ms\":{:.2},\"cpu_total_percent\":{:.2},\"cpu_sim_percent\":{:.2},\"cpu_daemon_percent\":{:.2}}}",
+            "{{\"device\":\"{}\",\"frequency_hz\":{},\"wait\":\"{}\",\"localisation\":{},\"subscriber_cpu_percent\":{:.2},\"lines\":{},\"latency_median_us\":{:.1},\"latency_p99_us\":{:.1},\"latency_max_us\":{:.1},\"sweeps\":{},\"scoring_median_ms\":{:.2},\"scoring_p99_ms\":{:.2},\"scoring_max_ms\":{:.2},\"beam_to_candidates_median_ms\":{:.2},\"beam_to_candidates_p99_ms\":{:.2},\"cpu_total_percent\":{:.2},\"cpu_sim_percent\":{:.2},\"cpu_daemon_percent\":{:.2}}}",
             self.device,
             self.frequency_hz,
             self.wait,
+            self.localisation,
             self.cpu_subscriber_percent,
             self.lines,
             self.latency_us[0],
@@ -85,6 +99,8 @@ impl BenchResult {
             self.scoring_ms[0],
             self.scoring_ms[1],
             self.scoring_ms[2],
+            self.beam_to_candidates_ms[0],
+            self.beam_to_candidates_ms[1],
             self.cpu_total_percent,
             self.cpu_sim_percent,
             (self.cpu_total_percent - self.cpu_sim_percent).max(0.0)
@@ -113,13 +129,15 @@ fn cpu_seconds_of(path: &str) -> f64 {
     (ticks(11) + ticks(12)) / 100.0
 }
 
-fn start_sim(model: &DeviceModel, frequency: Option<f64>) -> Result<server::SimHandle, String> {
+/// The simulator on a loopback port; with `poses_to`, its standing machine publishes vehicle
+/// poses under that iceoryx2 prefix.
+fn start_sim(model: &DeviceModel, poses_to: Option<&str>) -> Result<server::SimHandle, String> {
     let mut sc = SimConfig::new(
         model.clone(),
         Scene::builtin("twin-cones").map_err(|e| e.to_string())?,
     );
     sc.listen = SocketAddr::from(([127, 0, 0, 1], 0));
-    let _ = frequency;
+    sc.pose_prefix = poses_to.map(str::to_owned);
     server::start(sc).map_err(|e| e.to_string())
 }
 
@@ -129,6 +147,7 @@ pub fn run(
     frequency: Option<f64>,
     seconds: f64,
     wait: &str,
+    localisation: bool,
 ) -> Result<BenchResult, (i32, String)> {
     let mode = WaitMode::parse(wait).ok_or_else(|| {
         (
@@ -142,7 +161,7 @@ pub fn run(
             format!("--device {device:?} is not lms111, lms511 or tim781"),
         )
     })?;
-    measure(model, frequency, seconds, mode, wait).map_err(|e| (1, e))
+    measure(model, frequency, seconds, mode, wait, localisation).map_err(|e| (1, e))
 }
 
 fn measure(
@@ -151,11 +170,12 @@ fn measure(
     seconds: f64,
     mode: WaitMode,
     wait_name: &str,
+    localisation: bool,
 ) -> Result<BenchResult, String> {
     let period = Duration::from_secs_f64(seconds.max(1.0));
     // 1. The simulator alone, streaming to a plain client, for its share of the CPU.
     let cpu_sim_percent = {
-        let sim = start_sim(&model, frequency)?;
+        let sim = start_sim(&model, None)?;
         let stop = AtomicBool::new(false);
         let mut cfg = driver_sick::session::SessionConfig::new(sim.addr.to_string());
         cfg.password_hash = model.level3_hashes[0];
@@ -178,8 +198,8 @@ fn measure(
         share
     };
     // 2. The daemon's driver thread with an event-driven subscriber.
-    let sim = start_sim(&model, frequency)?;
     let prefix = format!("ppbench{}_", std::process::id());
+    let sim = start_sim(&model, localisation.then_some(prefix.as_str()))?;
     let mut cfg = Config::default();
     cfg.lidar.address = sim.addr.to_string();
     cfg.lidar.password_hash = format!("{:08X}", model.level3_hashes[0]);
@@ -231,6 +251,7 @@ fn measure(
         cand_svc.subscriber_builder().create()
     })?;
     let mut scoring_ms = Vec::new();
+    let mut beam_ms = Vec::new();
     let mut latencies = Vec::new();
     let mut measuring: Option<(Instant, f64, f64)> = None;
     let deadline = Instant::now() + period + Duration::from_secs(30);
@@ -260,6 +281,7 @@ fn measure(
             let c = c.payload();
             if measuring.is_some() {
                 scoring_ms.push(c.published_ns.saturating_sub(c.last_line_ns) as f64 / 1e6);
+                beam_ms.push(c.published_ns.saturating_sub(c.sweep_end_ns) as f64 / 1e6);
             }
         }
         if let Some((t, c, own)) = measuring
@@ -287,10 +309,18 @@ fn measure(
             .copied()
             .unwrap_or(f64::NAN)
     };
+    beam_ms.sort_by(f64::total_cmp);
+    let bpct = |p: f64| {
+        beam_ms
+            .get(((beam_ms.len().max(1) - 1) as f64 * p).round() as usize)
+            .copied()
+            .unwrap_or(0.0)
+    };
     Ok(BenchResult {
         device: format!("{:?}", model.kind),
         frequency_hz: frequency.unwrap_or(f64::from(model.default_mode.0) / 100.0),
         wait: wait_name.to_owned(),
+        localisation,
         cpu_subscriber_percent: subscriber,
         lines: latencies.len(),
         latency_us: [pct(0.5), pct(0.99), pct(1.0)],
@@ -298,6 +328,7 @@ fn measure(
         cpu_sim_percent,
         sweeps: scoring_ms.len(),
         scoring_ms: [spct(0.5), spct(0.99), spct(1.0)],
+        beam_to_candidates_ms: [bpct(0.5), bpct(0.99), bpct(1.0)],
     })
 }
 

@@ -66,6 +66,10 @@ BENCH OPTIONS:
     --wait event|spin|predict[:US]    how the measuring subscriber waits for lines: on the event
                                       (default), polling, or asleep until US µs (default 1000)
                                       before the next line is due, then polling (shm_types::wait)
+    --localisation                    the simulated machine (standing) publishes vehicle poses at
+                                      50 Hz, so each line waits for the pose after it as on a
+                                      machine with a localisation (default: no poses, a fixed
+                                      scanner's case)
     --json                            print the result as one JSON object
 
 Logs go to journald under systemd (JOURNAL_STREAM set), to stderr otherwise; PILEPOSE_LOG=debug
@@ -88,6 +92,7 @@ EXAMPLES:
     pileposed check-config config/example.toml
     pileposed bench --device lms511 --frequency-hz 100 --seconds 10
     pileposed bench --wait predict:500
+    pileposed bench --device lms111 --localisation --json
     pileposed soak --sim-minutes 60                (an hour of faults, about 3 minutes)
     pileposed soak --sim-minutes 480 --json > soak.json
     pileposed replay bug.mcap --speed 4             (a recorded session again, 4× as fast)
@@ -128,6 +133,7 @@ fn main() {
     let mut frequency: Option<f64> = None;
     let mut json = false;
     let mut wait = "event".to_owned();
+    let mut localisation = false;
     let mut soak_opts = SoakArgs::default();
     let mut approach = None;
     let mut scoops = Vec::new();
@@ -151,6 +157,7 @@ fn main() {
             }
             Long("json") => json = true,
             Long("wait") => wait = p.value().and_then(|v| v.string()).unwrap_or_else(bad),
+            Long("localisation") => localisation = true,
             Long("sim-minutes") => {
                 soak_opts.sim_minutes = p.value().and_then(|v| v.parse()).unwrap_or_else(bad)
             }
@@ -229,7 +236,7 @@ fn main() {
                 fail(1, e);
             }
         }
-        "bench" => bench(&device, frequency, seconds, json, &wait),
+        "bench" => bench(&device, frequency, seconds, json, &wait, localisation),
         "soak" => soak(&soak_opts, json),
         "replay" => {
             let file = positional.unwrap_or_else(|| fail(2, "replay needs a FILE.mcap"));
@@ -377,16 +384,23 @@ fn simulated(_: &str, _: &str, _: SimArgs) -> (pilepose_config::Config, ()) {
 }
 
 #[cfg(feature = "sim")]
-fn bench(device: &str, frequency: Option<f64>, seconds: f64, json: bool, wait: &str) {
+fn bench(
+    device: &str,
+    frequency: Option<f64>,
+    seconds: f64,
+    json: bool,
+    wait: &str,
+    localisation: bool,
+) {
     logging::init(log::LevelFilter::Warn);
-    match pileposed::bench::run(device, frequency, seconds, wait) {
+    match pileposed::bench::run(device, frequency, seconds, wait, localisation) {
         Ok(r) => println!("{}", if json { r.to_json() } else { r.to_text() }),
         Err((code, e)) => fail(code, e),
     }
 }
 
 #[cfg(not(feature = "sim"))]
-fn bench(_: &str, _: Option<f64>, _: f64, _: bool, _: &str) {
+fn bench(_: &str, _: Option<f64>, _: f64, _: bool, _: &str, _: bool) {
     no_sim("bench")
 }
 

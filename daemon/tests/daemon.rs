@@ -697,3 +697,29 @@ fn run_sim_needs_no_hardware_and_no_config_file() {
     let (code, _) = sigterm(&mut d);
     assert_eq!(code, Some(0));
 }
+
+#[test]
+fn bench_with_a_localisation_reports_the_wait_from_the_last_beam() {
+    // Five seconds: two or three sweeps of the twin cones, scored with poses coming at 50 Hz.
+    let out = Command::new(env!("CARGO_BIN_EXE_pileposed"))
+        .args(["bench", "--seconds", "5", "--localisation", "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["localisation"], true, "{v}");
+    assert!(v["lines"].as_u64().unwrap() > 100, "{v}");
+    let sweeps = v["sweeps"].as_u64().unwrap();
+    assert!(sweeps >= 1, "{v}");
+    // A sweep's last beam comes before the scorer takes the line holding it, so the latency
+    // from the beam is never the shorter.
+    let (beam, scoring) = (
+        v["beam_to_candidates_median_ms"].as_f64().unwrap(),
+        v["scoring_median_ms"].as_f64().unwrap(),
+    );
+    assert!(beam >= scoring && scoring > 0.0, "{v}");
+}
