@@ -250,16 +250,7 @@ fn the_systemd_unit_verifies() {
         unit.replace("/usr/bin/pileposed", env!("CARGO_BIN_EXE_pileposed")),
     )
     .unwrap();
-    let out = Command::new("systemd-analyze")
-        .arg("verify")
-        .arg(&path)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    succeeded(Command::new("systemd-analyze").arg("verify").arg(&path));
     // Hardened: systemd's exposure score at most 2.5 (of 10; "OK" starts below 4.9).
     let out = Command::new("systemd-analyze")
         .args(["security", "--offline=true", "--no-pager"])
@@ -701,15 +692,13 @@ fn run_sim_needs_no_hardware_and_no_config_file() {
 #[test]
 fn bench_with_a_localisation_reports_the_wait_from_the_last_beam() {
     // Five seconds: two or three sweeps of the twin cones, scored with poses coming at 50 Hz.
-    let out = Command::new(env!("CARGO_BIN_EXE_pileposed"))
-        .args(["bench", "--seconds", "5", "--localisation", "--json"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = succeeded(Command::new(env!("CARGO_BIN_EXE_pileposed")).args([
+        "bench",
+        "--seconds",
+        "5",
+        "--localisation",
+        "--json",
+    ]));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["localisation"], true, "{v}");
     assert!(v["lines"].as_u64().unwrap() > 100, "{v}");

@@ -269,3 +269,16 @@ pub fn sigterm(d: &mut Daemon) -> (Option<i32>, Duration) {
         std::thread::sleep(Duration::from_millis(10));
     }
 }
+
+/// Runs `cmd` to its end and returns what it printed; fails the test with its stderr unless it
+/// exited 0.
+pub fn succeeded(cmd: &mut Command) -> std::process::Output {
+    let out = cmd.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{:?}: {}",
+        cmd,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
