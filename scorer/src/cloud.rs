@@ -323,6 +323,9 @@ pub struct CloudPoint {
     pub feature: Option<Feature>,
 }
 
+/// A voxel's computed neighbourhood: its index, whether it is sparse, its feature.
+type Found = (u32, bool, Option<Feature>);
+
 /// The cloud. See the [module docs](self).
 #[derive(Debug, Clone)]
 pub struct VoxelCloud {
@@ -353,6 +356,7 @@ pub struct VoxelCloud {
     counters: CloudCounters,
     scratch: Vec<DVec3>,
     scratch_wide: Vec<DVec3>,
+    scratch_found: Vec<Found>,
 }
 
 impl VoxelCloud {
@@ -380,6 +384,7 @@ impl VoxelCloud {
             counters: CloudCounters::default(),
             scratch: Vec::new(),
             scratch_wide: Vec::new(),
+            scratch_found: Vec::new(),
         }
     }
 
@@ -567,59 +572,107 @@ impl VoxelCloud {
         self.line += 1;
     }
 
+    /// Ends a scan line whose neighbourhoods a later [`end_line`](Self::end_line) or
+    /// [`flush`](Self::flush) brings up to date: for lines placed together, whose last one waits
+    /// for them anyway, so that the work is one pass (which the flush runs on two threads).
+    pub fn end_line_later(&mut self) {
+        self.line += 1;
+    }
+
     /// The features of a fine cell's voxels; a voxel with too few neighbours within ρ is marked
     /// sparse and takes them within 2ρ.
     fn compute_fine(&mut self, c: u32) {
         let mut near = std::mem::take(&mut self.scratch);
-        self.fine.gather(c, &self.points, &mut near);
-        for k in 0..self.fine.cells[c as usize].voxels.len() {
-            let v = self.fine.cells[c as usize].voxels[k] as usize;
-            let q = self.points[v];
-            let m = moments_within(&near, q, self.radius);
+        let mut found = std::mem::take(&mut self.scratch_found);
+        found.clear();
+        self.fine_features(c, &mut near, &mut found);
+        self.set_fine(&found);
+        self.scratch = near;
+        self.scratch_found = found;
+    }
+
+    /// Fine cell `c`'s voxels with whether each is sparse and its feature, onto `out`.
+    fn fine_features(&self, c: u32, near: &mut Vec<DVec3>, out: &mut Vec<Found>) {
+        self.fine.gather(c, &self.points, near);
+        for &v in &self.fine.cells[c as usize].voxels {
+            let m = moments_within(near, self.points[v as usize], self.radius);
             let sparse = m.n < self.min_neighbours && self.widen;
-            self.voxels[v].sparse = sparse;
-            self.counters.features_computed += 1;
             // A sparse voxel's widened feature comes from its coarse cell's pass, which every
             // change that reaches this fine cell has queued too (a coarse cell is two fine ones).
-            self.voxels[v].feature = if sparse {
+            let feature = if sparse {
                 None
             } else {
                 Feature::from_moments(&m, self.min_neighbours)
             };
+            out.push((v, sparse, feature));
         }
-        self.scratch = near;
+    }
+
+    fn set_fine(&mut self, found: &[Found]) {
+        for &(v, sparse, feature) in found {
+            let voxel = &mut self.voxels[v as usize];
+            voxel.sparse = sparse;
+            voxel.feature = feature;
+        }
+        self.counters.features_computed += found.len() as u64;
     }
 
     /// The widened features of a coarse cell's sparse voxels.
     fn compute_coarse(&mut self, c: u32) {
+        let mut wide = std::mem::take(&mut self.scratch_wide);
+        let mut found = std::mem::take(&mut self.scratch_found);
+        found.clear();
+        self.coarse_features(c, &mut wide, &mut found);
+        self.set_coarse(&found);
+        self.scratch_wide = wide;
+        self.scratch_found = found;
+    }
+
+    /// Coarse cell `c`'s sparse voxels with their widened features, onto `out`.
+    fn coarse_features(&self, c: u32, wide: &mut Vec<DVec3>, out: &mut Vec<Found>) {
         let members = &self.coarse.cells[c as usize].voxels;
         if !members.iter().any(|&v| self.voxels[v as usize].sparse) {
             return;
         }
-        let mut wide = std::mem::take(&mut self.scratch_wide);
-        self.coarse.gather(c, &self.points, &mut wide);
-        for k in 0..self.coarse.cells[c as usize].voxels.len() {
-            let v = self.coarse.cells[c as usize].voxels[k] as usize;
-            if self.voxels[v].sparse {
-                let q = self.points[v];
-                let m = moments_within(&wide, q, 2.0 * self.radius);
-                self.voxels[v].feature = Feature::from_moments(&m, self.min_neighbours);
-                self.counters.features_widened += 1;
+        self.coarse.gather(c, &self.points, wide);
+        for &v in members {
+            if self.voxels[v as usize].sparse {
+                let m = moments_within(wide, self.points[v as usize], 2.0 * self.radius);
+                out.push((v, true, Feature::from_moments(&m, self.min_neighbours)));
             }
         }
-        self.scratch_wide = wide;
+    }
+
+    fn set_coarse(&mut self, found: &[Found]) {
+        for &(v, _, feature) in found {
+            self.voxels[v as usize].feature = feature;
+        }
+        self.counters.features_widened += found.len() as u64;
     }
 
     /// Computes every pending neighbourhood now (the end of a sweep): the fine cells first (they
-    /// decide which voxels are sparse), then the coarse ones.
+    /// decide which voxels are sparse), then the coarse ones. Each cell's features depend on the
+    /// points alone, so the cells are computed on two threads and then set, as one would.
     pub fn flush(&mut self) {
-        for c in self.fine.take_all() {
-            self.compute_fine(c);
-        }
-        if self.widen {
-            for c in self.coarse.take_all() {
-                self.compute_coarse(c);
+        let cells = self.fine.take_all();
+        let found = crate::parallel::chunked(&cells, |cells| {
+            let (mut near, mut out) = (Vec::new(), Vec::new());
+            for &c in cells {
+                self.fine_features(c, &mut near, &mut out);
             }
+            out
+        });
+        self.set_fine(&found);
+        if self.widen {
+            let cells = self.coarse.take_all();
+            let found = crate::parallel::chunked(&cells, |cells| {
+                let (mut wide, mut out) = (Vec::new(), Vec::new());
+                for &c in cells {
+                    self.coarse_features(c, &mut wide, &mut out);
+                }
+                out
+            });
+            self.set_coarse(&found);
         }
     }
 
@@ -634,16 +687,13 @@ impl VoxelCloud {
             .map(|(i, v)| (v.key, i as u32))
             .collect();
         order.sort_unstable_by_key(|e| e.0);
-        order
-            .into_iter()
-            .map(|(_, i)| CloudPoint {
-                position: frame.to_world(self.points[i as usize]),
-                // Computed in the local frame; reported, like the position, in the world's.
-                feature: self.voxels[i as usize]
-                    .feature
-                    .map(|f| f.turned(|n| frame.dir_to_world(n))),
-            })
-            .collect()
+        crate::parallel::map(&order, |&(_, i)| CloudPoint {
+            position: frame.to_world(self.points[i as usize]),
+            // Computed in the local frame; reported, like the position, in the world's.
+            feature: self.voxels[i as usize]
+                .feature
+                .map(|f| f.turned(|n| frame.dir_to_world(n))),
+        })
     }
 
     /// Starts the next sweep: forgets the voxels that the window no longer covers (last seen
@@ -1058,6 +1108,50 @@ mod tests {
             }
             assert!(c.counters().features_computed > 0);
             assert!(c.counters().features_widened > 0, "the sparse side widens");
+        }
+    }
+
+    #[test]
+    fn lines_ended_later_give_the_same_features() {
+        // The same scan, once with every line's neighbourhoods brought up to date as it ends, once
+        // in bursts of 10 lines brought up to date after the burst, once only by the flush.
+        let scan = |c: &mut VoxelCloud, later: &dyn Fn(i32) -> bool| {
+            for line in 0..40 {
+                for k in 0..60 {
+                    let x = f64::from(k) * 0.07;
+                    let y = f64::from(line) * 0.06;
+                    c.insert(DVec3::new(x, y, 0.3 * x + 0.1 * (3.0 * y).sin()), 0);
+                }
+                if later(line) {
+                    c.end_line_later();
+                } else {
+                    c.end_line();
+                }
+            }
+            let before_flush = c.counters().features_computed;
+            c.flush();
+            (c.points(), before_flush)
+        };
+        let mut each = VoxelCloud::new(&params(1), &detect(0.3, 5));
+        let (want, early) = scan(&mut each, &|_| false);
+        assert!(early > 0, "most lines are done before the flush");
+        for (name, later) in [
+            (
+                "bursts",
+                &(|line: i32| line % 10 != 9) as &dyn Fn(i32) -> bool,
+            ),
+            ("all by the flush", &|_| true),
+        ] {
+            let mut c = VoxelCloud::new(&params(1), &detect(0.3, 5));
+            let (got, before_flush) = scan(&mut c, later);
+            assert_eq!(got, want, "{name}");
+            assert!(
+                before_flush <= early,
+                "{name}: {before_flush} against {early}"
+            );
+            if name == "all by the flush" {
+                assert_eq!(before_flush, 0);
+            }
         }
     }
 }

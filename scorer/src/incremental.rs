@@ -111,6 +111,15 @@ pub struct SweepOutput {
     pub registration: RegistrationState,
 }
 
+/// When a placed line's neighbourhood statistics are brought up to date.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Features {
+    /// At the line's end, those whose neighbourhood has been still long enough.
+    Now,
+    /// By a later line's end, or the sweep's.
+    Later,
+}
+
 #[derive(Debug, Clone)]
 struct Open {
     id: u64,
@@ -354,7 +363,7 @@ impl Scorer {
             self.params.registration.chunk_s,
         );
         if !(enabled && self.registrar.has_reference()) && self.chunk.is_empty() {
-            let out = self.place_line_inner(meta, echoes);
+            let out = self.place_line_inner(meta, echoes, Features::Now);
             self.ready.extend(out);
             return;
         }
@@ -394,14 +403,29 @@ impl Scorer {
             let params = self.params.registration.clone();
             self.registrar.register(&all, &params);
         }
-        for (meta, echoes) in chunk {
-            let out = self.place_line_inner(&meta, &echoes);
+        // Lines placed together have their neighbourhoods computed once, after the last of
+        // them; when the chunk ends its sweep, by the sweep's end (on two threads), as its last
+        // line waits for them. The features are the same either way (`cloud`'s module docs).
+        let last = chunk.len() - 1;
+        let ends_sweep = chunk[last].0.ends_sweep;
+        for (k, (meta, echoes)) in chunk.into_iter().enumerate() {
+            let features = if k == last && !ends_sweep {
+                Features::Now
+            } else {
+                Features::Later
+            };
+            let out = self.place_line_inner(&meta, &echoes, features);
             self.ready.extend(out);
             self.spare.push(echoes);
         }
     }
 
-    fn place_line_inner(&mut self, meta: &LineMeta, echoes: &[Echo]) -> Option<SweepOutput> {
+    fn place_line_inner(
+        &mut self,
+        meta: &LineMeta,
+        echoes: &[Echo],
+        features: Features,
+    ) -> Option<SweepOutput> {
         let mut out = None;
         if let Some(o) = &self.open {
             let long = o.started.elapsed().as_secs_f64() > self.params.cloud.max_sweep_s
@@ -466,7 +490,10 @@ impl Scorer {
         }
         let added = points.len() as u64;
         self.line_buf = points;
-        self.cloud.end_line();
+        match features {
+            Features::Now => self.cloud.end_line(),
+            Features::Later => self.cloud.end_line_later(),
+        }
         if let Some(o) = self.open.as_mut() {
             o.points += added;
         }
@@ -603,10 +630,14 @@ impl Scorer {
             k,
             self.params.hysteresis.match_distance_m,
         );
-        for (c, w) in result.candidates.iter_mut().zip(wanted) {
-            if w {
-                complete(&result.surfaces, c, &self.params);
-            }
+        let wanted: Vec<usize> = (0..wanted.len()).filter(|&i| wanted[i]).collect();
+        let completed = crate::parallel::map_costly(&wanted, |&i| {
+            let mut c = result.candidates[i];
+            complete(&result.surfaces, &mut c, &self.params);
+            c
+        });
+        for (i, c) in wanted.into_iter().zip(completed) {
+            result.candidates[i] = c;
         }
         let ranked: Vec<Pose> = result
             .candidates

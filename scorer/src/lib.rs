@@ -14,6 +14,7 @@ pub mod ground;
 pub mod hysteresis;
 pub mod incremental;
 mod near;
+pub mod parallel;
 pub mod params;
 pub mod pipeline;
 pub mod polygon;

@@ -253,7 +253,7 @@ pub fn prepare(
         }
     }
     faces_join_piles(points, &mut classes, &mut clusters, d.cluster_radius_m);
-    let g: Vec<DVec3> = points.iter().map(|p| frame.to_ground(p.position)).collect();
+    let g: Vec<DVec3> = crate::parallel::map(points, |p| frame.to_ground(p.position));
     // How far above the ground plane a level point is pile (a flat top, a toe), not ground noise.
     let lift = 5.0 * params.ground.sigma_m;
     if ground.is_some() {
@@ -292,7 +292,7 @@ pub fn prepare(
     let (fine, coarse) = (1.0 / b.tin_cell_m, 0.25 / b.tin_cell_m);
     let mut thin_fine: KeyMap<(DVec3, u32)> = KeyMap::default();
     let mut thin_coarse: KeyMap<(DVec3, u32)> = KeyMap::default();
-    let within: Vec<bool> = g.iter().map(|p| near.contains(p.truncate())).collect();
+    let within: Vec<bool> = crate::parallel::map(&g, |p| near.contains(p.truncate()));
     {
         for (i, p) in g.iter().enumerate() {
             let xy = p.truncate();
@@ -327,7 +327,6 @@ pub fn prepare(
             }
         }
     }
-    let cols = Columns::build_at(&surface, b.column_m, DVec2::from(b.column_origin_m));
     let mut cells: Vec<(u64, bool, DVec3)> = thin_fine
         .iter()
         .map(|(k, (s, n))| (*k, false, *s / f64::from(*n)))
@@ -338,35 +337,53 @@ pub fn prepare(
         )
         .collect();
     cells.sort_unstable_by_key(|c| (c.1, c.0));
-    let unseen = if b.tin_ground && b.unseen_at_repose {
-        let (lo, hi) = cells.iter().fold(
-            (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
-            |(lo, hi), c| (lo.min(c.2.truncate()), hi.max(c.2.truncate())),
-        );
-        unseen_back(
-            (lo, hi),
-            points,
-            &classes,
-            &clusters,
-            &frame,
-            &g,
-            &thin_fine,
-            fine,
-            coarse,
-            &params.detect,
-        )
-    } else {
-        Vec::new()
-    };
+    let (lo, hi) = cells.iter().fold(
+        (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
+        |(lo, hi), c| (lo.min(c.2.truncate()), hi.max(c.2.truncate())),
+    );
     let max_edge = if b.tin_max_edge_m > 0.0 {
         b.tin_max_edge_m
     } else {
         f64::INFINITY
     };
-    let tin = Tin::build_with_holes(
-        cells.into_iter().map(|c| c.2).collect(),
-        2.5 * b.tin_cell_m,
-        max_edge,
+    let vertices: Vec<DVec3> = cells.into_iter().map(|c| c.2).collect();
+    // The triangulation is the longest of these; what else the surface needs does not depend
+    // on it and is built beside it.
+    let index_cell = 0.5;
+    let (tin, (cols, unseen, index)) = crate::parallel::join(
+        || Tin::build_with_holes(vertices, 2.5 * b.tin_cell_m, max_edge),
+        || {
+            let cols = Columns::build_at(&surface, b.column_m, DVec2::from(b.column_origin_m));
+            let unseen = if b.tin_ground && b.unseen_at_repose {
+                unseen_back(
+                    (lo, hi),
+                    points,
+                    &classes,
+                    &clusters,
+                    &frame,
+                    &g,
+                    &thin_fine,
+                    fine,
+                    coarse,
+                    &params.detect,
+                )
+            } else {
+                Vec::new()
+            };
+            // The quadric's patches lie at the piles' feet: index the points near the piles only.
+            let mut index: KeyMap<Vec<u32>> = KeyMap::default();
+            for (i, p) in g.iter().enumerate() {
+                // Not a lone echo in mid-air either (no neighbourhood): it would bend the quadric.
+                if classes[i] != Class::Wall
+                    && within[i]
+                    && points[i].feature.is_some()
+                    && let Some(k) = cell2(p.truncate(), 1.0 / index_cell)
+                {
+                    index.entry(k).or_default().push(i as u32);
+                }
+            }
+            (cols, unseen, index)
+        },
     );
     // The pile's volume counts its hidden back at repose: on each unseen cell the envelope
     // replaces the TIN's bridge. The quantities at a pose are measured on the TIN alone (bridged
@@ -383,20 +400,6 @@ pub fn prepare(
             })
             .sum::<f64>()
             * cell_area;
-    // The quadric's patches lie at the piles' feet: index the points near the piles only.
-    let index_cell = 0.5;
-    let mut index: KeyMap<Vec<u32>> = KeyMap::default();
-    for (i, p) in g.iter().enumerate() {
-        let xy = p.truncate();
-        // Not a lone echo in mid-air either (no neighbourhood): it would bend the quadric.
-        if classes[i] != Class::Wall
-            && within[i]
-            && points[i].feature.is_some()
-            && let Some(k) = cell2(xy, 1.0 / index_cell)
-        {
-            index.entry(k).or_default().push(i as u32);
-        }
-    }
     times.surface_ms = ms(t);
     Prepared {
         frame,
@@ -1007,34 +1010,11 @@ pub fn score_cloud(
         let s = score(&q, &params.bucket, &params.ranking, drive)?;
         Some(candidate(&prep, at, heading, off, fi, q, s, only.is_none()))
     };
-    let mut out = on_two_cores(&poses, measured);
+    let mut out = crate::parallel::filter_map(&poses, measured);
     out.sort_by(best_first);
     times.candidates_ms = ms(t);
     times.total_ms = ms(start);
     result(prep, feet.len(), out, times)
-}
-
-/// `f` of every item, in their order, with the second half on a second thread when the process
-/// may run on two cores or more: the candidates are measured independently, and halving their
-/// time shortens the wait from a sweep's last line to its poses (the work, and the result, are
-/// the same).
-fn on_two_cores<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> Option<R> + Sync) -> Vec<R> {
-    /// Fewer than this, a thread costs more than it saves.
-    const MIN_ITEMS: usize = 64;
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    if cores < 2 || items.len() < MIN_ITEMS {
-        return items.iter().filter_map(&f).collect();
-    }
-    let (first, second) = items.split_at(items.len() / 2);
-    std::thread::scope(|s| {
-        let other = s.spawn(|| second.iter().filter_map(&f).collect::<Vec<R>>());
-        let mut out: Vec<R> = first.iter().filter_map(&f).collect();
-        match other.join() {
-            Ok(rest) => out.extend(rest),
-            Err(panic) => std::panic::resume_unwind(panic),
-        }
-        out
-    })
 }
 
 /// Scores given attack poses (world x, y and heading in rad) instead of finding them: the
@@ -1097,16 +1077,6 @@ pub fn ranking(candidates: &[Candidate]) -> Vec<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn two_cores_give_what_one_gives_in_the_same_order() {
-        let items: Vec<u32> = (0..1000).collect();
-        let f = |i: &u32| (!i.is_multiple_of(3)).then_some(u64::from(*i) * 7);
-        let one: Vec<u64> = items.iter().filter_map(f).collect();
-        assert_eq!(on_two_cores(&items, f), one);
-        assert_eq!(on_two_cores(&items[..10], f), one[..6].to_vec());
-        assert!(on_two_cores(&[] as &[u32], f).is_empty());
-    }
 
     #[test]
     fn stage_times_are_in_milliseconds() {
