@@ -14,6 +14,9 @@ pub struct SweepReport {
     pub message: AttackCandidates,
     /// Against the live one with the same sweep id, if recorded.
     pub live: Option<Comparison>,
+    /// How long the call that took the sweep's last line and gave its candidates ran, ms: the
+    /// daemon's latency from that line to its candidates on this machine, without the IPC.
+    pub scoring_ms: f64,
 }
 
 /// A whole replay.
@@ -46,7 +49,10 @@ pub fn run(rec: &Recording, cfg: &Config, config_from: &str, progress: &mut Prog
     };
     for e in &rec.events {
         progress.step();
-        if let Some(s) = r.push(e) {
+        let t = std::time::Instant::now();
+        let scored = r.push(e);
+        let scoring_ms = t.elapsed().as_secs_f64() * 1e3;
+        if let Some(s) = scored {
             let live = rec
                 .live
                 .iter()
@@ -55,6 +61,7 @@ pub fn run(rec: &Recording, cfg: &Config, config_from: &str, progress: &mut Prog
             report.sweeps.push(SweepReport {
                 message: s.message,
                 live,
+                scoring_ms,
             });
         }
     }
@@ -85,6 +92,7 @@ impl SweepReport {
             "pile_volume_m3": c.pile_volume_m3,
             "cloud_points": c.cloud_points,
             "flags": c.flags,
+            "scoring_ms": self.scoring_ms,
             "candidates": candidates_json(c),
             "live": self.live.map(|l| serde_json::json!({
                 "same_choice": l.same_choice,
@@ -103,9 +111,20 @@ impl Report {
         self.sweeps.iter().filter_map(|s| s.live.as_ref())
     }
 
+    /// The sweeps' scoring times, ms: median, p99 (nearest rank) and max; `None` without sweeps.
+    pub fn scoring_ms(&self) -> Option<[f64; 3]> {
+        let mut ms: Vec<f64> = self.sweeps.iter().map(|s| s.scoring_ms).collect();
+        ms.sort_by(f64::total_cmp);
+        let at = |q: f64| ms[((ms.len() - 1) as f64 * q).round() as usize];
+        (!ms.is_empty()).then(|| [at(0.5), at(0.99), at(1.0)])
+    }
+
     /// The closing summary as JSON.
     pub fn summary_json(&self) -> serde_json::Value {
         let compared: Vec<&Comparison> = self.compared().collect();
+        let scoring = self.scoring_ms().map(
+            |[median, p99, max]| serde_json::json!({"median": median, "p99": p99, "max": max}),
+        );
         let max = |f: fn(&Comparison) -> f64| compared.iter().map(|c| f(c)).fold(0.0f64, f64::max);
         serde_json::json!({
             "summary": true,
@@ -120,6 +139,7 @@ impl Report {
             "max_position_m": max(|c| c.max_position_m),
             "max_score_rel": max(|c| c.max_score_rel),
             "max_volume_rel": max(|c| c.volume_rel),
+            "scoring_ms": scoring,
         })
     }
 
@@ -168,6 +188,12 @@ impl Report {
                 chosen.map_or("-".to_owned(), |k| format!("{:.3}", k.score)),
                 c.pile_volume_m3,
                 live
+            );
+        }
+        if let Some([median, p99, max]) = self.scoring_ms() {
+            let _ = writeln!(
+                s,
+                "scoring, from a sweep's last line to its candidates (this machine, no IPC): median {median:.1} ms, p99 {p99:.1} ms, max {max:.1} ms"
             );
         }
         for k in &self.skipped {
