@@ -179,7 +179,9 @@ fn measure(
         let stop = AtomicBool::new(false);
         let mut cfg = driver_sick::session::SessionConfig::new(sim.addr.to_string());
         cfg.password_hash = model.level3_hashes[0];
-        cfg.scan_config = frequency.map(|f| scan_config(&model, f));
+        cfg.scan_config = frequency
+            .map(|f| crate::simulated::scan_config(&model, f))
+            .transpose()?;
         let mut session = driver_sick::session::Session::new(cfg);
         let mut t0: Option<(Instant, f64)> = None;
         let mut share = 0.0;
@@ -204,9 +206,7 @@ fn measure(
     cfg.lidar.address = sim.addr.to_string();
     cfg.lidar.password_hash = format!("{:08X}", model.level3_hashes[0]);
     if let Some(f) = frequency {
-        cfg.lidar.scan_frequency_hz = Some(f);
-        cfg.lidar.angular_resolution_deg =
-            Some(f64::from(scan_config(&model, f).sectors[0].resolution) / 10_000.0);
+        crate::simulated::set_frequency(&mut cfg, &model, f)?;
     }
     cfg.ipc.prefix = prefix.clone();
     // The simulated encoder and mount.
@@ -330,24 +330,4 @@ fn measure(
         scoring_ms: [spct(0.5), spct(0.99), spct(1.0)],
         beam_to_candidates_ms: [bpct(0.5), bpct(0.99), bpct(1.0)],
     })
-}
-
-fn scan_config(model: &DeviceModel, f: f64) -> driver_sick::ScanConfig {
-    let freq = (f * 100.0).round() as u32;
-    // The finest resolution the device allows at that frequency.
-    let res = model
-        .modes
-        .iter()
-        .filter(|m| m.0 == freq)
-        .map(|m| m.1)
-        .min()
-        .unwrap_or(model.default_mode.1);
-    driver_sick::ScanConfig {
-        frequency: freq,
-        sectors: vec![driver_sick::Sector {
-            resolution: res,
-            start: model.fov.0,
-            stop: model.fov.1,
-        }],
-    }
 }

@@ -32,6 +32,8 @@ RUN --sim OPTIONS:
     --follow-poses                    another process drives the machine: the simulator publishes
                                       no pose and scans from where pilepose/v1/vehicle/pose says
                                       the machine is (examples/python/planner.py drives it)
+    --frequency-hz F                  scan frequency (default: the device's; lms511 up to 100),
+                                      at the finest resolution the device allows there
     --prefix NAME                     iceoryx2 prefix (default iox2_, as the tools use)
 
 REPLAY OPTIONS:
@@ -79,7 +81,7 @@ changes are reported and wait for a restart). SIGTERM stops streaming and exits 
 EXIT STATUS:
     0 stopped on request, or the configuration is valid
     1 the daemon failed (a worker could not run; the log says why)
-    2 usage error, or the configuration is invalid
+    2 usage error (an option the command does not take, too), or the configuration is invalid
 
 EXAMPLES:
     pileposed run --sim
@@ -88,6 +90,7 @@ EXAMPLES:
     pileposed run --sim --scoop 12,8,-2.4,0         (a bucket takes the pose at 12 s)
     pileposed run --sim --site 512345.6,6543210.9,120,30   (poses in UTM, turned 30°)
     pileposed run --sim --follow-poses             (with examples/python/planner.py driving)
+    pileposed run --sim --device lms511 --frequency-hz 100
     pileposed run --config /etc/pilepose/pileposed.toml
     pileposed check-config config/example.toml
     pileposed bench --device lms511 --frequency-hz 100 --seconds 10
@@ -98,6 +101,46 @@ EXAMPLES:
     pileposed replay bug.mcap --speed 4             (a recorded session again, 4× as fast)
     pose-watch lines --count 5        (in another terminal)
 ";
+
+/// The long options each command takes (`None`: an unknown command, reported as such).
+fn options_of(cmd: &str) -> Option<&'static [&'static str]> {
+    Some(match cmd {
+        "run" => &[
+            "config",
+            "sim",
+            "device",
+            "scene",
+            "frequency-hz",
+            "approach",
+            "scoop",
+            "site",
+            "poses-after",
+            "follow-poses",
+            "prefix",
+        ],
+        "check-config" => &["config"],
+        "bench" => &[
+            "device",
+            "frequency-hz",
+            "seconds",
+            "wait",
+            "localisation",
+            "json",
+        ],
+        "soak" => &[
+            "sim-minutes",
+            "minutes",
+            "speed",
+            "fault-every",
+            "outage-ms",
+            "seed",
+            "log-dir",
+            "json",
+        ],
+        "replay" => &["speed", "max", "config", "prefix", "json"],
+        _ => return None,
+    })
+}
 
 fn fail(code: i32, msg: impl std::fmt::Display) -> ! {
     eprintln!("pileposed: {msg}");
@@ -142,7 +185,11 @@ fn main() {
     let mut follow_poses = false;
     let mut speed = 1.0f64;
     let mut max_speed = false;
+    let mut given: Vec<String> = Vec::new();
     while let Some(arg) = p.next().unwrap_or_else(bad) {
+        if let Long(name) = &arg {
+            given.push((*name).to_owned());
+        }
         match arg {
             Long("config") => {
                 config_path = Some(p.value().and_then(|v| v.string()).unwrap_or_else(bad))
@@ -201,6 +248,16 @@ fn main() {
             other => bad(other.unexpected()),
         }
     }
+    if let Some(takes) = options_of(&cmd) {
+        for name in &given {
+            if name != "help" && !takes.contains(&name.as_str()) {
+                fail(
+                    2,
+                    format!("--{name} is not an option of `pileposed {cmd}` (see --help)"),
+                );
+            }
+        }
+    }
     match cmd.as_str() {
         "check-config" => {
             let path = positional
@@ -215,6 +272,7 @@ fn main() {
             let (cfg, path, _sim) = if sim {
                 let opts = SimArgs {
                     prefix,
+                    frequency,
                     approach,
                     scoops,
                     site,
@@ -264,6 +322,7 @@ fn main() {
 #[cfg_attr(not(feature = "sim"), allow(dead_code))]
 struct SimArgs {
     prefix: Option<String>,
+    frequency: Option<f64>,
     approach: Option<String>,
     scoops: Vec<String>,
     site: Option<String>,
@@ -368,6 +427,7 @@ fn simulated(
             .unwrap_or_default(),
         poses_after_s: a.poses_after,
         follow_poses: a.follow_poses,
+        frequency_hz: a.frequency,
     };
     let (cfg, handle) =
         simulated::start(device, scene, opts).unwrap_or_else(|(code, e)| fail(code, e));

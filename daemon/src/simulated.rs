@@ -33,6 +33,50 @@ pub struct Options {
     pub poses_after_s: f64,
     /// Another process drives the machine: read its poses instead of publishing them.
     pub follow_poses: bool,
+    /// Scan frequency, Hz (`None`: the device's default).
+    pub frequency_hz: Option<f64>,
+}
+
+/// The device's scan configuration at `f` Hz, at the finest resolution it allows there, over
+/// its whole field of view; an error names the frequencies it has.
+pub fn scan_config(model: &DeviceModel, f: f64) -> Result<driver_sick::ScanConfig, String> {
+    let freq = (f * 100.0).round() as u32;
+    // The finest resolution the device allows at that frequency.
+    let Some(res) = model
+        .modes
+        .iter()
+        .filter(|m| m.0 == freq)
+        .map(|m| m.1)
+        .min()
+    else {
+        let mut have: Vec<String> = model
+            .modes
+            .iter()
+            .map(|m| format!("{}", f64::from(m.0) / 100.0))
+            .collect();
+        have.dedup();
+        return Err(format!(
+            "--frequency-hz {f}: the simulated {:?} scans at {} Hz",
+            model.kind,
+            have.join(", ")
+        ));
+    };
+    Ok(driver_sick::ScanConfig {
+        frequency: freq,
+        sectors: vec![driver_sick::Sector {
+            resolution: res,
+            start: model.fov.0,
+            stop: model.fov.1,
+        }],
+    })
+}
+
+/// Makes `cfg` ask the device for `f` Hz (as [`scan_config`] picks it).
+pub fn set_frequency(cfg: &mut Config, model: &DeviceModel, f: f64) -> Result<(), String> {
+    let sc = scan_config(model, f)?;
+    cfg.lidar.scan_frequency_hz = Some(f);
+    cfg.lidar.angular_resolution_deg = Some(f64::from(sc.sectors[0].resolution) / 10_000.0);
+    Ok(())
 }
 
 /// Starts a simulator on a loopback port and returns the configuration that drives it.
@@ -44,6 +88,7 @@ pub fn start(device: &str, scene: &str, o: Options) -> Result<(Config, Handle), 
         site,
         poses_after_s,
         follow_poses,
+        frequency_hz,
     } = o;
     if follow_poses && approach.is_some() {
         return Err((
@@ -58,6 +103,9 @@ pub fn start(device: &str, scene: &str, o: Options) -> Result<(Config, Handle), 
             format!("--device {device:?} is not lms111, lms511 or tim781"),
         )
     })?;
+    if let Some(f) = frequency_hz {
+        scan_config(&model, f).map_err(|e| (2, e))?;
+    }
     let mut scene = Scene::load(scene).map_err(|e| (2, e.to_string()))?;
     scene.scoops.extend(scoops);
     let mut sc = SimConfig::new(model, scene);
@@ -82,6 +130,7 @@ pub fn start(device: &str, scene: &str, o: Options) -> Result<(Config, Handle), 
         sc.scanner.tilt_max_deg = 16.0;
     }
     let scanner = sc.scanner.clone();
+    let model = sc.model.clone();
     let handle = server::start(sc).map_err(|e| (1, format!("cannot start the simulator: {e}")))?;
     let mut cfg = Config::default();
     cfg.lidar.address = handle.addr.to_string();
@@ -99,6 +148,9 @@ pub fn start(device: &str, scene: &str, o: Options) -> Result<(Config, Handle), 
     cfg.tilt.direction = scanner.encoder_direction;
     if let Some(p) = prefix {
         cfg.ipc.prefix = p.to_owned();
+    }
+    if let Some(f) = frequency_hz {
+        set_frequency(&mut cfg, &model, f).map_err(|e| (2, e))?;
     }
     Ok((cfg, handle))
 }

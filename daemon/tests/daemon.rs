@@ -222,6 +222,29 @@ fn bad_config_is_a_clear_error_and_a_non_zero_exit() {
 }
 
 #[test]
+fn an_option_the_command_does_not_take_is_a_usage_error() {
+    // Before, `run --sim --frequency-hz 100` ran at the device's default and `run --seconds 3`
+    // ran for ever: every option was parsed for every command, and the unused ones dropped.
+    for (args, says) in [
+        (vec!["run", "--sim", "--seconds", "3"], "--seconds"),
+        (vec!["check-config", "--json", "x.toml"], "--json"),
+        (vec!["replay", "x.mcap", "--device", "lms511"], "--device"),
+        (
+            vec!["run", "--sim", "--device", "lms511", "--frequency-hz", "33"],
+            "25, 35, 50, 75, 100 Hz",
+        ),
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_pileposed"))
+            .args(&args)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
+}
+
+#[test]
 fn the_systemd_unit_verifies() {
     let Ok(out) = Command::new("systemd-analyze").arg("--version").output() else {
         pilepose_tests::skip_note("systemd-analyze not found");
