@@ -83,7 +83,9 @@ replay:
     vehicle poses, in the order the daemon's scorer took them, through the daemon's scorer, sweep
     by sweep. Each sweep beside the candidates the daemon published live, when the file holds them
     (same choice, largest position and score differences). The configuration: --config FILE, else
-    the one the recording kept, else the defaults (as `pileposed run --sim` runs).
+    the one the recording kept, else the defaults (as `pileposed run --sim` runs). Each sweep's
+    scoring time too (the call that took its last line, on this machine, without the IPC): the
+    same recording replayed by two builds compares their latency on the same data.
     --json             one JSON object per sweep, then a summary object (with \"summary\": true)
 
 bench:
