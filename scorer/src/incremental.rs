@@ -111,6 +111,13 @@ pub struct SweepOutput {
     pub registration: RegistrationState,
 }
 
+/// A line's world points with their times, and how many beams it left out as mixed pixels.
+#[derive(Debug, Clone)]
+struct Placed {
+    points: Vec<(DVec3, u64)>,
+    mixed: u64,
+}
+
 /// When a placed line's neighbourhood statistics are brought up to date.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Features {
@@ -164,8 +171,8 @@ pub struct Scorer {
     chunk: Vec<(LineMeta, Vec<Echo>)>,
     /// The registration's reference and correction.
     registrar: Registrar,
-    /// A line's points, reused.
-    line_buf: Vec<(DVec3, u64)>,
+    /// Point buffers for lines, reused.
+    spare_points: Vec<Vec<(DVec3, u64)>>,
 }
 
 fn cloud_for(p: &Params) -> VoxelCloud {
@@ -199,7 +206,7 @@ impl Scorer {
             ready: VecDeque::new(),
             chunk: Vec::new(),
             registrar: Registrar::default(),
-            line_buf: Vec::new(),
+            spare_points: Vec::new(),
         }
     }
 
@@ -363,7 +370,7 @@ impl Scorer {
             self.params.registration.chunk_s,
         );
         if !(enabled && self.registrar.has_reference()) && self.chunk.is_empty() {
-            let out = self.place_line_inner(meta, echoes, Features::Now);
+            let out = self.place_line_inner(meta, echoes, Features::Now, None);
             self.ready.extend(out);
             return;
         }
@@ -393,13 +400,18 @@ impl Scorer {
         if chunk.is_empty() {
             return;
         }
+        // Each line's points once: aligned together, then placed with the correction.
+        let mut placed: Vec<Placed> = Vec::with_capacity(chunk.len());
+        for (meta, echoes) in &chunk {
+            let mut points = self.spare_points.pop().unwrap_or_default();
+            let mixed = self.line_points(meta, echoes, &mut points);
+            placed.push(Placed { points, mixed });
+        }
         if self.params.registration.enabled {
-            let mut all = Vec::new();
-            let mut line = Vec::new();
-            for (meta, echoes) in &chunk {
-                self.line_points(meta, echoes, &mut line);
-                all.extend(line.iter().map(|&(p, _)| p));
-            }
+            let all: Vec<DVec3> = placed
+                .iter()
+                .flat_map(|l| l.points.iter().map(|&(p, _)| p))
+                .collect();
             let params = self.params.registration.clone();
             self.registrar.register(&all, &params);
         }
@@ -408,13 +420,13 @@ impl Scorer {
         // line waits for them. The features are the same either way (`cloud`'s module docs).
         let last = chunk.len() - 1;
         let ends_sweep = chunk[last].0.ends_sweep;
-        for (k, (meta, echoes)) in chunk.into_iter().enumerate() {
+        for (k, ((meta, echoes), line)) in chunk.into_iter().zip(placed).enumerate() {
             let features = if k == last && !ends_sweep {
                 Features::Now
             } else {
                 Features::Later
             };
-            let out = self.place_line_inner(&meta, &echoes, features);
+            let out = self.place_line_inner(&meta, &echoes, features, Some(line));
             self.ready.extend(out);
             self.spare.push(echoes);
         }
@@ -425,6 +437,7 @@ impl Scorer {
         meta: &LineMeta,
         echoes: &[Echo],
         features: Features,
+        placed: Option<Placed>,
     ) -> Option<SweepOutput> {
         let mut out = None;
         if let Some(o) = &self.open {
@@ -452,6 +465,7 @@ impl Scorer {
         let n = meta.beam_count;
         let e = meta.echo_count.max(1);
         if echoes.len() < n * e || n == 0 {
+            self.spare_points.extend(placed.map(|p| p.points));
             return out; // a malformed line adds nothing
         }
         self.trig_for(meta);
@@ -482,14 +496,21 @@ impl Scorer {
         open.no_pose |= p0.none;
         // A cloud that starts in this line takes the vehicle's heading for its grids' axes.
         self.cloud.set_heading(p0.pose.heading());
-        let mut points = std::mem::take(&mut self.line_buf);
-        self.mixed_pixels += self.line_points(meta, echoes, &mut points);
+        let line = match placed {
+            Some(line) => line,
+            None => {
+                let mut points = self.spare_points.pop().unwrap_or_default();
+                let mixed = self.line_points(meta, echoes, &mut points);
+                Placed { points, mixed }
+            }
+        };
+        self.mixed_pixels += line.mixed;
         let correction = self.registrar.correction();
-        for &(p, t) in &points {
+        for &(p, t) in &line.points {
             self.cloud.insert(correction.apply(p), t);
         }
-        let added = points.len() as u64;
-        self.line_buf = points;
+        let added = line.points.len() as u64;
+        self.spare_points.push(line.points);
         match features {
             Features::Now => self.cloud.end_line(),
             Features::Later => self.cloud.end_line_later(),
