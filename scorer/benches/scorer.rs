@@ -2,7 +2,7 @@
 //! twin-cone pile (two cones, h 3 m, r 6 m, 4.4 m apart) standing on flat ground, sampled every
 //! 0.1 m with 1 cm of noise over a square sized for 50k and 200k points.
 //!
-//! `cargo bench -p scorer` prints a stage table first (median of 5 runs, one core), then divan's
+//! `cargo bench -p scorer` prints a stage table first (median of 5 runs), then divan's
 //! per-pose and per-sweep timings.
 
 use glam::DVec3;
@@ -92,7 +92,9 @@ fn fixture() -> &'static Fixture {
 
 fn stage_table() {
     let params = Params::default();
-    println!("per-sweep stages, one core, median of 5 (ms):");
+    println!(
+        "per-sweep stages, median of 5 (ms; the flush, surfaces and candidates on two threads where the process may use two cores):"
+    );
     println!(
         "| points | voxels | PCA (whole sweep) | classify | ground | cluster | surfaces | candidates | poses | end of sweep |"
     );
