@@ -80,25 +80,48 @@ pub fn rbnn(points: &[DVec3], radius: f64, min_size: usize) -> (Vec<Option<u32>>
         [0, 1, 1],
         [1, 1, 1],
     ];
-    for (&k, members) in &grid {
-        let [x, y, z] = crate::cloud::unpack(k);
+    let cells: Vec<(u64, Vec<u32>)> = grid.into_iter().collect();
+    let at: KeyMap<u32> = cells
+        .iter()
+        .enumerate()
+        .map(|(c, (k, _))| (*k, c as u32))
+        .collect();
+    let close = |i: u32, j: u32| (points[j as usize] - points[i as usize]).length_squared() <= r2;
+    // Within each cell first, so that it is known which cells are one component already (and
+    // stay one: unions only merge). Between two such cells one pair within r joins them, and
+    // none is looked for when they are joined already; on a dense surface that is most pairs.
+    let mut whole = vec![false; cells.len()];
+    for (c, (_, members)) in cells.iter().enumerate() {
         for (a, &i) in members.iter().enumerate() {
-            let pi = points[i as usize];
             for &j in &members[a + 1..] {
-                if (points[j as usize] - pi).length_squared() <= r2 {
+                if close(i, j) {
                     uf.union(i, j);
                 }
             }
         }
+        let root = uf.find(members[0]);
+        whole[c] = members.iter().all(|&m| uf.find(m) == root);
+    }
+    for (c, (k, members)) in cells.iter().enumerate() {
+        let [x, y, z] = crate::cloud::unpack(*k);
         for d in FORWARD {
-            let Some(nk) = pack([x + d[0], y + d[1], z + d[2]]) else {
+            let Some(&o) = pack([x + d[0], y + d[1], z + d[2]]).and_then(|nk| at.get(&nk)) else {
                 continue;
             };
-            let Some(other) = grid.get(&nk) else { continue };
+            let other = &cells[o as usize].1;
+            if whole[c] && whole[o as usize] {
+                if uf.find(members[0]) != uf.find(other[0])
+                    && let Some((i, j)) = members
+                        .iter()
+                        .find_map(|&i| other.iter().find(|&&j| close(i, j)).map(|&j| (i, j)))
+                {
+                    uf.union(i, j);
+                }
+                continue;
+            }
             for &i in members {
-                let pi = points[i as usize];
                 for &j in other {
-                    if (points[j as usize] - pi).length_squared() <= r2 {
+                    if close(i, j) {
                         uf.union(i, j);
                     }
                 }
