@@ -194,12 +194,8 @@ fn bad_config_is_a_clear_error_and_a_non_zero_exit() {
         vec!["check-config", f.to_str().unwrap()],
         vec!["run", "--config", f.to_str().unwrap()],
     ] {
-        let out = Command::new(env!("CARGO_BIN_EXE_pileposed"))
-            .args(&args)
-            .output()
-            .unwrap();
-        assert_eq!(out.status.code(), Some(2), "{args:?}");
-        let err = String::from_utf8_lossy(&out.stderr);
+        let (code, err) = pileposed(&args);
+        assert_eq!(code, Some(2), "{args:?}");
         assert!(
             err.contains("lidar.address") && err.contains("tilt.direction"),
             "{err}"
@@ -234,12 +230,8 @@ fn an_option_the_command_does_not_take_is_a_usage_error() {
             "25, 35, 50, 75, 100 Hz",
         ),
     ] {
-        let out = Command::new(env!("CARGO_BIN_EXE_pileposed"))
-            .args(&args)
-            .output()
-            .unwrap();
-        assert_eq!(out.status.code(), Some(2), "{args:?}");
-        let err = String::from_utf8_lossy(&out.stderr);
+        let (code, err) = pileposed(&args);
+        assert_eq!(code, Some(2), "{args:?}");
         assert!(err.contains(says), "{args:?}: {err}");
     }
 }

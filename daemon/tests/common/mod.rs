@@ -282,3 +282,15 @@ pub fn succeeded(cmd: &mut Command) -> std::process::Output {
     );
     out
 }
+
+/// `pileposed ARGS…` run to its end: its exit status (`None`: killed by a signal) and stderr.
+pub fn pileposed(args: &[&str]) -> (Option<i32>, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_pileposed"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
