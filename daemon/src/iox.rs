@@ -40,6 +40,26 @@ pub fn remove_stale(cfg: &Config) -> usize {
     cleaned
 }
 
+/// Removes every file iceoryx2 keeps under `prefix` (its shared memory in /dev/shm, its node and
+/// service files in /tmp/iceoryx2), for a prefix no process uses any more: a test's own, once its
+/// daemon stopped. Returns how many were removed.
+pub fn remove_files(prefix: &str) -> usize {
+    let mut removed = 0;
+    for dir in ["/dev/shm", "/tmp/iceoryx2"] {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            if e.file_name().to_string_lossy().starts_with(prefix)
+                && std::fs::remove_file(e.path()).is_ok()
+            {
+                removed += 1;
+            }
+        }
+    }
+    removed
+}
+
 /// Runs `open` until it succeeds, cleaning stale resources between tries (a crashed predecessor's
 /// ports can make the first attempts fail with `ExceedsMax…` or a corrupted-state error).
 pub fn retry<T, E: std::fmt::Debug>(

@@ -154,3 +154,56 @@ pub fn start(device: &str, scene: &str, o: Options) -> Result<(Config, Handle), 
     }
     Ok((cfg, handle))
 }
+
+/// `pileposed run --sim` inside this process: the simulator and the daemon's threads, stopped
+/// when dropped (or by [`InProcess::stop`]). For tests and tools that want a daemon to talk to
+/// without a second process.
+pub struct InProcess {
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    thread: Option<std::thread::JoinHandle<Result<(), String>>>,
+    _sim: Handle,
+    prefix: String,
+}
+
+impl InProcess {
+    /// Starts the simulator and the daemon on it, under `o.prefix` (which it needs: the caller's
+    /// subscribers must find it).
+    pub fn start(device: &str, scene: &str, o: Options) -> Result<InProcess, StartError> {
+        let prefix = o.prefix.clone().ok_or((
+            2,
+            "an in-process daemon needs its iceoryx2 prefix".to_owned(),
+        ))?;
+        let (cfg, sim) = start(device, scene, o)?;
+        let signals = crate::app::Signals::default();
+        let stop = signals.stop.clone();
+        let thread = std::thread::spawn(move || crate::app::run(cfg, None, &signals));
+        Ok(InProcess {
+            stop,
+            thread: Some(thread),
+            _sim: sim,
+            prefix,
+        })
+    }
+
+    /// Its iceoryx2 prefix.
+    pub fn prefix(&self) -> &str {
+        &self.prefix
+    }
+
+    /// Stops the daemon's threads and returns how they ended (`Ok` on a second call too).
+    pub fn stop(&mut self) -> Result<(), String> {
+        self.stop.store(true, std::sync::atomic::Ordering::SeqCst);
+        match self.thread.take() {
+            Some(t) => t
+                .join()
+                .unwrap_or_else(|_| Err("the daemon's thread panicked".to_owned())),
+            None => Ok(()),
+        }
+    }
+}
+
+impl Drop for InProcess {
+    fn drop(&mut self) {
+        let _ = self.stop();
+    }
+}

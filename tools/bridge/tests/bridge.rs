@@ -3,14 +3,12 @@
 
 use std::collections::BTreeMap;
 use std::process::{Child, Command, Stdio};
-use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 use zenoh::Wait;
 
+/// One machine: the daemon on its simulated scanner, in this process; its iceoryx2 files go with it.
 struct Machine {
-    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
-    thread: Option<std::thread::JoinHandle<Result<(), String>>>,
-    _sim: pileposed::simulated::Handle,
+    daemon: pileposed::simulated::InProcess,
     prefix: String,
 }
 
@@ -18,43 +16,22 @@ impl Machine {
     /// `pileposed run --sim`, its scene placed at `site` in the world its poses are given in.
     fn start(name: &str, site: &str) -> Machine {
         let prefix = format!("ppt{}{name}_", std::process::id());
-        let (cfg, sim) = pileposed::simulated::start(
-            "lms111",
-            "builtin:twin-cones",
-            pileposed::simulated::Options {
-                prefix: Some(prefix.clone()),
-                site: pileposed::simulated::parse_site(site).unwrap(),
-                ..Default::default()
-            },
-        )
-        .unwrap();
-        let signals = pileposed::app::Signals::default();
-        let stop = signals.stop.clone();
-        let thread = std::thread::spawn(move || pileposed::app::run(cfg, None, &signals));
-        Machine {
-            stop,
-            thread: Some(thread),
-            _sim: sim,
-            prefix,
-        }
+        let options = pileposed::simulated::Options {
+            prefix: Some(prefix.clone()),
+            site: pileposed::simulated::parse_site(site).unwrap(),
+            ..Default::default()
+        };
+        let daemon =
+            pileposed::simulated::InProcess::start("lms111", "builtin:twin-cones", options)
+                .unwrap();
+        Machine { daemon, prefix }
     }
 }
 
 impl Drop for Machine {
     fn drop(&mut self) {
-        self.stop.store(true, Ordering::SeqCst);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
-        for dir in ["/dev/shm", "/tmp/iceoryx2"] {
-            if let Ok(entries) = std::fs::read_dir(dir) {
-                for e in entries.flatten() {
-                    if e.file_name().to_string_lossy().starts_with(&self.prefix) {
-                        let _ = std::fs::remove_file(e.path());
-                    }
-                }
-            }
-        }
+        let _ = self.daemon.stop();
+        pileposed::iox::remove_files(&self.prefix);
     }
 }
 

@@ -164,7 +164,7 @@ fn a_recorded_approach_replays_to_the_same_candidates_sweep_by_sweep() {
         );
     }
     drop(node);
-    common::remove_iceoryx2_files(&replay_cfg.ipc.prefix);
+    pileposed::iox::remove_files(&replay_cfg.ipc.prefix);
 
     // 3. `pile-eval replay`'s report.
     let report = pilepose_tools::replay::run(
