@@ -16,10 +16,6 @@ pub fn two_cores() -> bool {
     *TWO.get_or_init(|| std::thread::available_parallelism().is_ok_and(|n| n.get() >= 2))
 }
 
-fn halves<T>(items: &[T]) -> Option<(&[T], &[T])> {
-    halves_of_at_least(items, MIN_ITEMS)
-}
-
 fn halves_of_at_least<T>(items: &[T], min: usize) -> Option<(&[T], &[T])> {
     (two_cores() && items.len() >= min.max(2)).then(|| items.split_at(items.len() / 2))
 }
@@ -30,7 +26,17 @@ fn joined<R>(r: std::thread::Result<R>) -> R {
 
 /// `f` of every item, in their order.
 pub fn map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
-    let Some((first, second)) = halves(items) else {
+    map_split_from(items, MIN_ITEMS, f)
+}
+
+/// [`map`] for items that each take a millisecond or so (a candidate's every quantity): split
+/// from two items on.
+pub fn map_costly<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
+    map_split_from(items, 2, f)
+}
+
+fn map_split_from<T: Sync, R: Send>(items: &[T], min: usize, f: impl Fn(&T) -> R + Sync) -> Vec<R> {
+    let Some((first, second)) = halves_of_at_least(items, min) else {
         return items.iter().map(&f).collect();
     };
     std::thread::scope(|s| {
@@ -42,23 +48,9 @@ pub fn map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> 
     })
 }
 
-/// [`map`] for items that each take a millisecond or so (a candidate's every quantity): split
-/// from two items on.
-pub fn map_costly<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
-    let Some((first, second)) = halves_of_at_least(items, 2) else {
-        return items.iter().map(&f).collect();
-    };
-    std::thread::scope(|s| {
-        let other = s.spawn(|| second.iter().map(&f).collect::<Vec<R>>());
-        let mut out: Vec<R> = first.iter().map(&f).collect();
-        out.extend(joined(other.join()));
-        out
-    })
-}
-
 /// The `Some` results of `f` over the items, in their order.
 pub fn filter_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> Option<R> + Sync) -> Vec<R> {
-    let Some((first, second)) = halves(items) else {
+    let Some((first, second)) = halves_of_at_least(items, MIN_ITEMS) else {
         return items.iter().filter_map(&f).collect();
     };
     std::thread::scope(|s| {
@@ -71,7 +63,7 @@ pub fn filter_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> Option<R> + S
 
 /// `f` of each half of the items, concatenated: for work that wants scratch space per thread.
 pub fn chunked<T: Sync, R: Send>(items: &[T], f: impl Fn(&[T]) -> Vec<R> + Sync) -> Vec<R> {
-    let Some((first, second)) = halves(items) else {
+    let Some((first, second)) = halves_of_at_least(items, MIN_ITEMS) else {
         return f(items);
     };
     std::thread::scope(|s| {
