@@ -193,4 +193,22 @@ fn a_recorded_approach_replays_to_the_same_candidates_sweep_by_sweep() {
         assert!(s["max_position_m"].as_f64().unwrap() < 1e-3, "{s}");
     }
     assert!(report.text().contains(" same"));
+    // Each sweep's scoring time (the call that took its last line), and their spread, in order.
+    assert!(report.sweeps.iter().all(|s| s.scoring_ms > 0.0));
+    let times = &s["scoring_ms"];
+    let (median, p99, max) = (
+        times["median"].as_f64().unwrap(),
+        times["p99"].as_f64().unwrap(),
+        times["max"].as_f64().unwrap(),
+    );
+    let slowest = report
+        .sweeps
+        .iter()
+        .map(|s| s.scoring_ms)
+        .fold(0.0, f64::max);
+    assert!(
+        0.0 < median && median <= p99 && p99 <= max && max == slowest,
+        "{s}"
+    );
+    assert!(report.text().contains("scoring, from a sweep's last line"));
 }
