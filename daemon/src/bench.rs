@@ -161,6 +161,9 @@ pub fn run(
             format!("--device {device:?} is not lms111, lms511 or tim781"),
         )
     })?;
+    if let Some(f) = frequency {
+        crate::simulated::scan_config(&model, f).map_err(|e| (2, e))?;
+    }
     measure(model, frequency, seconds, mode, wait, localisation).map_err(|e| (1, e))
 }
 

@@ -229,6 +229,10 @@ fn an_option_the_command_does_not_take_is_a_usage_error() {
             vec!["run", "--sim", "--device", "lms511", "--frequency-hz", "33"],
             "25, 35, 50, 75, 100 Hz",
         ),
+        (
+            vec!["bench", "--device", "lms111", "--frequency-hz", "100"],
+            "scans at 25, 50 Hz",
+        ),
     ] {
         let (code, err) = pileposed(&args);
         assert_eq!(code, Some(2), "{args:?}");
