@@ -354,6 +354,26 @@ fn usage_errors_exit_2_and_say_what_is_wrong() {
     assert_eq!(out.status.code(), Some(2));
     let out = eval(&["regret", "--seeds", "many"]);
     assert_eq!(out.status.code(), Some(2));
+    // An option the command does not take (it used to be parsed and dropped without a word).
+    for (args, name) in [
+        (vec!["regret", "--seeds", "3"], "--seeds"),
+        (vec!["robustness", "--device", "lms511"], "--device"),
+        (
+            vec!["score", "x.ply", "--experiment", "all"],
+            "--experiment",
+        ),
+    ] {
+        let out = eval(&args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains(&format!(
+                "{name} is not an option of `pile-eval {}`",
+                args[0]
+            )),
+            "{args:?}: {err}"
+        );
+    }
 }
 
 #[test]

@@ -96,12 +96,15 @@ all:
     Every experiment, its tables and figures into DIR (results.md, *.json, *.svg, *.csv); the
     consistency tables both with the daemon's setup and with --paper-setup.
 
-OPTIONS (every command):
-    --config FILE      take the [scorer] section of a pileposed TOML file (default: the defaults)
+OPTIONS:
+    --config FILE      take the [scorer] section of a pileposed TOML file (default: the
+                       defaults); every command
     --device lms111|lms511, --resolution-deg R, --frequency-hz F
-                       the simulated scanner of the experiments (default an LMS111 at 50 Hz,
-                       0.5°; the paper's had 1°: --device lms511 --resolution-deg 1)
+                       the simulated scanner of consistency, profile, regret, bench and all
+                       (default an LMS111 at 50 Hz, 0.5°; the paper's had 1°: --device lms511
+                       --resolution-deg 1); robustness drives its own approach
     -h, --help         this help
+    An option the command does not take is a usage error.
     A progress bar shows on a terminal; piped, the commands are quiet.
 
 EXIT STATUS:
@@ -147,6 +150,64 @@ struct Args {
     scene: Option<String>,
 }
 
+/// The long options each command takes besides `--help`.
+fn options_of(command: &str) -> &'static [&'static str] {
+    match command {
+        "score" => &["config", "json", "at", "export"],
+        "replay" => &["config", "json"],
+        "robustness" => &["config", "json", "out"],
+        "consistency" => &[
+            "config",
+            "json",
+            "experiment",
+            "out",
+            "seeds",
+            "grid-jitter",
+            "paper-setup",
+            "scene",
+            "device",
+            "resolution-deg",
+            "frequency-hz",
+        ],
+        "profile" => &[
+            "config",
+            "out",
+            "seeds",
+            "grid-jitter",
+            "device",
+            "resolution-deg",
+            "frequency-hz",
+        ],
+        "regret" => &[
+            "config",
+            "json",
+            "out",
+            "device",
+            "resolution-deg",
+            "frequency-hz",
+        ],
+        "bench" => &[
+            "config",
+            "out",
+            "repeats",
+            "device",
+            "resolution-deg",
+            "frequency-hz",
+        ],
+        // all
+        _ => &[
+            "config",
+            "out",
+            "seeds",
+            "grid-jitter",
+            "repeats",
+            "device",
+            "resolution-deg",
+            "frequency-hz",
+        ],
+    }
+}
+
 fn parse() -> Result<Args, String> {
     use lexopt::prelude::*;
     let mut p = lexopt::Parser::from_env();
@@ -182,7 +243,11 @@ fn parse() -> Result<Args, String> {
         seeds: 3,
         ..Args::default()
     };
+    let mut given: Vec<String> = Vec::new();
     while let Some(arg) = p.next().map_err(e)? {
+        if let Long(name) = &arg {
+            given.push((*name).to_owned());
+        }
         match arg {
             Long("config") => a.config = Some(p.value().map_err(e)?.string().map_err(e)?),
             Long("json") => a.json = true,
@@ -209,6 +274,16 @@ fn parse() -> Result<Args, String> {
             }
             other => return Err(other.unexpected().to_string()),
         }
+    }
+    let takes = options_of(&a.command);
+    if let Some(name) = given
+        .iter()
+        .find(|n| *n != "help" && !takes.contains(&n.as_str()))
+    {
+        return Err(format!(
+            "--{name} is not an option of `pile-eval {}` (see --help)",
+            a.command
+        ));
     }
     if a.command == "score" && a.cloud.is_empty() {
         return Err("score needs a CLOUD file (see --help)".into());
