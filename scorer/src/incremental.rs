@@ -23,7 +23,7 @@ use crate::geometry::{Mount, MountParams, PoseTrack, StampedPose};
 use crate::hysteresis::{Choice, Chooser, Pose};
 use crate::params::{EchoChoice, Params};
 use crate::pipeline::{Detail, SweepResult, complete, score_cloud};
-use crate::registration::{Registrar, RegistrationState};
+use crate::registration::{Placement, Registrar, RegistrationState};
 use crate::smoothing::Smoother;
 use glam::{DVec2, DVec3};
 use std::collections::VecDeque;
@@ -111,6 +111,14 @@ pub struct SweepOutput {
     pub registration: RegistrationState,
 }
 
+/// The points of the lines placed at once since the last alignment (`placement = "at-once"`).
+#[derive(Debug, Clone)]
+struct AtOnceChunk {
+    sweep_id: u64,
+    first_ns: u64,
+    points: Vec<DVec3>,
+}
+
 /// A line's world points with their times, and how many beams it left out as mixed pixels.
 #[derive(Debug, Clone)]
 struct Placed {
@@ -173,6 +181,8 @@ pub struct Scorer {
     registrar: Registrar,
     /// Point buffers for lines, reused.
     spare_points: Vec<Vec<(DVec3, u64)>>,
+    /// `placement = "at-once"`: the points waiting for their chunk's alignment.
+    at_once: Option<AtOnceChunk>,
 }
 
 fn cloud_for(p: &Params) -> VoxelCloud {
@@ -207,6 +217,7 @@ impl Scorer {
             chunk: Vec::new(),
             registrar: Registrar::default(),
             spare_points: Vec::new(),
+            at_once: None,
         }
     }
 
@@ -223,6 +234,7 @@ impl Scorer {
             self.cloud.rebuild(&params.cloud, d);
             self.smoother.reset();
             self.registrar.reset();
+            self.at_once = None;
             self.open = None;
         } else {
             self.cloud.set_window(&params.cloud);
@@ -231,6 +243,7 @@ impl Scorer {
         // correction kept would go on moving them, with nothing left to update it).
         if !params.registration.enabled {
             self.registrar.reset();
+            self.at_once = None;
         }
         self.poses.set_max_age(params.pose_max_age_s);
         self.poses.set_smoothing(params.pose_smoothing_s);
@@ -244,6 +257,7 @@ impl Scorer {
         self.pending.clear();
         self.chunk.clear();
         self.registrar.reset();
+        self.at_once = None;
         self.cloud.clear();
         self.smoother.reset();
         self.open = None;
@@ -374,6 +388,11 @@ impl Scorer {
             self.ready.extend(out);
             return;
         }
+        if self.params.registration.placement == Placement::AtOnce {
+            self.place_chunk(); // lines held under `aligned`, before a reload switched
+            self.place_line_at_once(meta, echoes);
+            return;
+        }
         // A chunk holds one sweep's lines: the sweep before is scored when the next one starts.
         if self
             .chunk
@@ -390,6 +409,42 @@ impl Scorer {
         let span_s = meta.first_beam_ns.saturating_sub(first.first_beam_ns) as f64 * 1e-9;
         if meta.ends_sweep || span_s >= chunk_s {
             self.place_chunk();
+        }
+    }
+
+    /// `placement = "at-once"`: the line's points join the chunk's, the chunk is aligned when
+    /// it is whole (at this line, before it is placed), and the line is placed now.
+    fn place_line_at_once(&mut self, meta: &LineMeta, echoes: &[Echo]) {
+        let mut points = self.spare_points.pop().unwrap_or_default();
+        let mixed = self.line_points(meta, echoes, &mut points);
+        // A chunk holds one sweep's points: the sweep before is aligned when the next one starts.
+        if self
+            .at_once
+            .as_ref()
+            .is_some_and(|c| c.sweep_id != meta.sweep_id)
+        {
+            self.align_at_once();
+        }
+        let chunk = self.at_once.get_or_insert_with(|| AtOnceChunk {
+            sweep_id: meta.sweep_id,
+            first_ns: meta.first_beam_ns,
+            points: Vec::new(),
+        });
+        chunk.points.extend(points.iter().map(|&(p, _)| p));
+        let span_s = meta.first_beam_ns.saturating_sub(chunk.first_ns) as f64 * 1e-9;
+        if meta.ends_sweep || span_s >= self.params.registration.chunk_s {
+            self.align_at_once();
+        }
+        let out =
+            self.place_line_inner(meta, echoes, Features::Now, Some(Placed { points, mixed }));
+        self.ready.extend(out);
+    }
+
+    /// Aligns the at-once chunk's points, if any; the correction applies to the lines after.
+    fn align_at_once(&mut self) {
+        if let Some(chunk) = self.at_once.take() {
+            let params = self.params.registration.clone();
+            self.registrar.register(&chunk.points, &params);
         }
     }
 
@@ -488,6 +543,7 @@ impl Scorer {
             {
                 self.cloud.start_over();
                 self.registrar.reset();
+                self.at_once = None;
                 self.chooser.reset();
                 self.smoother.reset();
                 open.no_pose = false;
@@ -697,6 +753,7 @@ impl Scorer {
             // started over dropped what the correction was relative to.
             if rebased {
                 self.registrar.reset();
+                self.at_once = None;
             }
             self.registrar
                 .set_reference_cloud(Arc::clone(&points), local);

@@ -44,6 +44,19 @@ use nalgebra::{Matrix4, SymmetricEigen, Vector4};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
+/// When a chunk's lines go into the cloud (`placement`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Placement {
+    /// Once the chunk is aligned, with its own correction. At a sweep's end its last chunk (up
+    /// to `chunk-s` of lines) is placed then, so the candidates wait for it.
+    #[default]
+    Aligned,
+    /// Each line as it comes, with the correction so far; a chunk's alignment corrects the lines
+    /// after it (one chunk late). A sweep's end waits for nothing but its last line.
+    AtOnce,
+}
+
 /// `[scorer.registration]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case", deny_unknown_fields, default)]
@@ -52,6 +65,8 @@ pub struct RegistrationParams {
     pub enabled: bool,
     /// A chunk spans this much time (and ends at a sweep's end), s.
     pub chunk_s: f64,
+    /// When a chunk's lines go into the cloud.
+    pub placement: Placement,
     /// The reference's cell edge, m.
     pub cell_m: f64,
     /// A cell needs this many points to give a plane.
@@ -87,6 +102,7 @@ impl Default for RegistrationParams {
         RegistrationParams {
             enabled: true,
             chunk_s: 0.5,
+            placement: Placement::Aligned,
             cell_m: 0.3,
             min_cell_points: 6,
             planarity: 0.05,

@@ -8,6 +8,7 @@ use pilepose_tools::sim::pose_error::PoseErrors;
 use pilepose_tools::sim::scanner::VehiclePath;
 use pilepose_tools::sim::scene::Scene;
 use scorer::params::Params;
+use scorer::registration::Placement;
 
 #[test]
 fn flat_ground_holds_x_y_and_yaw_and_flags_it() {
@@ -44,6 +45,53 @@ fn flat_ground_holds_x_y_and_yaw_and_flags_it() {
 
 #[test]
 fn a_gnss_fix_mid_drive_is_registered_back_to_the_cloud() {
+    fix_is_registered_back(Placement::Aligned);
+}
+
+#[test]
+fn placed_at_once_a_gnss_fix_is_registered_back_too() {
+    fix_is_registered_back(Placement::AtOnce);
+}
+
+#[test]
+fn placed_at_once_perfect_poses_give_what_aligned_chunks_give() {
+    // With perfect poses the correction stays the identity, so placing each line as it comes
+    // (`placement = "at-once"`) or after its chunk's alignment gives the same sweeps.
+    let scene = Scene::builtin("twin-cones").unwrap();
+    let scanner = scene.scanner.clone().unwrap_or_default();
+    let path = VehiclePath::approach(&scene, &scanner, 20.0, 14.0, 1.0).unwrap();
+    let shot = Setup::default().shot(&scene, scanner, 2);
+    let run = |placement| {
+        let mut params = Params::default();
+        params.registration.placement = placement;
+        drive(&shot, &path, &PoseErrors::default(), &params).unwrap()
+    };
+    let (aligned, at_once) = (run(Placement::Aligned), run(Placement::AtOnce));
+    assert!(aligned.len() >= 3, "{} sweeps", aligned.len());
+    assert!(
+        aligned.iter().any(|o| o.registration.chunks > 0),
+        "registered"
+    );
+    assert_eq!(aligned.len(), at_once.len());
+    for (a, b) in aligned.iter().zip(&at_once) {
+        assert_eq!(a.points, b.points, "sweep {}", a.sweep_id);
+        assert_eq!(a.result.pile_volume, b.result.pile_volume);
+        let pose = |o: &scorer::incremental::SweepOutput| {
+            o.result
+                .candidates
+                .iter()
+                .map(|c| (c.position, c.heading, c.score))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(pose(a), pose(b), "sweep {}", a.sweep_id);
+        assert_eq!(a.chosen, b.chosen, "sweep {}", a.sweep_id);
+    }
+}
+
+/// At 8 s the published pose jumps; by the drive's end the correction undoes it.
+fn fix_is_registered_back(placement: Placement) {
+    let mut params = Params::default();
+    params.registration.placement = placement;
     let scene = Scene::builtin("twin-cones").unwrap();
     let scanner = scene.scanner.clone().unwrap_or_default();
     let path = VehiclePath::approach(&scene, &scanner, 20.0, 6.0, 1.0).unwrap();
@@ -55,7 +103,7 @@ fn a_gnss_fix_mid_drive_is_registered_back_to_the_cloud() {
         jump_at_s: 8.0,
         ..PoseErrors::default()
     };
-    let outs = drive(&shot, &path, &errors, &Params::default()).unwrap();
+    let outs = drive(&shot, &path, &errors, &params).unwrap();
     let last = outs.last().unwrap();
     let c = last.registration.correction;
     assert!(
