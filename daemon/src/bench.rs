@@ -141,14 +141,26 @@ fn start_sim(model: &DeviceModel, poses_to: Option<&str>) -> Result<server::SimH
     server::start(sc).map_err(|e| e.to_string())
 }
 
+/// What to measure.
+#[derive(Debug, Clone)]
+pub struct Options {
+    /// lms111, lms511 or tim781.
+    pub device: String,
+    /// Scan frequency, Hz (`None`: the device's default).
+    pub frequency: Option<f64>,
+    /// How long to measure, s.
+    pub seconds: f64,
+    /// How the measuring subscriber waits (`shm_types::wait`).
+    pub wait: String,
+    /// The simulated machine publishes vehicle poses at 50 Hz.
+    pub localisation: bool,
+    /// The scorer's settings (`None`: the defaults), as a site's `[scorer]` section gives them.
+    pub scorer: Option<scorer::params::Params>,
+}
+
 /// Runs the benchmark.
-pub fn run(
-    device: &str,
-    frequency: Option<f64>,
-    seconds: f64,
-    wait: &str,
-    localisation: bool,
-) -> Result<BenchResult, (i32, String)> {
+pub fn run(o: &Options) -> Result<BenchResult, (i32, String)> {
+    let (device, frequency, wait) = (o.device.as_str(), o.frequency, o.wait.as_str());
     let mode = WaitMode::parse(wait).ok_or_else(|| {
         (
             2,
@@ -164,17 +176,12 @@ pub fn run(
     if let Some(f) = frequency {
         crate::simulated::scan_config(&model, f).map_err(|e| (2, e))?;
     }
-    measure(model, frequency, seconds, mode, wait, localisation).map_err(|e| (1, e))
+    measure(model, o, mode).map_err(|e| (1, e))
 }
 
-fn measure(
-    model: DeviceModel,
-    frequency: Option<f64>,
-    seconds: f64,
-    mode: WaitMode,
-    wait_name: &str,
-    localisation: bool,
-) -> Result<BenchResult, String> {
+fn measure(model: DeviceModel, o: &Options, mode: WaitMode) -> Result<BenchResult, String> {
+    let (frequency, seconds, wait_name, localisation) =
+        (o.frequency, o.seconds, o.wait.as_str(), o.localisation);
     let period = Duration::from_secs_f64(seconds.max(1.0));
     // 1. The simulator alone, streaming to a plain client, for its share of the CPU.
     let cpu_sim_percent = {
@@ -206,6 +213,9 @@ fn measure(
     let prefix = format!("ppbench{}_", std::process::id());
     let sim = start_sim(&model, localisation.then_some(prefix.as_str()))?;
     let mut cfg = Config::default();
+    if let Some(p) = &o.scorer {
+        cfg.scorer = p.clone();
+    }
     cfg.lidar.address = sim.addr.to_string();
     cfg.lidar.password_hash = format!("{:08X}", model.level3_hashes[0]);
     if let Some(f) = frequency {

@@ -72,6 +72,8 @@ BENCH OPTIONS:
                                       50 Hz, so each line waits for the pose after it as on a
                                       machine with a localisation (default: no poses, a fixed
                                       scanner's case)
+    --config FILE                     score with FILE's [scorer] section (default: the
+                                      defaults), e.g. [scorer.registration] placement
     --json                            print the result as one JSON object
 
 Logs go to journald under systemd (JOURNAL_STREAM set), to stderr otherwise; PILEPOSE_LOG=debug
@@ -120,6 +122,7 @@ fn options_of(cmd: &str) -> Option<&'static [&'static str]> {
         ],
         "check-config" => &["config"],
         "bench" => &[
+            "config",
             "device",
             "frequency-hz",
             "seconds",
@@ -294,7 +297,22 @@ fn main() {
                 fail(1, e);
             }
         }
-        "bench" => bench(&device, frequency, seconds, json, &wait, localisation),
+        "bench" => {
+            let scorer = config_path.map(|path| {
+                pilepose_config::load(&path)
+                    .unwrap_or_else(|e| fail(2, e))
+                    .scorer
+            });
+            bench(
+                &device,
+                frequency,
+                seconds,
+                json,
+                &wait,
+                localisation,
+                scorer,
+            )
+        }
         "soak" => soak(&soak_opts, json),
         "replay" => {
             let file = positional.unwrap_or_else(|| fail(2, "replay needs a FILE.mcap"));
@@ -451,16 +469,33 @@ fn bench(
     json: bool,
     wait: &str,
     localisation: bool,
+    scorer: Option<scorer::params::Params>,
 ) {
     logging::init(log::LevelFilter::Warn);
-    match pileposed::bench::run(device, frequency, seconds, wait, localisation) {
+    let options = pileposed::bench::Options {
+        device: device.to_owned(),
+        frequency,
+        seconds,
+        wait: wait.to_owned(),
+        localisation,
+        scorer,
+    };
+    match pileposed::bench::run(&options) {
         Ok(r) => println!("{}", if json { r.to_json() } else { r.to_text() }),
         Err((code, e)) => fail(code, e),
     }
 }
 
 #[cfg(not(feature = "sim"))]
-fn bench(_: &str, _: Option<f64>, _: f64, _: bool, _: &str, _: bool) {
+fn bench(
+    _: &str,
+    _: Option<f64>,
+    _: f64,
+    _: bool,
+    _: &str,
+    _: bool,
+    _: Option<scorer::params::Params>,
+) {
     no_sim("bench")
 }
 

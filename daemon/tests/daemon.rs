@@ -233,6 +233,10 @@ fn an_option_the_command_does_not_take_is_a_usage_error() {
             vec!["bench", "--device", "lms111", "--frequency-hz", "100"],
             "scans at 25, 50 Hz",
         ),
+        (
+            vec!["bench", "--config", "/nonexistent.toml"],
+            "/nonexistent.toml",
+        ),
     ] {
         let (code, err) = pileposed(&args);
         assert_eq!(code, Some(2), "{args:?}");
