@@ -388,11 +388,13 @@ impl Scorer {
             self.ready.extend(out);
             return;
         }
+        // A reload may switch the placement mid-sweep: what the other one holds goes first.
         if self.params.registration.placement == Placement::AtOnce {
-            self.place_chunk(); // lines held under `aligned`, before a reload switched
+            self.place_chunk();
             self.place_line_at_once(meta, echoes);
             return;
         }
+        self.align_at_once();
         // A chunk holds one sweep's lines: the sweep before is scored when the next one starts.
         if self
             .chunk
@@ -1197,6 +1199,43 @@ mod tests {
         s.set_params(off);
         assert_eq!(s.registrar.correction(), crate::geometry::Rigid::IDENTITY);
         assert!(!s.registrar.has_reference());
+    }
+
+    #[test]
+    fn a_reload_that_switches_the_placement_loses_no_line() {
+        let mut s = Scorer::new(Params::default(), &mount());
+        let ground: Vec<DVec3> = (0..40)
+            .flat_map(|i| {
+                (0..40).map(move |j| DVec3::new(f64::from(i) * 0.1, f64::from(j) * 0.1, 0.0))
+            })
+            .collect();
+        let params = s.params.registration.clone();
+        s.registrar
+            .set_reference(crate::registration::Reference::build(
+                &ground,
+                LocalFrame::default(),
+                &params,
+            ));
+        let mut t = 0;
+        let mut lines = |s: &mut Scorer, n: usize| {
+            for _ in 0..n {
+                t += 10_000_000; // 10 ms apart: a chunk (0.5 s) is never whole here
+                let _ = one_beam(s, 1, t, &[echo(5.0, 100)], false);
+            }
+        };
+        lines(&mut s, 3);
+        assert_eq!((s.chunk.len(), s.cloud.counters().points), (3, 0), "held");
+        let mut at_once = Params::default();
+        at_once.registration.placement = Placement::AtOnce;
+        s.set_params(at_once);
+        lines(&mut s, 2);
+        assert!(s.chunk.is_empty(), "the held lines went in first");
+        assert_eq!(s.cloud.counters().points, 5);
+        assert_eq!(s.at_once.as_ref().map(|c| c.points.len()), Some(2));
+        s.set_params(Params::default());
+        lines(&mut s, 1);
+        assert!(s.at_once.is_none(), "the at-once chunk was aligned");
+        assert_eq!((s.chunk.len(), s.cloud.counters().points), (1, 5));
     }
 
     #[test]
