@@ -117,6 +117,12 @@ fn a_planner_hears_two_machines_over_zenoh() {
                 && got
                     .get(&format!("pilepose/{m}/candidates"))
                     .is_some_and(|v| v.iter().any(|c| !c["chosen"].is_null()))
+                // Three sweeps heard: the first after a start can be partial (the tilt was
+                // mid-sweep; 71 m³ of the twin cones' 170 in a CI run where it was also the last
+                // one heard).
+                && got
+                    .get(&format!("pilepose/{m}/volume"))
+                    .is_some_and(|v| v.len() >= 3)
         })
     };
     while Instant::now() < deadline && !done(&got) {
@@ -156,15 +162,19 @@ fn a_planner_hears_two_machines_over_zenoh() {
             off < 0.5,
             "{machine}: chosen ({x:.2}, {y:.2}) is {off:.2} m off the foot"
         );
-        let vol = &got[&format!("pilepose/{machine}/volume")][0];
+        let vol = got[&format!("pilepose/{machine}/volume")].last().unwrap();
         let v = vol["pile_volume_m3"].as_f64().unwrap();
-        assert!(v > 100.0 && v < 250.0, "{machine}: {v} m³");
+        let all: Vec<f64> = got[&format!("pilepose/{machine}/volume")]
+            .iter()
+            .map(|v| v["pile_volume_m3"].as_f64().unwrap_or(f64::NAN))
+            .collect();
+        assert!(v > 100.0 && v < 250.0, "{machine}: {v} m³ (all: {all:?})");
         let status = &got[&format!("pilepose/{machine}/status")]
             .last()
             .unwrap()
             .clone();
         assert_eq!(status["machine"], machine);
-        let map = &got[&format!("pilepose/{machine}/pile_map")][0];
+        let map = got[&format!("pilepose/{machine}/pile_map")].last().unwrap();
         assert_eq!(map["cell_m"], 0.5);
         assert!(
             map["cells"].as_array().unwrap().len() > 50,
