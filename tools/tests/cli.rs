@@ -313,6 +313,26 @@ fn missing_file_and_bad_usage_exit_2() {
     );
     assert_eq!(dump(&[]).status.code(), Some(2));
     assert_eq!(dump(&["--dialect", "C", "x"]).status.code(), Some(2));
+    // Live-only options on files alone: a usage error, not options dropped without a word.
+    for (args, says) in [
+        (
+            vec!["--count", "3", "x.pcapng"],
+            "--count applies to live inputs",
+        ),
+        (
+            vec!["--password", "F4724744", "x.pcapng"],
+            "--password applies to a tcp://",
+        ),
+        (
+            vec!["--level", "3", "x.pcapng", "udp://127.0.0.1:0"],
+            "--level applies to a tcp://",
+        ),
+    ] {
+        let out = dump(&args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
 }
 
 #[test]

@@ -142,6 +142,25 @@ fn parse_args() -> Result<Args, lexopt::Error> {
     if a.inputs.is_empty() {
         return Err("no INPUT given (see --help)".into());
     }
+    // Options for live inputs only, given with none: they would be dropped without a word.
+    let live = |scheme: &str| a.inputs.iter().any(|i| i.starts_with(scheme));
+    let tcp = live("tcp://");
+    for (given, name, applies) in [
+        (a.count.is_some(), "--count", tcp || live("udp://")),
+        (a.timeout.is_some(), "--timeout", tcp || live("udp://")),
+        (a.dialect.is_some(), "--dialect", tcp),
+        (a.level.is_some(), "--level", tcp),
+        (a.password.is_some(), "--password", tcp),
+    ] {
+        if given && !applies {
+            let what = if name == "--count" || name == "--timeout" {
+                "live inputs (tcp:// or udp://)"
+            } else {
+                "a tcp:// input"
+            };
+            return Err(format!("{name} applies to {what}, and none is given").into());
+        }
+    }
     Ok(a)
 }
 
