@@ -1171,10 +1171,9 @@ mod tests {
         assert!(s.finish().is_none());
     }
 
-    #[test]
-    fn registration_turned_off_drops_its_correction() {
-        let mut s = Scorer::new(Params::default(), &mount());
-        // A correction of −5 cm in z: ground seen 5 cm above where the last sweep had it.
+    /// Gives the scorer's registration a reference of flat ground (4 m square, 0.1 m apart) and
+    /// returns its points.
+    fn flat_reference(s: &mut Scorer) -> Vec<DVec3> {
         let ground: Vec<DVec3> = (0..40)
             .flat_map(|i| {
                 (0..40).map(move |j| DVec3::new(f64::from(i) * 0.1, f64::from(j) * 0.1, 0.0))
@@ -1187,6 +1186,15 @@ mod tests {
                 LocalFrame::default(),
                 &params,
             ));
+        ground
+    }
+
+    #[test]
+    fn registration_turned_off_drops_its_correction() {
+        let mut s = Scorer::new(Params::default(), &mount());
+        // A correction of −5 cm in z: ground seen 5 cm above where the last sweep had it.
+        let ground = flat_reference(&mut s);
+        let params = s.params.registration.clone();
         let raised: Vec<DVec3> = ground
             .iter()
             .map(|p| *p + DVec3::new(0.0, 0.0, 0.05))
@@ -1204,18 +1212,7 @@ mod tests {
     #[test]
     fn a_reload_that_switches_the_placement_loses_no_line() {
         let mut s = Scorer::new(Params::default(), &mount());
-        let ground: Vec<DVec3> = (0..40)
-            .flat_map(|i| {
-                (0..40).map(move |j| DVec3::new(f64::from(i) * 0.1, f64::from(j) * 0.1, 0.0))
-            })
-            .collect();
-        let params = s.params.registration.clone();
-        s.registrar
-            .set_reference(crate::registration::Reference::build(
-                &ground,
-                LocalFrame::default(),
-                &params,
-            ));
+        flat_reference(&mut s);
         let mut t = 0;
         let mut lines = |s: &mut Scorer, n: usize| {
             for _ in 0..n {
