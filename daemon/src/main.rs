@@ -403,8 +403,16 @@ fn replay(file: &str, config: Option<&str>, prefix: Option<String>, pace: Pace, 
     if json {
         println!("{}", summary.json());
     } else {
+        let scoring = match summary.scoring_percentiles() {
+            Some([median, p99, max]) => {
+                format!(
+                    "; scoring a sweep: median {median:.1} ms, p99 {p99:.1} ms, max {max:.1} ms"
+                )
+            }
+            None => String::new(),
+        };
         eprintln!(
-            "pileposed: replayed {} lines, {} poses, {} sweeps in {:.1} s{}",
+            "pileposed: replayed {} lines, {} poses, {} sweeps in {:.1} s{}{scoring}",
             summary.lines,
             summary.poses,
             summary.sweeps,

@@ -27,7 +27,7 @@ pub enum Pace {
 }
 
 /// What was replayed.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct Summary {
     /// Scan lines published and scored.
     pub lines: usize,
@@ -39,13 +39,33 @@ pub struct Summary {
     pub seconds: f64,
     /// Whether a stop request ended it before the recording did.
     pub stopped: bool,
+    /// Per sweep, the milliseconds of the scorer call that completed it (the line or pose that
+    /// ended it, to the candidates): what the daemon's `scoring` latency measures live.
+    pub scoring_ms: Vec<f64>,
 }
 
 impl Summary {
+    /// The median, 99th percentile and largest of [`Summary::scoring_ms`]; `None` with no sweep.
+    pub fn scoring_percentiles(&self) -> Option<[f64; 3]> {
+        let mut ms = self.scoring_ms.clone();
+        if ms.is_empty() {
+            return None;
+        }
+        ms.sort_by(f64::total_cmp);
+        let at = |p: f64| ms[((ms.len() - 1) as f64 * p).round() as usize];
+        Some([at(0.5), at(0.99), ms[ms.len() - 1]])
+    }
+
     /// As JSON.
     pub fn json(&self) -> String {
+        let scoring = match self.scoring_percentiles() {
+            Some([median, p99, max]) => {
+                format!("{{\"median\":{median:.3},\"p99\":{p99:.3},\"max\":{max:.3}}}")
+            }
+            None => "null".into(),
+        };
         format!(
-            "{{\"lines\":{},\"poses\":{},\"sweeps\":{},\"seconds\":{:.3},\"stopped\":{}}}",
+            "{{\"lines\":{},\"poses\":{},\"sweeps\":{},\"seconds\":{:.3},\"stopped\":{},\"scoring_ms\":{scoring}}}",
             self.lines, self.poses, self.sweeps, self.seconds, self.stopped
         )
     }
@@ -165,7 +185,9 @@ pub fn run(
                 st.sweep_id = h.sweep_id;
             }
         }
+        let took = Instant::now();
         if let Some(s) = replayer.push(&e) {
+            summary.scoring_ms.push(took.elapsed().as_secs_f64() * 1e3);
             let mut msg = s.message;
             msg.published_ns = monotonic_ns();
             let _ = candidates.send_copy(msg);

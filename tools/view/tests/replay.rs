@@ -90,11 +90,12 @@ fn a_recorded_approach_replays_to_the_same_candidates_sweep_by_sweep() {
         let Some(again) = replayed.iter().find(|c| c.sweep_id == live.sweep_id) else {
             continue;
         };
-        // The recorder subscribes before the daemon starts, the daemon's scorer when it does: if
-        // the scorer's first lines came before its first pose (its thread started late, under
-        // load), it placed them unposed and started over at that pose, flagging its first sweep,
-        // which the replay (every pose from the start) does not do. Only the first sweep may be
-        // so; every later one must agree.
+        // The recorder subscribes before the daemon starts, the daemon's scorer when it does. The
+        // scorer holds its first lines `pose-wait-s` for a first pose (its pose subscriber hears
+        // the localisation a publish after its line subscriber hears the driver); if it still
+        // placed lines unposed (its thread started more than that late, under load), it started
+        // over at the first pose, flagging its first sweep, which the replay (every pose from the
+        // start) does not do. Only the first sweep may be so; every later one must agree.
         if live.flags & (candidate_flags::NO_POSE | candidate_flags::REBASED) != 0 {
             assert_eq!(Some(live.sweep_id), first_sweep, "{:#x}", live.flags);
             started_over += 1;
@@ -149,6 +150,17 @@ fn a_recorded_approach_replays_to_the_same_candidates_sweep_by_sweep() {
     }
     assert_eq!(summary.sweeps, replayed.len());
     assert_eq!((summary.lines, summary.poses), (rec.lines(), rec.poses()));
+    // One scoring time per sweep, and the JSON summary carries their spread.
+    assert_eq!(summary.scoring_ms.len(), summary.sweeps);
+    assert!(summary.scoring_ms.iter().all(|&ms| ms > 0.0));
+    let [median, p99, max] = summary.scoring_percentiles().unwrap();
+    assert!(median <= p99 && p99 <= max, "{median} {p99} {max}");
+    let j: serde_json::Value = serde_json::from_str(&summary.json()).unwrap();
+    assert_eq!(j["sweeps"], summary.sweeps);
+    assert!(
+        (j["scoring_ms"]["max"].as_f64().unwrap() - max).abs() < 1e-3,
+        "{j}"
+    );
     assert_eq!(published.len(), replayed.len());
     for (p, r) in published.iter().zip(&replayed) {
         assert_eq!(p.sweep_id, r.sweep_id);
