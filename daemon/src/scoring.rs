@@ -163,6 +163,15 @@ pub fn run(
 ) -> Result<(), String> {
     let node = iox::node(ipc_cfg, "pileposed-scorer")?;
     let limits = iox::limits(cfg);
+    // Poses before lines: every line this scorer hears was published after it could hear the
+    // localisation, so a pose (the service's history, or the next one) is queued before the
+    // first lines' wait for one runs out (`scorer.pose-wait-s`).
+    let pose_svc = iox::retry("the vehicle-pose service", ipc_cfg, || {
+        open::vehicle_pose(&node, limits)
+    })?;
+    let poses = iox::retry("the vehicle-pose subscriber", ipc_cfg, || {
+        pose_svc.subscriber_builder().create()
+    })?;
     let lines_svc = iox::retry("the scan-line service", ipc_cfg, || {
         open::scan_lines(&node, limits)
     })?;
@@ -193,12 +202,6 @@ pub fn run(
     })?;
     let wake = iox::retry("the scan-line listener", ipc_cfg, || {
         lines_event.listener_builder().create()
-    })?;
-    let pose_svc = iox::retry("the vehicle-pose service", ipc_cfg, || {
-        open::vehicle_pose(&node, limits)
-    })?;
-    let poses = iox::retry("the vehicle-pose subscriber", ipc_cfg, || {
-        pose_svc.subscriber_builder().create()
     })?;
     endpoints_up.fetch_add(1, Ordering::SeqCst);
     let mut params = cfg.scorer.clone();

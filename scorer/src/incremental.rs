@@ -15,7 +15,11 @@
 //! held). So each beam is interpolated between the poses around it, never the last one held for
 //! want of waiting, and the cloud does not depend on whether the scorer thread happened to take a
 //! pose before or after a line: a replay of the same messages places every beam the same. Before
-//! any pose arrives, lines are placed at once (a fixed scanner has no localisation).
+//! any pose has arrived, the first lines wait `pose-wait-s` once: a localisation started with the
+//! daemon reaches the scorer a publish or two after the first lines do, and lines placed unposed
+//! would make its first pose start the cloud over (and, through the window, change the next
+//! sweep too). After that, a scorer that has had no pose places lines at once (a fixed scanner
+//! has no localisation).
 
 use crate::cloud::{CloudCounters, CloudPoint, VoxelCloud};
 use crate::frame::LocalFrame;
@@ -173,6 +177,8 @@ pub struct Scorer {
     spare: Vec<Vec<Echo>>,
     /// The newest line's first beam, host ns.
     newest_line_ns: u64,
+    /// The first line's first beam, host ns: the wait for a first pose counts from it.
+    first_line_ns: Option<u64>,
     /// Sweeps scored and not yet returned (a call that ended two returns one).
     ready: VecDeque<SweepOutput>,
     /// Lines posed and waiting to be aligned as one chunk (`[scorer.registration]`).
@@ -213,6 +219,7 @@ impl Scorer {
             pending: VecDeque::new(),
             spare: Vec::new(),
             newest_line_ns: 0,
+            first_line_ns: None,
             ready: VecDeque::new(),
             chunk: Vec::new(),
             registrar: Registrar::default(),
@@ -334,6 +341,7 @@ impl Scorer {
     #[must_use = "a scored sweep is returned"]
     pub fn push_line(&mut self, meta: &LineMeta, echoes: &[Echo]) -> Option<SweepOutput> {
         self.newest_line_ns = self.newest_line_ns.max(meta.first_beam_ns);
+        self.first_line_ns.get_or_insert(meta.first_beam_ns);
         if self.pending.is_empty() && self.may_place(meta) {
             self.place_line(meta, echoes);
         } else {
@@ -354,11 +362,14 @@ impl Scorer {
 
     /// Whether a line may be placed: a pose at or after its last beam (plus half the smoothing
     /// window) is in, the lines have run `pose-wait-s` past that, or there is no localisation to
-    /// wait for.
+    /// wait for (no pose in `pose-wait-s` after the first line).
     fn may_place(&self, meta: &LineMeta) -> bool {
         let wait_ns = (self.params.pose_wait_s * 1e9) as u64;
         let Some(newest) = self.poses.newest() else {
-            return true;
+            return wait_ns == 0
+                || self
+                    .first_line_ns
+                    .is_some_and(|first| self.newest_line_ns > first + wait_ns);
         };
         let needed = Self::last_beam_ns(meta) + self.poses.smoothing_half_ns();
         wait_ns == 0 || newest.stamp_ns >= needed || self.newest_line_ns > needed + wait_ns
@@ -941,7 +952,7 @@ mod tests {
 
     #[test]
     fn sweeps_end_at_a_new_id_a_reversal_or_too_long() {
-        let mut s = Scorer::new(Params::default(), &mount());
+        let mut s = Scorer::new(fixed_scanner(), &mount());
         assert!(one_beam(&mut s, 7, 1, &[echo(5.0, 0)], false).is_none());
         assert!(one_beam(&mut s, 7, 2, &[echo(5.0, 0)], false).is_none());
         // A new sweep id ends sweep 7 (two lines).
@@ -1063,6 +1074,14 @@ mod tests {
     }
 
     /// The vehicle drives along x at 2 m/s, a pose every 20 ms from t = 0.
+    /// A scanner with no localisation, configured so (`pose-wait-s = 0`): lines go in at once.
+    fn fixed_scanner() -> Params {
+        Params {
+            pose_wait_s: 0.0,
+            ..Params::default()
+        }
+    }
+
     fn driving_pose(k: u64) -> StampedPose {
         StampedPose {
             stamp_ns: k * 20_000_000,
@@ -1142,10 +1161,64 @@ mod tests {
         assert_eq!(s.lines_waiting(), 6);
         let out = s.finish().unwrap();
         assert_eq!(out.points_in, 10, "finish places what still waits");
-        // A scorer that never had a pose does not wait at all.
+        // A scorer that has had no pose waits once, pose-wait-s from its first line, for a
+        // localisation that starts with it; then it places lines at once.
         let mut fixed = Scorer::new(Params::default(), &mount());
-        let _ = one_beam(&mut fixed, 0, 5_000_000, &[echo(2.0, 0)], false);
+        for k in 0..7u64 {
+            let _ = one_beam(
+                &mut fixed,
+                0,
+                5_000_000 + k * 20_000_000,
+                &[echo(2.0, 0)],
+                false,
+            );
+        }
+        // The line at 125 ms is more than 0.1 s past the first: it and those before it go in.
         assert_eq!(fixed.lines_waiting(), 0);
+        let mut fixed = Scorer::new(Params::default(), &mount());
+        for k in 0..5u64 {
+            let _ = one_beam(
+                &mut fixed,
+                0,
+                5_000_000 + k * 20_000_000,
+                &[echo(2.0, 0)],
+                false,
+            );
+        }
+        assert_eq!(
+            fixed.lines_waiting(),
+            5,
+            "85 ms of lines wait for a first pose"
+        );
+        let _ = one_beam(&mut fixed, 0, 200_000_000, &[echo(2.0, 0)], false);
+        let _ = one_beam(&mut fixed, 0, 220_000_000, &[echo(2.0, 0)], false);
+        assert_eq!(fixed.lines_waiting(), 0, "after the first wait, no more");
+        // A localisation that speaks within the wait places the first lines with its pose: no
+        // unposed line, no start-over.
+        let mut late = Scorer::new(Params::default(), &mount());
+        for k in 0..3u64 {
+            let _ = one_beam(
+                &mut late,
+                0,
+                5_000_000 + k * 20_000_000,
+                &[echo(2.0, 0)],
+                false,
+            );
+        }
+        assert_eq!(late.lines_waiting(), 3);
+        // The machine stands 5 m from the world origin: lines placed unposed would be 5 m off.
+        for k in 1..=3u64 {
+            let mut p = driving_pose(k);
+            p.pose.translation = DVec3::new(5.0, 0.0, 0.0);
+            let _ = late.push_pose(p);
+        }
+        assert_eq!(late.lines_waiting(), 0);
+        let out = late.finish().unwrap();
+        assert!(
+            !out.no_pose && !out.rebased,
+            "{:?}",
+            (out.no_pose, out.rebased)
+        );
         // Nor with pose-wait-s = 0.
         let mut now = Scorer::new(
             Params {
@@ -1211,7 +1284,7 @@ mod tests {
 
     #[test]
     fn a_reload_that_switches_the_placement_loses_no_line() {
-        let mut s = Scorer::new(Params::default(), &mount());
+        let mut s = Scorer::new(fixed_scanner(), &mount());
         flat_reference(&mut s);
         let mut t = 0;
         let mut lines = |s: &mut Scorer, n: usize| {
@@ -1222,14 +1295,14 @@ mod tests {
         };
         lines(&mut s, 3);
         assert_eq!((s.chunk.len(), s.cloud.counters().points), (3, 0), "held");
-        let mut at_once = Params::default();
+        let mut at_once = fixed_scanner();
         at_once.registration.placement = Placement::AtOnce;
         s.set_params(at_once);
         lines(&mut s, 2);
         assert!(s.chunk.is_empty(), "the held lines went in first");
         assert_eq!(s.cloud.counters().points, 5);
         assert_eq!(s.at_once.as_ref().map(|c| c.points.len()), Some(2));
-        s.set_params(Params::default());
+        s.set_params(fixed_scanner());
         lines(&mut s, 1);
         assert!(s.at_once.is_none(), "the at-once chunk was aligned");
         assert_eq!((s.chunk.len(), s.cloud.counters().points), (1, 5));
@@ -1268,20 +1341,27 @@ mod tests {
 
     #[test]
     fn the_first_pose_starts_the_cloud_over() {
-        // Beams before any pose are placed as if the vehicle stood at the world origin; when the
-        // first pose comes (the machine is 20 m out), those points are of nowhere: the cloud
-        // starts over, and the sweep holds only what was placed with a pose.
+        // Beams before any pose are placed, once the first lines have waited pose-wait-s (0.1 s)
+        // for one, as if the vehicle stood at the world origin; when the first pose comes later
+        // (the machine is 20 m out), those points are of nowhere: the cloud starts over, and the
+        // sweep holds only what was placed with a pose.
         let mut s = Scorer::new(Params::default(), &mount());
         one_beam(&mut s, 0, 1_000_000, &[echo(2.0, 0)], false);
         one_beam(&mut s, 0, 2_000_000, &[echo(3.0, 0)], false);
+        one_beam(&mut s, 0, 200_000_000, &[echo(3.5, 0)], false);
+        assert_eq!(
+            s.lines_waiting(),
+            0,
+            "no localisation after 0.1 s: placed unposed"
+        );
         let _ = s.push_pose(StampedPose {
-            stamp_ns: 2_500_000,
+            stamp_ns: 250_000_000,
             pose: Rigid {
                 rotation: DQuat::IDENTITY,
                 translation: DVec3::new(-20.0, 0.0, 0.0),
             },
         });
-        one_beam(&mut s, 0, 3_000_000, &[echo(4.0, 0)], false);
+        one_beam(&mut s, 0, 300_000_000, &[echo(4.0, 0)], false);
         let out = s.finish().unwrap();
         assert_eq!(out.points.len(), 1, "only the posed beam");
         let x = -20.0 + 4.0 * 30f64.to_radians().cos();
@@ -1294,7 +1374,7 @@ mod tests {
         assert_eq!(out.cloud.rebases, 1);
         assert_eq!(out.chosen, None, "no choice held from part of a sweep");
         // With poses from then on, nothing more starts over.
-        one_beam(&mut s, 1, 4_000_000, &[echo(4.0, 0)], false);
+        one_beam(&mut s, 1, 400_000_000, &[echo(4.0, 0)], false);
         let out = s.finish().unwrap();
         assert!(!out.rebased && out.cloud.rebases == 1);
     }
@@ -1353,7 +1433,7 @@ mod tests {
             echo_count: 1,
             ends_sweep: false,
         };
-        let mut s = Scorer::new(Params::default(), &mount());
+        let mut s = Scorer::new(fixed_scanner(), &mount());
         let _ = s.push_line(&meta(0), &echoes);
         let out = s
             .push_line(&meta(1), &echoes)

@@ -58,7 +58,8 @@ pub struct Params {
     pub pose_max_age_s: f64,
     /// A scan line waits for a vehicle pose stamped at or after its last beam at most this long,
     /// in the lines' own time, before it is placed with the last pose held, s (0: placed at once).
-    /// See `scorer::incremental`.
+    /// Before any pose has come, the first lines wait this long once for a localisation that
+    /// starts with the daemon. See `scorer::incremental`.
     pub pose_wait_s: f64,
     /// Vehicle poses are smoothed over a window this wide, centred on each beam (a least-squares
     /// line through the poses in it), s (0: interpolated as published). For a localisation that
