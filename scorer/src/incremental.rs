@@ -671,6 +671,11 @@ impl Scorer {
     }
 
     fn end_sweep(&mut self, cut: bool) -> Option<SweepOutput> {
+        // On the scorer's threads from the flush on, so that its splits hop no further.
+        crate::parallel::on_workers(|| self.end_sweep_here(cut))
+    }
+
+    fn end_sweep_here(&mut self, cut: bool) -> Option<SweepOutput> {
         let open = self.open.take()?;
         let t = Instant::now();
         self.cloud.flush();

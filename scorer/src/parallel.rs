@@ -4,10 +4,18 @@
 //! the daemon has nothing else to do: every stage whose items are independent (points, cells,
 //! candidates) is split in two halves, and independent stages run side by side. The work and the
 //! result are the same as on one thread, in the same order; only the wait is shorter.
+//!
+//! The two threads are a rayon pool made once, not threads spawned per split. At the daemon's
+//! pace (a sweep's end every 2 s, idle between) a spawned thread was often started on the
+//! caller's own core and moved later, 1–3 ms late per split, and the second core gave nothing:
+//! a real-pace replay of an LMS511 at 100 Hz took 39 ms a sweep on two cores and on one. While a
+//! sweep's end runs ([`on_workers`]), the second thread also keeps its core awake, taking every
+//! half the moment it is offered.
 
-use std::sync::OnceLock;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, OnceLock};
 
-/// Fewer items than this, a thread costs more than it saves (spawning one is some 20–50 µs).
+/// Fewer items than this, a split costs more than it saves.
 const MIN_ITEMS: usize = 64;
 
 /// Whether the process may run on two cores or more (asked once: the answer reads cgroup files).
@@ -20,8 +28,57 @@ fn halves_of_at_least<T>(items: &[T], min: usize) -> Option<(&[T], &[T])> {
     (two_cores() && items.len() >= min.max(2)).then(|| items.split_at(items.len() / 2))
 }
 
-fn joined<R>(r: std::thread::Result<R>) -> R {
-    r.unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+/// The two scorer threads, made once: persistent, so that a split wakes a thread that waits on
+/// the other core rather than spawning one (a new thread is often started on the caller's own
+/// core and moved later: measured, at the daemon's pace, 1–3 ms late per split on this 2-vCPU VM).
+fn pool() -> Option<&'static rayon::ThreadPool> {
+    static POOL: OnceLock<Option<rayon::ThreadPool>> = OnceLock::new();
+    POOL.get_or_init(|| {
+        two_cores()
+            .then(|| {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(2)
+                    .thread_name(|i| format!("scorer-{i}"))
+                    .build()
+                    .ok()
+            })
+            .flatten()
+    })
+    .as_ref()
+}
+
+/// Runs `f` on one of the scorer's threads (in place if already on one, or with one core): the
+/// splits inside it then hand work to the other thread without another hop. A sweep's end is
+/// wrapped in this once.
+pub fn on_workers<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    let Some(pool) = pool() else {
+        return f();
+    };
+    if rayon::current_thread_index().is_some() {
+        return f(); // already on them, kept awake by the outer call
+    }
+    // The other thread keeps its core awake until `f` is done, taking each split's second half
+    // the moment it is offered: an idle core (a vCPU halted by its host, here) took 0.5–3 ms to
+    // start a thread, more than many halves take.
+    let done = Arc::new(AtomicBool::new(false));
+    let awake = Arc::clone(&done);
+    pool.spawn(move || {
+        while !awake.load(Ordering::Acquire) {
+            if rayon::yield_now() != Some(rayon::Yield::Executed) {
+                std::hint::spin_loop();
+            }
+        }
+    });
+    let out = pool.install(f);
+    done.store(true, Ordering::Release);
+    out
+}
+
+fn both<A: Send, B: Send>(a: impl FnOnce() -> A + Send, b: impl FnOnce() -> B + Send) -> (A, B) {
+    match pool() {
+        Some(pool) => pool.install(|| rayon::join(a, b)),
+        None => (a(), b()),
+    }
 }
 
 /// `f` of every item, in their order.
@@ -39,13 +96,16 @@ fn map_split_from<T: Sync, R: Send>(items: &[T], min: usize, f: impl Fn(&T) -> R
     let Some((first, second)) = halves_of_at_least(items, min) else {
         return items.iter().map(&f).collect();
     };
-    std::thread::scope(|s| {
-        let other = s.spawn(|| second.iter().map(&f).collect::<Vec<R>>());
-        let mut out: Vec<R> = Vec::with_capacity(items.len());
-        out.extend(first.iter().map(&f));
-        out.extend(joined(other.join()));
-        out
-    })
+    let (mut out, rest) = both(
+        || {
+            let mut out: Vec<R> = Vec::with_capacity(items.len());
+            out.extend(first.iter().map(&f));
+            out
+        },
+        || second.iter().map(&f).collect::<Vec<R>>(),
+    );
+    out.extend(rest);
+    out
 }
 
 /// The `Some` results of `f` over the items, in their order.
@@ -53,12 +113,12 @@ pub fn filter_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> Option<R> + S
     let Some((first, second)) = halves_of_at_least(items, MIN_ITEMS) else {
         return items.iter().filter_map(&f).collect();
     };
-    std::thread::scope(|s| {
-        let other = s.spawn(|| second.iter().filter_map(&f).collect::<Vec<R>>());
-        let mut out: Vec<R> = first.iter().filter_map(&f).collect();
-        out.extend(joined(other.join()));
-        out
-    })
+    let (mut out, rest) = both(
+        || first.iter().filter_map(&f).collect::<Vec<R>>(),
+        || second.iter().filter_map(&f).collect::<Vec<R>>(),
+    );
+    out.extend(rest);
+    out
 }
 
 /// `f` of each half of the items, concatenated: for work that wants scratch space per thread.
@@ -66,12 +126,9 @@ pub fn chunked<T: Sync, R: Send>(items: &[T], f: impl Fn(&[T]) -> Vec<R> + Sync)
     let Some((first, second)) = halves_of_at_least(items, MIN_ITEMS) else {
         return f(items);
     };
-    std::thread::scope(|s| {
-        let other = s.spawn(|| f(second));
-        let mut out = f(first);
-        out.extend(joined(other.join()));
-        out
-    })
+    let (mut out, rest) = both(|| f(first), || f(second));
+    out.extend(rest);
+    out
 }
 
 /// `a()` and `b()`, `b` on a second thread.
@@ -79,15 +136,7 @@ pub fn join<A: Send, B: Send>(
     a: impl FnOnce() -> A + Send,
     b: impl FnOnce() -> B + Send,
 ) -> (A, B) {
-    if !two_cores() {
-        let ra = a();
-        return (ra, b());
-    }
-    std::thread::scope(|s| {
-        let other = s.spawn(b);
-        let ra = a();
-        (ra, joined(other.join()))
-    })
+    both(a, b)
 }
 
 #[cfg(test)]

@@ -982,6 +982,16 @@ pub fn score_cloud(
     vehicle: Option<&Rigid>,
     detail: Detail,
 ) -> SweepResult {
+    crate::parallel::on_workers(|| score_cloud_here(points, local, params, vehicle, detail))
+}
+
+fn score_cloud_here(
+    points: &[CloudPoint],
+    local: LocalFrame,
+    params: &Params,
+    vehicle: Option<&Rigid>,
+    detail: Detail,
+) -> SweepResult {
     let start = Instant::now();
     let mut times = StageTimes::default();
     let prep = prepare(points, local, params, &mut times);
