@@ -65,7 +65,8 @@ pub fn on_workers<R: Send>(f: impl FnOnce() -> R + Send) -> R {
     pool.spawn(move || {
         while !awake.load(Ordering::Acquire) {
             if rayon::yield_now() != Some(rayon::Yield::Executed) {
-                std::hint::spin_loop();
+                // Keeps the core awake but lets any other runnable thread have it first.
+                std::thread::yield_now();
             }
         }
     });
