@@ -1147,71 +1147,60 @@ mod tests {
         );
     }
 
+    /// `n` one-beam lines of sweep 0, 20 ms apart from 5 ms on.
+    fn lines_every_20_ms(s: &mut Scorer, n: u64) {
+        for k in 0..n {
+            let _ = one_beam(s, 0, 5_000_000 + k * 20_000_000, &[echo(2.0, 0)], false);
+        }
+    }
+
     #[test]
     fn a_pose_that_never_comes_holds_a_line_back_only_pose_wait_s() {
         let mut s = Scorer::new(Params::default(), &mount()); // pose-wait-s 0.1
         let _ = s.push_pose(driving_pose(0));
         // Lines every 20 ms, and no pose after the first: each waits until the lines have run
         // 0.1 s past it, then goes in with the last pose held.
-        for k in 0..10u64 {
-            let _ = one_beam(
-                &mut s,
-                0,
-                5_000_000 + k * 20_000_000,
-                &[echo(2.0, 0)],
-                false,
-            );
-        }
+        lines_every_20_ms(&mut s, 10);
         // The line at 185 ms has let those before 85 ms go (5, 25, 45 and 65 ms).
         assert_eq!(s.lines_waiting(), 6);
         let out = s.finish().unwrap();
         assert_eq!(out.points_in, 10, "finish places what still waits");
-        // A scorer that has had no pose waits once, pose-wait-s from its first line, for a
-        // localisation that starts with it; then it places lines at once.
+        // With pose-wait-s = 0 a line never waits.
+        let mut now = Scorer::new(
+            Params {
+                pose_wait_s: 0.0,
+                ..Params::default()
+            },
+            &mount(),
+        );
+        let _ = now.push_pose(driving_pose(0));
+        let _ = one_beam(&mut now, 0, 5_000_000, &[echo(2.0, 0)], false);
+        assert_eq!(now.lines_waiting(), 0);
+    }
+
+    #[test]
+    fn a_scorer_that_has_had_no_pose_waits_once_for_a_first_one() {
+        // It waits pose-wait-s from its first line, for a localisation that starts with it
+        // (whose first pose reaches the scorer a publish after the first lines); then, a fixed
+        // scanner, it places lines at once.
         let mut fixed = Scorer::new(Params::default(), &mount());
-        for k in 0..7u64 {
-            let _ = one_beam(
-                &mut fixed,
-                0,
-                5_000_000 + k * 20_000_000,
-                &[echo(2.0, 0)],
-                false,
-            );
-        }
-        // The line at 125 ms is more than 0.1 s past the first: it and those before it go in.
-        assert_eq!(fixed.lines_waiting(), 0);
-        let mut fixed = Scorer::new(Params::default(), &mount());
-        for k in 0..5u64 {
-            let _ = one_beam(
-                &mut fixed,
-                0,
-                5_000_000 + k * 20_000_000,
-                &[echo(2.0, 0)],
-                false,
-            );
-        }
+        lines_every_20_ms(&mut fixed, 5);
         assert_eq!(
             fixed.lines_waiting(),
             5,
             "85 ms of lines wait for a first pose"
         );
+        // A line at 125 ms, more than 0.1 s past the first: everything goes in.
+        let _ = one_beam(&mut fixed, 0, 125_000_000, &[echo(2.0, 0)], false);
+        assert_eq!(fixed.lines_waiting(), 0);
         let _ = one_beam(&mut fixed, 0, 200_000_000, &[echo(2.0, 0)], false);
-        let _ = one_beam(&mut fixed, 0, 220_000_000, &[echo(2.0, 0)], false);
         assert_eq!(fixed.lines_waiting(), 0, "after the first wait, no more");
         // A localisation that speaks within the wait places the first lines with its pose: no
-        // unposed line, no start-over.
+        // unposed line, no start-over. The machine stands 5 m from the world origin, so lines
+        // placed unposed would be 5 m off and the cloud would start over.
         let mut late = Scorer::new(Params::default(), &mount());
-        for k in 0..3u64 {
-            let _ = one_beam(
-                &mut late,
-                0,
-                5_000_000 + k * 20_000_000,
-                &[echo(2.0, 0)],
-                false,
-            );
-        }
+        lines_every_20_ms(&mut late, 3);
         assert_eq!(late.lines_waiting(), 3);
-        // The machine stands 5 m from the world origin: lines placed unposed would be 5 m off.
         for k in 1..=3u64 {
             let mut p = driving_pose(k);
             p.pose.translation = DVec3::new(5.0, 0.0, 0.0);
@@ -1224,17 +1213,6 @@ mod tests {
             "{:?}",
             (out.no_pose, out.rebased)
         );
-        // Nor with pose-wait-s = 0.
-        let mut now = Scorer::new(
-            Params {
-                pose_wait_s: 0.0,
-                ..Params::default()
-            },
-            &mount(),
-        );
-        let _ = now.push_pose(driving_pose(0));
-        let _ = one_beam(&mut now, 0, 5_000_000, &[echo(2.0, 0)], false);
-        assert_eq!(now.lines_waiting(), 0);
     }
 
     #[test]
