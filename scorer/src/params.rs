@@ -395,6 +395,10 @@ pub struct RankingParams {
     pub drive_cost_weight: f64,
     /// Driving this far costs 1 (plus turning by 180°), m.
     pub drive_cost_scale_m: f64,
+    /// Weight of a concave face, whatever the methods' weights: D's convexity term where it is
+    /// below 0 (a crease between two flanks, the inside of a notch) is added this many times, so
+    /// that a ranking by fill (F) does not aim into a crease (0: off; D is then measured too).
+    pub concave_weight: f64,
 }
 
 impl Default for RankingParams {
@@ -405,6 +409,7 @@ impl Default for RankingParams {
             sideload_weight: 1.0,
             drive_cost_weight: 0.0,
             drive_cost_scale_m: 10.0,
+            concave_weight: 0.0,
         }
     }
 }
@@ -806,6 +811,7 @@ impl Params {
             ("ranking.convexity-weight", q.convexity_weight),
             ("ranking.sideload-weight", q.sideload_weight),
             ("ranking.drive-cost-weight", q.drive_cost_weight),
+            ("ranking.concave-weight", q.concave_weight),
         ] {
             check(
                 &mut v,
@@ -985,6 +991,8 @@ mod tests {
             ("ranking.weights", |p| p.ranking.weights.b = -1.0, false),
             ("ranking.drive-cost-weight", |p| p.ranking.drive_cost_weight = 1000.0, true),
             ("ranking.drive-cost-weight", |p| p.ranking.drive_cost_weight = 1001.0, false),
+            ("ranking.concave-weight", |p| p.ranking.concave_weight = 4.0, true),
+            ("ranking.concave-weight", |p| p.ranking.concave_weight = -0.5, false),
             ("hysteresis.gone-volume-fraction", |p| p.hysteresis.gone_volume_fraction = 1.0, true),
             ("hysteresis.gone-volume-fraction", |p| p.hysteresis.gone_volume_fraction = 1.01, false),
             ("hysteresis.smoothing", |p| p.hysteresis.smoothing = 1.0, true),

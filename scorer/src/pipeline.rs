@@ -848,7 +848,10 @@ fn measure_some(
     only: Option<&crate::params::MethodWeights>,
 ) -> Quantities {
     let b = &params.bucket;
-    let wants = |m: Method| only.is_none_or(|w| w.of(m) > 0.0);
+    let wants = |m: Method| {
+        only.is_none_or(|w| w.of(m) > 0.0)
+            || (m == Method::D && params.ranking.concave_weight > 0.0)
+    };
     let cm = column_moments(&s.cols, f, b);
     let mut q = Quantities {
         ac: cm.clipped,

@@ -18,6 +18,11 @@
 //!
 //! The driving cost (the paper's future work) is the distance from the vehicle to the attack point
 //! over `drive-cost-scale-m` plus the turn it needs over 180°.
+//!
+//! A concave face (beyond the paper) can cost on its own: `concave-weight` times D's convexity
+//! term where that is negative, whatever the methods' weights, so that a ranking by fill keeps out
+//! of the crease between two flanks (where the bucket meets both at once) without taking on D's
+//! preference among convex faces.
 
 use crate::params::{BucketParams, Method, RankingParams};
 use glam::DVec2;
@@ -139,6 +144,12 @@ pub fn score(
             let (conv, side) = terms(q, m, b)?;
             s += w * (r.convexity_weight * conv - r.sideload_weight * side);
         }
+    }
+    if r.concave_weight > 0.0
+        && let Some((conv, _)) = terms(q, Method::D, b)
+    {
+        // Only a concave face costs; where the quadric could not be fitted nothing is known.
+        s += r.concave_weight * conv.min(0.0);
     }
     Some(s)
 }
@@ -275,6 +286,43 @@ mod tests {
         assert!((sc - 0.3).abs() < 1e-12 && (sd - (0.1 * 1.25 - 0.02)).abs() < 1e-12);
         let both = score(&q, &b, &only(0.5, 2.0), None).unwrap();
         assert!((both - (0.5 * sc + 2.0 * sd)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_concave_face_costs_concave_weight_times_d_s_term_and_a_convex_one_nothing() {
+        let b = BucketParams::default(); // 2.5 m wide: D's term is D_C · 1.25
+        let by_fill = |concave_weight: f64| RankingParams {
+            weights: MethodWeights {
+                d: 0.0,
+                f: 1.0,
+                ..MethodWeights::default()
+            },
+            concave_weight,
+            ..RankingParams::default()
+        };
+        let fill = b.width_m * b.depth_m * 0.8; // F's term 0.8
+        let crease = Quantities {
+            fill,
+            dc: -0.1,
+            ds: 0.3, // D's sideload does not count here
+            d_points: 40,
+            ..Quantities::default()
+        };
+        let plain = score(&crease, &b, &by_fill(0.0), None).unwrap();
+        assert!((plain - 0.8).abs() < 1e-12, "{plain}");
+        let penalised = score(&crease, &b, &by_fill(4.0), None).unwrap();
+        assert!(
+            (penalised - (0.8 - 4.0 * 0.125)).abs() < 1e-12,
+            "{penalised}"
+        );
+        // A convex face, or one the quadric could not be fitted to, keeps F's score.
+        let convex = Quantities { dc: 0.1, ..crease };
+        assert!((score(&convex, &b, &by_fill(4.0), None).unwrap() - 0.8).abs() < 1e-12);
+        let unfitted = Quantities {
+            d_points: 0,
+            ..crease
+        };
+        assert!((score(&unfitted, &b, &by_fill(4.0), None).unwrap() - 0.8).abs() < 1e-12);
     }
 
     #[test]

@@ -451,6 +451,27 @@ fn ranking_detail_measures_what_the_weights_need_and_complete_fills_the_rest() {
 }
 
 #[test]
+fn a_concave_weight_has_the_quadric_fitted_for_a_ranking_that_does_not_weigh_d() {
+    let pts = cloud(|x, y| cone(x, y, 0.0, 0.0), 12.0, DQuat::IDENTITY);
+    let mut params = Params::default();
+    params.ranking.weights = scorer::params::MethodWeights {
+        d: 0.0,
+        f: 1.0,
+        ..Default::default()
+    };
+    let by_fill = score_cloud(&pts, LocalFrame::default(), &params, None, Detail::Ranking);
+    assert!(by_fill.candidates.iter().all(|c| c.q.d_points == 0));
+    params.ranking.concave_weight = 4.0;
+    let r = score_cloud(&pts, LocalFrame::default(), &params, None, Detail::Ranking);
+    assert!(r.candidates.iter().all(|c| c.q.d_points > 0));
+    // A cone's flank is convex everywhere: the penalty takes nothing off.
+    for (a, b) in r.candidates.iter().zip(&by_fill.candidates) {
+        assert!(a.q.dc > 0.0, "{}", a.q.dc);
+        assert_eq!(a.score, b.score);
+    }
+}
+
+#[test]
 fn a_flat_topped_pile_holds_its_frustums_volume() {
     // The cone cut level at 2 m and at 1.5 m: the flat top is level, so none of it is classed pile,
     // yet it is pile material (enclosed by the flanks). V = π/3 (R²H − r²h) with the cut-off cone

@@ -69,7 +69,25 @@ pub fn settings() -> Vec<Setting> {
         s("F (fill)", fd(1.0, 0.0), 1.0),
         s("F + D", fd(0.5, 0.5), 1.0),
         s("F + 4D", fd(0.2, 0.8), 1.0),
+        concave("F, a concave face ×1", 1.0),
+        concave("F, a concave face ×4", 4.0),
     ]
+}
+
+/// F alone, a concave face (D's convexity term below 0) costing `weight` times that term.
+fn concave(name: &str, weight: f64) -> Setting {
+    Setting {
+        name: name.to_owned(),
+        ranking: RankingParams {
+            weights: MethodWeights {
+                f: 1.0,
+                d: 0.0,
+                ..MethodWeights::default()
+            },
+            concave_weight: weight,
+            ..RankingParams::default()
+        },
+    }
 }
 
 /// The standard scenes and viewpoints: each built-in pile scene straight on, and 25° to either
