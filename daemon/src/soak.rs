@@ -340,8 +340,17 @@ pub fn run(opts: &SoakOptions) -> Result<SoakReport, String> {
         }
     }
     // Settle: no more faults; wait until the daemon streams again and has taken a hundred more
-    // scans, so every destroyed scan has been followed by one it saw.
+    // scans, so every destroyed scan has been followed by one it saw, and until its status
+    // counts a reconnect for every fault that cost the connection (a fault just before the stop
+    // is recovered from after it: a CI run once read 76 reconnects for 77 such faults).
     sim.stop_faults();
+    let connection_faults = || -> u64 {
+        FaultKind::ALL
+            .iter()
+            .filter(|k| k.costs_the_connection())
+            .map(|&k| sim.stats.fired(k))
+            .sum()
+    };
     let settle_until = Instant::now() + Duration::from_secs(60);
     let base = latest.map_or(0, |s| s.scans);
     while crash.is_none() && Instant::now() < settle_until {
@@ -350,7 +359,11 @@ pub fn run(opts: &SoakOptions) -> Result<SoakReport, String> {
         if let Ok(Some(status)) = daemon.child.try_wait() {
             crash = Some(format!("the daemon exited with {status}"));
         }
-        if latest.is_some_and(|s| s.state == daemon_state::STREAMING && s.scans >= base + 100) {
+        if latest.is_some_and(|s| {
+            s.state == daemon_state::STREAMING
+                && s.scans >= base + 100
+                && s.reconnects >= connection_faults()
+        }) {
             break;
         }
     }
