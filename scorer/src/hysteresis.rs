@@ -1,7 +1,7 @@
 //! Which attack pose is chosen, sweep after sweep, without jumping.
 //!
-//! The chosen pose is followed by its successor in each new sweep: the nearest candidate within the
-//! distance and heading gates. It changes only when
+//! The chosen pose is followed by its successor in each new sweep: the candidate within the
+//! distance and heading gates that is nearest in both together ([`place_gap`]). It changes only when
 //! - a challenger (the sweep's best candidate, if it is not the successor) beats the successor's
 //!   score by the margin for M consecutive sweeps (the same challenger: each sweep's challenger must
 //!   be within the gates of the last one), or
@@ -70,13 +70,44 @@ pub struct Chooser {
     tracks: u32,
 }
 
-fn heading_diff(a: f64, b: f64) -> f64 {
+/// The smallest angle between two headings, rad.
+pub fn heading_diff(a: f64, b: f64) -> f64 {
     ((a - b + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI).abs()
 }
 
+/// How unlike two places (world xy, heading rad) are, as one number: the position and the heading
+/// difference, each over its gate, combined as a Euclidean length. `None` outside either gate.
+///
+/// The nearest match is the one with the smallest gap, not the nearest position: a foot point is
+/// tried at several heading offsets, so the same point 10° off sits 0 m away, nearer than the same
+/// heading a few centimetres along the foot. Matched by position alone, a held choice became its
+/// own 10°-off variant (half its score on a cone) and was dropped for a place metres away.
+pub fn place_gap(
+    a: (DVec2, f64),
+    b: (DVec2, f64),
+    match_distance: f64,
+    match_heading: f64,
+) -> Option<f64> {
+    let d = (a.0 - b.0).length();
+    let h = heading_diff(a.1, b.1);
+    if d > match_distance || h > match_heading {
+        return None;
+    }
+    let rel = |x: f64, gate: f64| if gate > 0.0 { x / gate } else { 0.0 };
+    Some(rel(d, match_distance).hypot(rel(h, match_heading)))
+}
+
+fn gap(a: &Pose, b: &Pose, p: &HysteresisParams) -> Option<f64> {
+    place_gap(
+        (a.position, a.heading),
+        (b.position, b.heading),
+        p.match_distance_m,
+        p.match_heading_deg.to_radians(),
+    )
+}
+
 fn within(a: &Pose, b: &Pose, p: &HysteresisParams) -> bool {
-    (a.position - b.position).length() <= p.match_distance_m
-        && heading_diff(a.heading, b.heading) <= p.match_heading_deg.to_radians()
+    gap(a, b, p).is_some()
 }
 
 impl Chooser {
@@ -111,13 +142,9 @@ impl Chooser {
             ranked
                 .iter()
                 .enumerate()
-                .filter(|(_, k)| within(k, pose, p))
-                .min_by(|a, b| {
-                    let da = (a.1.position - pose.position).length();
-                    let db = (b.1.position - pose.position).length();
-                    da.total_cmp(&db)
-                })
-                .map(|(i, k)| (i, *k))
+                .filter_map(|(i, k)| gap(k, pose, p).map(|g| (g, i, *k)))
+                .min_by(|a, b| a.0.total_cmp(&b.0))
+                .map(|(_, i, k)| (i, k))
         };
         if self.chosen.is_none() && p.confirm_sweeps > 1 {
             return self.confirm(ranked, successor_of(&best_pending(self, best)), p);
@@ -383,6 +410,60 @@ mod tests {
             );
             assert!((c.chosen().unwrap().position.x - x).abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn a_held_choice_keeps_its_heading_not_its_nearest_variant() {
+        // Each foot point is tried at 0° and ±10°. The chosen 0° pose's successor is the 0° pose
+        // 5 cm along the foot, not the 10°-off variant at the same point (0 m away), which scores
+        // half as much and, held, would fall behind by more than `max-deficit` and be dropped
+        // for a place across the pile.
+        let p = at_once();
+        let at = |x: f64, y: f64, deg: f64, score: f64| Pose {
+            position: DVec2::new(x, y),
+            heading: deg.to_radians(),
+            score,
+            volume: 1.0,
+        };
+        let mut c = Chooser::new();
+        let track = c.update(&[at(8.0, 2.0, 0.0, 1.0)], &p).track;
+        for sweep in 0..10 {
+            let y = 2.0 + 0.05 * f64::from(sweep % 2);
+            let r = ranked(vec![
+                at(8.0, -2.0, 0.0, 1.05),
+                at(8.0, y + 0.05, 0.0, 1.0),
+                at(8.0, y, 10.0, 0.5),
+                at(8.0, y, -10.0, 0.5),
+            ]);
+            let ch = c.update(&r, &p);
+            assert!(!ch.new && ch.track == track, "sweep {sweep}: {ch:?}");
+            assert_eq!(r[ch.index.unwrap()].heading, 0.0, "sweep {sweep}");
+        }
+    }
+
+    #[test]
+    fn the_gap_weighs_position_and_heading_each_against_its_gate() {
+        let g = |d: f64, deg: f64| {
+            place_gap(
+                (DVec2::ZERO, 0.0),
+                (DVec2::new(d, 0.0), deg.to_radians()),
+                0.5,
+                15f64.to_radians(),
+            )
+        };
+        assert!((g(0.3, 0.0).unwrap() - 0.6).abs() < 1e-12);
+        assert!((g(0.0, 9.0).unwrap() - 0.6).abs() < 1e-12);
+        assert!((g(0.3, 12.0).unwrap() - 1.0).abs() < 1e-12);
+        assert_eq!(g(0.51, 0.0), None);
+        assert_eq!(g(0.0, 15.1), None);
+        // Headings wrap: 359° and 1° are 2° apart.
+        let wrap = place_gap(
+            (DVec2::ZERO, 359f64.to_radians()),
+            (DVec2::ZERO, 1f64.to_radians()),
+            0.5,
+            15f64.to_radians(),
+        );
+        assert!((wrap.unwrap() - 2.0 / 15.0).abs() < 1e-9);
     }
 
     #[test]
