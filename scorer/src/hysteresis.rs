@@ -147,7 +147,17 @@ impl Chooser {
                 .map(|(_, i, k)| (i, k))
         };
         if self.chosen.is_none() && p.confirm_sweeps > 1 {
-            return self.confirm(ranked, successor_of(&best_pending(self, best)), p);
+            // The place a first choice waits on holds if any pose there scores within the margin:
+            // its best-scoring one within the gates (`ranked` is best first), whichever heading
+            // offset that is. Once chosen, a pose is followed strictly (`successor_of`), so that
+            // it does not hop between the offsets of one foot point.
+            let pending = best_pending(self, best);
+            let at_place = ranked
+                .iter()
+                .enumerate()
+                .find(|(_, k)| within(k, &pending, p))
+                .map(|(i, k)| (i, *k));
+            return self.confirm(ranked, at_place, p);
         }
         let successor = self
             .chosen
@@ -224,7 +234,7 @@ fn best_pending(c: &Chooser, best: &Pose) -> Pose {
 }
 
 impl Chooser {
-    /// With nothing chosen: the pending place's successor (`succ`) counts a sweep if it scores
+    /// With nothing chosen: the pending place's best pose (`succ`) counts a sweep if it scores
     /// within the margin of the best, and is chosen once it has `confirm-sweeps` of them; else
     /// this sweep's best starts waiting.
     fn confirm(
@@ -439,6 +449,36 @@ mod tests {
             assert!(!ch.new && ch.track == track, "sweep {sweep}: {ch:?}");
             assert_eq!(r[ch.index.unwrap()].heading, 0.0, "sweep {sweep}");
         }
+    }
+
+    #[test]
+    fn a_first_choice_s_place_holds_by_its_best_heading_offset() {
+        // The place waited on is a foot point, whichever of its heading offsets scores: the 0°
+        // pose drops to half, its 10° one stays level with the best, so the place has held.
+        let p = HysteresisParams {
+            confirm_sweeps: 2,
+            ..HysteresisParams::default()
+        };
+        let at = |x: f64, deg: f64, score: f64| Pose {
+            position: DVec2::new(x, 0.0),
+            heading: deg.to_radians(),
+            score,
+            volume: 1.0,
+        };
+        let mut c = Chooser::new();
+        assert_eq!(
+            c.update(&[at(0.0, 0.0, 1.0), at(5.0, 0.0, 0.95)], &p),
+            Choice::default()
+        );
+        let r = ranked(vec![
+            at(5.0, 0.0, 1.0),
+            at(0.0, 10.0, 0.98),
+            at(0.0, 0.0, 0.5),
+        ]);
+        let ch = c.update(&r, &p);
+        assert!(ch.new, "{ch:?}");
+        let chosen = r[ch.index.unwrap()];
+        assert_eq!((chosen.position.x, chosen.score), (0.0, 0.98));
     }
 
     #[test]
