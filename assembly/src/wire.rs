@@ -52,6 +52,9 @@ pub fn message(
     if out.choice.new {
         flags |= candidate_flags::NEW_CHOICE;
     }
+    if out.choice.unseen {
+        flags |= candidate_flags::CHOSEN_UNSEEN;
+    }
     if out.choice.gone {
         flags |= candidate_flags::CHOSEN_GONE;
     }

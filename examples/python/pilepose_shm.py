@@ -304,6 +304,7 @@ class candidate_flags:
     REBASED = 512
     BAD_POSE = 1024
     REGISTRATION_HELD = 2048
+    CHOSEN_UNSEEN = 4096
 
 
 class line_flags:

@@ -13,8 +13,10 @@
 //!   best), and the scale of a relative one follows the scene: near-ties (within the margin)
 //!   never flip, and a clearly better pose takes over after M sweeps.
 //!
-//! - the chosen pose is gone: no successor (it left the view), or the successor's trajectory holds
-//!   less than `gone-volume-fraction` of the volume it held when chosen (its material was scooped).
+//! - the chosen pose is gone: no successor for more than `unseen-sweeps` sweeps (it left the view;
+//!   until then it is held from its last sighting, unless the best is clearly better than it was),
+//!   or the successor's trajectory holds less than `gone-volume-fraction` of the volume it held
+//!   when chosen (its material was scooped).
 
 //!
 //! A first choice (at the start, after a reset or a rebase) waits until one place has scored within
@@ -43,6 +45,8 @@ struct Chosen {
     pose: Pose,
     volume_when_chosen: f64,
     track: u32,
+    /// Consecutive sweeps it has had no successor in (held from its last sighting).
+    unseen: u32,
 }
 
 /// The outcome of one sweep.
@@ -56,6 +60,9 @@ pub struct Choice {
     pub held: bool,
     /// The previous choice was gone (no successor, or its material scooped out).
     pub gone: bool,
+    /// The chosen pose had no successor this sweep and is held from its last sighting
+    /// ([`Chooser::chosen`]); `index` is then `None`. See `unseen-sweeps`.
+    pub unseen: bool,
     /// Identifies the choice: bumped every time it changes.
     pub track: u32,
 }
@@ -168,17 +175,39 @@ impl Chooser {
                 pose: ranked[i],
                 volume_when_chosen: ranked[i].volume,
                 track: this.tracks,
+                unseen: 0,
             });
             this.challenger = None;
             Choice {
                 index: Some(i),
                 new: true,
-                held: false,
                 gone,
                 track: this.tracks,
+                ..Choice::default()
             }
         };
         let Some((si, succ, chosen)) = successor else {
+            // No candidate where the choice was: out of view, or just not a candidate this sweep
+            // (its trajectory seen in less than `min-coverage` as the machine drives, a dust
+            // cloud). It is held from its last sighting for `unseen-sweeps` sweeps, unless the
+            // best is clearly better than it was; then it is gone. Dropped at once, a place that
+            // blinked out sent a planner across the pile and back.
+            if let Some(c) = self.chosen
+                && c.unseen < p.unseen_sweeps
+                && best.score <= c.pose.score + p.max_deficit * best.score.abs()
+            {
+                self.chosen = Some(Chosen {
+                    unseen: c.unseen + 1,
+                    ..c
+                });
+                self.challenger = None;
+                return Choice {
+                    held: true,
+                    unseen: true,
+                    track: c.track,
+                    ..Choice::default()
+                };
+            }
             let gone = self.chosen.is_some();
             return fresh(self, 0, gone);
         };
@@ -192,6 +221,7 @@ impl Chooser {
         }
         self.chosen = Some(Chosen {
             pose: succ,
+            unseen: 0,
             ..chosen
         });
         let margin = p.margin * best.score.abs();
@@ -204,10 +234,9 @@ impl Chooser {
             self.challenger = None;
             return Choice {
                 index: Some(si),
-                new: false,
                 held: si != 0,
-                gone: false,
                 track: chosen.track,
+                ..Choice::default()
             };
         }
         let count = match self.challenger {
@@ -220,10 +249,9 @@ impl Chooser {
         self.challenger = Some((*best, count));
         Choice {
             index: Some(si),
-            new: false,
             held: true,
-            gone: false,
             track: chosen.track,
+            ..Choice::default()
         }
     }
 }
@@ -259,14 +287,14 @@ impl Chooser {
             pose,
             volume_when_chosen: pose.volume,
             track: self.tracks,
+            unseen: 0,
         });
         self.challenger = None;
         Choice {
             index: Some(index),
             new: true,
-            held: false,
-            gone: false,
             track: self.tracks,
+            ..Choice::default()
         }
     }
 }
@@ -507,11 +535,50 @@ mod tests {
     }
 
     #[test]
+    fn an_unseen_choice_is_held_for_unseen_sweeps_then_gone() {
+        let p = HysteresisParams {
+            unseen_sweeps: 2,
+            ..at_once()
+        };
+        let mut c = Chooser::new();
+        let t0 = c.update(&[pose(0.0, 1.0), pose(3.0, 0.9)], &p).track;
+        // Not a candidate for two sweeps: held from its last sighting, no index, same track.
+        for sweep in 0..2 {
+            let ch = c.update(&[pose(3.0, 0.95)], &p);
+            assert!(
+                ch.unseen && ch.held && !ch.new && !ch.gone && ch.index.is_none(),
+                "sweep {sweep}: {ch:?}"
+            );
+            assert_eq!((ch.track, c.chosen().unwrap().position.x), (t0, 0.0));
+        }
+        // Seen again: followed as before, and the count starts over.
+        let ch = c.update(&ranked(vec![pose(0.05, 1.0), pose(3.0, 0.95)]), &p);
+        assert!(!ch.unseen && !ch.new && ch.index == Some(0) && ch.track == t0);
+        for _ in 0..2 {
+            assert!(c.update(&[pose(3.0, 0.95)], &p).unseen);
+        }
+        // A third sweep unseen: gone, the best of what is left.
+        let ch = c.update(&[pose(3.0, 0.95)], &p);
+        assert!(
+            ch.new && ch.gone && !ch.unseen && ch.track == t0 + 1,
+            "{ch:?}"
+        );
+        // A best clearly better than the unseen choice's last score takes over at once.
+        let t1 = c.update(&[pose(10.0, 1.0)], &p).track;
+        let ch = c.update(&[pose(20.0, 1.3)], &p);
+        assert!(ch.new && ch.gone && ch.track == t1 + 1, "{ch:?}");
+        assert_eq!(c.chosen().unwrap().position.x, 20.0);
+    }
+
+    #[test]
     fn gone_by_leaving_the_view_or_by_scooping() {
-        let p = at_once();
+        let p = HysteresisParams {
+            unseen_sweeps: 0,
+            ..at_once()
+        };
         let mut c = Chooser::new();
         let t0 = c.update(&[pose(0.0, 1.0), pose(3.0, 0.5)], &p).track;
-        // It left the view: the best of what is left, at once.
+        // It left the view, and is not held unseen: the best of what is left, at once.
         let ch = c.update(&[pose(3.0, 0.5)], &p);
         assert!(ch.new && ch.gone && ch.track == t0 + 1);
         // Its material is scooped: the successor holds a fifth of the volume.

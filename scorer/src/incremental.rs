@@ -26,7 +26,7 @@ use crate::frame::LocalFrame;
 use crate::geometry::{Mount, MountParams, PoseTrack, StampedPose};
 use crate::hysteresis::{Choice, Chooser, Pose};
 use crate::params::{EchoChoice, Params};
-use crate::pipeline::{Detail, SweepResult, complete, score_cloud};
+use crate::pipeline::{Candidate, Detail, SweepResult, complete, score_cloud};
 use crate::registration::{Placement, Registrar, RegistrationState};
 use crate::smoothing::Smoother;
 use glam::{DVec2, DVec3};
@@ -161,6 +161,9 @@ pub struct Scorer {
     cloud: VoxelCloud,
     poses: PoseTrack,
     chooser: Chooser,
+    /// The chosen candidate as last seen: published in its place while the chooser holds it
+    /// unseen (`Choice::unseen`; every choice is made from a sweep that saw it).
+    last_chosen: Option<Candidate>,
     smoother: Smoother,
     /// The cloud holds points placed with no vehicle pose ever received (at the world origin).
     unposed: bool,
@@ -208,6 +211,7 @@ impl Scorer {
             mount: Mount::new(mount),
             params,
             chooser: Chooser::new(),
+            last_chosen: None,
             smoother: Smoother::default(),
             unposed: false,
             open: None,
@@ -745,7 +749,7 @@ impl Scorer {
             })
             .collect();
         let rebased = self.cloud.counters().rebases > open.rebases;
-        let choice = if rebased {
+        let mut choice = if rebased {
             // The cloud started over during this sweep, so it holds only part of one: its
             // candidates are published, but a choice to hold waits for a whole sweep (one made
             // from a sliver of the pile would be replaced by the next).
@@ -760,6 +764,14 @@ impl Scorer {
         };
         if let Some(i) = choice.index {
             complete(&result.surfaces, &mut result.candidates[i], &self.params);
+            self.last_chosen = Some(result.candidates[i]);
+        } else if choice.unseen
+            && let Some(c) = self.last_chosen
+        {
+            // Held from its last sighting: published with what was measured then, after this
+            // sweep's own candidates.
+            result.candidates.push(c);
+            choice.index = Some(result.candidates.len() - 1);
         }
         let (top, chosen) = published(k, choice.index);
         let voxels = points.len();

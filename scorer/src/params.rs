@@ -430,6 +430,11 @@ pub struct HysteresisParams {
     pub match_distance_m: f64,
     /// …and this heading difference, degrees.
     pub match_heading_deg: f64,
+    /// A chosen pose with no successor (no candidate within the gates: out of view, or its
+    /// trajectory seen too little this sweep) is held from its last sighting for this many sweeps,
+    /// flagged `CHOSEN_UNSEEN`, before it is gone (0: gone at once). A best clearly better than
+    /// its last score (`max-deficit`) takes over at once.
+    pub unseen_sweeps: u32,
     /// The chosen pose is gone (scooped out) when its successor's trajectory holds less than this
     /// fraction of the volume it held when it was chosen.
     pub gone_volume_fraction: f64,
@@ -449,6 +454,7 @@ impl Default for HysteresisParams {
             max_deficit: 0.2,
             match_distance_m: 0.5,
             match_heading_deg: 15.0,
+            unseen_sweeps: 2,
             gone_volume_fraction: 0.5,
             smoothing: 0.4,
             confirm_sweeps: 2,
@@ -870,6 +876,12 @@ impl Params {
             (0.0, 180.0),
             "°",
         );
+        check(
+            &mut v,
+            h.unseen_sweeps <= 1000,
+            "hysteresis.unseen-sweeps",
+            format!("{} is outside 0–1000", h.unseen_sweeps),
+        );
         range(
             &mut v,
             "hysteresis.gone-volume-fraction",
@@ -993,6 +1005,8 @@ mod tests {
             ("ranking.drive-cost-weight", |p| p.ranking.drive_cost_weight = 1001.0, false),
             ("ranking.concave-weight", |p| p.ranking.concave_weight = 4.0, true),
             ("ranking.concave-weight", |p| p.ranking.concave_weight = -0.5, false),
+            ("hysteresis.unseen-sweeps", |p| p.hysteresis.unseen_sweeps = 0, true),
+            ("hysteresis.unseen-sweeps", |p| p.hysteresis.unseen_sweeps = 1001, false),
             ("hysteresis.gone-volume-fraction", |p| p.hysteresis.gone_volume_fraction = 1.0, true),
             ("hysteresis.gone-volume-fraction", |p| p.hysteresis.gone_volume_fraction = 1.01, false),
             ("hysteresis.smoothing", |p| p.hysteresis.smoothing = 1.0, true),

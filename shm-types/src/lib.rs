@@ -259,9 +259,13 @@ pub mod candidate_flags {
     /// The registration's last chunk held a direction the geometry did not constrain (flat
     /// ground: x, y and yaw); the correction kept its value there.
     pub const REGISTRATION_HELD: u32 = 1 << 11;
+    /// The chosen candidate was not among this sweep's (out of view, or its trajectory seen too
+    /// little): it is held from its last sighting, with the quantities measured then, for at
+    /// most `hysteresis.unseen-sweeps` sweeps.
+    pub const CHOSEN_UNSEEN: u32 = 1 << 12;
 
     /// Every flag with its name, in bit order.
-    pub const ALL: [(u32, &str); 12] = [
+    pub const ALL: [(u32, &str); 13] = [
         (NO_SCORER, "NO_SCORER"),
         (NO_PILE, "NO_PILE"),
         (HELD, "HELD"),
@@ -274,6 +278,7 @@ pub mod candidate_flags {
         (REBASED, "REBASED"),
         (BAD_POSE, "BAD_POSE"),
         (REGISTRATION_HELD, "REGISTRATION_HELD"),
+        (CHOSEN_UNSEEN, "CHOSEN_UNSEEN"),
     ];
 
     /// The names of the flags set in `flags`, in bit order.

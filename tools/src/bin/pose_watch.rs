@@ -135,6 +135,8 @@ fn candidate_flag_names(flags: u32) -> String {
         (f::CHOSEN_GONE, "chosen-gone"),
         (f::REBASED, "rebased"),
         (f::BAD_POSE, "bad-pose"),
+        (f::REGISTRATION_HELD, "registration-held"),
+        (f::CHOSEN_UNSEEN, "chosen-unseen"),
     ];
     names
         .iter()
@@ -502,5 +504,20 @@ fn main() {
     }
     if a.count.is_some_and(|c| seen < c) {
         fail(3, format!("timed out after {seen} message(s)"));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_candidate_flag_has_a_name_of_its_own() {
+        let mut seen = std::collections::HashSet::new();
+        for (bit, rust_name) in shm_types::candidate_flags::ALL {
+            let name = candidate_flag_names(bit);
+            assert_eq!(name, rust_name.to_lowercase().replace('_', "-"));
+            assert!(seen.insert(name));
+        }
     }
 }
