@@ -135,8 +135,24 @@ impl Chooser {
         self.chosen.map(|c| c.pose)
     }
 
-    /// Chooses among this sweep's candidates, `ranked` best first.
+    /// Chooses among this sweep's candidates, `ranked` best first, as if the chosen place were
+    /// always in view (see [`Chooser::update_observing`]).
     pub fn update(&mut self, ranked: &[Pose], p: &HysteresisParams) -> Choice {
+        self.update_observing(ranked, |_| true, p)
+    }
+
+    /// Chooses among this sweep's candidates, `ranked` best first. `observed` says whether this
+    /// sweep saw the chosen pose's place (its trajectory in at least `min-coverage` of its
+    /// columns); it is asked only when the pose has no successor. A place not seen is held for
+    /// as long as it is not seen (a nodding scanner sees little to its sides, so a machine driving
+    /// along the face to the chosen place does not see it until it turns in); a place seen with
+    /// no candidate on it is held for `unseen-sweeps`, then gone.
+    pub fn update_observing(
+        &mut self,
+        ranked: &[Pose],
+        observed: impl FnOnce(&Pose) -> bool,
+        p: &HysteresisParams,
+    ) -> Choice {
         let Some(best) = ranked.first() else {
             let gone = self.chosen.is_some();
             self.reset();
@@ -187,19 +203,21 @@ impl Chooser {
             }
         };
         let Some((si, succ, chosen)) = successor else {
-            // No candidate where the choice was: out of view, or just not a candidate this sweep
-            // (its trajectory seen in less than `min-coverage` as the machine drives, a dust
-            // cloud). It is held from its last sighting for `unseen-sweeps` sweeps, unless the
-            // best is clearly better than it was; then it is gone. Dropped at once, a place that
-            // blinked out sent a planner across the pile and back.
+            // No candidate where the choice was: out of view, or just not a candidate this sweep.
+            // It is held from its last sighting while the sweeps do not see its place, and for
+            // `unseen-sweeps` sweeps that see it with no candidate there, unless the best is
+            // clearly better than it was; then it is gone. Dropped at once, a place that went out
+            // of view as the machine turned to drive to it sent a planner across the pile and
+            // back.
             if let Some(c) = self.chosen
-                && c.unseen < p.unseen_sweeps
                 && best.score <= c.pose.score + p.max_deficit * best.score.abs()
+                && p.unseen_sweeps > 0
             {
-                self.chosen = Some(Chosen {
-                    unseen: c.unseen + 1,
-                    ..c
-                });
+                let unseen = c.unseen + u32::from(observed(&c.pose));
+                if unseen > p.unseen_sweeps {
+                    return fresh(self, 0, true);
+                }
+                self.chosen = Some(Chosen { unseen, ..c });
                 self.challenger = None;
                 return Choice {
                     held: true,
@@ -568,6 +586,27 @@ mod tests {
         let ch = c.update(&[pose(20.0, 1.3)], &p);
         assert!(ch.new && ch.gone && ch.track == t1 + 1, "{ch:?}");
         assert_eq!(c.chosen().unwrap().position.x, 20.0);
+    }
+
+    #[test]
+    fn a_choice_out_of_view_is_held_until_its_place_is_seen() {
+        let p = HysteresisParams {
+            unseen_sweeps: 2,
+            ..at_once()
+        };
+        let mut c = Chooser::new();
+        let t0 = c.update(&[pose(0.0, 1.0), pose(3.0, 0.9)], &p).track;
+        // Ten sweeps that do not see its place: held through all of them.
+        for sweep in 0..10 {
+            let ch = c.update_observing(&[pose(3.0, 0.95)], |_| false, &p);
+            assert!(ch.unseen && ch.track == t0, "sweep {sweep}: {ch:?}");
+        }
+        // Seen, with no candidate there: two sweeps more, then gone.
+        for _ in 0..2 {
+            assert!(c.update_observing(&[pose(3.0, 0.95)], |_| true, &p).unseen);
+        }
+        let ch = c.update_observing(&[pose(3.0, 0.95)], |_| true, &p);
+        assert!(ch.gone && ch.new && ch.track == t0 + 1, "{ch:?}");
     }
 
     #[test]

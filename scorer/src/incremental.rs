@@ -760,7 +760,11 @@ impl Scorer {
                 ..Choice::default()
             }
         } else {
-            self.chooser.update(&ranked, &self.params.hysteresis)
+            let observed = |c: &Pose| {
+                trajectory_coverage(&points, c, &self.params) >= self.params.candidates.min_coverage
+            };
+            self.chooser
+                .update_observing(&ranked, observed, &self.params.hysteresis)
         };
         if let Some(i) = choice.index {
             complete(&result.surfaces, &mut result.candidates[i], &self.params);
@@ -835,6 +839,28 @@ fn worth_completing(
         .collect()
 }
 
+/// The fraction of the bucket trajectory's columns (`bucket.column-m` squares ahead of the pose)
+/// that hold a point of the sweep: whether the sweep saw the pose's place at all. World
+/// coordinates are differenced with the pose's own first, so UTM-sized ones lose nothing.
+fn trajectory_coverage(points: &[crate::cloud::CloudPoint], pose: &Pose, params: &Params) -> f64 {
+    let b = &params.bucket;
+    let cell = b.column_m.max(1e-3);
+    let (nu, nv) = (
+        (b.depth_m / cell).ceil().max(1.0),
+        (b.width_m / cell).ceil().max(1.0),
+    );
+    let along = DVec2::from_angle(pose.heading);
+    let mut seen = std::collections::HashSet::new();
+    for p in points {
+        let d = p.position.truncate() - pose.position;
+        let (u, v) = (d.dot(along), along.perp_dot(d) + b.width_m / 2.0);
+        if (0.0..b.depth_m).contains(&u) && (0.0..b.width_m).contains(&v) {
+            seen.insert(((u / cell) as u32, (v / cell) as u32));
+        }
+    }
+    seen.len() as f64 / (nu * nv)
+}
+
 /// The candidates published (indices, best first) and where the chosen one is among them: the
 /// top `k`; a choice held below them takes the last place, so it is always published.
 fn published(k: usize, chosen: Option<usize>) -> (Vec<usize>, Option<usize>) {
@@ -880,6 +906,47 @@ mod tests {
     use super::*;
     use crate::geometry::Rigid;
     use glam::{DQuat, DVec3};
+
+    #[test]
+    fn a_trajectory_s_coverage_counts_the_columns_its_points_fill() {
+        // Points every 5 cm over the first metre of the bucket's trajectory from its right edge,
+        // at UTM-sized coordinates and a heading of 120°: two of its five 0.5 m columns across,
+        // all three along, hold one; 6 of 15.
+        let params = Params::default();
+        let b = &params.bucket;
+        let origin = DVec2::new(500_000.0, 6_500_000.0);
+        let heading = 120f64.to_radians();
+        let along = DVec2::from_angle(heading);
+        let pose = Pose {
+            position: origin,
+            heading,
+            score: 1.0,
+            volume: 1.0,
+        };
+        let mut points = Vec::new();
+        for i in 0..(b.depth_m / 0.05) as i32 {
+            for j in 0..20 {
+                let (u, v) = (
+                    0.025 + 0.05 * f64::from(i),
+                    0.025 + 0.05 * f64::from(j) - b.width_m / 2.0,
+                );
+                let xy = origin + along * u + along.perp() * v;
+                points.push(crate::cloud::CloudPoint {
+                    position: xy.extend(30.0),
+                    feature: None,
+                });
+            }
+        }
+        let c = trajectory_coverage(&points, &pose, &params);
+        assert_eq!((b.column_m, b.width_m, b.depth_m), (0.5, 2.5, 1.5));
+        assert!((c - 0.4).abs() < 1e-12, "{c}");
+        // Turned away by 180°: the same points lie behind the attack point.
+        let behind = Pose {
+            heading: heading + std::f64::consts::PI,
+            ..pose
+        };
+        assert_eq!(trajectory_coverage(&points, &behind, &params), 0.0);
+    }
 
     fn mount() -> MountParams {
         MountParams {

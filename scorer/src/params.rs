@@ -430,10 +430,12 @@ pub struct HysteresisParams {
     pub match_distance_m: f64,
     /// …and this heading difference, degrees.
     pub match_heading_deg: f64,
-    /// A chosen pose with no successor (no candidate within the gates: out of view, or its
-    /// trajectory seen too little this sweep) is held from its last sighting for this many sweeps,
-    /// flagged `CHOSEN_UNSEEN`, before it is gone (0: gone at once). A best clearly better than
-    /// its last score (`max-deficit`) takes over at once.
+    /// A chosen pose with no successor (no candidate within the gates) is held from its last
+    /// sighting, flagged `CHOSEN_UNSEEN`: while the sweeps do not see its place (its trajectory in
+    /// less than `candidates.min-coverage` of its columns: out of view, or to the side of a
+    /// nodding scanner), and for this many sweeps that see it with no candidate there; then it
+    /// is gone (0: gone at once). A best clearly better than its last score (`max-deficit`) takes
+    /// over at once.
     pub unseen_sweeps: u32,
     /// The chosen pose is gone (scooped out) when its successor's trajectory holds less than this
     /// fraction of the volume it held when it was chosen.
