@@ -49,6 +49,18 @@ struct Chosen {
     unseen: u32,
 }
 
+/// What a sweep saw of the chosen pose's place, when no candidate was there.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PlaceView {
+    /// Its trajectory was seen (in `min-coverage` of its columns), with no candidate on it.
+    Seen,
+    /// It lies within the sweep's view but was not seen: to the side of a nodding scanner,
+    /// behind something.
+    Hidden,
+    /// It lies beyond everything the sweep saw (the machine moved on, a position jump).
+    Away,
+}
+
 /// The outcome of one sweep.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Choice {
@@ -138,19 +150,19 @@ impl Chooser {
     /// Chooses among this sweep's candidates, `ranked` best first, as if the chosen place were
     /// always in view (see [`Chooser::update_observing`]).
     pub fn update(&mut self, ranked: &[Pose], p: &HysteresisParams) -> Choice {
-        self.update_observing(ranked, |_| true, p)
+        self.update_observing(ranked, |_| PlaceView::Seen, p)
     }
 
-    /// Chooses among this sweep's candidates, `ranked` best first. `observed` says whether this
-    /// sweep saw the chosen pose's place (its trajectory in at least `min-coverage` of its
-    /// columns); it is asked only when the pose has no successor. A place not seen is held for
-    /// as long as it is not seen (a nodding scanner sees little to its sides, so a machine driving
-    /// along the face to the chosen place does not see it until it turns in); a place seen with
-    /// no candidate on it is held for `unseen-sweeps`, then gone.
+    /// Chooses among this sweep's candidates, `ranked` best first. `view` says what this sweep
+    /// saw of the chosen pose's place; it is asked only when the pose has no successor. A place
+    /// within the view but hidden is held while it stays hidden (a nodding scanner sees little
+    /// to its sides, so a machine driving along the face to the chosen place does not see it
+    /// until it turns in); a place seen with no candidate on it is held for `unseen-sweeps`,
+    /// then gone; a place beyond the view is gone at once.
     pub fn update_observing(
         &mut self,
         ranked: &[Pose],
-        observed: impl FnOnce(&Pose) -> bool,
+        view: impl FnOnce(&Pose) -> PlaceView,
         p: &HysteresisParams,
     ) -> Choice {
         let Some(best) = ranked.first() else {
@@ -213,7 +225,11 @@ impl Chooser {
                 && best.score <= c.pose.score + p.max_deficit * best.score.abs()
                 && p.unseen_sweeps > 0
             {
-                let unseen = c.unseen + u32::from(observed(&c.pose));
+                let unseen = match view(&c.pose) {
+                    PlaceView::Seen => c.unseen + 1,
+                    PlaceView::Hidden => c.unseen,
+                    PlaceView::Away => u32::MAX,
+                };
                 if unseen > p.unseen_sweeps {
                     return fresh(self, 0, true);
                 }
@@ -598,15 +614,21 @@ mod tests {
         let t0 = c.update(&[pose(0.0, 1.0), pose(3.0, 0.9)], &p).track;
         // Ten sweeps that do not see its place: held through all of them.
         for sweep in 0..10 {
-            let ch = c.update_observing(&[pose(3.0, 0.95)], |_| false, &p);
+            let ch = c.update_observing(&[pose(3.0, 0.95)], |_| PlaceView::Hidden, &p);
             assert!(ch.unseen && ch.track == t0, "sweep {sweep}: {ch:?}");
         }
         // Seen, with no candidate there: two sweeps more, then gone.
         for _ in 0..2 {
-            assert!(c.update_observing(&[pose(3.0, 0.95)], |_| true, &p).unseen);
+            assert!(
+                c.update_observing(&[pose(3.0, 0.95)], |_| PlaceView::Seen, &p)
+                    .unseen
+            );
         }
-        let ch = c.update_observing(&[pose(3.0, 0.95)], |_| true, &p);
+        let ch = c.update_observing(&[pose(3.0, 0.95)], |_| PlaceView::Seen, &p);
         assert!(ch.gone && ch.new && ch.track == t0 + 1, "{ch:?}");
+        // Beyond the view (the machine moved on): gone at once.
+        let ch = c.update_observing(&[pose(30.0, 0.95)], |_| PlaceView::Away, &p);
+        assert!(ch.gone && ch.new && ch.track == t0 + 2, "{ch:?}");
     }
 
     #[test]

@@ -24,7 +24,7 @@
 use crate::cloud::{CloudCounters, CloudPoint, VoxelCloud};
 use crate::frame::LocalFrame;
 use crate::geometry::{Mount, MountParams, PoseTrack, StampedPose};
-use crate::hysteresis::{Choice, Chooser, Pose};
+use crate::hysteresis::{Choice, Chooser, PlaceView, Pose};
 use crate::params::{EchoChoice, Params};
 use crate::pipeline::{Candidate, Detail, SweepResult, complete, score_cloud};
 use crate::registration::{Placement, Registrar, RegistrationState};
@@ -760,11 +760,9 @@ impl Scorer {
                 ..Choice::default()
             }
         } else {
-            let observed = |c: &Pose| {
-                trajectory_coverage(&points, c, &self.params) >= self.params.candidates.min_coverage
-            };
+            let view = |c: &Pose| place_view(&points, c, &self.params);
             self.chooser
-                .update_observing(&ranked, observed, &self.params.hysteresis)
+                .update_observing(&ranked, view, &self.params.hysteresis)
         };
         if let Some(i) = choice.index {
             complete(&result.surfaces, &mut result.candidates[i], &self.params);
@@ -837,6 +835,26 @@ fn worth_completing(
             i < k || near || away
         })
         .collect()
+}
+
+/// What the sweep's points saw of a pose's place: its trajectory in `min-coverage` of its columns
+/// (seen), or not but within the points' extent in the ground plane (hidden), or beyond it (away).
+fn place_view(points: &[crate::cloud::CloudPoint], pose: &Pose, params: &Params) -> PlaceView {
+    if trajectory_coverage(points, pose, params) >= params.candidates.min_coverage {
+        return PlaceView::Seen;
+    }
+    // Relative to the pose, so UTM-sized coordinates lose nothing.
+    let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+    for p in points {
+        let d = p.position.truncate() - pose.position;
+        lo = lo.min(d);
+        hi = hi.max(d);
+    }
+    if lo.cmple(DVec2::ZERO).all() && hi.cmpge(DVec2::ZERO).all() {
+        PlaceView::Hidden
+    } else {
+        PlaceView::Away
+    }
 }
 
 /// The fraction of the bucket trajectory's columns (`bucket.column-m` squares ahead of the pose)
@@ -937,6 +955,13 @@ mod tests {
                 });
             }
         }
+        // And four points 50 m around, which span the view without touching the trajectory.
+        for d in [(50.0, 0.0), (-50.0, 0.0), (0.0, 50.0), (0.0, -50.0)] {
+            points.push(crate::cloud::CloudPoint {
+                position: (origin + DVec2::from(d)).extend(30.0),
+                feature: None,
+            });
+        }
         let c = trajectory_coverage(&points, &pose, &params);
         assert_eq!((b.column_m, b.width_m, b.depth_m), (0.5, 2.5, 1.5));
         assert!((c - 0.4).abs() < 1e-12, "{c}");
@@ -946,6 +971,23 @@ mod tests {
             ..pose
         };
         assert_eq!(trajectory_coverage(&points, &behind, &params), 0.0);
+        // A place among the points whose trajectory they do not cover is hidden; one beyond
+        // them, away; one they cover, seen.
+        assert_eq!(place_view(&points, &pose, &params), PlaceView::Hidden);
+        let lax = Params {
+            candidates: crate::params::CandidateParams {
+                min_coverage: 0.4,
+                ..params.candidates.clone()
+            },
+            ..params.clone()
+        };
+        assert_eq!(place_view(&points, &pose, &lax), PlaceView::Seen);
+        assert_eq!(place_view(&points, &behind, &params), PlaceView::Hidden);
+        let far = Pose {
+            position: origin + DVec2::new(3000.0, 0.0),
+            ..pose
+        };
+        assert_eq!(place_view(&points, &far, &params), PlaceView::Away);
     }
 
     fn mount() -> MountParams {

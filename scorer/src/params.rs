@@ -434,7 +434,7 @@ pub struct HysteresisParams {
     /// sighting, flagged `CHOSEN_UNSEEN`: while the sweeps do not see its place (its trajectory in
     /// less than `candidates.min-coverage` of its columns: out of view, or to the side of a
     /// nodding scanner), and for this many sweeps that see it with no candidate there; then it
-    /// is gone (0: gone at once). A best clearly better than its last score (`max-deficit`) takes
+    /// is gone (0: gone at once). A place beyond everything the sweep saw is gone at once. A best clearly better than its last score (`max-deficit`) takes
     /// over at once.
     pub unseen_sweeps: u32,
     /// The chosen pose is gone (scooped out) when its successor's trajectory holds less than this
