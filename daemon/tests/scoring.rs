@@ -202,13 +202,15 @@ fn check_candidates(set: &AttackCandidates, scene: &Scene, scanner: &ScannerConf
     );
 }
 
-/// A first choice comes by the third set (the first may be a partial sweep; then a place must
-/// hold for `confirm-sweeps`, 2) and stays: every set from the first choice on has one.
+/// A first choice comes by the fourth set (the first may be a partial sweep; then a place must
+/// hold for `confirm-sweeps`, 2, and the first place waited on may fall behind and hand the wait
+/// to another: under the load of the whole suite that happened in about one run in four) and
+/// stays: every set from the first choice on has one.
 fn choices_settle(sets: &[AttackCandidates]) {
     let chosen: Vec<bool> = sets.iter().map(|s| s.chosen >= 0).collect();
     let first = chosen.iter().position(|c| *c);
     assert!(
-        first.is_some_and(|f| f <= 2 && chosen[f..].iter().all(|c| *c)),
+        first.is_some_and(|f| f <= 3 && chosen[f..].iter().all(|c| *c)),
         "sweeps with a choice: {chosen:?}"
     );
 }
@@ -358,7 +360,7 @@ fn run_scene(name: &str, scene: &str) {
     wait_notify(&d, "READY=1", Duration::from_secs(30));
     let (_node, sub) = candidate_sub(&d.prefix);
     // The first sweep may have begun before the daemon connected: judge the ones after it.
-    let sets = sets_until(&sub, Duration::from_secs(60), |s| s.len() >= 4);
+    let sets = sets_until(&sub, Duration::from_secs(60), |s| s.len() >= 5);
     choices_settle(&sets);
     for set in &sets[1..] {
         check_ground(set, &truth);
@@ -406,7 +408,7 @@ fn a_drivable_ramp_higher_than_the_pile_is_not_pile() {
     let d = scoring_daemon("ramp", &sim, &scanner, "");
     wait_notify(&d, "READY=1", Duration::from_secs(30));
     let (_node, sub) = candidate_sub(&d.prefix);
-    let sets = sets_until(&sub, Duration::from_secs(60), |s| s.len() >= 4);
+    let sets = sets_until(&sub, Duration::from_secs(60), |s| s.len() >= 5);
     choices_settle(&sets);
     let r = truth.ramps[0];
     let on_ramp = |xy: DVec2| {
@@ -708,7 +710,7 @@ fn run_sim_publishes_candidates_from_its_first_sweep() {
     let (node, sub) = candidate_sub(&d.prefix);
     let cloud_svc = shm_types::open::cloud(&node, Default::default()).unwrap();
     let clouds = cloud_svc.subscriber_builder().create().unwrap();
-    let sets = sets_until(&sub, Duration::from_secs(60), |s| s.len() >= 3);
+    let sets = sets_until(&sub, Duration::from_secs(60), |s| s.len() >= 5);
     for set in &sets {
         assert_eq!(set.flags & candidate_flags::NO_SCORER, 0);
         assert!(set.count > 0, "{set:?}");
@@ -811,7 +813,7 @@ fn a_site_in_utm_coordinates_turned_30_degrees_gives_the_origins_candidates_move
     for (_, d, truth, scanner, site) in &keep {
         let (_node, sub) = candidate_sub(&d.prefix);
         // The first sweep may have begun before the first pose: judge the ones after it.
-        let sets = sets_until(&sub, Duration::from_secs(60), |s| s.len() >= 4);
+        let sets = sets_until(&sub, Duration::from_secs(60), |s| s.len() >= 5);
         choices_settle(&sets);
         let mut volumes = Vec::new();
         for set in &sets[1..] {

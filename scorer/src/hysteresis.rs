@@ -182,15 +182,24 @@ impl Chooser {
                 .map(|(_, i, k)| (i, k))
         };
         if self.chosen.is_none() && p.confirm_sweeps > 1 {
-            // The place a first choice waits on holds if any pose there scores within the margin:
-            // its best-scoring one within the gates (`ranked` is best first), whichever heading
-            // offset that is. Once chosen, a pose is followed strictly (`successor_of`), so that
-            // it does not hop between the offsets of one foot point.
+            // The place a first choice waits on is a foot point: its pose nearest in position
+            // within the gates, and of that foot point's heading offsets (which share its
+            // position) the best-scoring, since `ranked` is best first and the first of equals
+            // is taken. Once chosen, a pose is followed strictly (`successor_of`), so that it
+            // does not hop between the offsets of one foot point. (Confirmed by the strict
+            // successor, a first choice came late under load: the far-pile and ramp scoring
+            // tests failed 2 runs in 3. By the best pose within the gates, it came early from
+            // 20 m and jumped later: `pile-eval robustness` lost 0 jumps in 7 rows.)
             let pending = best_pending(self, best);
             let at_place = ranked
                 .iter()
                 .enumerate()
-                .find(|(_, k)| within(k, &pending, p))
+                .filter(|(_, k)| within(k, &pending, p))
+                .min_by(|a, b| {
+                    let da = (a.1.position - pending.position).length();
+                    let db = (b.1.position - pending.position).length();
+                    da.total_cmp(&db)
+                })
                 .map(|(i, k)| (i, *k));
             return self.confirm(ranked, at_place, p);
         }
@@ -222,8 +231,8 @@ impl Chooser {
             // of view as the machine turned to drive to it sent a planner across the pile and
             // back.
             if let Some(c) = self.chosen
-                && best.score <= c.pose.score + p.max_deficit * best.score.abs()
                 && p.unseen_sweeps > 0
+                && best.score <= c.pose.score + p.max_deficit * best.score.abs()
             {
                 let unseen = match view(&c.pose) {
                     PlaceView::Seen => c.unseen + 1,

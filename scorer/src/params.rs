@@ -434,7 +434,10 @@ pub struct HysteresisParams {
     /// sighting, flagged `CHOSEN_UNSEEN`: while the sweeps do not see its place (its trajectory in
     /// less than `candidates.min-coverage` of its columns: out of view, or to the side of a
     /// nodding scanner), and for this many sweeps that see it with no candidate there; then it
-    /// is gone (0: gone at once). A place beyond everything the sweep saw is gone at once. A best clearly better than its last score (`max-deficit`) takes
+    /// is gone. A place beyond everything the sweep saw is gone at once. 0 (the default) turns the
+    /// hold off: a pose with no successor is gone at once. Off by default because on the approach
+    /// from 20 m (`pile-eval robustness`) a far place hidden in a sweep was held and then left,
+    /// which cost jumps (docs/results.md). A best clearly better than its last score (`max-deficit`) takes
     /// over at once.
     pub unseen_sweeps: u32,
     /// The chosen pose is gone (scooped out) when its successor's trajectory holds less than this
@@ -456,7 +459,7 @@ impl Default for HysteresisParams {
             max_deficit: 0.2,
             match_distance_m: 0.5,
             match_heading_deg: 15.0,
-            unseen_sweeps: 2,
+            unseen_sweeps: 0,
             gone_volume_fraction: 0.5,
             smoothing: 0.4,
             confirm_sweeps: 2,

@@ -5,13 +5,16 @@
 //! noisy scores is then mostly the luckiest, it hops between near-equal places, and a held
 //! choice's own score dips below it by a quarter in single sweeps. Each candidate's score is
 //! therefore an exponential average over the sweeps its place was seen in: the previous sweep's
-//! candidate within the hysteresis gates (`match-distance-m`, `match-heading-deg`), nearest in
-//! position and heading together ([`crate::hysteresis::place_gap`]), is the same place, and the new score is α·raw + (1 − α)·previous (`hysteresis.smoothing` = α; 1 turns it
-//! off). Registered poses stay where they are in the world while the machine drives, so the
+//! candidate within the hysteresis gates (`match-distance-m`, `match-heading-deg`), the nearest in
+//! position, is the same place, and the new score is α·raw + (1 − α)·previous
+//! (`hysteresis.smoothing` = α; 1 turns it off). Of a foot point's heading offsets, which share
+//! its position, the first of the last sweep's is taken for all: matched each to its own (by
+//! position and heading together, as the chooser follows a held pose), a first choice came late
+//! in one run of the daemon's scoring tests in 24, and the change was not measured further. Registered poses stay where they are in the world while the machine drives, so the
 //! places match by world position. The ranking, the hysteresis and the published scores all use
 //! the smoothed score; a single sweep (`pile-eval`) is unchanged.
 
-use crate::hysteresis::place_gap;
+use crate::hysteresis::heading_diff;
 use glam::DVec2;
 
 /// A place and its smoothed score, from the previous sweep.
@@ -56,7 +59,7 @@ impl Smoother {
         let mut next = Vec::with_capacity(poses.len());
         for ((p, h), score) in poses.iter().zip(scores.iter_mut()) {
             let (kx, ky) = key(*p);
-            let mut best: Option<(f64, f64)> = None; // (gap, previous score)
+            let mut best: Option<(f64, f64)> = None; // (distance, previous score)
             for dx in -1..=1 {
                 for dy in -1..=1 {
                     for &i in index
@@ -64,16 +67,12 @@ impl Smoother {
                         .map_or(&[][..], Vec::as_slice)
                     {
                         let s = &self.last[i];
-                        let gap = place_gap(
-                            (s.position, s.heading),
-                            (*p, *h),
-                            match_distance,
-                            match_heading,
-                        );
-                        if let Some(g) = gap
-                            && best.is_none_or(|b| g < b.0)
+                        let d = (s.position - *p).length();
+                        if d <= match_distance
+                            && heading_diff(s.heading, *h) <= match_heading
+                            && best.is_none_or(|b| d < b.0)
                         {
-                            best = Some((g, s.score));
+                            best = Some((d, s.score));
                         }
                     }
                 }
@@ -117,22 +116,6 @@ mod tests {
         let mut fourth = [9.0];
         s.apply(&[(DVec2::new(0.2, 0.0), 0.5)], &mut fourth, 1.0, 0.5, 0.3);
         assert_eq!(fourth, [9.0]);
-    }
-
-    #[test]
-    fn a_place_keeps_its_own_heading_variant_s_score() {
-        // One foot point tried at 0° and 10° off: the 0° pose of the next sweep, 5 cm along the
-        // foot, is the 0° pose of the last (nearer by position is the 10° one, 0 m away).
-        let mut s = Smoother::default();
-        let p0 = DVec2::new(8.0, 2.0);
-        let off = 10f64.to_radians();
-        let gate = 15f64.to_radians();
-        let mut first = [1.0, 0.2];
-        s.apply(&[(p0, 0.0), (p0, off)], &mut first, 0.5, 0.5, gate);
-        let mut second = [1.0, 0.2];
-        let moved = p0 + DVec2::new(0.0, 0.05);
-        s.apply(&[(moved, 0.0), (p0, off)], &mut second, 0.5, 0.5, gate);
-        assert_eq!(second, [1.0, 0.2], "each variant averaged with itself");
     }
 
     #[test]
