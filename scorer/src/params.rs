@@ -435,9 +435,8 @@ pub struct HysteresisParams {
     /// less than `candidates.min-coverage` of its columns: out of view, or to the side of a
     /// nodding scanner), and for this many sweeps that see it with no candidate there; then it
     /// is gone. A place beyond everything the sweep saw is gone at once. 0 (the default) turns the
-    /// hold off: a pose with no successor is gone at once. Off by default because on the approach
-    /// from 20 m (`pile-eval robustness`) a far place hidden in a sweep was held and then left,
-    /// which cost jumps (docs/results.md). A best clearly better than its last score (`max-deficit`) takes
+    /// hold off: a pose with no successor is gone at once. Off by default until it is measured
+    /// with the planner on the landed code (docs/results.md, "A choice out of sight"). A best clearly better than its last score (`max-deficit`) takes
     /// over at once.
     pub unseen_sweeps: u32,
     /// The chosen pose is gone (scooped out) when its successor's trajectory holds less than this
