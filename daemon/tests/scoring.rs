@@ -202,16 +202,37 @@ fn check_candidates(set: &AttackCandidates, scene: &Scene, scanner: &ScannerConf
     );
 }
 
-/// A first choice comes by the fourth set (the first may be a partial sweep; then a place must
-/// hold for `confirm-sweeps`, 2, and the first place waited on may fall behind and hand the wait
-/// to another: under the load of the whole suite that happened in about one run in four) and
-/// stays: every set from the first choice on has one.
+/// Sets until a first choice has come and held for one more set, at least `min` of them, and at
+/// most `min + 3` (a choice that never comes fails [`choices_settle`], not the wait).
+fn settled(min: usize) -> impl FnMut(&[AttackCandidates]) -> bool {
+    move |s| {
+        let first = s.iter().position(|c| c.chosen >= 0);
+        s.len() >= min && (first.is_some_and(|f| s.len() >= f + 2) || s.len() >= min + 3)
+    }
+}
+
+/// A first choice comes by the fifth set and stays: every set from the first choice on has one.
+/// The first set may be a partial sweep; then a place must hold for `confirm-sweeps`, 2, and the
+/// first place waited on may fall behind and hand the wait to another. Idle, the choice came in the
+/// second or third set; under the load of the whole suite on two cores, in the fourth in about one
+/// run in four and once in the fifth (the far pile, its best place hopping between near-equal
+/// flanks).
 fn choices_settle(sets: &[AttackCandidates]) {
     let chosen: Vec<bool> = sets.iter().map(|s| s.chosen >= 0).collect();
     let first = chosen.iter().position(|c| *c);
+    let seen: Vec<String> = sets
+        .iter()
+        .map(|s| {
+            let b = &s.candidates[0];
+            format!(
+                "{} lines, best {:.4} at ({:.2}, {:.2})",
+                s.lines, b.score, b.position[0], b.position[1]
+            )
+        })
+        .collect();
     assert!(
-        first.is_some_and(|f| f <= 3 && chosen[f..].iter().all(|c| *c)),
-        "sweeps with a choice: {chosen:?}"
+        first.is_some_and(|f| f <= 4 && f + 2 <= sets.len() && chosen[f..].iter().all(|c| *c)),
+        "sweeps with a choice: {chosen:?}; the sweeps: {seen:#?}"
     );
 }
 
@@ -360,7 +381,7 @@ fn run_scene(name: &str, scene: &str) {
     wait_notify(&d, "READY=1", Duration::from_secs(30));
     let (_node, sub) = candidate_sub(&d.prefix);
     // The first sweep may have begun before the daemon connected: judge the ones after it.
-    let sets = sets_until(&sub, Duration::from_secs(60), |s| s.len() >= 5);
+    let sets = sets_until(&sub, Duration::from_secs(60), settled(5));
     choices_settle(&sets);
     for set in &sets[1..] {
         check_ground(set, &truth);
@@ -408,7 +429,7 @@ fn a_drivable_ramp_higher_than_the_pile_is_not_pile() {
     let d = scoring_daemon("ramp", &sim, &scanner, "");
     wait_notify(&d, "READY=1", Duration::from_secs(30));
     let (_node, sub) = candidate_sub(&d.prefix);
-    let sets = sets_until(&sub, Duration::from_secs(60), |s| s.len() >= 5);
+    let sets = sets_until(&sub, Duration::from_secs(60), settled(5));
     choices_settle(&sets);
     let r = truth.ramps[0];
     let on_ramp = |xy: DVec2| {
@@ -710,7 +731,7 @@ fn run_sim_publishes_candidates_from_its_first_sweep() {
     let (node, sub) = candidate_sub(&d.prefix);
     let cloud_svc = shm_types::open::cloud(&node, Default::default()).unwrap();
     let clouds = cloud_svc.subscriber_builder().create().unwrap();
-    let sets = sets_until(&sub, Duration::from_secs(60), |s| s.len() >= 5);
+    let sets = sets_until(&sub, Duration::from_secs(60), settled(5));
     for set in &sets {
         assert_eq!(set.flags & candidate_flags::NO_SCORER, 0);
         assert!(set.count > 0, "{set:?}");
@@ -813,7 +834,7 @@ fn a_site_in_utm_coordinates_turned_30_degrees_gives_the_origins_candidates_move
     for (_, d, truth, scanner, site) in &keep {
         let (_node, sub) = candidate_sub(&d.prefix);
         // The first sweep may have begun before the first pose: judge the ones after it.
-        let sets = sets_until(&sub, Duration::from_secs(60), |s| s.len() >= 5);
+        let sets = sets_until(&sub, Duration::from_secs(60), settled(5));
         choices_settle(&sets);
         let mut volumes = Vec::new();
         for set in &sets[1..] {
@@ -860,12 +881,14 @@ fn a_localisation_that_starts_late_costs_only_the_sweeps_before_it() {
     let d = scoring_daemon("late", &sim, &scanner, "");
     wait_notify(&d, "READY=1", Duration::from_secs(30));
     let (_node, sub) = candidate_sub(&d.prefix);
-    // Until three sweeps have been scored wholly after the first pose.
+    // Until three sweeps have been scored wholly after the first pose, and a choice has come
+    // after the start-over and held (see `settled`).
     let sets = sets_until(&sub, Duration::from_secs(90), |s| {
-        s.iter()
-            .filter(|c| c.flags & (candidate_flags::NO_POSE | candidate_flags::REBASED) == 0)
-            .count()
-            >= 3
+        let good = s
+            .iter()
+            .rposition(|c| c.flags & candidate_flags::REBASED != 0)
+            .map_or(&[][..], |r| &s[r + 1..]);
+        settled(3)(good)
     });
     let rebased: Vec<usize> = (0..sets.len())
         .filter(|&i| sets[i].flags & candidate_flags::REBASED != 0)
