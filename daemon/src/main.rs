@@ -35,6 +35,8 @@ RUN --sim OPTIONS:
     --frequency-hz F                  scan frequency (default: the device's; lms511 up to 100),
                                       at the finest resolution the device allows there
     --prefix NAME                     iceoryx2 prefix (default iox2_, as the tools use)
+    --config FILE                     score with FILE's [scorer], [debug] and [log] (the lidar,
+                                      the tilt unit and the mount are the simulator's)
 
 REPLAY OPTIONS:
     --speed X                         X times the recording's pace (default 1: real time)
@@ -282,7 +284,18 @@ fn main() {
                     poses_after,
                     follow_poses,
                 };
-                let (cfg, handle) = simulated(&device, &scene, opts);
+                // Read before the simulator starts, so that a bad file stops nothing.
+                let file = config_path
+                    .as_deref()
+                    .map(|path| pilepose_config::load(path).unwrap_or_else(|e| fail(2, e)));
+                let (mut cfg, handle) = simulated(&device, &scene, opts);
+                // The simulator decides the lidar, the tilt unit and the mount; FILE the rest.
+                if let (Some(file), Some(path)) = (file, &config_path) {
+                    cfg.scorer = file.scorer;
+                    cfg.debug = file.debug;
+                    cfg.log = file.log;
+                    eprintln!("pileposed: [scorer], [debug] and [log] from {path}");
+                }
                 (cfg, None, Some(handle))
             } else {
                 let path = config_path

@@ -193,6 +193,7 @@ fn bad_config_is_a_clear_error_and_a_non_zero_exit() {
     for args in [
         vec!["check-config", f.to_str().unwrap()],
         vec!["run", "--config", f.to_str().unwrap()],
+        vec!["run", "--sim", "--config", f.to_str().unwrap()],
     ] {
         let (code, err) = pileposed(&args);
         assert_eq!(code, Some(2), "{args:?}");

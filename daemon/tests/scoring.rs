@@ -1063,3 +1063,30 @@ fn bad_vehicle_poses_are_refused_counted_and_flagged() {
         "{st:?}"
     );
 }
+
+#[test]
+fn run_sim_scores_with_the_config_file_s_scorer() {
+    // `run --sim --config FILE`: the simulator's lidar, tilt unit and mount, FILE's [scorer].
+    let prefix = format!("ppt{}simcfg_", std::process::id());
+    let dir = std::env::temp_dir().join(format!("pileposed-test-{}-simcfg", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("scorer.toml");
+    std::fs::write(&file, "[scorer]\ntop-k = 3\n").unwrap();
+    let (_node, sub) = candidate_sub(&prefix);
+    let mut d = spawn_sim_daemon(dir, &prefix, &["--config", file.to_str().unwrap()]);
+    wait_notify(&d, "READY=1", Duration::from_secs(20));
+    let sets = sets_until(&sub, Duration::from_secs(60), |s| {
+        s.iter().filter(|c| c.count > 0).count() >= 2
+    });
+    let counts: Vec<u32> = sets.iter().map(|c| c.count).collect();
+    // The twin cones give the default top-k, 8, from the first sweep on.
+    assert!(counts.iter().all(|&n| n <= 3), "{counts:?}");
+    assert!(
+        counts.iter().filter(|&&n| n == 3).count() >= 2,
+        "{counts:?}"
+    );
+    let (code, _) = sigterm(&mut d);
+    assert_eq!(code, Some(0));
+    let log = std::fs::read_to_string(d.dir.join("stderr.log")).unwrap();
+    assert!(log.contains("[scorer], [debug] and [log] from"), "{log}");
+}

@@ -434,10 +434,10 @@ pub struct HysteresisParams {
     /// sighting, flagged `CHOSEN_UNSEEN`: while the sweeps do not see its place (its trajectory in
     /// less than `candidates.min-coverage` of its columns: out of view, or to the side of a
     /// nodding scanner), and for this many sweeps that see it with no candidate there; then it
-    /// is gone. A place beyond everything the sweep saw is gone at once. 0 (the default) turns the
-    /// hold off: a pose with no successor is gone at once. Off by default until it is measured
-    /// with the planner on the landed code (docs/results.md, "A choice out of sight"). A best clearly better than its last score (`max-deficit`) takes
-    /// over at once.
+    /// is gone. A place beyond everything the sweep saw is gone at once, and a best clearly better
+    /// than its last score (`max-deficit`) takes over at once. 0 turns the hold off: a pose with
+    /// no successor is gone at once. The default, 2, took a planner driving to its choice from 36
+    /// changes of place to 9 in 12 runs (docs/results.md, "A choice out of sight").
     pub unseen_sweeps: u32,
     /// The chosen pose is gone (scooped out) when its successor's trajectory holds less than this
     /// fraction of the volume it held when it was chosen.
@@ -458,7 +458,7 @@ impl Default for HysteresisParams {
             max_deficit: 0.2,
             match_distance_m: 0.5,
             match_heading_deg: 15.0,
-            unseen_sweeps: 0,
+            unseen_sweeps: 2,
             gone_volume_fraction: 0.5,
             smoothing: 0.4,
             confirm_sweeps: 2,
