@@ -117,7 +117,7 @@ fn log_choice(out: &SweepOutput) {
     }
     let c = &out.result.candidates[i];
     log::info!(
-        "sweep {}: attack at ({:.2}, {:.2}) heading {:.1}°, score {:.3} (D_C {:.3}/m, D_S {:.3}, {:.2} m³ in reach){}",
+        "sweep {}: attack at ({:.2}, {:.2}) heading {:.1}°, score {:.3} (D_C {:.3}/m, D_S {:.3}, {:.2} m³ in reach): {}",
         out.sweep_id,
         c.position.x,
         c.position.y,
@@ -126,11 +126,9 @@ fn log_choice(out: &SweepOutput) {
         c.q.dc,
         c.q.ds,
         c.q.volume,
-        if out.choice.gone {
-            "; the previous one is gone"
-        } else {
-            ""
-        }
+        out.choice
+            .change
+            .map_or("a new choice", scorer::hysteresis::Change::describe)
     );
 }
 

@@ -1076,7 +1076,7 @@ fn run_sim_scores_with_the_config_file_s_scorer() {
     let mut d = spawn_sim_daemon(dir, &prefix, &["--config", file.to_str().unwrap()]);
     wait_notify(&d, "READY=1", Duration::from_secs(20));
     let sets = sets_until(&sub, Duration::from_secs(60), |s| {
-        s.iter().filter(|c| c.count > 0).count() >= 2
+        s.iter().filter(|c| c.count > 0).count() >= 2 && s.iter().any(|c| chosen(c).is_some())
     });
     let counts: Vec<u32> = sets.iter().map(|c| c.count).collect();
     // The twin cones give the default top-k, 8, from the first sweep on.
@@ -1089,4 +1089,6 @@ fn run_sim_scores_with_the_config_file_s_scorer() {
     assert_eq!(code, Some(0));
     let log = std::fs::read_to_string(d.dir.join("stderr.log")).unwrap();
     assert!(log.contains("[scorer], [debug] and [log] from"), "{log}");
+    // The log says why the choice changed: here, that it is the first.
+    assert!(log.contains("m³ in reach): a first choice"), "{log}");
 }

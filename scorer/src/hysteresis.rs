@@ -61,6 +61,44 @@ pub enum PlaceView {
     Away,
 }
 
+/// Why the choice changed, for the log: a person asking "why did it move?" wants the rule that
+/// fired, not only that it did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Change {
+    /// A first choice: one place held within the margin of the best for `confirm-sweeps` sweeps.
+    First,
+    /// A challenger beat the choice by the margin for `sweeps` sweeps in a row.
+    Challenger,
+    /// The choice fell behind the best by more than `max-deficit`.
+    FellBehind,
+    /// No candidate where the choice was, and no hold (`unseen-sweeps` 0, or the best clearly
+    /// better than the choice's last score).
+    NoSuccessor,
+    /// Its place was seen with no candidate on it for more than `unseen-sweeps` sweeps.
+    SeenEmpty,
+    /// Its place lies beyond everything the sweep saw (the machine moved on, a position jump).
+    Away,
+    /// Its successor's trajectory holds less than `gone-volume-fraction` of what it held.
+    Scooped,
+}
+
+impl Change {
+    /// The rule in a few words, for the log line that announces the new choice.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Change::First => "a first choice",
+            Change::Challenger => "a challenger beat the choice by the margin for `sweeps` sweeps",
+            Change::FellBehind => "the choice fell behind the best by more than `max-deficit`",
+            Change::NoSuccessor => "no candidate where the choice was",
+            Change::SeenEmpty => {
+                "the choice's place was seen with no candidate for `unseen-sweeps` sweeps"
+            }
+            Change::Away => "the choice's place is out of the sweep's view",
+            Change::Scooped => "the choice's material was scooped out",
+        }
+    }
+}
+
 /// The outcome of one sweep.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Choice {
@@ -77,6 +115,8 @@ pub struct Choice {
     pub unseen: bool,
     /// Identifies the choice: bumped every time it changes.
     pub track: u32,
+    /// Why it changed, when `new`.
+    pub change: Option<Change>,
 }
 
 /// The chooser's state across sweeps.
@@ -206,7 +246,7 @@ impl Chooser {
         let successor = self
             .chosen
             .and_then(|c| successor_of(&c.pose).map(|(i, k)| (i, k, c)));
-        let fresh = |this: &mut Chooser, i: usize, gone: bool| {
+        let fresh = |this: &mut Chooser, i: usize, gone: bool, why: Change| {
             this.tracks += 1;
             this.chosen = Some(Chosen {
                 pose: ranked[i],
@@ -220,6 +260,7 @@ impl Chooser {
                 new: true,
                 gone,
                 track: this.tracks,
+                change: Some(why),
                 ..Choice::default()
             }
         };
@@ -240,7 +281,12 @@ impl Chooser {
                     PlaceView::Away => u32::MAX,
                 };
                 if unseen > p.unseen_sweeps {
-                    return fresh(self, 0, true);
+                    let why = if unseen == u32::MAX {
+                        Change::Away
+                    } else {
+                        Change::SeenEmpty
+                    };
+                    return fresh(self, 0, true, why);
                 }
                 self.chosen = Some(Chosen { unseen, ..c });
                 self.challenger = None;
@@ -252,7 +298,12 @@ impl Chooser {
                 };
             }
             let gone = self.chosen.is_some();
-            return fresh(self, 0, gone);
+            let why = if gone {
+                Change::NoSuccessor
+            } else {
+                Change::First
+            };
+            return fresh(self, 0, gone, why);
         };
         if succ.volume < p.gone_volume_fraction * chosen.volume_when_chosen {
             // Scooped out: pick again among the rest (not the hollowed spot itself).
@@ -260,7 +311,7 @@ impl Chooser {
                 .iter()
                 .position(|k| !within(k, &chosen.pose, p))
                 .unwrap_or(0);
-            return fresh(self, other, true);
+            return fresh(self, other, true, Change::Scooped);
         }
         self.chosen = Some(Chosen {
             pose: succ,
@@ -271,7 +322,7 @@ impl Chooser {
         // A held choice that has fallen clearly behind (by more than `max-deficit` of the best)
         // is no longer worth holding: the best takes over at once.
         if si != 0 && best.score > succ.score + p.max_deficit * best.score.abs() {
-            return fresh(self, 0, false);
+            return fresh(self, 0, false, Change::FellBehind);
         }
         if si == 0 || best.score <= succ.score + margin {
             self.challenger = None;
@@ -287,7 +338,7 @@ impl Chooser {
             _ => 1,
         };
         if count >= p.sweeps {
-            return fresh(self, 0, false);
+            return fresh(self, 0, false, Change::Challenger);
         }
         self.challenger = Some((*best, count));
         Choice {
@@ -337,6 +388,7 @@ impl Chooser {
             index: Some(index),
             new: true,
             track: self.tracks,
+            change: Some(Change::First),
             ..Choice::default()
         }
     }
@@ -378,6 +430,7 @@ mod tests {
         let mut c = Chooser::new();
         let first = c.update(&ranked(vec![pose(0.0, 1.0), pose(5.0, 0.9)]), &p);
         assert!(first.new && first.index == Some(0));
+        assert_eq!(first.change, Some(Change::First));
         // The other one is better, but within the margin: held, no count.
         let r = ranked(vec![pose(0.05, 1.0), pose(5.0, 1.05)]);
         let ch = c.update(&r, &p);
@@ -390,6 +443,7 @@ mod tests {
             ]);
             let ch = c.update(&r, &p);
             assert_eq!(ch.new, sweep == 2, "sweep {sweep}: {ch:?}");
+            assert_eq!(ch.change, (sweep == 2).then_some(Change::Challenger));
             assert_eq!(r[ch.index.unwrap()].position.x > 4.0, sweep == 2);
         }
         assert!((c.chosen().unwrap().position.x - 5.02).abs() < 1e-12);
@@ -453,6 +507,7 @@ mod tests {
         assert!(ch.held && !ch.new);
         let ch = c.update(&ranked(vec![pose(0.0, 0.75), pose(-5.0, 1.0)]), &p);
         assert!(ch.new && !ch.gone, "{ch:?}");
+        assert_eq!(ch.change, Some(Change::FellBehind));
         assert_eq!(c.chosen().unwrap().position.x, -5.0);
     }
 
@@ -606,10 +661,12 @@ mod tests {
             ch.new && ch.gone && !ch.unseen && ch.track == t0 + 1,
             "{ch:?}"
         );
+        assert_eq!(ch.change, Some(Change::SeenEmpty));
         // A best clearly better than the unseen choice's last score takes over at once.
         let t1 = c.update(&[pose(10.0, 1.0)], &p).track;
         let ch = c.update(&[pose(20.0, 1.3)], &p);
         assert!(ch.new && ch.gone && ch.track == t1 + 1, "{ch:?}");
+        assert_eq!(ch.change, Some(Change::NoSuccessor));
         assert_eq!(c.chosen().unwrap().position.x, 20.0);
     }
 
@@ -635,9 +692,11 @@ mod tests {
         }
         let ch = c.update_observing(&[pose(3.0, 0.95)], |_| PlaceView::Seen, &p);
         assert!(ch.gone && ch.new && ch.track == t0 + 1, "{ch:?}");
+        assert_eq!(ch.change, Some(Change::SeenEmpty));
         // Beyond the view (the machine moved on): gone at once.
         let ch = c.update_observing(&[pose(30.0, 0.95)], |_| PlaceView::Away, &p);
         assert!(ch.gone && ch.new && ch.track == t0 + 2, "{ch:?}");
+        assert_eq!(ch.change, Some(Change::Away));
     }
 
     #[test]
@@ -651,11 +710,13 @@ mod tests {
         // It left the view, and is not held unseen: the best of what is left, at once.
         let ch = c.update(&[pose(3.0, 0.5)], &p);
         assert!(ch.new && ch.gone && ch.track == t0 + 1);
+        assert_eq!(ch.change, Some(Change::NoSuccessor));
         // Its material is scooped: the successor holds a fifth of the volume.
         let mut scooped = pose(3.0, 0.9);
         scooped.volume = 0.2;
         let ch = c.update(&ranked(vec![scooped, pose(8.0, 0.4)]), &p);
         assert!(ch.new && ch.gone);
+        assert_eq!(ch.change, Some(Change::Scooped));
         assert_eq!(c.chosen().unwrap().position.x, 8.0, "not the hollowed spot");
         // Nothing at all: no choice.
         let ch = c.update(&[], &p);
@@ -680,6 +741,7 @@ mod tests {
         let r = ranked(vec![pose(0.15, 0.95), pose(10.1, 1.0)]);
         let ch = c.update(&r, &p);
         assert!(ch.new && !ch.held && ch.track == 1, "{ch:?}");
+        assert_eq!(ch.change, Some(Change::First));
         assert_eq!(r[ch.index.unwrap()].position.x, 0.15);
         // From then on it is held as usual.
         let ch = c.update(&ranked(vec![pose(0.2, 0.97), pose(10.1, 1.0)]), &p);
@@ -690,6 +752,7 @@ mod tests {
         assert!(c.update(&[pose(0.2, 1.0)], &p).new);
         // With confirm-sweeps = 1, at once.
         let mut c = Chooser::new();
-        assert!(c.update(&[pose(0.0, 1.0)], &at_once()).new);
+        let ch = c.update(&[pose(0.0, 1.0)], &at_once());
+        assert!(ch.new && ch.change == Some(Change::First), "{ch:?}");
     }
 }
