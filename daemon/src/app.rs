@@ -62,8 +62,26 @@ fn spawn(
         })
 }
 
+/// What SIGHUP re-reads.
+#[derive(Debug, Clone, Copy)]
+pub enum Reread<'a> {
+    /// Nothing: there is no file.
+    Nothing,
+    /// The whole file (`run --config FILE`).
+    File(&'a str),
+    /// Only `[scorer]`, `[debug]` and `[log]` of the file: `run --sim --config FILE`, where the
+    /// simulator decides the lidar, the tilt unit and the mount.
+    ScorerOf(&'a str),
+}
+
 /// Runs the daemon until a stop signal. `config_path` is re-read on SIGHUP.
 pub fn run(cfg: Config, config_path: Option<&str>, signals: &Signals) -> Result<(), String> {
+    let reread = config_path.map_or(Reread::Nothing, Reread::File);
+    run_rereading(cfg, reread, signals)
+}
+
+/// Runs the daemon until a stop signal, re-reading on SIGHUP what `reread` says.
+pub fn run_rereading(cfg: Config, reread: Reread, signals: &Signals) -> Result<(), String> {
     let notifier = Notifier::from_env();
     let watchdog = watchdog_interval();
     let ipc_cfg = iox::config(&cfg.ipc.prefix)?;
@@ -170,7 +188,7 @@ pub fn run(cfg: Config, config_path: Option<&str>, signals: &Signals) -> Result<
             last_watchdog = Instant::now();
         }
         if signals.reload.swap(false, Ordering::SeqCst) {
-            reload(&mut cfg, config_path, &notifier, &reloads);
+            reload(&mut cfg, reread, &notifier, &reloads);
         }
         if threads.iter().any(|t| t.is_finished()) && !signals.stop.load(Ordering::SeqCst) {
             log::error!(
@@ -192,14 +210,25 @@ pub fn run(cfg: Config, config_path: Option<&str>, signals: &Signals) -> Result<
     Ok(())
 }
 
-fn reload(cfg: &mut Config, path: Option<&str>, notifier: &Notifier, to_scorer: &scoring::Reload) {
-    let Some(path) = path else {
-        log::info!("SIGHUP: no configuration file to re-read");
-        return;
+fn reload(cfg: &mut Config, reread: Reread, notifier: &Notifier, to_scorer: &scoring::Reload) {
+    let (path, scorer_only) = match reread {
+        Reread::Nothing => {
+            log::info!("SIGHUP: no configuration file to re-read");
+            return;
+        }
+        Reread::File(path) => (path, false),
+        Reread::ScorerOf(path) => (path, true),
     };
     notifier.notify("RELOADING=1");
     match pilepose_config::load(path) {
-        Ok(new) => {
+        Ok(mut new) => {
+            if scorer_only {
+                // The simulator's lidar, tilt unit and mount stay; the file names other ones.
+                new.lidar = cfg.lidar.clone();
+                new.tilt = cfg.tilt.clone();
+                new.mount = cfg.mount.clone();
+                new.ipc = cfg.ipc.clone();
+            }
             let restart = cfg.restart_needed_for(&new);
             if !restart.is_empty() {
                 log::warn!(

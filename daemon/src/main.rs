@@ -35,8 +35,9 @@ RUN --sim OPTIONS:
     --frequency-hz F                  scan frequency (default: the device's; lms511 up to 100),
                                       at the finest resolution the device allows there
     --prefix NAME                     iceoryx2 prefix (default iox2_, as the tools use)
-    --config FILE                     score with FILE's [scorer], [debug] and [log] (the lidar,
-                                      the tilt unit and the mount are the simulator's)
+    --config FILE                     score with FILE's [scorer], [debug] and [log], re-read on
+                                      SIGHUP (the lidar, the tilt unit and the mount stay the
+                                      simulator's)
 
 REPLAY OPTIONS:
     --speed X                         X times the recording's pace (default 1: real time)
@@ -294,9 +295,11 @@ fn main() {
                     cfg.scorer = file.scorer;
                     cfg.debug = file.debug;
                     cfg.log = file.log;
-                    eprintln!("pileposed: [scorer], [debug] and [log] from {path}");
+                    eprintln!(
+                        "pileposed: [scorer], [debug] and [log] from {path} (SIGHUP re-reads them)"
+                    );
                 }
-                (cfg, None, Some(handle))
+                (cfg, config_path.clone(), Some(handle))
             } else {
                 let path = config_path
                     .unwrap_or_else(|| fail(2, "run needs --config FILE or --sim (see --help)"));
@@ -306,7 +309,12 @@ fn main() {
             logging::init(cfg.log.level.parse().unwrap_or(log::LevelFilter::Info));
             let signals = app::Signals::register()
                 .unwrap_or_else(|e| fail(1, format!("cannot install signal handlers: {e}")));
-            if let Err(e) = app::run(cfg, path.as_deref(), &signals) {
+            let reread = match path.as_deref() {
+                None => app::Reread::Nothing,
+                Some(path) if sim => app::Reread::ScorerOf(path),
+                Some(path) => app::Reread::File(path),
+            };
+            if let Err(e) = app::run_rereading(cfg, reread, &signals) {
                 fail(1, e);
             }
         }

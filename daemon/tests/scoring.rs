@@ -1085,10 +1085,24 @@ fn run_sim_scores_with_the_config_file_s_scorer() {
         counts.iter().filter(|&&n| n == 3).count() >= 2,
         "{counts:?}"
     );
+    // SIGHUP re-reads the scorer from FILE; the file's [lidar] (the defaults: 192.168.0.1) is
+    // not the simulator's and stays out.
+    std::fs::write(&file, "[scorer]\ntop-k = 5\n").unwrap();
+    Command::new("kill")
+        .args(["-HUP", &d.child.id().to_string()])
+        .status()
+        .unwrap();
+    let sets = sets_until(&sub, Duration::from_secs(60), |s| {
+        s.iter().filter(|c| c.count == 5).count() >= 2
+    });
+    let counts: Vec<u32> = sets.iter().map(|c| c.count).collect();
+    assert!(counts.iter().all(|&n| n == 3 || n == 5), "{counts:?}");
     let (code, _) = sigterm(&mut d);
     assert_eq!(code, Some(0));
     let log = std::fs::read_to_string(d.dir.join("stderr.log")).unwrap();
     assert!(log.contains("[scorer], [debug] and [log] from"), "{log}");
     // The log says why the choice changed: here, that it is the first.
     assert!(log.contains("m³ in reach): a first choice"), "{log}");
+    assert!(log.contains("SIGHUP: [scorer] applied"), "{log}");
+    assert!(!log.contains("need a restart"), "{log}");
 }
