@@ -478,9 +478,7 @@ fn encoder_datagrams_from_another_sender_are_dropped_and_counted() {
 #[test]
 fn sighup_applies_scorer_settings_reports_restart_keys_and_logs_to_journald() {
     let s = sim(Faults::default());
-    let prefix = format!("ppt{}hup_", std::process::id());
-    let dir = std::env::temp_dir().join(format!("pileposed-test-{}-hup", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let (prefix, dir) = scratch("hup");
     let cfg = dir.join("pileposed.toml");
     std::fs::write(&cfg, config_text(s.addr, &prefix, "")).unwrap();
     let log_path = dir.join("stderr.log");
@@ -671,9 +669,7 @@ fn a_crashed_subscriber_changes_nothing_for_the_driver_or_the_scorer() {
 #[test]
 fn run_sim_needs_no_hardware_and_no_config_file() {
     // The README's main command, with a TiM781 (no encoder inputs: tilt source "none").
-    let prefix = format!("ppt{}sim_", std::process::id());
-    let dir = std::env::temp_dir().join(format!("pileposed-test-{}-sim", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let (prefix, dir) = scratch("sim");
     let sock_path = dir.join("notify.sock");
     let notify = UnixDatagram::bind(&sock_path).unwrap();
     notify

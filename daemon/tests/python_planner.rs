@@ -23,9 +23,7 @@ fn the_python_planner_drives_to_the_chosen_pose_and_the_choice_holds() {
     let Some(python) = pilepose_tests::python_with_iceoryx2() else {
         return;
     };
-    let prefix = format!("ppt{}py_", std::process::id());
-    let dir = std::env::temp_dir().join(format!("pileposed-test-{}-python", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let (prefix, dir) = scratch("py");
     let daemon = spawn_sim_daemon(dir, &prefix, &["--follow-poses"]);
     let examples = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/python");
     // The planner has its own deadline; it exits 1 if it never reaches a goal.

@@ -1067,9 +1067,7 @@ fn bad_vehicle_poses_are_refused_counted_and_flagged() {
 #[test]
 fn run_sim_scores_with_the_config_file_s_scorer() {
     // `run --sim --config FILE`: the simulator's lidar, tilt unit and mount, FILE's [scorer].
-    let prefix = format!("ppt{}simcfg_", std::process::id());
-    let dir = std::env::temp_dir().join(format!("pileposed-test-{}-simcfg", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let (prefix, dir) = scratch("simcfg");
     let file = dir.join("scorer.toml");
     std::fs::write(&file, "[scorer]\ntop-k = 3\n").unwrap();
     let (_node, sub) = candidate_sub(&prefix);

@@ -133,6 +133,15 @@ pub fn spawn_daemon(dir: PathBuf, cfg: PathBuf, prefix: &str) -> Daemon {
 }
 
 /// `pileposed run --sim --prefix PREFIX EXTRA…` with its notify socket and log in `dir`.
+/// A test's own iceoryx2 prefix and scratch directory (created), both named by `tag` and this
+/// process, so that tests running side by side never share services or files.
+pub fn scratch(tag: &str) -> (String, PathBuf) {
+    let pid = std::process::id();
+    let dir = std::env::temp_dir().join(format!("pileposed-test-{pid}-{tag}"));
+    std::fs::create_dir_all(&dir).unwrap();
+    (format!("ppt{pid}{tag}_"), dir)
+}
+
 pub fn spawn_sim_daemon(dir: PathBuf, prefix: &str, extra: &[&str]) -> Daemon {
     let mut args = vec!["run", "--sim", "--prefix", prefix];
     args.extend_from_slice(extra);
