@@ -113,6 +113,19 @@ fn log_choice(out: &SweepOutput) {
         return;
     };
     if !out.choice.new {
+        if out.choice.shifted {
+            // Not a change of place, so not worth the info line; a person asking why the goal
+            // moved by a few centimetres or degrees finds it here.
+            let c = &out.result.candidates[i];
+            log::debug!(
+                "sweep {}: the choice moved within its place, to ({:.2}, {:.2}) heading {:.1}°, score {:.3}: its own pose fell behind by more than max-deficit",
+                out.sweep_id,
+                c.position.x,
+                c.position.y,
+                c.heading.to_degrees(),
+                c.score
+            );
+        }
         return;
     }
     let c = &out.result.candidates[i];

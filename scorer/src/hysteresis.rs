@@ -8,7 +8,9 @@
 //!
 //!   The margin is relative: a fraction of the score's scale, the magnitude of the sweep's best
 //!   score. A held choice that falls behind the best by more than `max-deficit` (a larger
-//!   fraction) is replaced at once: holding it would publish a clearly worse pose. An absolute margin is meaningless across methods and scenes (D's scores are a few
+//!   fraction) moves to the best pose at its place (within the gates) if that one is within
+//!   `max-deficit`, keeping its track, and is replaced at once if not: holding it would publish a
+//!   clearly worse pose. An absolute margin is meaningless across methods and scenes (D's scores are a few
 //!   hundredths, so a margin of 0.05 held the first choice for ever, up to a third below the
 //!   best), and the scale of a relative one follows the scene: near-ties (within the margin)
 //!   never flip, and a clearly better pose takes over after M sweeps.
@@ -38,6 +40,9 @@ pub struct Pose {
     pub score: f64,
     /// Pile volume in its trajectory, m³.
     pub volume: f64,
+    /// How far off the line of sight from the vehicle its heading is, rad (0 to π; 0 when the
+    /// vehicle is not known): how squarely the sweep saw the face it attacks.
+    pub view: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -69,7 +74,8 @@ pub enum Change {
     First,
     /// A challenger beat the choice by the margin for `sweeps` sweeps in a row.
     Challenger,
-    /// The choice fell behind the best by more than `max-deficit`.
+    /// The choice, and every pose at its place (within the gates), fell behind the best by more
+    /// than `max-deficit`.
     FellBehind,
     /// No candidate where the choice was, and no hold (`unseen-sweeps` 0, or the best clearly
     /// better than the choice's last score).
@@ -88,7 +94,9 @@ impl Change {
         match self {
             Change::First => "a first choice",
             Change::Challenger => "a challenger beat the choice by the margin for `sweeps` sweeps",
-            Change::FellBehind => "the choice fell behind the best by more than `max-deficit`",
+            Change::FellBehind => {
+                "the choice and its place fell behind the best by more than `max-deficit`"
+            }
             Change::NoSuccessor => "no candidate where the choice was",
             Change::SeenEmpty => {
                 "the choice's place was seen with no candidate for `unseen-sweeps` sweeps"
@@ -113,6 +121,9 @@ pub struct Choice {
     /// The chosen pose had no successor this sweep and is held from its last sighting
     /// ([`Chooser::chosen`]); `index` is then `None`. See `unseen-sweeps`.
     pub unseen: bool,
+    /// The choice's own successor fell behind the best by more than `max-deficit`, and a better
+    /// pose at its place (within the gates) took over, keeping the track.
+    pub shifted: bool,
     /// Identifies the choice: bumped every time it changes.
     pub track: u32,
     /// Why it changed, when `new`.
@@ -222,6 +233,13 @@ impl Chooser {
                 .map(|(_, i, k)| (i, k))
         };
         if self.chosen.is_none() && p.confirm_sweeps > 1 {
+            // A place seen squarely to start waiting on, if one is a near-tie of the best.
+            let margin = p.margin * best.score.abs();
+            let square = |k: &Pose| k.view <= p.first_max_view_deg.to_radians();
+            let start = ranked
+                .iter()
+                .position(|k| square(k) && k.score >= best.score - margin)
+                .unwrap_or(0);
             // The place a first choice waits on is a foot point: its pose nearest in position
             // within the gates, and of that foot point's heading offsets (which share its
             // position) the best-scoring, since `ranked` is best first and the first of equals
@@ -230,7 +248,7 @@ impl Chooser {
             // successor, a first choice came late under load: the far-pile and ramp scoring
             // tests failed 2 runs in 3. By the best pose within the gates, it came early from
             // 20 m and jumped later: `pile-eval robustness` lost 0 jumps in 7 rows.)
-            let pending = best_pending(self, best);
+            let pending = best_pending(self, &ranked[start]);
             let at_place = ranked
                 .iter()
                 .enumerate()
@@ -241,7 +259,7 @@ impl Chooser {
                     da.total_cmp(&db)
                 })
                 .map(|(i, k)| (i, *k));
-            return self.confirm(ranked, at_place, p);
+            return self.confirm(ranked, start, at_place, p);
         }
         let successor = self
             .chosen
@@ -313,22 +331,38 @@ impl Chooser {
                 .unwrap_or(0);
             return fresh(self, other, true, Change::Scooped);
         }
+        let deficit = p.max_deficit * best.score.abs();
+        // A held choice that has fallen clearly behind (by more than `max-deficit` of the best)
+        // is no longer worth holding. But first its place: the best pose within the gates of it
+        // (`ranked` is best first), often a neighbouring foot point or heading a few centimetres
+        // or degrees over, takes its place if it is within the deficit. A sweep's scores move by
+        // 10–15 % at one pose (the scan lines fall differently on it), and of the choices that
+        // fell behind on the approach 8 in 9 had such a neighbour; dropped, each was a jump of
+        // metres to the far best and back later.
+        let (si, succ, shifted) = if si != 0 && best.score > succ.score + deficit {
+            match ranked
+                .iter()
+                .enumerate()
+                .find(|(_, k)| within(k, &chosen.pose, p))
+            {
+                Some((i, k)) if best.score <= k.score + deficit => (i, *k, i != si),
+                _ => return fresh(self, 0, false, Change::FellBehind),
+            }
+        } else {
+            (si, succ, false)
+        };
         self.chosen = Some(Chosen {
             pose: succ,
             unseen: 0,
             ..chosen
         });
         let margin = p.margin * best.score.abs();
-        // A held choice that has fallen clearly behind (by more than `max-deficit` of the best)
-        // is no longer worth holding: the best takes over at once.
-        if si != 0 && best.score > succ.score + p.max_deficit * best.score.abs() {
-            return fresh(self, 0, false, Change::FellBehind);
-        }
         if si == 0 || best.score <= succ.score + margin {
             self.challenger = None;
             return Choice {
                 index: Some(si),
                 held: si != 0,
+                shifted,
                 track: chosen.track,
                 ..Choice::default()
             };
@@ -344,6 +378,7 @@ impl Chooser {
         Choice {
             index: Some(si),
             held: true,
+            shifted,
             track: chosen.track,
             ..Choice::default()
         }
@@ -357,19 +392,24 @@ fn best_pending(c: &Chooser, best: &Pose) -> Pose {
 
 impl Chooser {
     /// With nothing chosen: the pending place's best pose (`succ`) counts a sweep if it scores
-    /// within the margin of the best, and is chosen once it has `confirm-sweeps` of them; else
-    /// this sweep's best starts waiting.
+    /// within the margin of the best (and is seen squarely, when a near-tie of the best is), and
+    /// is chosen once it has `confirm-sweeps` of them; else `ranked[start]` starts waiting: the
+    /// best near-tie seen squarely, or the best.
     fn confirm(
         &mut self,
         ranked: &[Pose],
+        start: usize,
         succ: Option<(usize, Pose)>,
         p: &HysteresisParams,
     ) -> Choice {
         let best = ranked[0];
         let margin = p.margin * best.score.abs();
+        let square = |k: &Pose| k.view <= p.first_max_view_deg.to_radians();
+        let counts =
+            |k: &Pose| k.score >= best.score - margin && (square(k) || !square(&ranked[start]));
         let (index, pose, count) = match (self.pending, succ) {
-            (Some((_, n)), Some((i, k))) if k.score >= best.score - margin => (i, k, n + 1),
-            _ => (0, best, 1),
+            (Some((_, n)), Some((i, k))) if counts(&k) => (i, k, n + 1),
+            _ => (start, ranked[start], 1),
         };
         if count < p.confirm_sweeps {
             self.pending = Some((pose, count));
@@ -404,6 +444,7 @@ mod tests {
             heading: 0.0,
             score,
             volume: 1.0,
+            view: 0.0,
         }
     }
 
@@ -512,6 +553,40 @@ mod tests {
     }
 
     #[test]
+    fn a_choice_that_dips_moves_to_a_better_pose_at_its_place() {
+        // The held pose's own successor scores 30 % below the best one sweep (the scan lines fell
+        // badly on it), but its neighbour 0.2 m along the foot is within `max-deficit`: the
+        // choice moves there and keeps its track, and the best across the pile does not take
+        // over. With no such neighbour it is replaced.
+        let p = HysteresisParams {
+            margin: 0.1,
+            max_deficit: 0.2,
+            sweeps: 3,
+            ..at_once()
+        };
+        let mut c = Chooser::new();
+        let track = c.update(&[pose(0.0, 1.0)], &p).track;
+        let r = ranked(vec![pose(0.0, 0.7), pose(0.2, 0.85), pose(-5.0, 1.0)]);
+        let ch = c.update(&r, &p);
+        assert!(
+            !ch.new && ch.held && ch.shifted && ch.track == track,
+            "{ch:?}"
+        );
+        assert_eq!(r[ch.index.unwrap()].position.x, 0.2);
+        assert_eq!(c.chosen().unwrap().position.x, 0.2);
+        // Followed from there: the next sweep's successor of 0.2 is 0.25, not the old 0.0.
+        let r = ranked(vec![pose(0.0, 0.9), pose(0.25, 0.9), pose(-5.0, 1.0)]);
+        let ch = c.update(&r, &p);
+        assert!(!ch.new && !ch.shifted && ch.track == track, "{ch:?}");
+        assert_eq!(r[ch.index.unwrap()].position.x, 0.25);
+        // Its whole place behind: the best takes over.
+        let r = ranked(vec![pose(0.25, 0.7), pose(0.5, 0.75), pose(-5.0, 1.0)]);
+        let ch = c.update(&r, &p);
+        assert!(ch.new && ch.change == Some(Change::FellBehind), "{ch:?}");
+        assert_eq!(c.chosen().unwrap().position.x, -5.0);
+    }
+
+    #[test]
     fn an_interrupted_challenge_starts_over() {
         let p = HysteresisParams {
             margin: 0.1,
@@ -560,6 +635,7 @@ mod tests {
             heading: deg.to_radians(),
             score,
             volume: 1.0,
+            view: 0.0,
         };
         let mut c = Chooser::new();
         let track = c.update(&[at(8.0, 2.0, 0.0, 1.0)], &p).track;
@@ -590,6 +666,7 @@ mod tests {
             heading: deg.to_radians(),
             score,
             volume: 1.0,
+            view: 0.0,
         };
         let mut c = Chooser::new();
         assert_eq!(

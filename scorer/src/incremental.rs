@@ -24,7 +24,7 @@
 use crate::cloud::{CloudCounters, CloudPoint, VoxelCloud};
 use crate::frame::LocalFrame;
 use crate::geometry::{Mount, MountParams, PoseTrack, StampedPose};
-use crate::hysteresis::{Choice, Chooser, PlaceView, Pose};
+use crate::hysteresis::{Choice, Chooser, PlaceView, Pose, heading_diff};
 use crate::params::{EchoChoice, Params};
 use crate::pipeline::{Candidate, Detail, SweepResult, complete, score_cloud};
 use crate::registration::{Placement, Registrar, RegistrationState};
@@ -741,11 +741,18 @@ impl Scorer {
         let ranked: Vec<Pose> = result
             .candidates
             .iter()
-            .map(|c| Pose {
-                position: c.position.truncate(),
-                heading: c.heading,
-                score: c.score,
-                volume: c.q.volume,
+            .map(|c| {
+                let position = c.position.truncate();
+                Pose {
+                    position,
+                    heading: c.heading,
+                    score: c.score,
+                    volume: c.q.volume,
+                    view: vehicle.as_ref().map_or(0.0, |v| {
+                        let sight = position - v.translation.truncate();
+                        heading_diff(c.heading, sight.y.atan2(sight.x))
+                    }),
+                }
             })
             .collect();
         let rebased = self.cloud.counters().rebases > open.rebases;
@@ -940,6 +947,7 @@ mod tests {
             heading,
             score: 1.0,
             volume: 1.0,
+            view: 0.0,
         };
         let mut points = Vec::new();
         for i in 0..(b.depth_m / 0.05) as i32 {

@@ -448,6 +448,12 @@ pub struct HysteresisParams {
     /// A first choice (at the start, after a reset or a rebase) is made once one place has scored
     /// within `margin` of each sweep's best for this many consecutive sweeps (1: at once).
     pub confirm_sweeps: u32,
+    /// A first choice waits on a place seen squarely: of the candidates within `margin` of the
+    /// sweep's best, the best whose heading is within this angle of the line of sight from the
+    /// vehicle, degrees (the best of all if none is). A face seen at a grazing angle from afar
+    /// scores unreliably (the paper's Fig. 6): on the approach a flank 50–70° off the line of
+    /// sight came out within the margin from 20 m and fell behind by 10 m. 180 turns it off.
+    pub first_max_view_deg: f64,
 }
 
 impl Default for HysteresisParams {
@@ -462,6 +468,7 @@ impl Default for HysteresisParams {
             gone_volume_fraction: 0.5,
             smoothing: 0.4,
             confirm_sweeps: 2,
+            first_max_view_deg: 45.0,
         }
     }
 }
@@ -915,6 +922,13 @@ impl Params {
             "hysteresis.confirm-sweeps",
             format!("{} is outside 1–100 (1: choose at once)", h.confirm_sweeps),
         );
+        range(
+            &mut v,
+            "hysteresis.first-max-view-deg",
+            h.first_max_view_deg,
+            (0.0, 180.0),
+            " degrees (180: off)",
+        );
         v
     }
 }
@@ -1018,6 +1032,8 @@ mod tests {
             ("hysteresis.smoothing", |p| p.hysteresis.smoothing = 0.0, false),
             ("hysteresis.confirm-sweeps", |p| p.hysteresis.confirm_sweeps = 1, true),
             ("hysteresis.confirm-sweeps", |p| p.hysteresis.confirm_sweeps = 0, false),
+            ("hysteresis.first-max-view-deg", |p| p.hysteresis.first_max_view_deg = 180.0, true),
+            ("hysteresis.first-max-view-deg", |p| p.hysteresis.first_max_view_deg = f64::NAN, false),
         ];
         for (i, (key, change, ok)) in cases.iter().enumerate() {
             let keys = violated(change);
