@@ -26,50 +26,9 @@ fn best(out: &SweepOutput) -> DVec2 {
     out.result.candidates[0].position.truncate()
 }
 
-/// Realistic levels: σ 1 cm + 0.5 mm/m + 5 mm·tan(incidence), 3 % dropouts, 5 % dust echoes at
-/// a third of the surface's strength, mixed pixels at 60 % of silhouette beams.
+/// The effects at realistic levels (`pile-eval beams` drives the approach with the same).
 fn effects() -> Vec<(&'static str, ScannerConfig)> {
-    let base = ScannerConfig::default;
-    let with = |b: BeamModel| ScannerConfig { beams: b, ..base() };
-    let noise = BeamModel {
-        noise_per_m: 0.0005,
-        noise_incidence: 0.005,
-        ..BeamModel::default()
-    };
-    let dropout = BeamModel {
-        dropout: 0.03,
-        ..BeamModel::default()
-    };
-    let dust = BeamModel {
-        dust: 0.05,
-        dust_rssi: 0.33,
-        ..BeamModel::default()
-    };
-    let all = BeamModel {
-        dropout: 0.03,
-        dust: 0.05,
-        dust_rssi: 0.33,
-        ..noise
-    };
-    vec![
-        ("noise", with(noise)),
-        ("dropouts", with(dropout)),
-        ("dust", with(dust)),
-        (
-            "mixed pixels",
-            ScannerConfig {
-                mixed_pixel_probability: 0.6,
-                ..base()
-            },
-        ),
-        (
-            "all",
-            ScannerConfig {
-                mixed_pixel_probability: 0.6,
-                ..with(all)
-            },
-        ),
-    ]
+    pilepose_tools::experiments::beams::effects(&ScannerConfig::default())
 }
 
 #[test]

@@ -456,7 +456,67 @@ fn robustness_measures_what_each_pose_error_costs() {
     for name in ["robustness.md", "robustness.json", "robustness.svg"] {
         assert!(dir.join(name).is_file(), "{name}");
     }
+    // Perfect poses hold one choice through the approach (the first choice waits on a place
+    // seen squarely: it had been a flank 50° off the line of sight, which fell behind at 10 m),
+    // and the corrections leave it where it was (measured 0.005 m; 0.25 m before).
+    assert_eq!(out["jumps_perfect"], 0, "{out}");
+    assert!(f(&out["perfect_score_loss"]) < 0.1, "{out}");
+    // The issue-16 case, corrected, ends on a place the perfect run scores within 10 % of its
+    // best (3.4 %, as its own choice).
+    assert!(f(&goal["corrected"]["score_loss"]) < 0.1, "{goal}");
+    assert_eq!(p["jumps"], 0, "{p}");
+    assert!(f(&p["chosen_err_m"]) < 0.05, "{p}");
     let md = std::fs::read_to_string(dir.join("robustness.md")).unwrap();
     assert!(md.contains("| white noise | σ 0.2 m, 1° | 0.0"), "{md}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn beams_measures_what_each_beam_effect_costs_on_the_approach() {
+    let dir = scratch("beams");
+    let out = json(&eval(&["beams", "--json", "--out", dir.to_str().unwrap()]));
+    let rows = out["rows"].as_array().unwrap();
+    assert_eq!(
+        rows.len(),
+        54,
+        "three scenes, three seeds, five effects and clean beams reseeded"
+    );
+    let mut jumps = 0;
+    for r in rows {
+        // The volume holds within the issue's 3 % under every effect (worst 2.8 %: all of them
+        // on heap-boulders).
+        assert!(f(&r["volume_err"]) < 0.03, "{r}");
+        jumps += r["jumps"].as_u64().unwrap();
+        // Where the choice moves, it moves to a place the clean drive scores within 20 % of its
+        // best (measured: 14.9 % at worst; the clean drive's own choice on heap-rough-low is
+        // 14.2 % below its best, held within the margin).
+        assert!(f(&r["score_loss"]) < 0.2, "{r}");
+        // Mixed pixels are left out by the veil rule: the choice is the clean drive's.
+        if r["effect"] == "mixed pixels" {
+            assert!(f(&r["chosen_err_m"]) < 0.2, "{r}");
+        }
+        // Dust echoes, with the strongest of two kept, leave the volume alone (≤ 0.5 %).
+        if r["effect"] == "dust" {
+            assert!(f(&r["volume_err"]) < 0.01, "{r}");
+        }
+    }
+    // Measured 5 in the 45 effected drives (11 before a dipping choice moved to a better pose at its place
+    // and a first choice waited on a place seen squarely).
+    assert!(jumps <= 6, "{jumps} jumps");
+    // On the irregular heaps another seed of the clean beams' 1 cm range noise leaves the choice
+    // where it was (within 0.12 m); on the twin cones, with near-ties all round, it does not.
+    for r in rows
+        .iter()
+        .filter(|r| r["effect"] == "none, another noise seed")
+    {
+        if r["scene"] != "twin-cones" {
+            assert!(f(&r["chosen_err_m"]) < 0.2, "{r}");
+        }
+    }
+    for name in ["beams.md", "beams.json"] {
+        assert!(dir.join(name).is_file(), "{name}");
+    }
+    let md = std::fs::read_to_string(dir.join("beams.md")).unwrap();
+    assert!(md.contains("| heap-boulders | all | 3 of 3 |"), "{md}");
     let _ = std::fs::remove_dir_all(&dir);
 }

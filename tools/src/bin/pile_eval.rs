@@ -2,7 +2,7 @@
 
 use pilepose_tools::experiments::chain::Setup;
 use pilepose_tools::experiments::consistency::{self, Experiment};
-use pilepose_tools::experiments::{profile, regret, robustness, timing};
+use pilepose_tools::experiments::{beams, profile, regret, robustness, timing};
 use pilepose_tools::progress::Progress;
 use pilepose_tools::sim::scene::Scene;
 use pilepose_tools::{cloudfile, eval};
@@ -22,7 +22,8 @@ USAGE:
                           [--seeds N] [--grid-jitter] [--paper-setup] [--scene builtin:NAME|FILE]
     pile-eval profile [--out DIR]
     pile-eval regret [--out DIR] [--json]
-    pile-eval robustness [--out DIR] [--json]
+    pile-eval robustness [--out DIR] [--json] [--seed N]
+    pile-eval beams [--out DIR] [--json]
     pile-eval replay FILE.mcap [--config FILE] [--json]
     pile-eval bench [--repeats N] [--out DIR]
     pile-eval all --out DIR
@@ -77,6 +78,16 @@ robustness:
     with sick-sim's localisation errors (white noise, bias, drift, latency, dropouts) at three
     levels each, against perfect poses: the cloud's smear against the true surface, the volume
     error, how far the chosen pose moves, and its jumps. --out writes robustness.md, .json, .svg.
+    --seed N           the seed of the range noise and the pose errors (default 1): the chosen
+                       pose's figures move with it, so read one seed's table with a few others'
+
+beams:
+    What real beams cost: the same approach with perfect poses, on the twin cones and two
+    irregular heaps (heap-rough-low, heap-boulders), three noise seeds each, with each of
+    sick-sim's beam effects at a realistic level (range noise growing with range and incidence,
+    3 % dropouts, 5 % dust echoes, mixed pixels at 60 % of silhouettes) and all of them together,
+    against clean beams: how far the chosen pose ends from the clean drive's, the volume error and
+    its bias, the smear, and the jumps. --out writes beams.md and beams.json.
 
 replay:
     A recording of `pile-view record` (or `pile-view --mcap`) scored again: its scan lines and
@@ -102,7 +113,7 @@ OPTIONS:
     --device lms111|lms511, --resolution-deg R, --frequency-hz F
                        the simulated scanner of consistency, profile, regret, bench and all
                        (default an LMS111 at 50 Hz, 0.5°; the paper's had 1°: --device lms511
-                       --resolution-deg 1); robustness drives its own approach
+                       --resolution-deg 1); robustness and beams drive their own approach
     -h, --help         this help
     An option the command does not take is a usage error.
     A progress bar shows on a terminal; piped, the commands are quiet.
@@ -121,6 +132,8 @@ EXAMPLES:
     pile-eval consistency --paper-setup --seeds 1
     pile-eval profile --out docs/
     pile-eval robustness --out docs/results
+    pile-eval robustness --seed 2 --json | jq '.rows[] | select(.model == \"noise + latency\")'
+    pile-eval beams --json | jq '.rows[] | select(.chosen_err_m > 0.2)'
     pile-eval replay field.mcap --json | jq 'select(.summary)'
     pile-eval all --out docs/results
 ";
@@ -145,6 +158,7 @@ struct Args {
     resolution: Option<f64>,
     frequency: Option<f64>,
     seeds: usize,
+    seed: u64,
     grid_jitter: bool,
     paper_setup: bool,
     scene: Option<String>,
@@ -155,7 +169,8 @@ fn options_of(command: &str) -> &'static [&'static str] {
     match command {
         "score" => &["config", "json", "at", "export"],
         "replay" => &["config", "json"],
-        "robustness" => &["config", "json", "out"],
+        "robustness" => &["config", "json", "out", "seed"],
+        "beams" => &["config", "json", "out"],
         "consistency" => &[
             "config",
             "json",
@@ -226,6 +241,7 @@ fn parse() -> Result<Args, String> {
         "profile",
         "regret",
         "robustness",
+        "beams",
         "replay",
         "bench",
         "all",
@@ -233,7 +249,7 @@ fn parse() -> Result<Args, String> {
     .contains(&command.as_str())
     {
         return Err(format!(
-            "unknown command {command:?} (score, consistency, profile, regret, robustness, replay, bench, all; see --help)"
+            "unknown command {command:?} (score, consistency, profile, regret, robustness, beams, replay, bench, all; see --help)"
         ));
     }
     let mut a = Args {
@@ -241,6 +257,7 @@ fn parse() -> Result<Args, String> {
         repeats: 5,
         device: "lms111".into(),
         seeds: 3,
+        seed: 1,
         ..Args::default()
     };
     let mut given: Vec<String> = Vec::new();
@@ -258,6 +275,7 @@ fn parse() -> Result<Args, String> {
             Long("repeats") => a.repeats = p.value().map_err(e)?.parse().map_err(e)?,
             Long("device") => a.device = p.value().map_err(e)?.string().map_err(e)?,
             Long("seeds") => a.seeds = p.value().map_err(e)?.parse().map_err(e)?,
+            Long("seed") => a.seed = p.value().map_err(e)?.parse().map_err(e)?,
             Long("grid-jitter") => a.grid_jitter = true,
             Long("paper-setup") => a.paper_setup = true,
             Long("scene") => a.scene = Some(p.value().map_err(e)?.string().map_err(e)?),
@@ -616,7 +634,7 @@ fn main() {
         }
         "robustness" => {
             let mut progress = Progress::new(robustness::runs());
-            let r = robustness::run(&params, 1, &mut progress).unwrap_or_else(|e| fail(3, e));
+            let r = robustness::run(&params, a.seed, &mut progress).unwrap_or_else(|e| fail(3, e));
             progress.finish();
             if let Some(dir) = &a.out {
                 std::fs::create_dir_all(dir).unwrap_or_else(|e| fail(2, format!("{dir}: {e}")));
@@ -624,6 +642,21 @@ fn main() {
                 write(&format!("{dir}/robustness.json"), &r.json());
                 r.plot(&format!("{dir}/robustness.svg"))
                     .unwrap_or_else(|e| fail(3, e));
+            }
+            if a.json {
+                println!("{}", r.json());
+            } else {
+                print!("{}", r.markdown());
+            }
+        }
+        "beams" => {
+            let mut progress = Progress::new(beams::runs());
+            let r = beams::run(&params, &mut progress).unwrap_or_else(|e| fail(3, e));
+            progress.finish();
+            if let Some(dir) = &a.out {
+                std::fs::create_dir_all(dir).unwrap_or_else(|e| fail(2, format!("{dir}: {e}")));
+                write(&format!("{dir}/beams.md"), &r.markdown());
+                write(&format!("{dir}/beams.json"), &r.json());
             }
             if a.json {
                 println!("{}", r.json());

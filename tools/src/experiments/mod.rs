@@ -6,8 +6,10 @@
 //! - [`profile`]: Figs. 5 and 6 as SVG and CSV;
 //! - [`regret`]: which measure really picks the best attack (the true surface is known);
 //! - [`robustness`]: what imperfect vehicle poses cost on the approach;
+//! - [`beams`]: what real beams (noise, dropouts, dust, mixed pixels) cost on the approach;
 //! - [`timing`]: time per pose and per stage, beside the paper's.
 
+pub mod beams;
 pub mod chain;
 pub mod consistency;
 pub mod edge;

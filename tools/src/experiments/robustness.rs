@@ -22,6 +22,7 @@ use crate::sim::pose_error::PoseErrors;
 use crate::sim::scanner::VehiclePath;
 use crate::sim::scene::Scene;
 use glam::DVec2;
+use scorer::hysteresis::place_gap;
 use scorer::incremental::SweepOutput;
 use scorer::params::Params;
 
@@ -194,6 +195,11 @@ pub struct Figures {
     /// candidates that score within [`TIE`] of its best, at the end, m: on the twin cones several
     /// places are near-ties, and a choice of another one is not an error of the poses.
     pub tie_err_m: f64,
+    /// How much lower the perfect run scores the chosen pose than its own best, at the end: the
+    /// perfect run's candidate nearest it within the hysteresis' gates (0.5 m, 15°), (best −
+    /// its score) / |best| (NaN: no choice, or none there). A choice metres from the perfect
+    /// run's that loses 2 % is another near-tie; one that loses 30 % is a worse place.
+    pub score_loss: f64,
     /// Times the chosen pose moved by more than 0.5 m.
     pub jumps: usize,
 }
@@ -217,6 +223,9 @@ pub struct Report {
     pub smear_perfect_m: f64,
     /// Jumps with perfect poses.
     pub jumps_perfect: usize,
+    /// How far below its own best the perfect run's choice scores at the end (a held choice
+    /// within the margin; see [`Figures::score_loss`]).
+    pub perfect_score_loss: f64,
     /// The perfect poses, corrected, against themselves as published.
     pub perfect_corrected: Figures,
     /// Sweeps per run.
@@ -231,7 +240,17 @@ fn chosen(o: &SweepOutput) -> Option<DVec2> {
         .map(|i| o.result.candidates[i].position.truncate())
 }
 
-fn rms_to_truth(outs: &[SweepOutput], scene: &Scene) -> f64 {
+/// The hysteresis' default heading gate, rad.
+const GATE_HEADING: f64 = 15.0 * std::f64::consts::PI / 180.0;
+
+fn chosen_place(o: &SweepOutput) -> Option<(DVec2, f64)> {
+    o.choice.index.map(|i| {
+        let c = &o.result.candidates[i];
+        (c.position.truncate(), c.heading)
+    })
+}
+
+pub(crate) fn rms_to_truth(outs: &[SweepOutput], scene: &Scene) -> f64 {
     let (mut s, mut n) = (0.0_f64, 0.0_f64);
     for o in outs {
         for p in o.points.iter() {
@@ -262,7 +281,12 @@ fn jumps(outs: &[SweepOutput]) -> usize {
     n
 }
 
-fn figures(outs: &[SweepOutput], perfect: &[SweepOutput], smear0: f64, scene: &Scene) -> Figures {
+pub(crate) fn figures(
+    outs: &[SweepOutput],
+    perfect: &[SweepOutput],
+    smear0: f64,
+    scene: &Scene,
+) -> Figures {
     let k = outs.len().min(perfect.len());
     let volume_err = (0..k)
         .map(|i| {
@@ -295,11 +319,30 @@ fn figures(outs: &[SweepOutput], perfect: &[SweepOutput], smear0: f64, scene: &S
                 .min_by(f64::total_cmp)
         })
         .unwrap_or(f64::NAN);
+    let score_loss = (0..k)
+        .rev()
+        .find_map(|i| {
+            let c = chosen_place(&outs[i])?;
+            chosen(&perfect[i])?;
+            let p = &perfect[i].result.candidates;
+            let best = p.iter().map(|t| t.score).fold(f64::MIN, f64::max);
+            let there = p
+                .iter()
+                .filter_map(|t| {
+                    place_gap(c, (t.position.truncate(), t.heading), 0.5, GATE_HEADING)
+                        .map(|g| (g, t.score))
+                })
+                .min_by(|a, b| a.0.total_cmp(&b.0))
+                .map_or(f64::NAN, |(_, s)| s);
+            Some((best - there) / best.abs().max(1e-12))
+        })
+        .unwrap_or(f64::NAN);
     Figures {
         smear_m: rms_to_truth(outs, scene) - smear0,
         volume_err,
         chosen_err_m,
         tie_err_m,
+        score_loss,
         jumps: jumps(outs),
     }
 }
@@ -338,6 +381,7 @@ pub fn run(params: &Params, seed: u64, progress: &mut Progress) -> Result<Report
     Ok(Report {
         smear_perfect_m: smear0,
         jumps_perfect: jumps(&perfect),
+        perfect_score_loss: figures(&perfect, &perfect, smear0, &scene).score_loss,
         perfect_corrected: figures(&perfect_fixed, &perfect, smear0, &scene),
         sweeps: perfect.len(),
         rows,
@@ -357,7 +401,8 @@ impl Report {
             "Approach from 20 m to 6 m before the twin cones at 1 m/s, {} sweeps; with perfect poses the cloud's RMS to the true surface is {:.3} m and the choice jumps {} time(s). \
              Each cell: as published → corrected (`pose-smoothing-s = {CORRECTED_SMOOTHING_S}` and `[scorer.registration]` on). \
              Perfect poses corrected: smear {:+.3} m, volume {:.2} %, chosen pose {} from the uncorrected run's ({} from a near-tie of it, within {:.0} % of its best score), {} jump(s).\n\n\
-             | model | level | smear (RMS added) | volume error | chosen pose off at the end | off the nearest near-tie | jumps |\n|---|---|---|---|---|---|---|\n",
+             \"Scored lower\": how far below its own best the perfect run scores the place chosen (its candidate there, within 0.5 m and 15°); its own choice, held within the hysteresis' margin, scores {} lower.\n\n\
+             | model | level | smear (RMS added) | volume error | chosen pose off at the end | off the nearest near-tie | scored lower | jumps |\n|---|---|---|---|---|---|---|---|\n",
             self.sweeps,
             self.smear_perfect_m,
             self.jumps_perfect,
@@ -366,12 +411,13 @@ impl Report {
             metres(p.chosen_err_m),
             metres(p.tie_err_m),
             100.0 * TIE,
-            p.jumps
+            p.jumps,
+            percent(self.perfect_score_loss)
         );
         for r in &self.rows {
             let (a, b) = (&r.raw, &r.corrected);
             s += &format!(
-                "| {} | {} | {:.3} → {:.3} m | {:.1} → {:.1} % | {} → {} | {} → {} | {} → {} |\n",
+                "| {} | {} | {:.3} → {:.3} m | {:.1} → {:.1} % | {} → {} | {} → {} | {} → {} | {} → {} |\n",
                 r.model,
                 r.level,
                 a.smear_m,
@@ -382,6 +428,8 @@ impl Report {
                 metres(b.chosen_err_m),
                 metres(a.tie_err_m),
                 metres(b.tie_err_m),
+                percent(a.score_loss),
+                percent(b.score_loss),
                 a.jumps,
                 b.jumps
             );
@@ -400,11 +448,12 @@ impl Report {
         };
         let fig = |f: &Figures| {
             format!(
-                "{{\"smear_m\":{},\"volume_err\":{},\"chosen_err_m\":{},\"tie_err_m\":{},\"jumps\":{}}}",
+                "{{\"smear_m\":{},\"volume_err\":{},\"chosen_err_m\":{},\"tie_err_m\":{},\"score_loss\":{},\"jumps\":{}}}",
                 num(f.smear_m),
                 num(f.volume_err),
                 num(f.chosen_err_m),
                 num(f.tie_err_m),
+                num(f.score_loss),
                 f.jumps
             )
         };
@@ -422,10 +471,11 @@ impl Report {
             })
             .collect();
         format!(
-            "{{\"sweeps\":{},\"smear_perfect_m\":{},\"jumps_perfect\":{},\"corrected_smoothing_s\":{},\"perfect_corrected\":{},\"rows\":[{}]}}",
+            "{{\"sweeps\":{},\"smear_perfect_m\":{},\"jumps_perfect\":{},\"perfect_score_loss\":{},\"corrected_smoothing_s\":{},\"perfect_corrected\":{},\"rows\":[{}]}}",
             self.sweeps,
             num(self.smear_perfect_m),
             self.jumps_perfect,
+            num(self.perfect_score_loss),
             CORRECTED_SMOOTHING_S,
             fig(&self.perfect_corrected),
             rows.join(",")
@@ -487,6 +537,14 @@ impl Report {
             &[],
             Some(("cloud smear (RMS added), m", &right)),
         )
+    }
+}
+
+pub(crate) fn percent(v: f64) -> String {
+    if v.is_finite() {
+        format!("{:.1} %", 100.0 * v)
+    } else {
+        "not there".to_owned()
     }
 }
 
