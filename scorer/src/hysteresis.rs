@@ -456,6 +456,16 @@ mod tests {
         }
     }
 
+    /// A margin of 10 %, a deficit of 20 % and 3 sweeps, a first choice at once.
+    fn with_deficit() -> HysteresisParams {
+        HysteresisParams {
+            margin: 0.1,
+            max_deficit: 0.2,
+            sweeps: 3,
+            ..at_once()
+        }
+    }
+
     fn ranked(mut v: Vec<Pose>) -> Vec<Pose> {
         v.sort_by(|a, b| b.score.total_cmp(&a.score));
         v
@@ -535,12 +545,7 @@ mod tests {
 
     #[test]
     fn a_choice_clearly_behind_is_dropped_at_once() {
-        let p = HysteresisParams {
-            margin: 0.1,
-            max_deficit: 0.2,
-            sweeps: 3,
-            ..at_once()
-        };
+        let p = with_deficit();
         let mut c = Chooser::new();
         c.update(&[pose(0.0, 1.0)], &p);
         // 15 % behind: held (a challenge begins); 25 % behind a challenger elsewhere: replaced.
@@ -558,12 +563,7 @@ mod tests {
         // badly on it), but its neighbour 0.2 m along the foot is within `max-deficit`: the
         // choice moves there and keeps its track, and the best across the pile does not take
         // over. With no such neighbour it is replaced.
-        let p = HysteresisParams {
-            margin: 0.1,
-            max_deficit: 0.2,
-            sweeps: 3,
-            ..at_once()
-        };
+        let p = with_deficit();
         let mut c = Chooser::new();
         let track = c.update(&[pose(0.0, 1.0)], &p).track;
         let r = ranked(vec![pose(0.0, 0.7), pose(0.2, 0.85), pose(-5.0, 1.0)]);

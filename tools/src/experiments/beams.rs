@@ -10,8 +10,9 @@
 //!
 //! [`robustness`]: crate::experiments::robustness
 
+use crate::experiments::cells::{json_number, metres, percent};
 use crate::experiments::chain::{Setup, drive};
-use crate::experiments::robustness::{Figures, TIE, figures, percent, rms_to_truth};
+use crate::experiments::robustness::{Figures, TIE, figures, rms_to_truth};
 use crate::progress::Progress;
 use crate::sim::pose_error::PoseErrors;
 use crate::sim::scanner::VehiclePath;
@@ -330,13 +331,7 @@ impl Report {
 
     /// Every run as JSON.
     pub fn json(&self) -> String {
-        let num = |v: f64| {
-            if v.is_finite() {
-                format!("{v}")
-            } else {
-                "null".to_owned()
-            }
-        };
+        let num = json_number;
         let rows: Vec<String> = self
             .rows
             .iter()
@@ -370,13 +365,5 @@ fn worst(a: f64, b: f64) -> f64 {
         f64::NAN
     } else {
         a.max(b)
-    }
-}
-
-fn metres(v: f64) -> String {
-    if v.is_finite() {
-        format!("{v:.2} m")
-    } else {
-        "no choice".to_owned()
     }
 }

@@ -10,6 +10,7 @@
 //! - [`timing`]: time per pose and per stage, beside the paper's.
 
 pub mod beams;
+pub mod cells;
 pub mod chain;
 pub mod consistency;
 pub mod edge;

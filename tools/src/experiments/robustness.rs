@@ -16,6 +16,7 @@
 //! the perfect run as published.
 //! The perfect poses are corrected too, to show what the correction costs when nothing is wrong.
 
+use crate::experiments::cells::{json_number, metres, percent};
 use crate::experiments::chain::{Setup, drive};
 use crate::progress::Progress;
 use crate::sim::pose_error::PoseErrors;
@@ -439,13 +440,7 @@ impl Report {
 
     /// The table as JSON.
     pub fn json(&self) -> String {
-        let num = |v: f64| {
-            if v.is_finite() {
-                format!("{v}")
-            } else {
-                "null".to_owned()
-            }
-        };
+        let num = json_number;
         let fig = |f: &Figures| {
             format!(
                 "{{\"smear_m\":{},\"volume_err\":{},\"chosen_err_m\":{},\"tie_err_m\":{},\"score_loss\":{},\"jumps\":{}}}",
@@ -537,21 +532,5 @@ impl Report {
             &[],
             Some(("cloud smear (RMS added), m", &right)),
         )
-    }
-}
-
-pub(crate) fn percent(v: f64) -> String {
-    if v.is_finite() {
-        format!("{:.1} %", 100.0 * v)
-    } else {
-        "not there".to_owned()
-    }
-}
-
-fn metres(v: f64) -> String {
-    if v.is_finite() {
-        format!("{v:.2} m")
-    } else {
-        "no choice".to_owned()
     }
 }
