@@ -365,6 +365,15 @@ fn usage_errors_exit_2_and_say_what_is_wrong() {
     assert_eq!(out.status.code(), Some(2));
     let out = eval(&["regret", "--seeds", "many"]);
     assert_eq!(out.status.code(), Some(2));
+    let out = eval(&["robustness", "--scene", "builtin:no-such-pile"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no-such-pile"));
+    let out = eval(&["robustness", "--seed", "-1"]);
+    assert_eq!(out.status.code(), Some(2));
+    // beams drives its own scenes and seeds.
+    let out = eval(&["beams", "--seed", "2"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--seed is not an option"));
     // An option the command does not take (it used to be parsed and dropped without a word).
     for (args, name) in [
         (vec!["regret", "--seeds", "3"], "--seeds"),

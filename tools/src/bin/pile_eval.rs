@@ -22,7 +22,7 @@ USAGE:
                           [--seeds N] [--grid-jitter] [--paper-setup] [--scene builtin:NAME|FILE]
     pile-eval profile [--out DIR]
     pile-eval regret [--out DIR] [--json]
-    pile-eval robustness [--out DIR] [--json] [--seed N]
+    pile-eval robustness [--out DIR] [--json] [--seed N] [--scene builtin:NAME|FILE]
     pile-eval beams [--out DIR] [--json]
     pile-eval replay FILE.mcap [--config FILE] [--json]
     pile-eval bench [--repeats N] [--out DIR]
@@ -74,12 +74,14 @@ regret:
     the useful fill (fill × (1 − sideload)) its choice loses against the best candidate.
 
 robustness:
-    What imperfect vehicle poses cost: the approach (20 m to 6 m before the twin cones at 1 m/s)
+    What imperfect vehicle poses cost: the approach (20 m to 6 m before a pile at 1 m/s)
     with sick-sim's localisation errors (white noise, bias, drift, latency, dropouts) at three
     levels each, against perfect poses: the cloud's smear against the true surface, the volume
     error, how far the chosen pose moves, and its jumps. --out writes robustness.md, .json, .svg.
     --seed N           the seed of the range noise and the pose errors (default 1): the chosen
                        pose's figures move with it, so read one seed's table with a few others'
+    --scene S          drive at another pile (default the twin cones, whose near-ties all round
+                       make the chosen pose's distance a tie-break): builtin:heap-boulders, a file
 
 beams:
     What real beams cost: the same approach with perfect poses, on the twin cones and two
@@ -169,7 +171,7 @@ fn options_of(command: &str) -> &'static [&'static str] {
     match command {
         "score" => &["config", "json", "at", "export"],
         "replay" => &["config", "json"],
-        "robustness" => &["config", "json", "out", "seed"],
+        "robustness" => &["config", "json", "out", "seed", "scene"],
         "beams" => &["config", "json", "out"],
         "consistency" => &[
             "config",
@@ -634,7 +636,15 @@ fn main() {
         }
         "robustness" => {
             let mut progress = Progress::new(robustness::runs());
-            let r = robustness::run(&params, a.seed, &mut progress).unwrap_or_else(|e| fail(3, e));
+            let (name, scene) = match &a.scene {
+                Some(spec) => (
+                    spec.clone(),
+                    Scene::load(spec).unwrap_or_else(|e| fail(2, e)),
+                ),
+                None => ("the twin cones".to_owned(), twin_cones()),
+            };
+            let r = robustness::run(&name, &scene, &params, a.seed, &mut progress)
+                .unwrap_or_else(|e| fail(3, e));
             progress.finish();
             if let Some(dir) = &a.out {
                 std::fs::create_dir_all(dir).unwrap_or_else(|e| fail(2, format!("{dir}: {e}")));

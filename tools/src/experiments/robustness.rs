@@ -220,6 +220,8 @@ pub struct Row {
 
 /// The perfect run and every model's.
 pub struct Report {
+    /// The scene driven at.
+    pub scene: String,
     /// Cloud RMS with perfect poses, m.
     pub smear_perfect_m: f64,
     /// Jumps with perfect poses.
@@ -348,10 +350,16 @@ pub(crate) fn figures(
     }
 }
 
-/// Runs every model at every level (`seed` for the scans and the pose errors), as published
-/// and corrected.
-pub fn run(params: &Params, seed: u64, progress: &mut Progress) -> Result<Report, String> {
-    let scene = Scene::builtin("twin-cones").map_err(|e| e.to_string())?;
+/// Runs every model at every level on `scene`, called `name` in the report (`seed` for the
+/// scans and the pose errors), as published and corrected.
+pub fn run(
+    name: &str,
+    scene: &Scene,
+    params: &Params,
+    seed: u64,
+    progress: &mut Progress,
+) -> Result<Report, String> {
+    let scene = scene.clone();
     let scanner = scene.scanner.clone().unwrap_or_default();
     let path = VehiclePath::approach(&scene, &scanner, 20.0, 6.0, 1.0)
         .ok_or("no pile ahead of the scanner")?;
@@ -380,6 +388,7 @@ pub fn run(params: &Params, seed: u64, progress: &mut Progress) -> Result<Report
         }
     }
     Ok(Report {
+        scene: name.to_owned(),
         smear_perfect_m: smear0,
         jumps_perfect: jumps(&perfect),
         perfect_score_loss: figures(&perfect, &perfect, smear0, &scene).score_loss,
@@ -399,11 +408,12 @@ impl Report {
     pub fn markdown(&self) -> String {
         let p = &self.perfect_corrected;
         let mut s = format!(
-            "Approach from 20 m to 6 m before the twin cones at 1 m/s, {} sweeps; with perfect poses the cloud's RMS to the true surface is {:.3} m and the choice jumps {} time(s). \
+            "Approach from 20 m to 6 m before {} at 1 m/s, {} sweeps; with perfect poses the cloud's RMS to the true surface is {:.3} m and the choice jumps {} time(s). \
              Each cell: as published → corrected (`pose-smoothing-s = {CORRECTED_SMOOTHING_S}` and `[scorer.registration]` on). \
              Perfect poses corrected: smear {:+.3} m, volume {:.2} %, chosen pose {} from the uncorrected run's ({} from a near-tie of it, within {:.0} % of its best score), {} jump(s).\n\n\
              \"Scored lower\": how far below its own best the perfect run scores the place chosen (its candidate there, within 0.5 m and 15°); its own choice, held within the hysteresis' margin, scores {} lower.\n\n\
              | model | level | smear (RMS added) | volume error | chosen pose off at the end | off the nearest near-tie | scored lower | jumps |\n|---|---|---|---|---|---|---|---|\n",
+            self.scene,
             self.sweeps,
             self.smear_perfect_m,
             self.jumps_perfect,
