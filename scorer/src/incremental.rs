@@ -192,6 +192,41 @@ pub struct Scorer {
     spare_points: Vec<Vec<(DVec3, u64)>>,
     /// `placement = "at-once"`: the points waiting for their chunk's alignment.
     at_once: Option<AtOnceChunk>,
+    /// The lines' sweeps' spans, for `tail-s`.
+    spans: SweepSpans,
+}
+
+/// How long sweeps last, from their lines as they are placed: the sweep before's span foretells
+/// where this one ends (`[scorer.registration] tail-s`).
+#[derive(Debug, Clone, Copy, Default)]
+struct SweepSpans {
+    /// The current sweep: its id and its first and newest line's first beam, ns.
+    current: Option<(u64, u64, u64)>,
+    /// The sweep before's span, first line to last, ns.
+    before_ns: Option<u64>,
+}
+
+impl SweepSpans {
+    /// Takes a line; whether it lies in the last `tail_ns` of its sweep as the sweep before
+    /// foretells (and not past that sweep's span by more than `tail_ns`: a sweep that runs
+    /// longer than foretold is chunked again).
+    fn in_tail(&mut self, meta: &LineMeta, tail_ns: u64) -> bool {
+        match self.current {
+            Some((id, first, _)) if id == meta.sweep_id => {
+                self.current = Some((id, first, meta.first_beam_ns));
+            }
+            Some((_, first, last)) => {
+                self.before_ns = Some(last.saturating_sub(first));
+                self.current = Some((meta.sweep_id, meta.first_beam_ns, meta.first_beam_ns));
+            }
+            None => self.current = Some((meta.sweep_id, meta.first_beam_ns, meta.first_beam_ns)),
+        }
+        let (Some(span), Some((_, first, _))) = (self.before_ns, self.current) else {
+            return false;
+        };
+        let at = meta.first_beam_ns.saturating_sub(first);
+        tail_ns > 0 && at + tail_ns >= span && at <= span + tail_ns
+    }
 }
 
 fn cloud_for(p: &Params) -> VoxelCloud {
@@ -229,6 +264,7 @@ impl Scorer {
             registrar: Registrar::default(),
             spare_points: Vec::new(),
             at_once: None,
+            spans: SweepSpans::default(),
         }
     }
 
@@ -417,6 +453,15 @@ impl Scorer {
             .is_some_and(|(m, _)| m.sweep_id != meta.sweep_id)
         {
             self.place_chunk();
+        }
+        let tail_ns = (self.params.registration.tail_s * 1e9) as u64;
+        if self.spans.in_tail(meta, tail_ns) {
+            // The sweep's tail: what waits is aligned now, and the tail's lines go in as they
+            // come, so the sweep's end waits only for its last line.
+            self.place_chunk();
+            let out = self.place_line_inner(meta, echoes, Features::Now, None);
+            self.ready.extend(out);
+            return;
         }
         let mut buf = self.spare.pop().unwrap_or_default();
         buf.clear();
@@ -1086,7 +1131,11 @@ mod tests {
 
     #[test]
     fn sweeps_end_at_a_new_id_a_reversal_or_too_long() {
-        let mut s = Scorer::new(fixed_scanner(), &mount());
+        // Without the registration, whose chunks hold lines (and whose tail, foretold from these
+        // one-nanosecond sweeps, places them at once): what is tested is where a sweep ends.
+        let mut params = fixed_scanner();
+        params.registration.enabled = false;
+        let mut s = Scorer::new(params, &mount());
         assert!(one_beam(&mut s, 7, 1, &[echo(5.0, 0)], false).is_none());
         assert!(one_beam(&mut s, 7, 2, &[echo(5.0, 0)], false).is_none());
         // A new sweep id ends sweep 7 (two lines).
@@ -1418,6 +1467,79 @@ mod tests {
         lines(&mut s, 1);
         assert!(s.at_once.is_none(), "the at-once chunk was aligned");
         assert_eq!((s.chunk.len(), s.cloud.counters().points), (1, 5));
+    }
+
+    #[test]
+    fn a_sweeps_tail_goes_in_line_by_line() {
+        // Sweep 1: 100 lines 10 ms apart, a span of 0.99 s. In sweep 2 the lines wait for their
+        // chunk (0.5 s) until the last `tail-s` (0.1 s) of the span sweep 1 foretells: from the
+        // line at 0.89 s on, what waits is aligned and each line goes in as it comes.
+        let mut s = Scorer::new(fixed_scanner(), &mount());
+        flat_reference(&mut s);
+        let tail = s.params.registration.tail_s;
+        assert_eq!(tail, 0.1);
+        let line = |s: &mut Scorer, sweep: u64, t: u64, ends: bool| {
+            let before = s.cloud.counters().points;
+            let _ = one_beam(s, sweep, t, &[echo(5.0, 100)], ends);
+            (s.chunk.len(), s.cloud.counters().points - before)
+        };
+        for k in 1..=100u64 {
+            line(&mut s, 1, k * 10_000_000, k == 100);
+        }
+        // Sweep 1's few points give no reference to align to; the flat one again.
+        flat_reference(&mut s);
+        let mut seen = Vec::new();
+        for k in 0..100u64 {
+            seen.push(line(&mut s, 2, 1_010_000_000 + k * 10_000_000, false));
+        }
+        // The first chunk (lines 0–49) is placed by line 50, which starts the next.
+        assert_eq!(seen[49], (50, 0));
+        assert_eq!(seen[50], (0, 51));
+        assert_eq!(seen[88], (38, 0), "held for its chunk");
+        assert_eq!(
+            seen[89],
+            (0, 39),
+            "the chunk aligned early, and the tail's first line in"
+        );
+        for (k, &(held, placed)) in seen.iter().enumerate().skip(90) {
+            assert_eq!((held, placed), (0, 1), "line {k}: in as it came");
+        }
+        // Past the foretold span by more than the tail, a longer sweep is chunked again.
+        let (held, placed) = line(&mut s, 2, 1_010_000_000 + 110 * 10_000_000, false);
+        assert_eq!((held, placed), (1, 0));
+    }
+
+    #[test]
+    fn a_tail_is_foretold_only_from_a_whole_sweep_before() {
+        let meta = |sweep: u64, ms: u64| LineMeta {
+            sweep_id: sweep,
+            first_beam_ns: ms * 1_000_000,
+            beam_interval_ns: 1000.0,
+            start_angle_rad: 0.0,
+            step_rad: 0.01,
+            beam_count: 1,
+            echo_count: 1,
+            ends_sweep: false,
+        };
+        let tail = 100_000_000;
+        let mut spans = SweepSpans::default();
+        // The first sweep has nothing to foretell its end: never a tail.
+        assert!(
+            (0..=2000)
+                .step_by(10)
+                .all(|ms| !spans.in_tail(&meta(1, ms), tail))
+        );
+        // Sweep 2 (foretold 2 s): its tail from 1.9 s to 2.1 s after its first line.
+        let tails: Vec<u64> = (0..=2500)
+            .step_by(50)
+            .filter(|&ms| spans.in_tail(&meta(2, 3000 + ms), tail))
+            .collect();
+        assert_eq!(tails, [1900, 1950, 2000, 2050, 2100]);
+        // Off (0 s): never.
+        let mut spans = SweepSpans::default();
+        for (sweep, ms) in [(1, 0), (1, 2000), (2, 3000), (2, 4990)] {
+            assert!(!spans.in_tail(&meta(sweep, ms), 0));
+        }
     }
 
     #[test]

@@ -553,6 +553,13 @@ impl Params {
             (0.05, 10.0),
             " s",
         );
+        range(
+            &mut v,
+            "registration.tail-s",
+            g.tail_s,
+            (0.0, 10.0),
+            " s (0: off)",
+        );
         range(&mut v, "registration.cell-m", g.cell_m, (0.1, 5.0), " m");
         range(
             &mut v,

@@ -48,8 +48,9 @@ use std::sync::Arc;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Placement {
-    /// Once the chunk is aligned, with its own correction. At a sweep's end its last chunk (up
-    /// to `chunk-s` of lines) is placed then, so the candidates wait for it.
+    /// Once the chunk is aligned, with its own correction; a sweep's tail (`tail-s`) line by line
+    /// with the correction so far. Without the tail, a sweep's last chunk (up to `chunk-s` of
+    /// lines) is placed at its end, and the candidates wait for it.
     #[default]
     Aligned,
     /// Each line as it comes, with the correction so far; a chunk's alignment corrects the lines
@@ -67,6 +68,13 @@ pub struct RegistrationParams {
     pub chunk_s: f64,
     /// When a chunk's lines go into the cloud.
     pub placement: Placement,
+    /// `placement = "aligned"`: the last this much of a sweep (foreseen from the span of the
+    /// sweep before) is placed line by line with the correction so far, and the chunk before it
+    /// is aligned early. Held for its chunk, a sweep's last 0.5 s of lines went into the cloud
+    /// only after its last line, and the candidates waited for it (its tail looks at the sky or
+    /// at the ground before the machine, which a correction one chunk old places as well). 0
+    /// turns it off, s.
+    pub tail_s: f64,
     /// The reference's cell edge, m.
     pub cell_m: f64,
     /// A cell needs this many points to give a plane.
@@ -103,6 +111,7 @@ impl Default for RegistrationParams {
             enabled: true,
             chunk_s: 0.5,
             placement: Placement::Aligned,
+            tail_s: 0.1,
             cell_m: 0.3,
             min_cell_points: 6,
             planarity: 0.05,
