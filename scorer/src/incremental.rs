@@ -209,8 +209,9 @@ struct SweepSpans {
 impl SweepSpans {
     /// Takes a line; whether it lies in the last `tail_ns` of its sweep as the sweep before
     /// foretells (and not past that sweep's span by more than `tail_ns`: a sweep that runs
-    /// longer than foretold is chunked again).
-    fn in_tail(&mut self, meta: &LineMeta, tail_ns: u64) -> bool {
+    /// longer than foretold is chunked again). Sweeps shorter than `chunk_ns` have no tail: each
+    /// is one chunk, and with a tail of their own most of their lines would go unaligned.
+    fn in_tail(&mut self, meta: &LineMeta, tail_ns: u64, chunk_ns: u64) -> bool {
         match self.current {
             Some((id, first, _)) if id == meta.sweep_id => {
                 self.current = Some((id, first, meta.first_beam_ns));
@@ -225,7 +226,7 @@ impl SweepSpans {
             return false;
         };
         let at = meta.first_beam_ns.saturating_sub(first);
-        tail_ns > 0 && at + tail_ns >= span && at <= span + tail_ns
+        tail_ns > 0 && span >= chunk_ns && at + tail_ns >= span && at <= span + tail_ns
     }
 }
 
@@ -455,7 +456,7 @@ impl Scorer {
             self.place_chunk();
         }
         let tail_ns = (self.params.registration.tail_s * 1e9) as u64;
-        if self.spans.in_tail(meta, tail_ns) {
+        if self.spans.in_tail(meta, tail_ns, (chunk_s * 1e9) as u64) {
             // The sweep's tail: what waits is aligned now, and the tail's lines go in as they
             // come, so the sweep's end waits only for its last line.
             self.place_chunk();
@@ -1521,24 +1522,31 @@ mod tests {
             echo_count: 1,
             ends_sweep: false,
         };
-        let tail = 100_000_000;
+        let (tail, chunk) = (100_000_000, 500_000_000);
         let mut spans = SweepSpans::default();
         // The first sweep has nothing to foretell its end: never a tail.
         assert!(
             (0..=2000)
                 .step_by(10)
-                .all(|ms| !spans.in_tail(&meta(1, ms), tail))
+                .all(|ms| !spans.in_tail(&meta(1, ms), tail, chunk))
         );
         // Sweep 2 (foretold 2 s): its tail from 1.9 s to 2.1 s after its first line.
         let tails: Vec<u64> = (0..=2500)
             .step_by(50)
-            .filter(|&ms| spans.in_tail(&meta(2, 3000 + ms), tail))
+            .filter(|&ms| spans.in_tail(&meta(2, 3000 + ms), tail, chunk))
             .collect();
         assert_eq!(tails, [1900, 1950, 2000, 2050, 2100]);
         // Off (0 s): never.
         let mut spans = SweepSpans::default();
         for (sweep, ms) in [(1, 0), (1, 2000), (2, 3000), (2, 4990)] {
-            assert!(!spans.in_tail(&meta(sweep, ms), 0));
+            assert!(!spans.in_tail(&meta(sweep, ms), 0, chunk));
+        }
+        // Sweeps of 0.3 s, shorter than a chunk: no tail (it would leave them unaligned).
+        let mut spans = SweepSpans::default();
+        for sweep in 1..5u64 {
+            for ms in (0..=300).step_by(10) {
+                assert!(!spans.in_tail(&meta(sweep, sweep * 1000 + ms), tail, chunk));
+            }
         }
     }
 
