@@ -370,6 +370,8 @@ fn usage_errors_exit_2_and_say_what_is_wrong() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("no-such-pile"));
     let out = eval(&["robustness", "--seed", "-1"]);
     assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--seed \"-1\": invalid digit"), "{err}");
     // beams drives its own scenes and seeds.
     let out = eval(&["beams", "--seed", "2"]);
     assert_eq!(out.status.code(), Some(2));

@@ -263,6 +263,15 @@ fn parse() -> Result<Args, String> {
         ..Args::default()
     };
     let mut given: Vec<String> = Vec::new();
+    // A number's parse error names its option (lexopt's says only `cannot parse argument "-1"`).
+    fn number<T: std::str::FromStr>(p: &mut lexopt::Parser, name: &str) -> Result<T, String>
+    where
+        T::Err: std::fmt::Display,
+    {
+        let v = p.value().map_err(|e| e.to_string())?;
+        let v = v.string().map_err(|e| e.to_string())?;
+        v.parse().map_err(|e| format!("--{name} {v:?}: {e}"))
+    }
     while let Some(arg) = p.next().map_err(e)? {
         if let Long(name) = &arg {
             given.push((*name).to_owned());
@@ -274,17 +283,15 @@ fn parse() -> Result<Args, String> {
             Long("export") => a.export = Some(p.value().map_err(e)?.string().map_err(e)?),
             Long("experiment") => a.experiment = Some(p.value().map_err(e)?.string().map_err(e)?),
             Long("out") => a.out = Some(p.value().map_err(e)?.string().map_err(e)?),
-            Long("repeats") => a.repeats = p.value().map_err(e)?.parse().map_err(e)?,
+            Long("repeats") => a.repeats = number(&mut p, "repeats")?,
             Long("device") => a.device = p.value().map_err(e)?.string().map_err(e)?,
-            Long("seeds") => a.seeds = p.value().map_err(e)?.parse().map_err(e)?,
-            Long("seed") => a.seed = p.value().map_err(e)?.parse().map_err(e)?,
+            Long("seeds") => a.seeds = number(&mut p, "seeds")?,
+            Long("seed") => a.seed = number(&mut p, "seed")?,
             Long("grid-jitter") => a.grid_jitter = true,
             Long("paper-setup") => a.paper_setup = true,
             Long("scene") => a.scene = Some(p.value().map_err(e)?.string().map_err(e)?),
-            Long("resolution-deg") => {
-                a.resolution = Some(p.value().map_err(e)?.parse().map_err(e)?)
-            }
-            Long("frequency-hz") => a.frequency = Some(p.value().map_err(e)?.parse().map_err(e)?),
+            Long("resolution-deg") => a.resolution = Some(number(&mut p, "resolution-deg")?),
+            Long("frequency-hz") => a.frequency = Some(number(&mut p, "frequency-hz")?),
             Short('h') | Long("help") => {
                 print!("{HELP}");
                 std::process::exit(0);
