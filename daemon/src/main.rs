@@ -157,6 +157,20 @@ fn bad<T>(e: impl std::fmt::Display) -> T {
     fail(2, e)
 }
 
+/// The value of the option just read (the last of `given`) as a number; a usage error that names
+/// the option when it is not one (lexopt's own says only `cannot parse argument "x"`).
+fn number<T>(p: &mut lexopt::Parser, given: &[String]) -> T
+where
+    T: std::str::FromStr,
+    T::Err: std::fmt::Display,
+{
+    use lexopt::ValueExt;
+    let v = p.value().and_then(|v| v.string()).unwrap_or_else(bad);
+    let name = given.last().map_or("", String::as_str);
+    v.parse()
+        .unwrap_or_else(|e| fail(2, format!("--{name} {v:?}: {e}")))
+}
+
 fn main() {
     use lexopt::prelude::*;
     let mut p = lexopt::Parser::from_env();
@@ -204,46 +218,34 @@ fn main() {
             Long("device") => device = p.value().and_then(|v| v.string()).unwrap_or_else(bad),
             Long("scene") => scene = p.value().and_then(|v| v.string()).unwrap_or_else(bad),
             Long("prefix") => prefix = Some(p.value().and_then(|v| v.string()).unwrap_or_else(bad)),
-            Long("seconds") => seconds = p.value().and_then(|v| v.parse()).unwrap_or_else(bad),
-            Long("frequency-hz") => {
-                frequency = Some(p.value().and_then(|v| v.parse()).unwrap_or_else(bad))
-            }
+            Long("seconds") => seconds = number(&mut p, &given),
+            Long("frequency-hz") => frequency = Some(number(&mut p, &given)),
             Long("json") => json = true,
             Long("wait") => wait = p.value().and_then(|v| v.string()).unwrap_or_else(bad),
             Long("localisation") => localisation = true,
-            Long("sim-minutes") => {
-                soak_opts.sim_minutes = p.value().and_then(|v| v.parse()).unwrap_or_else(bad)
-            }
-            Long("minutes") => {
-                soak_opts.minutes = Some(p.value().and_then(|v| v.parse()).unwrap_or_else(bad))
-            }
+            Long("sim-minutes") => soak_opts.sim_minutes = number(&mut p, &given),
+            Long("minutes") => soak_opts.minutes = Some(number(&mut p, &given)),
             Long("speed") => {
-                let x = p.value().and_then(|v| v.parse()).unwrap_or_else(bad);
+                let x = number(&mut p, &given);
                 if cmd == "replay" {
                     speed = x;
                 } else {
                     soak_opts.speed = x;
                 }
             }
-            Long("fault-every") => {
-                soak_opts.fault_every = p.value().and_then(|v| v.parse()).unwrap_or_else(bad)
-            }
-            Long("seed") => soak_opts.seed = p.value().and_then(|v| v.parse()).unwrap_or_else(bad),
+            Long("fault-every") => soak_opts.fault_every = number(&mut p, &given),
+            Long("seed") => soak_opts.seed = number(&mut p, &given),
             Long("log-dir") => {
                 soak_opts.log_dir =
                     Some(p.value().map(std::path::PathBuf::from).unwrap_or_else(bad))
             }
-            Long("outage-ms") => {
-                soak_opts.outage_ms = p.value().and_then(|v| v.parse()).unwrap_or_else(bad)
-            }
+            Long("outage-ms") => soak_opts.outage_ms = number(&mut p, &given),
             Long("approach") => {
                 approach = Some(p.value().and_then(|v| v.string()).unwrap_or_else(bad))
             }
             Long("scoop") => scoops.push(p.value().and_then(|v| v.string()).unwrap_or_else(bad)),
             Long("site") => site = Some(p.value().and_then(|v| v.string()).unwrap_or_else(bad)),
-            Long("poses-after") => {
-                poses_after = p.value().and_then(|v| v.parse()).unwrap_or_else(bad)
-            }
+            Long("poses-after") => poses_after = number(&mut p, &given),
             Long("follow-poses") => follow_poses = true,
             Long("max") => max_speed = true,
             Short('h') | Long("help") => {

@@ -238,6 +238,12 @@ fn an_option_the_command_does_not_take_is_a_usage_error() {
             vec!["bench", "--config", "/nonexistent.toml"],
             "/nonexistent.toml",
         ),
+        // A number that is not one names its option.
+        (
+            vec!["bench", "--seconds", "ten"],
+            "--seconds \"ten\": invalid float",
+        ),
+        (vec!["soak", "--seed", "-3"], "--seed \"-3\": invalid digit"),
     ] {
         let (code, err) = pileposed(&args);
         assert_eq!(code, Some(2), "{args:?}");

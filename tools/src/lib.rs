@@ -8,6 +8,7 @@
 //! The library part holds what the binaries share: reading capture files ([`capture`]), rendering
 //! telegrams ([`render`]), the dump engine ([`dump`]) and a small stderr logger ([`logging`]).
 
+pub mod args;
 pub mod cloudfile;
 pub mod dump;
 pub mod eval;

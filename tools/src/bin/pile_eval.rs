@@ -1,5 +1,6 @@
 //! `pile-eval`: the daemon's scorer, offline: on point-cloud files, and the paper's experiments.
 
+use pilepose_tools::args::number;
 use pilepose_tools::experiments::chain::Setup;
 use pilepose_tools::experiments::consistency::{self, Experiment};
 use pilepose_tools::experiments::{beams, profile, regret, robustness, timing};
@@ -263,15 +264,6 @@ fn parse() -> Result<Args, String> {
         ..Args::default()
     };
     let mut given: Vec<String> = Vec::new();
-    // A number's parse error names its option (lexopt's says only `cannot parse argument "-1"`).
-    fn number<T: std::str::FromStr>(p: &mut lexopt::Parser, name: &str) -> Result<T, String>
-    where
-        T::Err: std::fmt::Display,
-    {
-        let v = p.value().map_err(|e| e.to_string())?;
-        let v = v.string().map_err(|e| e.to_string())?;
-        v.parse().map_err(|e| format!("--{name} {v:?}: {e}"))
-    }
     while let Some(arg) = p.next().map_err(e)? {
         if let Long(name) = &arg {
             given.push((*name).to_owned());

@@ -1,6 +1,7 @@
 //! `pose-watch`: subscribe to pileposed's iceoryx2 services and print what arrives.
 
 use iceoryx2::prelude::*;
+use pilepose_tools::args::number;
 use shm_types::{daemon_state, line_flags, monotonic_ns};
 use std::time::{Duration, Instant};
 
@@ -54,22 +55,8 @@ fn parse() -> Result<Args, String> {
     while let Some(arg) = p.next().map_err(|e| e.to_string())? {
         match arg {
             Long("json") => a.json = true,
-            Long("count") => {
-                a.count = Some(
-                    p.value()
-                        .map_err(|e| e.to_string())?
-                        .parse()
-                        .map_err(|e: lexopt::Error| e.to_string())?,
-                )
-            }
-            Long("timeout") => {
-                a.timeout = Some(
-                    p.value()
-                        .map_err(|e| e.to_string())?
-                        .parse()
-                        .map_err(|e: lexopt::Error| e.to_string())?,
-                )
-            }
+            Long("count") => a.count = Some(number(&mut p, "count")?),
+            Long("timeout") => a.timeout = Some(number(&mut p, "timeout")?),
             Long("prefix") => {
                 a.prefix = p
                     .value()

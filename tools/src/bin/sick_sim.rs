@@ -1,5 +1,6 @@
 //! `sick-sim`: a simulated SICK device with a tilt unit, scanning a scene, on TCP (CoLa A and B).
 
+use pilepose_tools::args::number;
 use pilepose_tools::logging;
 use pilepose_tools::sim::cli;
 use pilepose_tools::sim::device::DeviceModel;
@@ -168,18 +169,24 @@ fn run() -> Result<(), (i32, String)> {
         match arg {
             Long("device") => device = p.value().map_err(err)?.string().map_err(err)?,
             Long("scene") => scene_spec = p.value().map_err(err)?.string().map_err(err)?,
-            Long("listen") => listen = p.value().map_err(err)?.parse().map_err(err)?,
-            Long("seed") => seed = p.value().map_err(err)?.parse().map_err(err)?,
+            Long("listen") => listen = number(&mut p, "listen").map_err(|e| (2, e))?,
+            Long("seed") => seed = number(&mut p, "seed").map_err(|e| (2, e))?,
             Long("replay") => replay_file = Some(p.value().map_err(err)?.string().map_err(err)?),
             Long("truth-out") => truth_out = Some(p.value().map_err(err)?.string().map_err(err)?),
-            Long("duration") => duration = Some(p.value().map_err(err)?.parse().map_err(err)?),
+            Long("duration") => duration = Some(number(&mut p, "duration").map_err(|e| (2, e))?),
             Long("virtual-clock") => virtual_clock = true,
-            Long("clock-start-us") => clock_start = p.value().map_err(err)?.parse().map_err(err)?,
-            Long("clock-drift-ppm") => drift = p.value().map_err(err)?.parse().map_err(err)?,
+            Long("clock-start-us") => {
+                clock_start = number(&mut p, "clock-start-us").map_err(|e| (2, e))?
+            }
+            Long("clock-drift-ppm") => {
+                drift = number(&mut p, "clock-drift-ppm").map_err(|e| (2, e))?
+            }
             Long("encoder-udp") => {
                 encoder_udp = Some(p.value().map_err(err)?.parse::<SocketAddr>().map_err(err)?)
             }
-            Long("encoder-rate") => encoder_rate = p.value().map_err(err)?.parse().map_err(err)?,
+            Long("encoder-rate") => {
+                encoder_rate = number(&mut p, "encoder-rate").map_err(|e| (2, e))?
+            }
             Long("approach") => {
                 let v = p.value().map_err(err)?.string().map_err(err)?;
                 approach = Some(cli::parse_approach(&v).map_err(usage)?);
@@ -195,10 +202,12 @@ fn run() -> Result<(), (i32, String)> {
                 let v = p.value().map_err(err)?.string().map_err(err)?;
                 site = Some(cli::parse_site(&v).map_err(usage)?);
             }
-            Long("poses-after") => poses_after = p.value().map_err(err)?.parse().map_err(err)?,
+            Long("poses-after") => {
+                poses_after = number(&mut p, "poses-after").map_err(|e| (2, e))?
+            }
             Long("follow-poses") => follow_poses = true,
             Long("close-after") => {
-                faults.close_after = Some(p.value().map_err(err)?.parse().map_err(err)?)
+                faults.close_after = Some(number(&mut p, "close-after").map_err(|e| (2, e))?)
             }
             Long("silent-after") => {
                 silent_after = Some(p.value().map_err(err)?.parse::<u64>().map_err(err)?)
@@ -214,15 +223,19 @@ fn run() -> Result<(), (i32, String)> {
             }
             Long("fragment") => faults.fragment = true,
             Long("bad-checksum-every") => {
-                faults.bad_checksum_every = Some(p.value().map_err(err)?.parse().map_err(err)?)
+                faults.bad_checksum_every =
+                    Some(number(&mut p, "bad-checksum-every").map_err(|e| (2, e))?)
             }
             Long("garbage-every") => {
-                faults.garbage_every = Some(p.value().map_err(err)?.parse().map_err(err)?)
+                faults.garbage_every = Some(number(&mut p, "garbage-every").map_err(|e| (2, e))?)
             }
             Long("bad-length-every") => {
-                faults.bad_length_every = Some(p.value().map_err(err)?.parse().map_err(err)?)
+                faults.bad_length_every =
+                    Some(number(&mut p, "bad-length-every").map_err(|e| (2, e))?)
             }
-            Long("trickle") => faults.trickle = Some(p.value().map_err(err)?.parse().map_err(err)?),
+            Long("trickle") => {
+                faults.trickle = Some(number(&mut p, "trickle").map_err(|e| (2, e))?)
+            }
             Long(
                 k @ ("position"
                 | "yaw-deg"

@@ -2,6 +2,7 @@
 
 use driver_sick::session::{Session, SessionConfig, SessionEvent};
 use driver_sick::{Dialect, FrameDecoder, ScanTracker};
+use pilepose_tools::args::number;
 use pilepose_tools::dump::{Dumper, Options};
 use pilepose_tools::logging;
 use pilepose_tools::render::Meta;
@@ -108,9 +109,11 @@ fn parse_args() -> Result<Args, lexopt::Error> {
             Long("json") => a.opts.json = true,
             Long("summary") => a.opts.summary_only = true,
             Long("keep-duplicates") => a.opts.keep_duplicates = true,
-            Long("count") => a.count = Some(p.value()?.parse()?),
+            Long("count") => a.count = Some(number(&mut p, "count")?),
             Long("timeout") => {
-                a.timeout = Some(Duration::from_secs_f64(p.value()?.parse::<f64>()?.max(0.0)))
+                a.timeout = Some(Duration::from_secs_f64(
+                    number::<f64>(&mut p, "timeout")?.max(0.0),
+                ))
             }
             Long("dialect") => {
                 a.dialect = Some(match p.value()?.string()?.as_str() {
@@ -119,7 +122,7 @@ fn parse_args() -> Result<Args, lexopt::Error> {
                     other => return Err(format!("--dialect must be A or B, not {other:?}").into()),
                 })
             }
-            Long("level") => a.level = Some(p.value()?.parse()?),
+            Long("level") => a.level = Some(number(&mut p, "level")?),
             Long("password") => {
                 let v = p.value()?.string()?;
                 a.password = Some(
