@@ -493,6 +493,23 @@ fn write(path: &str, text: &str) {
     std::fs::write(path, text).unwrap_or_else(|e| fail(3, format!("{path}: {e}")));
 }
 
+/// An experiment's report: `STEM.md` and `STEM.json` into `--out` (made if missing), then the
+/// JSON (`--json`) or the markdown on standard output. Returns `--out`, for any other files.
+fn publish<'a>(a: &'a Args, stem: &str, markdown: &str, json: &str) -> Option<&'a str> {
+    let dir = a.out.as_deref();
+    if let Some(dir) = dir {
+        std::fs::create_dir_all(dir).unwrap_or_else(|e| fail(2, format!("{dir}: {e}")));
+        write(&format!("{dir}/{stem}.md"), markdown);
+        write(&format!("{dir}/{stem}.json"), json);
+    }
+    if a.json {
+        println!("{json}");
+    } else {
+        print!("{markdown}");
+    }
+    dir
+}
+
 fn experiments(a: &Args) -> Vec<Experiment> {
     match a.experiment.as_deref().unwrap_or("all") {
         "all" => Experiment::ALL.to_vec(),
@@ -575,19 +592,7 @@ fn main() {
                 consistency::markdown(&results),
                 consistency::findings_markdown(&consistency::findings(&results))
             );
-            if let Some(dir) = &a.out {
-                std::fs::create_dir_all(dir).unwrap_or_else(|e| fail(2, format!("{dir}: {e}")));
-                write(&format!("{dir}/consistency.md"), &table);
-                write(
-                    &format!("{dir}/consistency.json"),
-                    &consistency::json(&results),
-                );
-            }
-            if a.json {
-                println!("{}", consistency::json(&results));
-            } else {
-                print!("{table}");
-            }
+            publish(&a, "consistency", &table, &consistency::json(&results));
         }
         "profile" => {
             let dir = out_dir(&a);
@@ -619,18 +624,11 @@ fn main() {
             let mut progress = Progress::new(regret::views(&setup).len());
             let r = regret::run(&setup, &params, &mut progress).unwrap_or_else(|e| fail(3, e));
             progress.finish();
-            if let Some(dir) = &a.out {
-                std::fs::create_dir_all(dir).unwrap_or_else(|e| fail(2, format!("{dir}: {e}")));
-                write(&format!("{dir}/regret.md"), &r.markdown());
-                write(&format!("{dir}/regret.json"), &r.json());
-            }
-            if a.json {
-                println!("{}", r.json());
-            } else {
-                print!("{}", r.markdown());
-                if let Some(w) = r.winner() {
-                    println!("\nleast useful fill lost: {}", w.name);
-                }
+            publish(&a, "regret", &r.markdown(), &r.json());
+            if !a.json
+                && let Some(w) = r.winner()
+            {
+                println!("\nleast useful fill lost: {}", w.name);
             }
         }
         "robustness" => {
@@ -645,33 +643,16 @@ fn main() {
             let r = robustness::run(&name, &scene, &params, a.seed, &mut progress)
                 .unwrap_or_else(|e| fail(3, e));
             progress.finish();
-            if let Some(dir) = &a.out {
-                std::fs::create_dir_all(dir).unwrap_or_else(|e| fail(2, format!("{dir}: {e}")));
-                write(&format!("{dir}/robustness.md"), &r.markdown());
-                write(&format!("{dir}/robustness.json"), &r.json());
+            if let Some(dir) = publish(&a, "robustness", &r.markdown(), &r.json()) {
                 r.plot(&format!("{dir}/robustness.svg"))
                     .unwrap_or_else(|e| fail(3, e));
-            }
-            if a.json {
-                println!("{}", r.json());
-            } else {
-                print!("{}", r.markdown());
             }
         }
         "beams" => {
             let mut progress = Progress::new(beams::runs());
             let r = beams::run(&params, &mut progress).unwrap_or_else(|e| fail(3, e));
             progress.finish();
-            if let Some(dir) = &a.out {
-                std::fs::create_dir_all(dir).unwrap_or_else(|e| fail(2, format!("{dir}: {e}")));
-                write(&format!("{dir}/beams.md"), &r.markdown());
-                write(&format!("{dir}/beams.json"), &r.json());
-            }
-            if a.json {
-                println!("{}", r.json());
-            } else {
-                print!("{}", r.markdown());
-            }
+            publish(&a, "beams", &r.markdown(), &r.json());
         }
         "bench" => {
             let mut progress = Progress::new(5);
