@@ -914,9 +914,11 @@ fn a_localisation_that_starts_late_costs_only_the_sweeps_before_it() {
 
 #[test]
 fn a_position_jump_of_kilometres_costs_only_the_sweeps_it_spans() {
-    // At sim second 7 the localisation's fix jumps 3 km east (dead reckoning corrected): the
-    // sweep that spans it holds points of both places; from the next one on, the candidates are
-    // on the pile's foot again, 3 km east of where they were, and the choice starts afresh there.
+    // At sim second 7 the localisation's fix jumps 3 km east (dead reckoning corrected): what the
+    // cloud held was placed in a frame the jump says was off, so it starts over where the
+    // vehicle landed, in the sweep that spans the jump (flagged REBASED; the old choice gone, no
+    // new one made from part of a sweep). From the next sweep on, the candidates are on the
+    // pile's foot again, 3 km east of where they were, and a new choice comes there.
     let jump = DVec3::new(3000.0, 0.0, 0.0);
     let prefix = format!("ppt{}jump_", std::process::id());
     let scene = Scene::builtin("twin-cones").unwrap();
@@ -929,49 +931,54 @@ fn a_position_jump_of_kilometres_costs_only_the_sweeps_it_spans() {
     let d = scoring_daemon("jump", &sim, &scanner, "");
     wait_notify(&d, "READY=1", Duration::from_secs(30));
     let (_node, sub) = candidate_sub(&d.prefix);
-    let east = |s: &AttackCandidates| s.count > 0 && s.candidates[0].position[0] > 1000.0;
-    // Until three sweeps wholly after the jump (the start-over resets the choice, and a new one
-    // waits for a place that holds over two).
+    let rebased = |s: &AttackCandidates| s.flags & candidate_flags::REBASED != 0;
+    // Until a choice has held for two sweeps after the sweep that spans the jump.
     let sets = sets_until(&sub, Duration::from_secs(90), |s| {
         s.iter()
-            .rev()
-            .take_while(|c| east(c) && c.piles == 1)
-            .count()
-            >= 3
+            .position(rebased)
+            .is_some_and(|k| s.len() >= k + 4 && s[s.len() - 2..].iter().all(|c| c.chosen >= 0))
     });
     for s in &sets {
         eprintln!(
-            "jump: sweep {} piles {} best x {:.1} flags {:#x} rebases {}",
-            s.sweep_id, s.piles, s.candidates[0].position[0], s.flags, s.cloud_rebases
+            "jump: sweep {} piles {} best x {:.1} flags {:#x} rebases {} chosen {}",
+            s.sweep_id, s.piles, s.candidates[0].position[0], s.flags, s.cloud_rebases, s.chosen
         );
     }
-    let first_east = sets.iter().position(east).unwrap();
-    let after: Vec<&AttackCandidates> = sets[first_east..]
-        .iter()
-        .skip_while(|s| s.piles != 1)
-        .collect();
-    assert!(after.len() >= 2);
-    // The first sweep with its best east may be the one that spans the jump (two piles, one at
-    // each place); the next is clean.
-    let clean = sets.len() - after.len();
-    assert!(
-        clean - first_east <= 1,
-        "sweeps {first_east}..{clean} lost to the jump"
-    );
+    let spanning: Vec<usize> = (0..sets.len()).filter(|&k| rebased(&sets[k])).collect();
+    assert_eq!(spanning.len(), 1, "one sweep spans the jump");
+    let k = spanning[0];
+    assert!(k >= 1, "a sweep before the jump");
+    for set in &sets[..k] {
+        assert_eq!(set.cloud_rebases, 0);
+        assert!(set.count > 0 && set.candidates[0].position[0] < 100.0);
+    }
+    // The sweep that spans it: the choice from before is gone, and none is made from a part.
+    let span = &sets[k];
+    assert_eq!(span.cloud_rebases, 1);
+    assert_eq!(span.chosen, -1, "no choice from part of a sweep");
+    if sets[..k].iter().any(|s| s.chosen >= 0) {
+        assert_ne!(
+            span.flags & candidate_flags::CHOSEN_GONE,
+            0,
+            "the old choice is gone"
+        );
+    }
     let moved = SiteFrame {
         offset: jump.to_array(),
         yaw_deg: 0.0,
     };
-    for set in &after {
+    for set in &sets[k + 1..] {
+        assert_eq!(
+            set.piles, 1,
+            "sweep {}: only the pile where the vehicle is",
+            set.sweep_id
+        );
         check_candidates(&to_scene(set, &moved), &scene, &scanner);
-        assert_eq!(set.cloud_out_of_range, 0);
+        assert_eq!((set.cloud_rebases, set.cloud_out_of_range), (1, 0));
     }
-    // A new choice there (the old place has no successor).
-    assert!(
-        sets[first_east..]
-            .iter()
-            .any(|s| s.flags & candidate_flags::NEW_CHOICE != 0)
-    );
+    // A new choice there, from whole sweeps.
+    let first = sets[k + 1..].iter().find(|s| s.chosen >= 0).unwrap();
+    assert_ne!(first.flags & candidate_flags::NEW_CHOICE, 0);
 }
 
 #[test]

@@ -218,6 +218,9 @@ pub struct PoseAt {
     pub stale: bool,
     /// No pose was ever published: the vehicle stands at the world origin.
     pub none: bool,
+    /// Interpolated between two poses that jumped (stepped further than a machine moves,
+    /// [`crate::pose_smoothing::beyond_reach`]): somewhere between two places, neither of them.
+    pub across_jump: bool,
 }
 
 /// Vehicle poses in time order, interpolated at any beam's time.
@@ -299,6 +302,7 @@ impl PoseTrack {
                 pose: Rigid::IDENTITY,
                 stale: false,
                 none: true,
+                across_jump: false,
             };
         };
         if t_ns <= first.stamp_ns {
@@ -306,6 +310,7 @@ impl PoseTrack {
                 pose: first.pose,
                 stale: first.stamp_ns - t_ns > self.max_age_ns,
                 none: false,
+                across_jump: false,
             };
         }
         if t_ns >= last.stamp_ns {
@@ -313,6 +318,7 @@ impl PoseTrack {
                 pose: last.pose,
                 stale: t_ns - last.stamp_ns > self.max_age_ns,
                 none: false,
+                across_jump: false,
             };
         }
         let i = self.poses.partition_point(|q| q.stamp_ns <= t_ns);
@@ -320,6 +326,11 @@ impl PoseTrack {
         // A gap wider than twice the age limit between the two poses: the middle is a guess.
         let gap = b.stamp_ns - a.stamp_ns;
         let mut pose = self.interpolated(t_ns);
+        let mut across_jump = t_ns > a.stamp_ns
+            && crate::pose_smoothing::beyond_reach(
+                (b.pose.translation - a.pose.translation).length(),
+                gap as f64 * 1e-9,
+            );
         if self.smooth_half_ns > 0 {
             let from = self
                 .poses
@@ -331,12 +342,14 @@ impl PoseTrack {
                 })
             {
                 pose = s;
+                across_jump = false;
             }
         }
         PoseAt {
             pose,
             stale: gap > 2 * self.max_age_ns,
             none: false,
+            across_jump,
         }
     }
 

@@ -12,7 +12,9 @@
 //!
 //! A line is placed once a vehicle pose stamped at or after its last beam is in, or once the lines
 //! have run `pose-wait-s` past it without one (a late or dead localisation; the last pose is then
-//! held). So each beam is interpolated between the poses around it, never the last one held for
+//! held). A position jump, a step of the poses further than a machine moves (a GNSS fix after dead
+//! reckoning), starts the cloud over where the vehicle landed: what it held was placed in a frame
+//! the jump says was off. A line interpolated across the jump is dropped. So each beam is interpolated between the poses around it, never the last one held for
 //! want of waiting, and the cloud does not depend on whether the scorer thread happened to take a
 //! pose before or after a line: a replay of the same messages places every beam the same. Before
 //! any pose has arrived, the first lines wait `pose-wait-s` once: a localisation started with the
@@ -93,7 +95,8 @@ pub struct SweepOutput {
     pub no_pose: bool,
     /// Cut by `max-sweep-s` or the voxel cap rather than by the tilt.
     pub cut: bool,
-    /// The cloud started over at a new origin during the sweep (a point from another site).
+    /// The cloud started over during the sweep (a first pose that came late, a position jump, a
+    /// point from another site): it holds part of a sweep, and no choice was made from it.
     pub rebased: bool,
     /// Voxels in the scored cloud.
     pub voxels: usize,
@@ -167,6 +170,11 @@ pub struct Scorer {
     smoother: Smoother,
     /// The cloud holds points placed with no vehicle pose ever received (at the world origin).
     unposed: bool,
+    /// The last posed line's last beam: its time, ns, and the vehicle's position then.
+    last_line_pose: Option<(u64, DVec3)>,
+    /// The last line's poses stepped further than a machine moves (a position jump): lines go on
+    /// being dropped, with no further start-over, until one is placed whole on one side of it.
+    in_jump: bool,
     open: Option<Open>,
     end_next: bool,
     trig_key: (u64, u64, usize),
@@ -230,6 +238,33 @@ impl SweepSpans {
     }
 }
 
+/// Where a line's vehicle poses stepped further than a machine moves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum LineJump {
+    None,
+    /// Between the line before's last beam and this line's first.
+    Before,
+    /// Between this line's first beam and its last.
+    Within,
+}
+
+/// Whether the vehicle's position stepped further than a machine moves: the reach of
+/// [`crate::pose_smoothing`] (2 m, plus 20 m/s times the time between), from the line before's
+/// last beam to this line's first, or from this line's first beam to its last (`(ns, position)`
+/// each).
+fn pose_jump(before: Option<(u64, DVec3)>, first: (u64, DVec3), last: (u64, DVec3)) -> LineJump {
+    let stepped = |(ta, a): (u64, DVec3), (tb, b): (u64, DVec3)| {
+        crate::pose_smoothing::beyond_reach((b - a).length(), tb.abs_diff(ta) as f64 * 1e-9)
+    };
+    if stepped(first, last) {
+        LineJump::Within
+    } else if before.is_some_and(|b| stepped(b, first)) {
+        LineJump::Before
+    } else {
+        LineJump::None
+    }
+}
+
 fn cloud_for(p: &Params) -> VoxelCloud {
     VoxelCloud::new(&p.cloud, &p.detect)
 }
@@ -250,6 +285,8 @@ impl Scorer {
             last_chosen: None,
             smoother: Smoother::default(),
             unposed: false,
+            last_line_pose: None,
+            in_jump: false,
             open: None,
             end_next: false,
             trig_key: (0, 0, 0),
@@ -593,6 +630,7 @@ impl Scorer {
         let open = self.open.as_mut().expect("opened above");
         open.last_ns = t1;
         open.stale |= p0.stale || p1.stale;
+        let mut start_over = false;
         if p0.none {
             self.unposed = true;
         } else if std::mem::take(&mut self.unposed) && !self.cloud.is_empty() {
@@ -604,15 +642,43 @@ impl Scorer {
             if p.translation.length() > self.params.cloud.voxel_m
                 || p.rotation.angle_between(glam::DQuat::IDENTITY) > 1e-3
             {
-                self.cloud.start_over();
-                self.registrar.reset();
-                self.at_once = None;
-                self.chooser.reset();
-                self.smoother.reset();
                 open.no_pose = false;
+                start_over = true;
             }
         }
+        // A position jump (a GNSS fix after dead reckoning, a localisation that re-initialised):
+        // what the cloud holds was placed in a frame the jump says was off, so it starts over
+        // where the vehicle landed. A line whose own beams span the jump was interpolated across
+        // it, neither here nor there: it is dropped.
+        let jump = if p0.none {
+            LineJump::None
+        } else {
+            // A pose held past the newest one is of that one's time: after a dropout the machine
+            // has had the whole gap to move.
+            let newest = self.poses.newest().map_or(u64::MAX, |p| p.stamp_ns);
+            let (first, last) = (
+                (t0.min(newest), p0.pose.translation),
+                (t1.min(newest), p1.pose.translation),
+            );
+            let jump = if p0.across_jump || p1.across_jump {
+                LineJump::Within
+            } else {
+                pose_jump(self.last_line_pose, first, last)
+            };
+            self.last_line_pose = Some(last);
+            jump
+        };
+        start_over |= jump != LineJump::None && !self.in_jump;
+        self.in_jump = jump == LineJump::Within;
+        if start_over {
+            self.start_over();
+        }
+        let open = self.open.as_mut().expect("opened above");
         open.no_pose |= p0.none;
+        if jump == LineJump::Within {
+            self.spare_points.extend(placed.map(|p| p.points));
+            return out;
+        }
         // A cloud that starts in this line takes the vehicle's heading for its grids' axes.
         self.cloud.set_heading(p0.pose.heading());
         let line = match placed {
@@ -645,6 +711,16 @@ impl Scorer {
             }
         }
         out
+    }
+
+    /// Starts the cloud over (counted as a rebase), with the registration and the smoothed scores
+    /// made relative to it; the sweep's end drops the choice, and says so (`SweepOutput::rebased`,
+    /// `Choice::gone`).
+    fn start_over(&mut self) {
+        self.cloud.start_over();
+        self.registrar.reset();
+        self.at_once = None;
+        self.smoother.reset();
     }
 
     /// The world points of a line's beams, as the vehicle poses place them, with their times
@@ -1619,6 +1695,133 @@ mod tests {
         one_beam(&mut s, 1, 400_000_000, &[echo(4.0, 0)], false);
         let out = s.finish().unwrap();
         assert!(!out.rebased && out.cloud.rebases == 1);
+    }
+
+    /// Drives along x at 10 m/s with a pose every `every_ms` from t = 0, the position `at(t_s)`
+    /// added; a one-beam line every 20 ms from 5 ms to 785 ms in one sweep. Returns the sweep.
+    fn drive_with(params: Params, every_ms: u64, at: impl Fn(f64) -> DVec3) -> SweepOutput {
+        let mut s = Scorer::new(params, &mount());
+        let mut k = 0u64;
+        while k * every_ms <= 800 {
+            let t = k * every_ms * 1_000_000;
+            let t_s = t as f64 * 1e-9;
+            let _ = s.push_pose(StampedPose {
+                stamp_ns: t,
+                pose: Rigid {
+                    rotation: DQuat::IDENTITY,
+                    translation: DVec3::new(10.0 * t_s, 0.0, 0.0) + at(t_s),
+                },
+            });
+            k += 1;
+        }
+        for line in 0..40u64 {
+            assert!(
+                one_beam(
+                    &mut s,
+                    0,
+                    line * 20_000_000 + 5_000_000,
+                    &[echo(2.0, 0)],
+                    false
+                )
+                .is_none()
+            );
+        }
+        s.finish().unwrap()
+    }
+
+    /// The points' x, sorted.
+    fn xs(out: &SweepOutput) -> Vec<f64> {
+        let mut x: Vec<f64> = out.points.iter().map(|p| p.position.x).collect();
+        x.sort_by(f64::total_cmp);
+        x
+    }
+
+    #[test]
+    fn a_position_jump_starts_the_cloud_over_where_the_vehicle_landed() {
+        // At t = 0.39 s the fix jumps 3 km east (a GNSS fix after dead reckoning): what was placed
+        // before is in a frame the jump says was off. The cloud starts over, once, and holds only
+        // what was placed after; the line between the poses either side of the jump (at 385 ms,
+        // interpolated 750 m along it) is dropped.
+        let jump = |t: f64| DVec3::new(if t > 0.39 { 3000.0 } else { 0.0 }, 0.0, 0.0);
+        let out = drive_with(Params::default(), 20, jump);
+        assert!(out.rebased);
+        assert_eq!(out.cloud.rebases, 1);
+        assert_eq!(out.chosen, None, "no choice held from part of a sweep");
+        let x = xs(&out);
+        // Lines at 405..785 ms: 20 of them, the beam 2·cos 30° ahead of x = 3000 + 10·t.
+        assert_eq!(x.len(), 20, "{x:?}");
+        let ahead = 2.0 * 30f64.to_radians().cos();
+        assert!((x[0] - (3004.05 + ahead)).abs() < 0.06, "{}", x[0]);
+        // Poses at 10 Hz: the four lines between the poses at 0.3 and 0.4 s are interpolated
+        // across the jump, and dropped; still one start-over.
+        let jump = |t: f64| DVec3::new(if t > 0.35 { 3000.0 } else { 0.0 }, 0.0, 0.0);
+        let out = drive_with(Params::default(), 100, jump);
+        assert_eq!(out.cloud.rebases, 1);
+        let x = xs(&out);
+        assert_eq!(x.len(), 20, "lines from 405 ms on: {x:?}");
+        assert!(x[0] > 3004.0, "{}", x[0]);
+        // Smoothed poses (0.5 s): the window leaves the jump out until it stands, then the
+        // placement steps once.
+        let smoothed = Params {
+            pose_smoothing_s: 0.2,
+            ..Params::default()
+        };
+        let out = drive_with(smoothed, 20, |t| jump(t + 0.04));
+        assert_eq!(out.cloud.rebases, 1);
+        let x = xs(&out);
+        assert!(x.iter().all(|&x| x > 3000.0), "{x:?}");
+        assert!(x.len() >= 15, "{x:?}");
+    }
+
+    #[test]
+    fn a_step_a_machine_can_make_or_a_lone_outlier_smoothed_out_keeps_the_cloud() {
+        // A correction of 1.5 m between two poses 20 ms apart (an RTK fix regained): within
+        // reach (2 m and 20 m/s), so the cloud keeps what it holds.
+        let step = |t: f64| DVec3::new(if t > 0.39 { 1.5 } else { 0.0 }, 0.0, 0.0);
+        let out = drive_with(Params::default(), 20, step);
+        assert!(!out.rebased && out.cloud.rebases == 0);
+        assert_eq!(xs(&out).len(), 40);
+        // Poses stop for 1 s, while the machine drives 10 m: the lines meanwhile are placed
+        // with the last pose held (stale), and the step after is within the gap's reach.
+        let mut s = Scorer::new(Params::default(), &mount());
+        let at = |t_ms: u64| StampedPose {
+            stamp_ns: t_ms * 1_000_000,
+            pose: Rigid {
+                rotation: DQuat::IDENTITY,
+                translation: DVec3::new(10.0 * t_ms as f64 * 1e-3, 0.0, 0.0),
+            },
+        };
+        for t_ms in (0..=1780).step_by(20) {
+            if !(300..1300).contains(&t_ms) {
+                let _ = s.push_pose(at(t_ms));
+            }
+            let _ = one_beam(
+                &mut s,
+                0,
+                t_ms * 1_000_000 + 5_000_000,
+                &[echo(2.0, 0)],
+                false,
+            );
+        }
+        let out = s.finish().unwrap();
+        assert!(out.stale_pose);
+        assert!(!out.rebased && out.cloud.rebases == 0);
+        let ahead = 2.0 * 30f64.to_radians().cos();
+        assert!(
+            (xs(&out)[0] - (0.05 + ahead)).abs() < 0.06,
+            "the first line kept"
+        );
+        // One fix 1 km off, smoothed: left out, nothing starts over, every line is placed.
+        let smoothed = Params {
+            pose_smoothing_s: 0.2,
+            ..Params::default()
+        };
+        let lone = |t: f64| DVec3::new(0.0, if (t - 0.4).abs() < 1e-9 { 1000.0 } else { 0.0 }, 0.0);
+        let out = drive_with(smoothed, 20, lone);
+        assert!(!out.rebased && out.cloud.rebases == 0);
+        let x = xs(&out);
+        assert_eq!(x.len(), 40);
+        assert!(out.points.iter().all(|p| p.position.y.abs() < 0.01));
     }
 
     #[test]

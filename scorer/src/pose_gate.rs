@@ -10,9 +10,10 @@
 //! - a stamp more than [`FUTURE_SLACK_NS`] ahead of the host clock (a wrong clock would make every
 //!   beam interpolate towards a place the machine has not reached).
 //!
-//! A position jump of kilometres (a GNSS fix after dead reckoning) is a valid pose: the cloud
-//! starts over where it lands (`scorer::cloud`, counted as a rebase), and a publisher that goes
-//! silent leaves the last pose held and flagged stale (`scorer::geometry::PoseTrack`).
+//! A position jump (a GNSS fix after dead reckoning: a step further than a machine moves) is a
+//! valid pose: the cloud starts over where it lands (`scorer::incremental`, counted as a rebase),
+//! and a publisher that goes silent leaves the last pose held and flagged stale
+//! (`scorer::geometry::PoseTrack`).
 
 use crate::geometry::{Rigid, StampedPose};
 use glam::{DQuat, DVec3};

@@ -24,6 +24,11 @@ pub const REACH_M: f64 = 2.0;
 /// …plus this speed times its distance in time from the beam, m/s.
 pub const REACH_SPEED_M_S: f64 = 20.0;
 
+/// Whether a step of `step_m` in `dt_s` is further than a machine moves: a jump.
+pub fn beyond_reach(step_m: f64, dt_s: f64) -> bool {
+    step_m > REACH_M + REACH_SPEED_M_S * dt_s.abs()
+}
+
 /// Sums for a least-squares line y = a + b·τ, read at τ = 0.
 #[derive(Default)]
 struct Line {
@@ -93,7 +98,7 @@ pub fn smoothed(
     let mut position = Line::default();
     let mut rotation = Line::default();
     for &(tau, d, r) in &window {
-        if (d - median).length() > REACH_M + REACH_SPEED_M_S * tau.abs() {
+        if beyond_reach((d - median).length(), tau) {
             continue;
         }
         before |= tau <= 0.0;

@@ -251,8 +251,10 @@ pub mod candidate_flags {
     pub const CUT: u32 = 1 << 7;
     /// The previous choice is gone (scooped out, or out of view).
     pub const CHOSEN_GONE: u32 = 1 << 8;
-    /// The cloud started over at a new local origin during this sweep (a point came from
-    /// farther than a site is wide: a first pose that came late, a position jump of kilometres).
+    /// The cloud started over during this sweep, which is part of one: a first pose that came
+    /// late, a position jump (a step further than a machine moves: 2 m plus 20 m/s times the
+    /// time between poses), or a point from farther than a site is wide. No choice is made from
+    /// it; a previous one is gone (`CHOSEN_GONE`).
     pub const REBASED: u32 = 1 << 9;
     /// A vehicle pose was refused during the sweep (see the `poses_rejected_*` counters).
     pub const BAD_POSE: u32 = 1 << 10;
