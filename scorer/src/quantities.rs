@@ -229,15 +229,15 @@ fn two_part_regions(front_u: f64, b: &BucketParams) -> [Region; 2] {
 }
 
 /// What a bucket pass would take (method F, beyond the paper): the TIN's volume over the
-/// trajectory's footprint (`depth-m` deep, `width-m` wide) from where the pile begins on the
-/// pose's centre line, split at the centre line.
+/// trajectory's footprint (`depth-m` deep, `width-m` wide) from where the lip meets the pile,
+/// split at the centre line.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Fill {
     /// Volume in the left half, m³.
     pub left: f64,
     /// Volume in the right half, m³.
     pub right: f64,
-    /// Where the pile begins along the centre line, u, m.
+    /// Where the lip meets the pile ([`lip_height`] rises above [`TOUCH_HEIGHT_M`]), u, m.
     pub start_u: f64,
 }
 
@@ -254,11 +254,11 @@ impl Fill {
     }
 }
 
-/// Method F at one pose. The start is where the centre line first rises above
-/// [`TOUCH_HEIGHT_M`] (marched from a bucket length behind the attack point in steps of `step`,
-/// then bisected to [`TOUCH_TOLERANCE_M`]; the attack point itself if the line is on the pile
-/// from its first step), so a foot estimated a little off the pile's edge
-/// neither gains nor loses: what the fill judges is the place along the edge and the heading.
+/// Method F at one pose. The start is where the mean height across the lip first rises above
+/// [`TOUCH_HEIGHT_M`] ([`lip_height`]; marched from a bucket length behind the attack point in
+/// steps of `step`, then bisected to [`TOUCH_TOLERANCE_M`]; the attack point itself if the lip
+/// is on the pile from its first step), so a foot estimated a little off the pile's edge neither
+/// gains nor loses: what the fill judges is the place along the edge and the heading.
 pub fn fill(tin: &Tin, f: &AttackFrame, b: &BucketParams, step: f64) -> Fill {
     let start = fill_start(tin, f, b, step);
     let [left, right] = tin.volumes_in(f, &fill_regions(start, b));
@@ -271,13 +271,99 @@ pub fn fill(tin: &Tin, f: &AttackFrame, b: &BucketParams, step: f64) -> Fill {
 
 /// Where F's pass begins (see [`fill`]).
 fn fill_start(tin: &Tin, f: &AttackFrame, b: &BucketParams, step: f64) -> f64 {
-    let above = |u: f64| {
-        tin.height_at(f.ground(u, 0.0))
-            .is_some_and(|h| h > TOUCH_HEIGHT_M)
-    };
+    let lip = |u: f64| lip_height(tin, f, b, u).unwrap_or(0.0);
     // Already on the pile a bucket length behind: the attack point stands on it (or faces away
     // from it), and the pass begins where it stands.
-    first_rise(above, -b.length_m, b.depth_m, step).unwrap_or(0.0)
+    first_crossing(lip, TOUCH_HEIGHT_M, -b.length_m, b.depth_m, 2.0 * step).unwrap_or(0.0)
+}
+
+/// Where `value` first rises above `threshold`: marched from `from` in steps of `step` up to
+/// `to`, the crossing then solved by false position with the Illinois step (an end kept twice
+/// has its value halved). The TIN's heights are piecewise linear along a line, so once the
+/// bracket is within one piece the root is exact: it is solved to a nanometre of height, not to
+/// a bracket's width, so that the same surface moved anywhere gives the same start (a start
+/// 1 mm off moves a pass's fill by 2e-3 m³). `Err(())` when above already at `from`; `Ok(to)`
+/// when it never rises.
+fn first_crossing(
+    value: impl Fn(f64) -> f64,
+    threshold: f64,
+    from: f64,
+    to: f64,
+    step: f64,
+) -> Result<f64, ()> {
+    let g = |u: f64| value(u) - threshold;
+    let mut g_u = g(from);
+    if g_u > 0.0 {
+        return Err(());
+    }
+    let step = step.max(TOUCH_TOLERANCE_M);
+    let mut u = from;
+    while u < to {
+        let next = (u + step).min(to);
+        let g_next = g(next);
+        if g_next > 0.0 {
+            return Ok(illinois(g, (u, g_u), (next, g_next)));
+        }
+        u = next;
+        g_u = g_next;
+    }
+    Ok(to)
+}
+
+/// The root of `g` between `lo` (g ≤ 0) and `hi` (g > 0), by false position with the Illinois
+/// step, to 1e-9 of `g` or 1e-9 m of bracket.
+fn illinois(g: impl Fn(f64) -> f64, lo: (f64, f64), hi: (f64, f64)) -> f64 {
+    let ((mut lo, mut g_lo), (mut hi, mut g_hi)) = (lo, hi);
+    let mut kept = 0i8; // −1: lo was kept last, +1: hi was
+    for _ in 0..60 {
+        let mut m = (lo * g_hi - hi * g_lo) / (g_hi - g_lo);
+        if !(m > lo && m < hi) {
+            m = 0.5 * (lo + hi);
+        }
+        let g_m = g(m);
+        if g_m.abs() <= 1e-9 {
+            return m;
+        }
+        if g_m > 0.0 {
+            (hi, g_hi) = (m, g_m);
+            if kept == -1 {
+                g_lo *= 0.5;
+            }
+            kept = -1;
+        } else {
+            (lo, g_lo) = (m, g_m);
+            if kept == 1 {
+                g_hi *= 0.5;
+            }
+            kept = 1;
+        }
+        if hi - lo <= 1e-9 {
+            break;
+        }
+    }
+    (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
+}
+
+/// Samples across the lip for [`lip_height`].
+const LIP_SAMPLES: u32 = 11;
+
+/// The TIN's mean height across the bucket's lip at `u` ([`LIP_SAMPLES`] heights evenly across
+/// its width; over those the TIN covers, `None` if it covers none): the material the lip meets.
+/// Why the lip and not the centre line alone: a 2.5 m lip meets a crease's flanks before its
+/// middle meets the crease, and a cone's front in the middle first; and at 20 m, 5 cm of range
+/// noise is a few cm of height at the toe, so one height's crossing of 5 cm moved F's start by
+/// 6–12 cm (σ, far-pile), about 10 % of a pass's fill, and a ranking by F took the candidate
+/// whose noise had started it latest. Across the lip the noise averages down.
+pub fn lip_height(tin: &Tin, f: &AttackFrame, b: &BucketParams, u: f64) -> Option<f64> {
+    let (mut n, mut sum) = (0u32, 0.0);
+    for k in 0..LIP_SAMPLES {
+        let v = b.width_m * (f64::from(k) / f64::from(LIP_SAMPLES - 1) - 0.5);
+        if let Some(h) = tin.height_at(f.ground(u, v)) {
+            n += 1;
+            sum += h;
+        }
+    }
+    (n > 0).then(|| sum / f64::from(n))
 }
 
 /// F's halves for a pass from `start`.
@@ -755,10 +841,12 @@ mod tests {
     fn the_fill_is_the_closed_form_on_a_face_and_counts_only_what_sits_evenly() {
         // z = s (u − e)₊ + t v: from the edge the footprint holds, per half,
         // ∫₀ᵈ∫ (s u' + t v) dv du' = (w/2) s d²/2 ± t d (w/2)²/2; useful = 2 × the lower half.
+        // (|t| w/2 below 5 cm: the face is above the ground across the lip where it meets it, so
+        // the lip's mean height is the centre line's.)
         let b = bucket();
         let (s, e) = (0.6, 0.113);
         let (d, half) = (b.depth_m, b.width_m / 2.0);
-        for t in [0.0, 0.05, -0.1] {
+        for t in [0.0, 0.03, -0.035] {
             let sh = shape(
                 move |x, y| (s * (x - e)).max(0.0) + if x > e { t * y } else { 0.0 },
                 DVec2::new(-3.0, -3.0),
@@ -798,6 +886,89 @@ mod tests {
             0.15,
         );
         assert!(away.useful() < 1e-9, "{away:?}");
+    }
+
+    #[test]
+    fn fs_start_is_where_the_lip_meets_the_pile_so_a_noisy_toe_moves_it_little() {
+        let b = bucket();
+        let (s, e) = (0.6, 1.0);
+        // A crease: the foot runs back from x = 1 on the centre line, x = 1 − 0.1|y|. The lip's
+        // mean height s(u − e + 0.1·mean|v|) reaches 5 cm before the centre line's does; over
+        // the 11 samples mean|v| = 7.5/11 m.
+        let crease = shape(
+            move |x, y| (s * (x - e + 0.1 * y.abs())).max(0.0),
+            DVec2::new(-3.0, -4.0),
+            DVec2::new(4.0, 4.0),
+            0.05,
+        );
+        let start = fill(
+            &crease.tin,
+            &AttackFrame::new(DVec2::ZERO, 0.0),
+            &b,
+            b.tin_cell_m,
+        )
+        .start_u;
+        let want = e + TOUCH_HEIGHT_M / s - 0.1 * 7.5 / 11.0;
+        assert!((start - want).abs() < 3e-3, "{start} against {want}");
+        // The face z = 0.6 (x − 1)₊ sampled every 0.1 m with ±5 cm of uniform noise (σ 2.9 cm,
+        // as far-pile's 5 cm of range noise gives at the toe): along 40 lines, F's start against
+        // the noise-free touch point, and against where one height first crosses 5 cm.
+        let noise = |x: f64, y: f64| {
+            let r = ((x * 12.9898 + y * 78.233).sin() * 43_758.545_3)
+                .fract()
+                .abs();
+            0.1 * (r - 0.5)
+        };
+        let sh = shape(
+            move |x, y| (s * (x - e)).max(0.0) + noise(x, y),
+            DVec2::new(-3.0, -4.0),
+            DVec2::new(4.0, 4.0),
+            0.1,
+        );
+        let truth = e + TOUCH_HEIGHT_M / s;
+        let (mut lip, mut single) = (0.0, 0.0);
+        for k in 0..40 {
+            let f = AttackFrame::new(DVec2::new(0.0, -2.0 + 0.1 * f64::from(k)), 0.0);
+            lip += (fill(&sh.tin, &f, &b, b.tin_cell_m).start_u - truth).powi(2);
+            let above = |u: f64| {
+                sh.tin
+                    .height_at(f.ground(u, 0.0))
+                    .is_some_and(|h| h > TOUCH_HEIGHT_M)
+            };
+            let one = first_rise(above, -b.length_m, b.depth_m, b.tin_cell_m).unwrap_or(0.0);
+            single += (one - truth).powi(2);
+        }
+        let (lip, single) = ((lip / 40.0).sqrt(), (single / 40.0).sqrt());
+        assert!(
+            lip < 0.5 * single && lip < 0.02,
+            "RMS: lip {lip:.3} m, one height {single:.3} m"
+        );
+    }
+
+    #[test]
+    fn the_illinois_crossing_agrees_with_bisection() {
+        // On a smooth rise, a kink and a step, both solve the first crossing to the tolerance.
+        let rises: [fn(f64) -> f64; 3] = [
+            |u| 0.3 * (u + 0.2).max(0.0).powi(2),
+            |u| (0.8 * (u - 0.37)).max(0.0),
+            |u| if u > 0.512 { 0.4 } else { 0.0 },
+        ];
+        for (k, h) in rises.iter().enumerate() {
+            let bisected = first_rise(|u| h(u) > TOUCH_HEIGHT_M, -1.0, 1.5, 0.3).unwrap();
+            let solved = first_crossing(h, TOUCH_HEIGHT_M, -1.0, 1.5, 0.3).unwrap();
+            assert!(
+                (bisected - solved).abs() <= TOUCH_TOLERANCE_M,
+                "rise {k}: {bisected} against {solved}"
+            );
+        }
+        assert_eq!(
+            first_crossing(|_| 1.0, TOUCH_HEIGHT_M, -1.0, 1.5, 0.3),
+            Err(())
+        );
+        assert_eq!(
+            first_crossing(|_| 0.0, TOUCH_HEIGHT_M, -1.0, 1.5, 0.3),
+            Ok(1.5)
+        );
     }
 
     #[test]

@@ -99,7 +99,16 @@ fn moved_with(r: &SweepResult, r0: &SweepResult, t: DVec3, yaw: f64) -> Result<(
         for (x, y) in a.q.paper().iter().zip(b.q.paper()) {
             prop_assert!(close(*x, y, 1e-6), "{:?} against {:?}", a.q, b.q);
         }
-        prop_assert!(close(a.q.fill, b.q.fill, 1e-6) && close(a.score, b.score, 1e-6));
+        prop_assert!(
+            close(a.q.fill, b.q.fill, 1e-6) && close(a.score, b.score, 1e-6),
+            "fill {} {} score {} {} cov {} {}",
+            a.q.fill,
+            b.q.fill,
+            a.score,
+            b.score,
+            a.q.coverage,
+            b.q.coverage
+        );
     }
     let (g, g0) = (r.ground.unwrap().plane, r0.ground.unwrap().plane);
     prop_assert!(g.normal.angle_between(q * g0.normal) < 1e-6);
