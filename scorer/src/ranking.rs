@@ -9,7 +9,7 @@
 //! | B | B_C/(w·L): the mean fill height under the bucket's footprint, m per m | B_S |
 //! | C | C_C | C_S |
 //! | D | D_C·w/2: how far the face falls away across half the bucket, per metre | D_S |
-//! | F (beyond the paper) | useful fill / (w·d): the mean height of what sits evenly in the pass | 0 (in the fill) |
+//! | F (beyond the paper) | useful fill × coverage / (w·d): the mean height of what sits evenly in the seen part of the pass | 0 (in the fill) |
 //!
 //! A flat face scores 0 convexity in every method, a convex one more. Sarata's A_C is "lower is
 //! better" and also low where there is little volume (the paper's Fig. 6 failure); normalising by
@@ -111,7 +111,10 @@ pub fn terms(q: &Quantities, method: Method, b: &BucketParams) -> Option<(f64, f
         Method::B => Some((q.bc / (b.width_m * b.length_m), q.bs)),
         Method::C => Some((q.cc, q.cs)),
         Method::D => (q.d_points > 0).then_some((q.dc * b.width_m / 2.0, q.ds)),
-        Method::Fill => Some((q.fill / (b.width_m * b.depth_m), 0.0)),
+        // The fill seen: where the pass's columns hold no observation, the TIN bridges a shadow
+        // from the top of what cast it, above the surface hidden there, so the fill it measures
+        // is counted by the share of the pass that was seen.
+        Method::Fill => Some((q.fill * q.coverage / (b.width_m * b.depth_m), 0.0)),
     }
 }
 
@@ -303,6 +306,7 @@ mod tests {
         let fill = b.width_m * b.depth_m * 0.8; // F's term 0.8
         let crease = Quantities {
             fill,
+            coverage: 1.0,
             dc: -0.1,
             ds: 0.3, // D's sideload does not count here
             d_points: 40,
@@ -323,6 +327,13 @@ mod tests {
             ..crease
         };
         assert!((score(&unfitted, &b, &by_fill(4.0), None).unwrap() - 0.8).abs() < 1e-12);
+        // A pass seen over 70 % of its columns counts 70 % of what the TIN holds there.
+        let shadowed = Quantities {
+            coverage: 0.7,
+            ..convex
+        };
+        let seen = score(&shadowed, &b, &by_fill(0.0), None).unwrap();
+        assert!((seen - 0.56).abs() < 1e-12, "{seen}");
     }
 
     #[test]
