@@ -288,20 +288,29 @@ fn regret_ranks_a_below_d_and_names_a_winner() {
         lost("A"),
         lost("D")
     );
-    // The fill method (beyond the paper) aims at the fill itself: it loses the least (1.9 % against
-    // D's 13.6 % when this was written; D loses 87 % on the old scoop's heap).
+    // The fill method (beyond the paper) aims at the fill itself: it loses the least (0.8 % against
+    // D's 11 % when this was written; D loses 87 % on the old scoop's heap), and at most 5 % on
+    // every scene (issue 13's goal; 2.1 % at worst, heap-boulders, when this was written).
     assert!(lost("F (fill)") < 3.0 && lost("F (fill)") < lost("D") - 3.0);
-    // A concave face costing (D's term below 0): F leaves the twin cones' crease, where the true
-    // fill is largest (0 % lost there by F, 21 % by F with the penalty when this was written),
-    // and on the single cone, convex everywhere, it chooses as F does.
     let scene = |name: &str, s: &str| {
         let r = rankings.iter().find(|r| r["ranking"] == name).unwrap();
         f(&r["useful_fill_lost_pct_by_scene"][s])
     };
-    let penalised = "F, a concave face ×1";
-    assert!(scene("F (fill)", "twin-cones") < 2.0);
-    assert!(scene(penalised, "twin-cones") > 10.0);
-    assert_eq!(scene(penalised, "cone"), scene("F (fill)", "cone"));
+    let by_scene = rankings
+        .iter()
+        .find(|r| r["ranking"] == "F (fill)")
+        .unwrap()["useful_fill_lost_pct_by_scene"]
+        .as_object()
+        .unwrap();
+    for (s, l) in by_scene {
+        assert!(f(l) <= 5.0, "F loses {l} % on {s}");
+    }
+    // A concave face costing (D's term below 0): on the single cone, convex everywhere, it
+    // chooses as F does.
+    assert_eq!(
+        scene("F, a concave face ×1", "cone"),
+        scene("F (fill)", "cone")
+    );
     let winner = out["winner"].as_str().unwrap();
     assert_eq!(winner, "F (fill)");
     let best = rankings

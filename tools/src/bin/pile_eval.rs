@@ -22,7 +22,7 @@ USAGE:
     pile-eval consistency [--experiment distance|view-angle|sweep-speed|noise|all] [--out DIR] [--json]
                           [--seeds N] [--grid-jitter] [--paper-setup] [--scene builtin:NAME|FILE]
     pile-eval profile [--out DIR]
-    pile-eval regret [--out DIR] [--json]
+    pile-eval regret [--out DIR] [--json] [--seed N]
     pile-eval robustness [--out DIR] [--json] [--seed N] [--scene builtin:NAME|FILE]
     pile-eval beams [--out DIR] [--json]
     pile-eval replay FILE.mcap [--config FILE] [--json]
@@ -73,6 +73,7 @@ regret:
     In simulation the true surface is known: the fill and sideload a bucket would really get at
     every candidate, on fourteen scenes from three viewpoints each. Reports, for each ranking,
     the useful fill (fill × (1 − sideload)) its choice loses against the best candidate.
+    --seed N           the seed of the range noise (default 7, the published table's)
 
 robustness:
     What imperfect vehicle poses cost: the approach (20 m to 6 m before a pile at 1 m/s)
@@ -161,7 +162,7 @@ struct Args {
     resolution: Option<f64>,
     frequency: Option<f64>,
     seeds: usize,
-    seed: u64,
+    seed: Option<u64>,
     grid_jitter: bool,
     paper_setup: bool,
     scene: Option<String>,
@@ -200,6 +201,7 @@ fn options_of(command: &str) -> &'static [&'static str] {
             "config",
             "json",
             "out",
+            "seed",
             "device",
             "resolution-deg",
             "frequency-hz",
@@ -260,7 +262,7 @@ fn parse() -> Result<Args, String> {
         repeats: 5,
         device: "lms111".into(),
         seeds: 3,
-        seed: 1,
+        seed: None,
         ..Args::default()
     };
     let mut given: Vec<String> = Vec::new();
@@ -278,7 +280,7 @@ fn parse() -> Result<Args, String> {
             Long("repeats") => a.repeats = number(&mut p, "repeats")?,
             Long("device") => a.device = p.value().map_err(e)?.string().map_err(e)?,
             Long("seeds") => a.seeds = number(&mut p, "seeds")?,
-            Long("seed") => a.seed = number(&mut p, "seed")?,
+            Long("seed") => a.seed = Some(number(&mut p, "seed")?),
             Long("grid-jitter") => a.grid_jitter = true,
             Long("paper-setup") => a.paper_setup = true,
             Long("scene") => a.scene = Some(p.value().map_err(e)?.string().map_err(e)?),
@@ -621,8 +623,10 @@ fn main() {
             }
         }
         "regret" => {
-            let mut progress = Progress::new(regret::views(&setup).len());
-            let r = regret::run(&setup, &params, &mut progress).unwrap_or_else(|e| fail(3, e));
+            let seed = a.seed.unwrap_or(regret::SEED);
+            let mut progress = Progress::new(regret::views(&setup, seed).len());
+            let r =
+                regret::run(&setup, &params, seed, &mut progress).unwrap_or_else(|e| fail(3, e));
             progress.finish();
             publish(&a, "regret", &r.markdown(), &r.json());
             if !a.json
@@ -640,7 +644,7 @@ fn main() {
                 ),
                 None => ("the twin cones".to_owned(), twin_cones()),
             };
-            let r = robustness::run(&name, &scene, &params, a.seed, &mut progress)
+            let r = robustness::run(&name, &scene, &params, a.seed.unwrap_or(1), &mut progress)
                 .unwrap_or_else(|e| fail(3, e));
             progress.finish();
             if let Some(dir) = publish(&a, "robustness", &r.markdown(), &r.json()) {
@@ -673,7 +677,7 @@ fn main() {
             let mut progress = Progress::new(
                 (2 + HEAP_SCENES.len()) * 4 * 8 * options.seeds
                     + 1
-                    + regret::views(&setup).len()
+                    + regret::views(&setup, regret::SEED).len()
                     + 5,
             );
             let results = run_consistency(
@@ -750,7 +754,8 @@ fn main() {
                     .unwrap_or_else(|e| fail(3, e))
                     .files,
             );
-            let r = regret::run(&setup, &params, &mut progress).unwrap_or_else(|e| fail(3, e));
+            let r = regret::run(&setup, &params, regret::SEED, &mut progress)
+                .unwrap_or_else(|e| fail(3, e));
             write(&format!("{dir}/regret.md"), &r.markdown());
             write(&format!("{dir}/regret.json"), &r.json());
             let t = timing::run(&setup, &params, a.repeats, &mut progress)

@@ -90,9 +90,12 @@ fn concave(name: &str, weight: f64) -> Setting {
     }
 }
 
+/// The range noise's seed of the published table.
+pub const SEED: u64 = 7;
+
 /// The standard scenes and viewpoints: each built-in pile scene straight on, and 25° to either
-/// side at the same distance from the pile's centre.
-pub fn views(setup: &Setup) -> Vec<(String, Shot)> {
+/// side at the same distance from the pile's centre, each shot with range noise of `seed`.
+pub fn views(setup: &Setup, seed: u64) -> Vec<(String, Shot)> {
     let mut out = Vec::new();
     let shapes = [
         "twin-cones",
@@ -124,24 +127,45 @@ pub fn views(setup: &Setup) -> Vec<(String, Shot)> {
                 yaw_deg: a,
                 ..base.clone()
             };
-            out.push((format!("{name} {a:+.0}°"), setup.shot(&scene, scanner, 7)));
+            out.push((
+                format!("{name} {a:+.0}°"),
+                setup.shot(&scene, scanner, seed),
+            ));
         }
     }
     out
 }
 
 /// What a bucket at a candidate really meets: fill (m³) and sideload, from the true surface. The
-/// bucket enters along the candidate's line from where the pile really begins on it (so a foot
-/// estimated a little inside or outside the pile neither gains nor loses): what is judged is the
-/// choice of place along the edge and of heading.
+/// bucket enters along the candidate's line from where its lip really meets the pile, the true
+/// height averaged across its width reaching 2 cm (so a foot estimated a little inside or
+/// outside the pile neither gains nor loses): what is judged is the choice of place along the
+/// edge and of heading. (Until 2026-12-24 the pass began where the centre line met the pile,
+/// marched from 2 m behind; a 2.5 m lip meets a crease's flanks first, and F measures the start
+/// across the lip.)
 pub fn truth_at(scene: &Scene, c: &Candidate, p: &Params) -> (f64, f64) {
     let b = &p.bucket;
     let h = DVec2::from_angle(c.heading);
     let l = h.perp();
     let height = |xy: DVec2| (scene.pile_height_at(xy) - scene.ground.height_at(xy)).max(0.0);
-    let mut u = -2.0;
     let start = c.position.truncate();
-    while u < 2.0 && height(start + h * u) < 0.02 {
+    let lip = |u: f64| {
+        let n = 21;
+        (0..n)
+            .map(|k| {
+                let v = b.width_m * (f64::from(k) / f64::from(n - 1) - 0.5);
+                height(start + h * u + l * v)
+            })
+            .sum::<f64>()
+            / f64::from(n)
+    };
+    // Marched as F marches on the TIN (`scorer::quantities::fill`): from a bucket length behind;
+    // a lip on the pile there already stands on it, and the pass begins at the attack point.
+    let mut u = -b.length_m;
+    if lip(u) >= 0.02 {
+        u = 0.0;
+    }
+    while u < b.depth_m && lip(u) < 0.02 {
         u += 0.01;
     }
     let at = start + h * u;
@@ -212,14 +236,19 @@ pub struct Report {
 }
 
 /// Runs every view and setting.
-pub fn run(setup: &Setup, params: &Params, progress: &mut Progress) -> Result<Report, String> {
+pub fn run(
+    setup: &Setup,
+    params: &Params,
+    seed: u64,
+    progress: &mut Progress,
+) -> Result<Report, String> {
     let settings = settings();
     let mut sums = vec![(0.0, 0.0, 0.0, 0.0, 0usize); settings.len()];
     // Per setting, per scene (the view's name up to its angle): Σ useful lost %, views.
     let mut scenes: Vec<Vec<(String, f64, usize)>> = vec![Vec::new(); settings.len()];
     let mut names = Vec::new();
     let mut best_list = Vec::new();
-    let views = views(setup);
+    let views = views(setup, seed);
     for (name, shot) in &views {
         progress.set_message(name);
         let out = sweep(shot, params).map_err(|e| format!("{name}: {e}"))?;
@@ -382,8 +411,11 @@ mod tests {
 
     #[test]
     fn true_fill_of_a_cones_foot_is_its_wedge() {
-        // A cone (r 5, h 3) at (12, 0); a bucket at its front foot heading in: the trajectory
-        // (1.5 m deep, 2.5 m wide) holds a wedge rising 0.6 m per m, less the cone's curvature.
+        // A cone (r 5, h 3) at (12, 0); a bucket at its front foot heading in. The pass (1.5 m
+        // deep, 2.5 m wide) begins where the lip's mean height reaches 2 cm: after the foot on
+        // the centre line (u = 0), and before the lip's ends are 2 cm up (their foot is at
+        // u = 5 − √(25 − 1.25²) = 0.157, then 0.033 m more). The cone lies under its tangent
+        // plane, a wedge rising 0.6 m per m from u = 0, and above 80 % of it over the pass.
         let scene = Scene::builtin("cone").unwrap();
         let c = Candidate {
             position: DVec3::new(7.0, 0.0, 0.0),
@@ -398,8 +430,13 @@ mod tests {
             complete: true,
         };
         let (fill, side) = truth_at(&scene, &c, &Params::default());
-        let wedge = 0.6 * 1.5 * 1.5 / 2.0 * 2.5;
-        assert!(fill < wedge && fill > 0.8 * wedge, "{fill} vs {wedge}");
+        let wedge = |s: f64| 2.5 * 0.6 * ((s + 1.5f64).powi(2) - s * s) / 2.0;
+        assert!(
+            fill > 0.8 * wedge(0.0) && fill < wedge(0.157 + 0.033),
+            "{fill} vs {} and {}",
+            wedge(0.0),
+            wedge(0.19)
+        );
         assert!(side < 1e-9, "symmetric: {side}");
         // A foot estimated half a metre inside the pile is judged from the real edge: the same.
         let inside = Candidate {

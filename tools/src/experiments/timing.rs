@@ -10,7 +10,7 @@ use crate::progress::Progress;
 use crate::sim::scene::Scene;
 use scorer::params::Params;
 use scorer::pipeline::{StageTimes, feet, prepare};
-use scorer::quantities::{column_moments, quadric, three_part, two_part};
+use scorer::quantities::{column_moments, fill, quadric, three_part, two_part};
 use scorer::surface::AttackFrame;
 use std::fmt::Write as _;
 use std::time::Instant;
@@ -27,8 +27,8 @@ pub struct SceneTimes {
     pub voxels: usize,
     /// Poses timed.
     pub poses: usize,
-    /// Per pose, µs: A (both column moments), B, C, D (gathering its patch included).
-    pub per_pose_us: [f64; 4],
+    /// Per pose, µs: A (both column moments), B, C, D (gathering its patch included), F.
+    pub per_pose_us: [f64; 5],
     /// The end-of-sweep stages, ms (median of the repeats).
     pub stages: StageTimes,
     /// Finishing the per-point statistics at the sweep's end, ms.
@@ -97,13 +97,14 @@ pub fn run(
             s.patch(f, b, &mut patch);
             sink += quadric(&patch, f, b.depth_m.max(b.width_m)).map_or(0.0, |q| q.a);
         });
+        let fl = time(&mut |f| sink += fill(s.tin(), f, b, b.tin_cell_m).useful());
         std::hint::black_box(sink);
         let m = |f: fn(&StageTimes) -> f64| median(stage_runs.iter().map(f).collect());
         out.push(SceneTimes {
             scene: name.to_owned(),
             voxels: points.len(),
             poses: frames.len(),
-            per_pose_us: [a, bb, c, d],
+            per_pose_us: [a, bb, c, d, fl],
             stages: StageTimes {
                 classify_ms: m(|t| t.classify_ms),
                 ground_ms: m(|t| t.ground_ms),
@@ -122,23 +123,24 @@ pub fn run(
 /// The tables as markdown.
 pub fn markdown(times: &[SceneTimes]) -> String {
     let mut s = String::from(
-        "Per pose (µs; the paper's in ms on its 2011 machine):\n\n| scene | poses | A_C and A'_C | B | C | D |\n|---|---|---|---|---|---|\n",
+        "Per pose (µs; the paper's in ms on its 2011 machine):\n\n| scene | poses | A_C and A'_C | B | C | D | F |\n|---|---|---|---|---|---|---|\n",
     );
     for t in times {
         let _ = writeln!(
             s,
-            "| {} | {} | {:.1} | {:.1} | {:.1} | {:.1} |",
+            "| {} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
             t.scene,
             t.poses,
             t.per_pose_us[0],
             t.per_pose_us[1],
             t.per_pose_us[2],
-            t.per_pose_us[3]
+            t.per_pose_us[3],
+            t.per_pose_us[4]
         );
     }
     let _ = writeln!(
         s,
-        "| paper | | {:.0} | {:.0} | {:.0} | {:.0} |\n\nPer sweep (ms, one core):\n\n| scene | voxels | statistics left at the end | classes | ground | clusters | surfaces | candidates |\n|---|---|---|---|---|---|---|---|",
+        "| paper | | {:.0} | {:.0} | {:.0} | {:.0} | — |\n\nPer sweep (ms, one core):\n\n| scene | voxels | statistics left at the end | classes | ground | clusters | surfaces | candidates |\n|---|---|---|---|---|---|---|---|",
         PAPER_MS[0] * 1e3,
         PAPER_MS[1] * 1e3,
         PAPER_MS[2] * 1e3,
