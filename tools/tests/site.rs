@@ -226,7 +226,7 @@ fn all_round(scene: &Scene) -> pilepose_tools::eval::Scored {
 }
 
 #[test]
-fn scooped_faces_count_in_the_volume_the_surface_and_ds_patch() {
+fn scooped_faces_count_in_the_volume_the_surface_ds_patch_and_the_next_choice() {
     use pilepose_tools::sim::scene::Scoop;
     use scorer::surface::AttackFrame;
     let cone = Scene::builtin("cone").unwrap();
@@ -305,6 +305,41 @@ fn scooped_faces_count_in_the_volume_the_surface_and_ds_patch() {
             })
             .count();
         assert!(at_face > 0, "{depth}: no candidate at the face");
+        // The next choice is at the bite, as the ranking says (the cone, seen all round, is
+        // otherwise alike on every side). D, the default, takes the mouth's corners, convex
+        // edges a bucket can cut: beside the bite, within 1.5 m of its sides. F, by fill, takes
+        // the face itself (its fill is the bite's depth of material: 4.4–8.6 m³ against the
+        // flanks' 1.5).
+        let (d_best, mouth) = (&r.candidates[0], DVec2::new(7.0, 0.0));
+        let d_at = d_best.position.truncate();
+        assert!(
+            (6.5..face_x + 0.6).contains(&d_at.x) && d_at.y.abs() < 1.25 + 1.5,
+            "{depth}: D's choice at {d_at}, the bite's mouth at {mouth}"
+        );
+        let by_fill = scorer::params::RankingParams {
+            weights: scorer::params::MethodWeights {
+                d: 0.0,
+                f: 1.0,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let fill_score = |c: &&scorer::pipeline::Candidate| {
+            scorer::ranking::score(&c.q, &Params::default().bucket, &by_fill, None).unwrap_or(0.0)
+        };
+        let f_best = r
+            .candidates
+            .iter()
+            .max_by(|a, b| fill_score(a).total_cmp(&fill_score(b)))
+            .unwrap();
+        let f_at = f_best.position.truncate();
+        assert!(
+            (f_at.x - face_x).abs() < 0.3
+                && f_at.y.abs() < 1.25
+                && heading_diff(f_best.heading, 0.0) < 15f64.to_radians(),
+            "{depth}: F's choice at {f_at}, heading {:.0}°; the face at x = {face_x}",
+            f_best.heading.to_degrees()
+        );
     }
 }
 
