@@ -234,7 +234,7 @@ impl Chooser {
         };
         if self.chosen.is_none() && p.confirm_sweeps > 1 {
             // A place seen squarely to start waiting on, if one is a near-tie of the best.
-            let margin = p.margin * best.score.abs();
+            let margin = p.first_margin * best.score.abs();
             let square = |k: &Pose| k.view <= p.first_max_view_deg.to_radians();
             let start = ranked
                 .iter()
@@ -403,7 +403,7 @@ impl Chooser {
         p: &HysteresisParams,
     ) -> Choice {
         let best = ranked[0];
-        let margin = p.margin * best.score.abs();
+        let margin = p.first_margin * best.score.abs();
         let square = |k: &Pose| k.view <= p.first_max_view_deg.to_radians();
         let counts =
             |k: &Pose| k.score >= best.score - margin && (square(k) || !square(&ranked[start]));
@@ -798,6 +798,52 @@ mod tests {
         // Nothing at all: no choice.
         let ch = c.update(&[], &p);
         assert!(ch.index.is_none() && ch.gone);
+    }
+
+    #[test]
+    fn a_first_choice_counts_near_ties_by_first_margin_and_a_challenger_beats_margin() {
+        let p = HysteresisParams {
+            margin: 0.15,
+            first_margin: 0.1,
+            confirm_sweeps: 2,
+            sweeps: 1,
+            max_deficit: 0.2,
+            ..HysteresisParams::default()
+        };
+        let mut c = Chooser::new();
+        // The first choice waits on the best; next sweep it is 12 % behind, beyond first-margin:
+        // the wait starts over on the new best (under margin alone it would have held).
+        assert_eq!(
+            c.update(&ranked(vec![pose(0.0, 1.0), pose(10.0, 0.88)]), &p)
+                .index,
+            None
+        );
+        assert_eq!(
+            c.update(&ranked(vec![pose(10.05, 1.0), pose(0.05, 0.88)]), &p)
+                .index,
+            None
+        );
+        let wide = HysteresisParams {
+            first_margin: 0.15,
+            ..p.clone()
+        };
+        let mut w = Chooser::new();
+        let _ = w.update(&ranked(vec![pose(0.0, 1.0), pose(10.0, 0.88)]), &wide);
+        let r = ranked(vec![pose(10.05, 1.0), pose(0.05, 0.88)]);
+        let ch = w.update(&r, &wide);
+        assert_eq!(r[ch.index.unwrap()].position.x, 0.05, "{ch:?}");
+        // The place that held is chosen…
+        let r = ranked(vec![pose(10.1, 1.0), pose(0.1, 0.9)]);
+        let ch = c.update(&r, &p);
+        assert!(ch.new && r[ch.index.unwrap()].position.x == 10.1, "{ch:?}");
+        // …held while 12 % behind (within margin), replaced once a challenger beats it by 16 %.
+        let r = ranked(vec![pose(0.1, 1.0), pose(10.1, 0.88)]);
+        let ch = c.update(&r, &p);
+        assert!(ch.held && r[ch.index.unwrap()].position.x == 10.1, "{ch:?}");
+        let r = ranked(vec![pose(0.1, 1.0), pose(10.1, 0.84)]);
+        let ch = c.update(&r, &p);
+        assert!(ch.new && r[ch.index.unwrap()].position.x == 0.1, "{ch:?}");
+        assert_eq!(ch.change, Some(Change::Challenger));
     }
 
     #[test]

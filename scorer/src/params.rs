@@ -446,9 +446,13 @@ pub struct HysteresisParams {
     /// score (1: no smoothing). See `scorer::smoothing`.
     pub smoothing: f64,
     /// A first choice (at the start, after a reset or a rebase) is made once one place has scored
-    /// within `margin` of each sweep's best for this many consecutive sweeps (1: at once).
+    /// within `first-margin` of each sweep's best for this many consecutive sweeps (1: at once).
     pub confirm_sweeps: u32,
-    /// A first choice waits on a place seen squarely: of the candidates within `margin` of the
+    /// The near-ties a first choice is made among, a fraction of the best score (as `margin`).
+    /// Apart from `margin`: a wider set of near-ties lets the place waited on change from sweep
+    /// to sweep, and with 0.15 a drive with noisy poses never chose.
+    pub first_margin: f64,
+    /// A first choice waits on a place seen squarely: of the candidates within `first-margin` of the
     /// sweep's best, the best whose heading is within this angle of the line of sight from the
     /// vehicle, degrees (the best of all if none is). A face seen at a grazing angle from afar
     /// scores unreliably (the paper's Fig. 6): on the approach a flank 50–70° off the line of
@@ -459,7 +463,7 @@ pub struct HysteresisParams {
 impl Default for HysteresisParams {
     fn default() -> Self {
         HysteresisParams {
-            margin: 0.1,
+            margin: 0.15,
             sweeps: 3,
             max_deficit: 0.2,
             match_distance_m: 0.5,
@@ -468,6 +472,7 @@ impl Default for HysteresisParams {
             gone_volume_fraction: 0.5,
             smoothing: 0.4,
             confirm_sweeps: 2,
+            first_margin: 0.1,
             first_max_view_deg: 45.0,
         }
     }
@@ -872,6 +877,15 @@ impl Params {
             format!(
                 "{} is outside [0, 10] (a fraction of the best score)",
                 h.margin
+            ),
+        );
+        check(
+            &mut v,
+            r(h.first_margin, 0.0, 10.0),
+            "hysteresis.first-margin",
+            format!(
+                "{} is outside [0, 10] (a fraction of the best score)",
+                h.first_margin
             ),
         );
         check(
