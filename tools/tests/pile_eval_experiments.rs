@@ -484,6 +484,11 @@ fn robustness_measures_what_each_pose_error_costs() {
     // The issue-16 case, corrected, ends on a place the perfect run scores within 10 % of its
     // best (3.4 %, as its own choice).
     assert!(f(&goal["corrected"]["score_loss"]) < 0.1, "{goal}");
+    // On the true surface, a bucket at that choice gets as much useful fill as at the perfect
+    // run's (measured 0.6 % more; seeds 1-5 on three piles: at most 5.7 % less), where the poses
+    // as published cost 24.5 %.
+    assert!(f(&goal["corrected"]["true_loss"]) < 0.03, "{goal}");
+    assert!(f(&goal["raw"]["true_loss"]) > 0.1, "{goal}");
     assert_eq!(p["jumps"], 0, "{p}");
     assert!(f(&p["chosen_err_m"]) < 0.05, "{p}");
     let md = std::fs::read_to_string(dir.join("robustness.md")).unwrap();
@@ -511,6 +516,11 @@ fn beams_measures_what_each_beam_effect_costs_on_the_approach() {
         // best (measured: 17.2 % at worst; the clean drive's own choice on heap-rough-low is
         // 16.1 % below its best, held within the 15 % margin).
         assert!(f(&r["score_loss"]) < 0.2, "{r}");
+        // And, judged on the true surface, a bucket there gets as much useful fill as at the
+        // clean drive's choice, within 5 % (measured 4.7 % at worst, 0.5 % when the choice is
+        // 7.25 m away on the twin cones): places metres apart round a pile are near-ties, and the
+        // distance measures which one the noise put ahead, not what the beams cost.
+        assert!(f(&r["true_loss"]) < 0.05, "{r}");
         // Mixed pixels are left out by the veil rule: the choice is the clean drive's.
         if r["effect"] == "mixed pixels" {
             assert!(f(&r["chosen_err_m"]) < 0.2, "{r}");

@@ -79,7 +79,8 @@ robustness:
     What imperfect vehicle poses cost: the approach (20 m to 6 m before a pile at 1 m/s)
     with sick-sim's localisation errors (white noise, bias, drift, latency, dropouts) at three
     levels each, against perfect poses: the cloud's smear against the true surface, the volume
-    error, how far the chosen pose moves, and its jumps. --out writes robustness.md, .json, .svg.
+    error, how far the chosen pose moves, how much less true useful fill a bucket gets there
+    (true_loss), and its jumps. --out writes robustness.md, .json, .svg.
     --seed N           the seed of the range noise and the pose errors (default 1): the chosen
                        pose's figures move with it, so read one seed's table with a few others'
     --scene S          drive at another pile (default the twin cones, whose near-ties all round
@@ -90,8 +91,10 @@ beams:
     irregular heaps (heap-rough-low, heap-boulders), three noise seeds each, with each of
     sick-sim's beam effects at a realistic level (range noise growing with range and incidence,
     3 % dropouts, 5 % dust echoes, mixed pixels at 60 % of silhouettes) and all of them together,
-    against clean beams: how far the chosen pose ends from the clean drive's, the volume error and
-    its bias, the smear, and the jumps. --out writes beams.md and beams.json.
+    against clean beams: how far the chosen pose ends from the clean drive's, how much less true
+    useful fill (fill × (1 − sideload) on the true surface) a bucket gets there than at the clean
+    choice (true_loss), the volume error and its bias, the smear, and the jumps. --out writes
+    beams.md and beams.json.
 
 replay:
     A recording of `pile-view record` (or `pile-view --mcap`) scored again: its scan lines and
@@ -137,7 +140,7 @@ EXAMPLES:
     pile-eval profile --out docs/
     pile-eval robustness --out docs/results
     pile-eval robustness --seed 2 --json | jq '.rows[] | select(.model == \"noise + latency\")'
-    pile-eval beams --json | jq '.rows[] | select(.chosen_err_m > 0.2)'
+    pile-eval beams --json | jq '.rows[] | select(.chosen_err_m > 0.2) | {scene, effect, true_loss}'
     pile-eval replay field.mcap --json | jq 'select(.summary)'
     pile-eval all --out docs/results
 ";

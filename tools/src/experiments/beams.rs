@@ -136,6 +136,23 @@ fn volume_bias(outs: &[SweepOutput], clean: &[SweepOutput]) -> f64 {
         / k.max(1) as f64
 }
 
+/// The approach at `scene` (20 m to 6 m at 1 m/s, perfect poses) with `scanner`'s beams and
+/// range-noise `seed`, [`ECHOES`] echoes per beam, scored with `params` as given (the runs of
+/// [`run`] take [`site_params`] of them).
+pub fn approach(
+    scene: &Scene,
+    scanner: ScannerConfig,
+    seed: u64,
+    params: &Params,
+) -> Result<Vec<SweepOutput>, String> {
+    let base = scene.scanner.clone().unwrap_or_default();
+    let path = VehiclePath::approach(scene, &base, 20.0, 6.0, 1.0)
+        .ok_or("no pile ahead of the scanner")?;
+    let mut shot = Setup::default().shot(scene, scanner, seed);
+    shot.echoes = ECHOES;
+    drive(&shot, &path, &PoseErrors::default(), params)
+}
+
 /// Drives every scene, seed and effect.
 pub fn run(params: &Params, progress: &mut Progress) -> Result<Report, String> {
     let params = site_params(params);
@@ -147,21 +164,17 @@ pub fn run(params: &Params, progress: &mut Progress) -> Result<Report, String> {
     for name in SCENES {
         let scene = Scene::builtin(name).map_err(|e| e.to_string())?;
         let base = scene.scanner.clone().unwrap_or_default();
-        let path = VehiclePath::approach(&scene, &base, 20.0, 6.0, 1.0)
-            .ok_or_else(|| format!("{name}: no pile ahead of the scanner"))?;
+        let drive = |scanner: ScannerConfig, seed: u64| {
+            approach(&scene, scanner, seed, &params).map_err(|e| format!("{name}: {e}"))
+        };
         for seed in SEEDS {
             progress.set_message(&format!("{name}, seed {seed}, clean"));
-            let shot = |scanner: ScannerConfig| {
-                let mut s = Setup::default().shot(&scene, scanner, seed);
-                s.echoes = ECHOES;
-                s
-            };
-            let clean = drive(&shot(base.clone()), &path, &PoseErrors::default(), &params)?;
+            let clean = drive(base.clone(), seed)?;
             progress.step();
             if seed == SEEDS[0] {
                 report.sweeps.push((name.to_owned(), clean.len()));
             }
-            let clean_figures = figures(&clean, &clean, 0.0, &scene);
+            let clean_figures = figures(&clean, &clean, 0.0, &scene, &params);
             report.clean.push((name.to_owned(), seed, clean_figures));
             let smear0 = rms_to_truth(&clean, &scene);
             // The yardstick: clean beams with another range-noise seed. On a pile with near-ties
@@ -170,17 +183,18 @@ pub fn run(params: &Params, progress: &mut Progress) -> Result<Report, String> {
             runs.push((RESEEDED, base.clone()));
             for (effect, scanner) in runs {
                 progress.set_message(&format!("{name}, seed {seed}, {effect}"));
-                let mut shot = shot(scanner);
-                if effect == RESEEDED {
-                    shot.seed = seed + RESEED_OFFSET;
-                }
-                let outs = drive(&shot, &path, &PoseErrors::default(), &params)?;
+                let noise_seed = if effect == RESEEDED {
+                    seed + RESEED_OFFSET
+                } else {
+                    seed
+                };
+                let outs = drive(scanner, noise_seed)?;
                 progress.step();
                 report.rows.push(Row {
                     scene: name.to_owned(),
                     effect: effect.to_owned(),
                     seed,
-                    figures: figures(&outs, &clean, smear0, &scene),
+                    figures: figures(&outs, &clean, smear0, &scene, &params),
                     volume_bias: volume_bias(&outs, &clean),
                 });
             }
@@ -207,6 +221,9 @@ pub struct Summary {
     /// The most the clean drive scores a chosen place below its best (see
     /// [`Figures::score_loss`]).
     pub worst_score_loss: f64,
+    /// The most true useful fill the choice loses against the clean drive's (see
+    /// [`Figures::true_loss`]; negative: it gains).
+    pub worst_true_loss: f64,
     /// The largest mean volume error over a drive.
     pub worst_volume: f64,
     /// The mean signed volume difference over the seeds.
@@ -241,6 +258,7 @@ impl Report {
                         worst_chosen_m: 0.0,
                         worst_tie_m: 0.0,
                         worst_score_loss: 0.0,
+                        worst_true_loss: f64::NEG_INFINITY,
                         worst_volume: 0.0,
                         mean_bias: 0.0,
                         jumps: 0,
@@ -254,6 +272,7 @@ impl Report {
             s.worst_chosen_m = worst(s.worst_chosen_m, f.chosen_err_m);
             s.worst_tie_m = worst(s.worst_tie_m, f.tie_err_m);
             s.worst_score_loss = worst(s.worst_score_loss, f.score_loss);
+            s.worst_true_loss = worst(s.worst_true_loss, f.true_loss);
             s.worst_volume = s.worst_volume.max(f.volume_err);
             s.mean_bias += r.volume_bias;
             s.jumps += f.jumps;
@@ -286,8 +305,9 @@ impl Report {
         let mut s = format!(
             "The approach from 20 m to 6 m at 1 m/s with perfect poses (sweeps: {}), {} echoes, the strongest kept; each effect against the same drive with clean beams and the same range-noise seed ({} seeds). \
              The clean drives jumped {clean_jumps} time(s) in all. \"Chosen pose\" is the hysteresis' choice at the end of the approach; \"near-tie\" the distance to the nearest of the clean drive's candidates within {:.0} % of its best score. The effect \"{RESEEDED}\" is clean beams whose range noise (σ 1 cm) has another seed: what the noise alone does to the choice.\n\n\
-             \"Scored lower\": how far below its own best the clean drive scores the place chosen (its candidate there, within 0.5 m and 15°); its own choice, held within the hysteresis' margin, scores up to this much lower: {}.\n\n\
-             | scene | effect | chosen pose within {CHOSEN_GOAL_M} m | worst chosen pose off | worst off a near-tie | worst scored lower | worst volume error (mean over a drive) | mean volume bias | jumps |\n|---|---|---|---|---|---|---|---|---|\n",
+             \"Scored lower\": how far below its own best the clean drive scores the place chosen (its candidate there, within 0.5 m and 15°); its own choice, held within the hysteresis' margin, scores up to this much lower: {}. \
+             \"True fill lost\": how much less useful fill (fill × (1 − sideload), on the true surface) a bucket gets at the chosen pose than at the clean drive's choice (negative: more).\n\n\
+             | scene | effect | chosen pose within {CHOSEN_GOAL_M} m | worst chosen pose off | worst off a near-tie | worst scored lower | worst true fill lost | worst volume error (mean over a drive) | mean volume bias | jumps |\n|---|---|---|---|---|---|---|---|---|---|\n",
             sweeps.join(", "),
             ECHOES,
             SEEDS.len(),
@@ -296,7 +316,7 @@ impl Report {
         );
         for m in self.summaries() {
             s += &format!(
-                "| {} | {} | {} of {} | {} | {} | {} | {:.1} % | {:+.1} % | {} |\n",
+                "| {} | {} | {} of {} | {} | {} | {} | {} | {:.1} % | {:+.1} % | {} |\n",
                 m.scene,
                 m.effect,
                 m.within,
@@ -304,22 +324,24 @@ impl Report {
                 metres(m.worst_chosen_m),
                 metres(m.worst_tie_m),
                 percent(m.worst_score_loss),
+                percent(m.worst_true_loss),
                 100.0 * m.worst_volume,
                 100.0 * m.mean_bias,
                 m.jumps
             );
         }
-        s += "\nEvery run:\n\n| scene | effect | seed | chosen pose off | off a near-tie | scored lower | volume error | volume bias | smear added | jumps |\n|---|---|---|---|---|---|---|---|---|---|\n";
+        s += "\nEvery run:\n\n| scene | effect | seed | chosen pose off | off a near-tie | scored lower | true fill lost | volume error | volume bias | smear added | jumps |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
         for r in &self.rows {
             let f = &r.figures;
             s += &format!(
-                "| {} | {} | {} | {} | {} | {} | {:.1} % | {:+.1} % | {:+.3} m | {} |\n",
+                "| {} | {} | {} | {} | {} | {} | {} | {:.1} % | {:+.1} % | {:+.3} m | {} |\n",
                 r.scene,
                 r.effect,
                 r.seed,
                 metres(f.chosen_err_m),
                 metres(f.tie_err_m),
                 percent(f.score_loss),
+                percent(f.true_loss),
                 100.0 * f.volume_err,
                 100.0 * r.volume_bias,
                 f.smear_m,
@@ -338,13 +360,14 @@ impl Report {
             .map(|r| {
                 let f = &r.figures;
                 format!(
-                    "{{\"scene\":{:?},\"effect\":{:?},\"seed\":{},\"chosen_err_m\":{},\"tie_err_m\":{},\"score_loss\":{},\"volume_err\":{},\"volume_bias\":{},\"smear_m\":{},\"jumps\":{}}}",
+                    "{{\"scene\":{:?},\"effect\":{:?},\"seed\":{},\"chosen_err_m\":{},\"tie_err_m\":{},\"score_loss\":{},\"true_loss\":{},\"volume_err\":{},\"volume_bias\":{},\"smear_m\":{},\"jumps\":{}}}",
                     r.scene,
                     r.effect,
                     r.seed,
                     num(f.chosen_err_m),
                     num(f.tie_err_m),
                     num(f.score_loss),
+                    num(f.true_loss),
                     num(f.volume_err),
                     num(r.volume_bias),
                     num(f.smear_m),

@@ -8,7 +8,9 @@
 //!   the range noise);
 //! - **volume**: the mean over sweeps of the pile volume's relative error against the perfect run;
 //! - **chosen pose**: at the end of the approach (the last sweep both have a choice in), the
-//!   distance between the chosen attack point and the perfect run's;
+//!   distance between the chosen attack point and the perfect run's, and how much less useful
+//!   fill a bucket gets there on the true surface (round a pile, places metres apart are
+//!   near-ties, and the distance alone measures which one the noise put ahead);
 //! - **jumps**: how often the chosen pose moved by more than 0.5 m in the run.
 //!
 //! Each run twice: with the poses placed as published, and corrected (the scorer's
@@ -18,6 +20,7 @@
 
 use crate::experiments::cells::{json_number, metres, percent};
 use crate::experiments::chain::{Setup, drive};
+use crate::experiments::regret::truth_at;
 use crate::progress::Progress;
 use crate::sim::pose_error::PoseErrors;
 use crate::sim::scanner::VehiclePath;
@@ -201,6 +204,13 @@ pub struct Figures {
     /// its score) / |best| (NaN: no choice, or none there). A choice metres from the perfect
     /// run's that loses 2 % is another near-tie; one that loses 30 % is a worse place.
     pub score_loss: f64,
+    /// How much less useful fill (fill × (1 − sideload), on the true surface: [`truth_at`]) a
+    /// bucket gets at the chosen pose than at the perfect run's choice, at the end, a fraction of
+    /// the latter's (negative: more; NaN: either has no choice). Where near-ties make the
+    /// distance a tie-break, this says whether the other place is as good a place to dig.
+    /// The pose is taken in the run's own world: under a bias, where the bucket would go if the
+    /// planner drove by the truth.
+    pub true_loss: f64,
     /// Times the chosen pose moved by more than 0.5 m.
     pub jumps: usize,
 }
@@ -253,7 +263,8 @@ fn chosen_place(o: &SweepOutput) -> Option<(DVec2, f64)> {
     })
 }
 
-pub(crate) fn rms_to_truth(outs: &[SweepOutput], scene: &Scene) -> f64 {
+/// The RMS of the clouds' vertical distance to `scene`'s true surface, over the piles' footprint.
+pub fn rms_to_truth(outs: &[SweepOutput], scene: &Scene) -> f64 {
     let (mut s, mut n) = (0.0_f64, 0.0_f64);
     for o in outs {
         for p in o.points.iter() {
@@ -284,11 +295,14 @@ fn jumps(outs: &[SweepOutput]) -> usize {
     n
 }
 
-pub(crate) fn figures(
+/// `outs`'s figures against `perfect` (the same drive with nothing wrong), at `scene`; `smear0`
+/// is `perfect`'s RMS to the true surface, `params` the scorer's (its bucket for the truth).
+pub fn figures(
     outs: &[SweepOutput],
     perfect: &[SweepOutput],
     smear0: f64,
     scene: &Scene,
+    params: &Params,
 ) -> Figures {
     let k = outs.len().min(perfect.len());
     let volume_err = (0..k)
@@ -340,8 +354,20 @@ pub(crate) fn figures(
             Some((best - there) / best.abs().max(1e-12))
         })
         .unwrap_or(f64::NAN);
+    let useful = |o: &SweepOutput| {
+        let (fill, side) = truth_at(scene, &o.result.candidates[o.choice.index?], params);
+        Some(fill * (1.0 - side))
+    };
+    let true_loss = (0..k)
+        .rev()
+        .find_map(|i| {
+            let (run, best) = (useful(&outs[i])?, useful(&perfect[i])?);
+            Some((best - run) / best.max(1e-9))
+        })
+        .unwrap_or(f64::NAN);
     Figures {
         smear_m: rms_to_truth(outs, scene) - smear0,
+        true_loss,
         volume_err,
         chosen_err_m,
         tie_err_m,
@@ -382,8 +408,8 @@ pub fn run(
             rows.push(Row {
                 model: m.name.to_owned(),
                 level: label.clone(),
-                raw: figures(&raw, &perfect, smear0, &scene),
-                corrected: figures(&fixed_outs, &perfect, smear0, &scene),
+                raw: figures(&raw, &perfect, smear0, &scene, params),
+                corrected: figures(&fixed_outs, &perfect, smear0, &scene, params),
             });
         }
     }
@@ -391,8 +417,8 @@ pub fn run(
         scene: name.to_owned(),
         smear_perfect_m: smear0,
         jumps_perfect: jumps(&perfect),
-        perfect_score_loss: figures(&perfect, &perfect, smear0, &scene).score_loss,
-        perfect_corrected: figures(&perfect_fixed, &perfect, smear0, &scene),
+        perfect_score_loss: figures(&perfect, &perfect, smear0, &scene, params).score_loss,
+        perfect_corrected: figures(&perfect_fixed, &perfect, smear0, &scene, params),
         sweeps: perfect.len(),
         rows,
     })
@@ -411,8 +437,9 @@ impl Report {
             "Approach from 20 m to 6 m before {} at 1 m/s, {} sweeps; with perfect poses the cloud's RMS to the true surface is {:.3} m and the choice jumps {} time(s). \
              Each cell: as published → corrected (`pose-smoothing-s = {CORRECTED_SMOOTHING_S}` and `[scorer.registration]` on). \
              Perfect poses corrected: smear {:+.3} m, volume {:.2} %, chosen pose {} from the uncorrected run's ({} from a near-tie of it, within {:.0} % of its best score), {} jump(s).\n\n\
-             \"Scored lower\": how far below its own best the perfect run scores the place chosen (its candidate there, within 0.5 m and 15°); its own choice, held within the hysteresis' margin, scores {} lower.\n\n\
-             | model | level | smear (RMS added) | volume error | chosen pose off at the end | off the nearest near-tie | scored lower | jumps |\n|---|---|---|---|---|---|---|---|\n",
+             \"Scored lower\": how far below its own best the perfect run scores the place chosen (its candidate there, within 0.5 m and 15°); its own choice, held within the hysteresis' margin, scores {} lower. \
+             \"True fill lost\": how much less useful fill (fill × (1 − sideload), on the true surface) a bucket gets at the chosen pose than at the perfect run's choice (negative: more); the pose as the run's own world places it.\n\n\
+             | model | level | smear (RMS added) | volume error | chosen pose off at the end | off the nearest near-tie | scored lower | true fill lost | jumps |\n|---|---|---|---|---|---|---|---|---|\n",
             self.scene,
             self.sweeps,
             self.smear_perfect_m,
@@ -428,7 +455,7 @@ impl Report {
         for r in &self.rows {
             let (a, b) = (&r.raw, &r.corrected);
             s += &format!(
-                "| {} | {} | {:.3} → {:.3} m | {:.1} → {:.1} % | {} → {} | {} → {} | {} → {} | {} → {} |\n",
+                "| {} | {} | {:.3} → {:.3} m | {:.1} → {:.1} % | {} → {} | {} → {} | {} → {} | {} → {} | {} → {} |\n",
                 r.model,
                 r.level,
                 a.smear_m,
@@ -441,6 +468,8 @@ impl Report {
                 metres(b.tie_err_m),
                 percent(a.score_loss),
                 percent(b.score_loss),
+                percent(a.true_loss),
+                percent(b.true_loss),
                 a.jumps,
                 b.jumps
             );
@@ -453,12 +482,13 @@ impl Report {
         let num = json_number;
         let fig = |f: &Figures| {
             format!(
-                "{{\"smear_m\":{},\"volume_err\":{},\"chosen_err_m\":{},\"tie_err_m\":{},\"score_loss\":{},\"jumps\":{}}}",
+                "{{\"smear_m\":{},\"volume_err\":{},\"chosen_err_m\":{},\"tie_err_m\":{},\"score_loss\":{},\"true_loss\":{},\"jumps\":{}}}",
                 num(f.smear_m),
                 num(f.volume_err),
                 num(f.chosen_err_m),
                 num(f.tie_err_m),
                 num(f.score_loss),
+                num(f.true_loss),
                 f.jumps
             )
         };
