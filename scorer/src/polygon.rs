@@ -48,18 +48,12 @@ impl std::ops::Deref for Clipped {
 }
 
 /// Clips a polygon (x = u, y = v, z = height) against one half-plane `sign·(coord − at) ≥ 0` of
-/// axis `axis` (0 = u, 1 = v) into `out`. Returns false, leaving `out` alone, when the polygon lies
-/// wholly inside (the polygon is its own clip).
-fn clip_half(poly: &Clipped, axis: usize, at: f64, sign: f64, out: &mut Clipped) -> bool {
+/// axis `axis` (0 = u, 1 = v) into `out`.
+fn clip_half(poly: &Clipped, axis: usize, at: f64, sign: f64, out: &mut Clipped) {
     let n = poly.n;
     let mut sides = [0.0; MAX_VERTICES];
-    let mut inside = true;
     for (s, p) in sides.iter_mut().zip(&poly.v[..n]) {
         *s = sign * (if axis == 0 { p.x } else { p.y } - at);
-        inside &= *s >= 0.0;
-    }
-    if inside {
-        return false;
     }
     out.n = 0;
     for i in 0..n {
@@ -76,33 +70,58 @@ fn clip_half(poly: &Clipped, axis: usize, at: f64, sign: f64, out: &mut Clipped)
             out.n += 1;
         }
     }
-    true
 }
 
 /// Clips a convex polygon of up to four vertices (a triangle, a square) against a box
 /// (Sutherland–Hodgman; the box is convex, so the result is exact). More vertices than four: the
 /// first four are taken.
+///
+/// Only the box's sides that cut the polygon's own box are clipped against: a polygon wholly on
+/// the inner side of one is its own clip there (`u ≥ u0` for every vertex is exactly
+/// `u − u0 ≥ 0`, the test clipping makes), so the result is the same to the bit. A TIN triangle
+/// on a bucket's boundary crosses one side, seldom two, and the volume queries clip millions a
+/// sweep.
 pub fn clip_to_region(poly: &[DVec3], r: &Region) -> Clipped {
-    let mut a = Clipped {
-        v: [DVec3::ZERO; MAX_VERTICES],
-        n: poly.len().min(4),
-    };
-    a.v[..a.n].copy_from_slice(&poly[..a.n]);
-    let mut b = Clipped {
-        v: [DVec3::ZERO; MAX_VERTICES],
-        n: 0,
-    };
-    for (axis, at, sign) in [
-        (0, r.u0, 1.0),
-        (0, r.u1, -1.0),
-        (1, r.v0, 1.0),
-        (1, r.v1, -1.0),
-    ] {
-        if clip_half(&a, axis, at, sign, &mut b) {
-            std::mem::swap(&mut a, &mut b);
-        }
+    let n = poly.len().min(4);
+    let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+    for p in &poly[..n] {
+        lo = lo.min(*p);
+        hi = hi.max(*p);
     }
-    a
+    clip_within(poly, (lo, hi), r)
+}
+
+/// [`clip_to_region`] of a polygon whose box (`lo`, `hi`: the least and greatest of its vertices'
+/// coordinates) the caller has at hand.
+pub fn clip_within(poly: &[DVec3], (lo, hi): (DVec3, DVec3), r: &Region) -> Clipped {
+    let n = poly.len().min(4);
+    let mut bufs = [
+        Clipped {
+            v: [DVec3::ZERO; MAX_VERTICES],
+            n,
+        },
+        Clipped {
+            v: [DVec3::ZERO; MAX_VERTICES],
+            n: 0,
+        },
+    ];
+    bufs[0].v[..n].copy_from_slice(&poly[..n]);
+    let mut cur = 0;
+    for (axis, at, sign, cuts) in [
+        (0, r.u0, 1.0, lo.x < r.u0),
+        (0, r.u1, -1.0, hi.x > r.u1),
+        (1, r.v0, 1.0, lo.y < r.v0),
+        (1, r.v1, -1.0, hi.y > r.v1),
+    ] {
+        if !cuts {
+            continue;
+        }
+        let [a, b] = &mut bufs;
+        let (from, to) = if cur == 0 { (&*a, b) } else { (&*b, a) };
+        clip_half(from, axis, at, sign, to);
+        cur ^= 1;
+    }
+    bufs[cur]
 }
 
 /// Signed area in the uv plane (counter-clockwise positive).

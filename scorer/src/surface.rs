@@ -6,7 +6,7 @@
 //! so volumes count pile material only (a ramp or a machine beside the pile is no load).
 
 use crate::cloud::{KeyMap, pack};
-use crate::polygon::{Region, area, clip_to_region, volume};
+use crate::polygon::{Region, area, clip_within, volume};
 use glam::{DVec2, DVec3};
 use spade::{DelaunayTriangulation, HasPosition, Point2, Triangulation};
 
@@ -137,6 +137,11 @@ fn delaunay(vertices: &[DVec3]) -> Option<DelaunayTriangulation<TinVertex>> {
     DelaunayTriangulation::<TinVertex>::bulk_load(input).ok()
 }
 
+/// The least and greatest of three corners' coordinates.
+fn corner_box(l: &[DVec3; 3]) -> (DVec3, DVec3) {
+    (l[0].min(l[1]).min(l[2]), l[0].max(l[1]).max(l[2]))
+}
+
 fn bin_key(p: DVec2, inv: f64) -> Option<u64> {
     pack([(p.x * inv).floor() as i64, (p.y * inv).floor() as i64, 0])
 }
@@ -251,21 +256,25 @@ impl Tin {
 
     /// [`Tin::triangle_in`] with the corners `l` in the region's frame already.
     fn local_triangle_in(&self, t: u32, l: &[DVec3; 3], r: &Region) -> f64 {
-        if l.iter().all(|p| r.contains(p.x, p.y)) {
+        self.boxed_triangle_in(t, l, corner_box(l), r)
+    }
+
+    /// [`Tin::local_triangle_in`] with the corners' box at hand: inside the region when the box
+    /// is (every corner is), outside when the box is, clipped when across.
+    fn boxed_triangle_in(
+        &self,
+        t: u32,
+        l: &[DVec3; 3],
+        (lo, hi): (DVec3, DVec3),
+        r: &Region,
+    ) -> f64 {
+        if lo.x >= r.u0 && hi.x <= r.u1 && lo.y >= r.v0 && hi.y <= r.v1 {
             return self.tri_volume[t as usize];
         }
-        let (umin, umax) = (
-            l[0].x.min(l[1].x).min(l[2].x),
-            l[0].x.max(l[1].x).max(l[2].x),
-        );
-        let (vmin, vmax) = (
-            l[0].y.min(l[1].y).min(l[2].y),
-            l[0].y.max(l[1].y).max(l[2].y),
-        );
-        if umax < r.u0 || umin > r.u1 || vmax < r.v0 || vmin > r.v1 {
+        if hi.x < r.u0 || lo.x > r.u1 || hi.y < r.v0 || lo.y > r.v1 {
             return 0.0;
         }
-        volume(&clip_to_region(l, r))
+        volume(&clip_within(l, (lo, hi), r))
     }
 
     /// Volume under the surface within region `r` of `frame`, m³: bins wholly inside count their
@@ -339,9 +348,10 @@ impl Tin {
                 }
                 for &t in &bin.triangles {
                     let l = self.local_corners(t, frame);
+                    let boxed = corner_box(&l);
                     for (k, r) in regions.iter().enumerate() {
                         if across[k] {
-                            v[k] += self.local_triangle_in(t, &l, r);
+                            v[k] += self.boxed_triangle_in(t, &l, boxed, r);
                         }
                     }
                 }
