@@ -127,6 +127,12 @@ pub fn run(
     let candidates = iox::retry("the candidate publisher", &ipc_cfg, || {
         cand_svc.publisher_builder().create()
     })?;
+    let cand_event = iox::retry("the candidate event", &ipc_cfg, || {
+        open::candidates_event(&node)
+    })?;
+    let cand_notifier = iox::retry("the candidate notifier", &ipc_cfg, || {
+        cand_event.notifier_builder().create()
+    })?;
     let cloud_svc = iox::retry("the scored-cloud service", &ipc_cfg, || {
         open::cloud(&node, limits)
     })?;
@@ -190,7 +196,9 @@ pub fn run(
             summary.scoring_ms.push(took.elapsed().as_secs_f64() * 1e3);
             let mut msg = s.message;
             msg.published_ns = monotonic_ns();
-            let _ = candidates.send_copy(msg);
+            if candidates.send_copy(msg).is_ok() {
+                let _ = cand_notifier.notify();
+            }
             if let Ok(mut sample) = cloud.loan_slice_uninit(s.output.points.len()) {
                 *sample.user_header_mut() =
                     assembly::wire::cloud_header(&s.output, msg.last_line_ns, monotonic_ns());

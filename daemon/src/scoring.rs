@@ -198,6 +198,12 @@ pub fn run(
     let candidates = iox::retry("the candidate publisher", ipc_cfg, || {
         cand_svc.publisher_builder().create()
     })?;
+    let cand_event = iox::retry("the candidate event", ipc_cfg, || {
+        open::candidates_event(&node)
+    })?;
+    let cand_notifier = iox::retry("the candidate notifier", ipc_cfg, || {
+        cand_event.notifier_builder().create()
+    })?;
     let cloud_svc = iox::retry("the scored-cloud service", ipc_cfg, || {
         open::cloud(&node, limits)
     })?;
@@ -257,6 +263,8 @@ pub fn run(
             msg.published_ns = monotonic_ns();
             if let Err(e) = candidates.send_copy(msg) {
                 log::debug!("candidates not sent: {e:?}");
+            } else if let Err(e) = cand_notifier.notify() {
+                log::debug!("candidates' listeners not woken: {e:?}");
             }
             counters.pose_refused = false;
             publish_cloud(&cloud, out, took);

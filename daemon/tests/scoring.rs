@@ -74,39 +74,48 @@ fn start_daemon_text(name: &str, prefix: &str, text: &str) -> Daemon {
     spawn_daemon(dir, cfg, prefix)
 }
 
-fn candidate_sub(
-    prefix: &str,
-) -> (
-    Node<ipc::Service>,
-    iceoryx2::port::subscriber::Subscriber<ipc::Service, AttackCandidates, ()>,
-) {
+/// The daemon's candidate sets, and the event it notifies after each.
+struct CandidateSub {
+    sets: iceoryx2::port::subscriber::Subscriber<ipc::Service, AttackCandidates, ()>,
+    wake: iceoryx2::port::listener::Listener<ipc::Service>,
+}
+
+fn candidate_sub(prefix: &str) -> (Node<ipc::Service>, CandidateSub) {
     let node = NodeBuilder::new()
         .config(&ipc_config(prefix))
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
         .unwrap();
     let svc = shm_types::open::candidates(&node, Default::default()).unwrap();
-    let sub = svc.subscriber_builder().buffer_size(8).create().unwrap();
-    (node, sub)
+    let sets = svc.subscriber_builder().buffer_size(8).create().unwrap();
+    let wake = shm_types::open::candidates_event(&node)
+        .unwrap()
+        .listener_builder()
+        .create()
+        .unwrap();
+    (node, CandidateSub { sets, wake })
 }
 
-/// The next candidate sets, until `until` says stop or the deadline passes.
+/// The next candidate sets, until `until` says stop or the deadline passes: asleep on the
+/// candidates' event between sets.
 fn sets_until(
-    sub: &iceoryx2::port::subscriber::Subscriber<ipc::Service, AttackCandidates, ()>,
+    sub: &CandidateSub,
     deadline: Duration,
     mut until: impl FnMut(&[AttackCandidates]) -> bool,
 ) -> Vec<AttackCandidates> {
     let end = Instant::now() + deadline;
     let mut out = Vec::new();
-    while Instant::now() < end {
-        match sub.receive().unwrap() {
+    while let Some(left) = end.checked_duration_since(Instant::now()) {
+        match sub.sets.receive().unwrap() {
             Some(s) => {
                 out.push(*s.payload());
                 if until(&out) {
                     return out;
                 }
             }
-            None => std::thread::sleep(Duration::from_millis(5)),
+            None => {
+                sub.wake.timed_wait(|_| {}, left).unwrap();
+            }
         }
     }
     panic!("not there within {deadline:?}; got {} sets", out.len());

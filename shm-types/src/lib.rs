@@ -930,6 +930,17 @@ pub mod open {
             .map_err(OpenError::PubSub)
     }
 
+    /// The event beside the candidates: notified after every published set, so that a planner
+    /// sleeps until the next one (`Listener::timed_wait`) instead of polling the subscriber.
+    pub fn candidates_event(
+        node: &Node<ipc::Service>,
+    ) -> Result<event::PortFactory<ipc::Service>, OpenError> {
+        node.service_builder(&name(services::CANDIDATES)?)
+            .event()
+            .open_or_create()
+            .map_err(OpenError::Event)
+    }
+
     /// The scored cloud of each sweep.
     pub fn cloud(
         node: &Node<ipc::Service>,

@@ -365,9 +365,16 @@ fn main() {
                 .subscriber_builder()
                 .create()
                 .unwrap_or_else(|e| open_fail(&a.prefix, &e));
+            // The daemon notifies after every set: sleep on that, waking now and then to see the
+            // deadline and Ctrl-C.
+            let wake = shm_types::open::candidates_event(&node)
+                .unwrap_or_else(|e| open_fail(&a.prefix, &e))
+                .listener_builder()
+                .create()
+                .unwrap_or_else(|e| open_fail(&a.prefix, &e));
             while !done(seen) && !timed_out() && !stop.load(std::sync::atomic::Ordering::Relaxed) {
                 let Ok(Some(s)) = sub.receive() else {
-                    std::thread::sleep(Duration::from_millis(5));
+                    let _ = wake.timed_wait(|_| {}, Duration::from_millis(100));
                     continue;
                 };
                 let c = *s.payload();
