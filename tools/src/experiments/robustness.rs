@@ -517,7 +517,10 @@ impl Report {
         )
     }
 
-    /// A chart: the chosen pose's error and the smear per model, by level (1–3).
+    /// A chart: the true useful fill the chosen pose loses against the perfect run's choice,
+    /// and the smear, per model, by level (1–3). Not the chosen pose's distance: round a pile,
+    /// places metres apart are near-ties, and the distance mostly says which one the noise put
+    /// ahead.
     pub fn plot(&self, path: &str) -> Result<(), String> {
         use crate::experiments::plot::{Line, chart};
         use plotters::style::RGBColor;
@@ -536,12 +539,12 @@ impl Report {
             let rows: Vec<&Row> = self.rows.iter().filter(|r| r.model == m.name).collect();
             let c = colours[k % colours.len()];
             lines.push(Line {
-                name: format!("{}: chosen pose off (m)", m.name),
+                name: format!("{}: true fill lost (%)", m.name),
                 color: c,
                 points: rows
                     .iter()
                     .enumerate()
-                    .map(|(i, r)| ((i + 1) as f64, r.raw.chosen_err_m))
+                    .map(|(i, r)| ((i + 1) as f64, 100.0 * r.raw.true_loss))
                     .collect(),
             });
             lines.push(Line {
@@ -550,7 +553,7 @@ impl Report {
                 points: rows
                     .iter()
                     .enumerate()
-                    .map(|(i, r)| ((i + 1) as f64, r.corrected.chosen_err_m))
+                    .map(|(i, r)| ((i + 1) as f64, 100.0 * r.corrected.true_loss))
                     .collect(),
             });
             right.push(Line {
@@ -567,7 +570,7 @@ impl Report {
             path,
             "What pose errors cost on the approach",
             "level (1 = RTK-grade … 3 = poor odometry)",
-            "chosen pose off by, m",
+            "true useful fill lost at the chosen pose, %",
             &lines,
             &[],
             Some(("cloud smear (RMS added), m", &right)),
