@@ -859,7 +859,15 @@ pub mod open {
     pub fn scan_line_event(
         node: &Node<ipc::Service>,
     ) -> Result<event::PortFactory<ipc::Service>, OpenError> {
-        node.service_builder(&name(services::SCAN_LINES)?)
+        event_beside(node, services::SCAN_LINES)
+    }
+
+    /// The event service named as the pub-sub service `service` it goes with.
+    fn event_beside(
+        node: &Node<ipc::Service>,
+        service: &str,
+    ) -> Result<event::PortFactory<ipc::Service>, OpenError> {
+        node.service_builder(&name(service)?)
             .event()
             .open_or_create()
             .map_err(OpenError::Event)
@@ -935,10 +943,7 @@ pub mod open {
     pub fn candidates_event(
         node: &Node<ipc::Service>,
     ) -> Result<event::PortFactory<ipc::Service>, OpenError> {
-        node.service_builder(&name(services::CANDIDATES)?)
-            .event()
-            .open_or_create()
-            .map_err(OpenError::Event)
+        event_beside(node, services::CANDIDATES)
     }
 
     /// The scored cloud of each sweep.
