@@ -4,18 +4,22 @@
 use pilepose_config::{ConfigError, load};
 use std::path::PathBuf;
 
-fn scratch() -> PathBuf {
-    let d = std::env::temp_dir().join(format!("pilepose-badcfg-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+/// A directory of this test process's own, one per case (the tests run on threads at once, so
+/// none removes another's); [`error_of`] removes it again.
+fn scratch(name: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("pilepose-badcfg-{}-{name}", std::process::id()))
 }
 
 /// Writes `bytes`, loads the file, and returns the error's text (which must name the file).
 fn error_of(name: &str, bytes: &[u8]) -> (ConfigError, String) {
-    let path = scratch().join(format!("{name}.toml"));
+    let dir = scratch(name);
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(format!("{name}.toml"));
     std::fs::write(&path, bytes).unwrap();
     let path = path.to_str().unwrap().to_owned();
-    let e = load(&path).expect_err(name);
+    let e = load(&path);
+    std::fs::remove_dir_all(&dir).unwrap();
+    let e = e.expect_err(name);
     let text = e.to_string();
     assert!(
         text.starts_with(&path),
@@ -182,7 +186,7 @@ fn each_broken_file_is_rejected_with_its_key_path_and_line() {
 
 #[test]
 fn a_missing_file_and_binary_garbage_are_rejected_with_where() {
-    let missing = scratch().join("does-not-exist.toml");
+    let missing = scratch("missing").join("does-not-exist.toml");
     let e = load(missing.to_str().unwrap()).unwrap_err();
     assert!(matches!(e, ConfigError::Read { .. }), "{e}");
     assert!(
