@@ -2,13 +2,14 @@
 //!
 //! The points go into the same voxel grid the daemon keeps (so a cloud the daemon wrote out comes
 //! back voxel for voxel), every neighbourhood statistic is computed, and the end-of-sweep pipeline
-//! runs on the result with every quantity measured at every pose.
+//! runs on the result: with every quantity measured at every pose, or (as the daemon does) what
+//! the ranking needs at every pose and the rest at the top K only.
 
 use glam::{DVec2, DVec3};
 use scorer::cloud::{CloudPoint, VoxelCloud};
 use scorer::frame::LocalFrame;
 use scorer::params::Params;
-use scorer::pipeline::{Detail, SweepResult, ranking, score_cloud, score_poses};
+use scorer::pipeline::{Detail, SweepResult, complete, ranking, score_cloud, score_poses};
 
 /// A scored cloud.
 #[derive(Debug, Clone)]
@@ -108,12 +109,16 @@ pub fn voxelise(
 }
 
 /// Scores raw points: finds the candidates, or scores the given poses (world x, y, heading rad).
-/// `frame`: the cloud's own (a daemon snapshot's), else as [`voxelise`] makes one.
+/// `frame`: the cloud's own (a daemon snapshot's), else as [`voxelise`] makes one. `detail`:
+/// [`Detail::All`] measures every quantity at every candidate; [`Detail::Ranking`] measures what
+/// the ranking weighs at every candidate and completes only the top K, which rank and measure the
+/// same either way (given poses are always measured in full).
 pub fn score(
     raw: &[DVec3],
     params: &Params,
     at: Option<&[(DVec2, f64)]>,
     frame: Option<LocalFrame>,
+    detail: Detail,
 ) -> Result<Scored, TooWide> {
     let (points, truncated, local) = voxelise(raw, params, frame)?;
     let (result, top) = match at {
@@ -123,8 +128,18 @@ pub fn score(
             (r, top)
         }
         None => {
-            let r = score_cloud(&points, local, params, None, Detail::All);
+            let mut r = score_cloud(&points, local, params, None, detail);
             let top: Vec<usize> = (0..r.candidates.len().min(params.top_k)).collect();
+            let surfaces = &r.surfaces;
+            let completed = scorer::parallel::map_costly(
+                &r.candidates[..top.len()],
+                |c: &scorer::pipeline::Candidate| {
+                    let mut c = *c;
+                    complete(surfaces, &mut c, params);
+                    c
+                },
+            );
+            r.candidates[..top.len()].copy_from_slice(&completed);
             (r, top)
         }
     };

@@ -286,6 +286,55 @@ fn every_format_gives_the_same_candidates() {
     let _ = std::fs::remove_dir_all(dir);
 }
 
+/// The text measures only the top K in full (as the daemon does) and JSON every candidate: the
+/// rows the text prints are JSON's top K, every quantity of them, to the text's four decimals.
+#[test]
+fn the_texts_top_rows_are_the_jsons_top_k_in_full() {
+    let dir = scratch("text");
+    let file = dir.join("c.xyz");
+    let xyz: String = cone_sweep()
+        .iter()
+        .map(|q| format!("{} {} {}\n", q.x, q.y, q.z))
+        .collect();
+    std::fs::write(&file, xyz).unwrap();
+    let j = json(&eval(&["score", s(&file), "--json"]));
+    let text = eval(&["score", s(&file)]);
+    assert_eq!(text.status.code(), Some(0));
+    let text = String::from_utf8_lossy(&text.stdout).to_string();
+    let header = text.lines().find(|l| l.starts_with("rank")).unwrap();
+    let names: Vec<&str> = header.split_whitespace().skip(6).collect();
+    assert_eq!(names.len(), 8, "{header}");
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip_while(|l| !l.starts_with("rank"))
+        .skip(1)
+        .take_while(|l| !l.starts_with("time:"))
+        .map(|l| {
+            l.split_whitespace()
+                .map(|w| w.trim_end_matches('°').parse().unwrap())
+                .collect()
+        })
+        .collect();
+    let top = j["top"].as_array().unwrap();
+    assert_eq!(rows.len(), top.len(), "{text}");
+    assert!(rows.len() >= 5, "{text}");
+    let cands = j["candidates"].as_array().unwrap();
+    for (row, t) in rows.iter().zip(top) {
+        let c = &cands[t.as_u64().unwrap() as usize];
+        let near = |a: f64, b: f64, decimals: i32| (a - b).abs() <= 0.51 * 10f64.powi(-decimals);
+        assert!(near(row[1], f(&c["position"][0]), 3), "{row:?} {c}");
+        assert!(near(row[2], f(&c["position"][1]), 3), "{row:?} {c}");
+        assert!(near(row[4], f(&c["heading_deg"]), 1), "{row:?} {c}");
+        assert!(near(row[5], f(&c["score"]), 4), "{row:?} {c}");
+        for (k, name) in names.iter().enumerate() {
+            assert!(near(row[6 + k], f(&c[*name]), 4), "{name}: {row:?} {c}");
+        }
+        // Measured, not left at zero: B and C hold the cone's face in every top row.
+        assert!(f(&c["BC"]) != 0.0 && f(&c["CC"]) > 0.0, "{c}");
+    }
+    let _ = std::fs::remove_dir_all(dir);
+}
+
 #[test]
 fn bad_input_names_the_place_and_exits_2_and_no_pile_exits_1() {
     let dir = scratch("bad");

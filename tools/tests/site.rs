@@ -222,7 +222,14 @@ fn all_round(scene: &Scene) -> pilepose_tools::eval::Scored {
         let out = sweep(&shot, &Params::default()).unwrap();
         raw.extend(out.points.iter().map(|p| p.position));
     }
-    pilepose_tools::eval::score(&raw, &Params::default(), None, None).unwrap()
+    pilepose_tools::eval::score(
+        &raw,
+        &Params::default(),
+        None,
+        None,
+        scorer::pipeline::Detail::All,
+    )
+    .unwrap()
 }
 
 #[test]

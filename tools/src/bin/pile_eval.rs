@@ -9,7 +9,7 @@ use pilepose_tools::sim::scene::Scene;
 use pilepose_tools::{cloudfile, eval};
 use scorer::features::Class;
 use scorer::params::Params;
-use scorer::pipeline::SweepResult;
+use scorer::pipeline::{Detail, SweepResult};
 use scorer::ranking::QUANTITY_NAMES;
 use scorer::report;
 
@@ -34,7 +34,10 @@ score:
     line, comma or space separated); extra properties (labels, intensity) are ignored. The cloud
     goes through the very code the daemon runs at the end of a sweep: the same voxel grid, the
     per-point PCA, classes, MLESAC ground, RBNN clusters, foot points, the eight quantities and
-    the ranking. Frames: everything is in the cloud's own frame, z up.
+    the ranking. Frames: everything is in the cloud's own frame, z up. The text prints the top K
+    (scorer.top-k) and, as the daemon does, measures what the ranking does not weigh only at
+    them; --json measures every quantity at every candidate (a 50k-point sweep on one core:
+    34 ms against 19).
     --json             one JSON object: ground_plane {normal, offset}, counts per class,
                        volume_m3, candidates (position, position_ground, heading_deg, AC,
                        AC_discrete, BC, BS, CC, CS, DC, DS, score, ...) and top (best first)
@@ -420,6 +423,9 @@ fn score(a: &Args, params: &Params) {
         params,
         poses.as_deref(),
         cloudfile::frame_comment(&bytes),
+        // The text shows the top K, so only they are measured in full (as the daemon does);
+        // JSON holds every quantity of every candidate.
+        if a.json { Detail::All } else { Detail::Ranking },
     )
     .unwrap_or_else(|e| fail(2, format!("{}: {e}", a.cloud)));
     if truncated {
