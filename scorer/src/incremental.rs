@@ -492,6 +492,15 @@ impl Scorer {
         {
             self.place_chunk();
         }
+        // A line of the next sweep ends the open one now, though the line itself waits for its
+        // chunk: the sweep's last line is in (its tail went in line by line, or its chunk was
+        // placed just above). Left to the chunk, a sweep whose reversal falls between two lines
+        // (no line says it ends the sweep) was scored `chunk-s` late, and its next sweep's first
+        // chunk aligned to the sweep before it.
+        if self.open.as_ref().is_some_and(|o| o.id != meta.sweep_id) {
+            let out = self.end_sweep(false);
+            self.ready.extend(out);
+        }
         let tail_ns = (self.params.registration.tail_s * 1e9) as u64;
         if self.spans.in_tail(meta, tail_ns, (chunk_s * 1e9) as u64) {
             // The sweep's tail: what waits is aligned now, and the tail's lines go in as they
@@ -1584,6 +1593,47 @@ mod tests {
         // Past the foretold span by more than the tail, a longer sweep is chunked again.
         let (held, placed) = line(&mut s, 2, 1_010_000_000 + 110 * 10_000_000, false);
         assert_eq!((held, placed), (1, 0));
+    }
+
+    #[test]
+    fn a_sweep_whose_reversal_falls_between_lines_ends_at_the_next_sweeps_first_line() {
+        // No line of sweep 1 says it ends the sweep: the reversal fell between two lines, and
+        // the first line of sweep 2 is the first to tell. It waits for its chunk, but sweep 1
+        // is scored as it comes, with or without a tail, its lines all in.
+        for tail_s in [0.1, 0.0] {
+            let mut params = fixed_scanner();
+            params.registration.tail_s = tail_s;
+            let mut s = Scorer::new(params, &mount());
+            flat_reference(&mut s);
+            for k in 1..=100u64 {
+                let _ = one_beam(&mut s, 1, k * 10_000_000, &[echo(5.0, 100)], k == 100);
+            }
+            // Sweep 1's few points give no reference to align to; the flat one again.
+            flat_reference(&mut s);
+            for k in 0..100u64 {
+                let out = one_beam(
+                    &mut s,
+                    2,
+                    1_010_000_000 + k * 10_000_000,
+                    &[echo(5.0, 100)],
+                    false,
+                );
+                assert!(out.is_none(), "tail {tail_s}: sweep 2 open at line {k}");
+            }
+            let out = one_beam(&mut s, 3, 2_010_000_000, &[echo(5.0, 100)], false);
+            let out = out.unwrap_or_else(|| panic!("tail {tail_s}: sweep 2 scored at once"));
+            assert_eq!(
+                (out.sweep_id, out.lines, out.points_in),
+                (2, 100, 100),
+                "tail {tail_s}"
+            );
+            assert_eq!(
+                s.chunk.len(),
+                1,
+                "tail {tail_s}: the new line waits for its chunk"
+            );
+            assert!(s.open.is_none(), "tail {tail_s}");
+        }
     }
 
     #[test]
