@@ -1002,6 +1002,22 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_drifting_tilt_example_is_the_twin_cones_with_reversals_off_the_line_grid() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../examples/scenes/drifting-tilt.toml"
+        );
+        let s = Scene::load(path).unwrap();
+        assert_eq!(s.piles, Scene::builtin("twin-cones").unwrap().piles);
+        // An LMS111 line every 20 ms: the built-in tilt turns every 100 lines, this one every
+        // 98.5, so its reversals walk across the lines and their gaps.
+        let lines = |scanner: &crate::tilt_unit::ScannerConfig| scanner.half_period_s() / 0.02;
+        assert!((lines(&crate::tilt_unit::ScannerConfig::default()) - 100.0).abs() < 1e-9);
+        let drifting = lines(s.scanner.as_ref().unwrap());
+        assert!((drifting - 98.522).abs() < 1e-3, "{drifting}");
+    }
+
+    #[test]
     fn pose_errors_come_from_the_scene_file_and_bad_ones_name_their_key() {
         let s = Scene::parse(
             "[pose-errors]\nnoise-m = 0.2\nnoise-heading-deg = 1.0\nlatency-s = 0.05\n",
