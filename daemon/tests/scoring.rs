@@ -345,7 +345,9 @@ fn check_same_as_pile_eval(ply: &Path, daemon: &serde_json::Value) {
     let bytes = std::fs::read(ply).unwrap();
     let frame = pilepose_tools::cloudfile::frame_comment(&bytes);
     assert!(frame.is_some(), "a snapshot names its cloud's frame");
-    let offline = pilepose_tools::eval::score(&raw, &params, None, frame).unwrap();
+    let offline =
+        pilepose_tools::eval::score(&raw, &params, None, frame, scorer::pipeline::Detail::All)
+            .unwrap();
     assert_eq!(offline.points.len(), raw.len(), "the same voxels");
     let published = daemon["candidates"].as_array().unwrap();
     assert!(!published.is_empty());
