@@ -14,7 +14,7 @@ pub fn line_meta(h: &ScanLineHeader) -> LineMeta {
         step_rad: f64::from(h.step_rad),
         beam_count: h.beam_count as usize,
         echo_count: h.echo_count.max(1) as usize,
-        ends_sweep: h.flags & line_flags::TILT_REVERSAL != 0,
+        ends_sweep: h.flags & (line_flags::TILT_REVERSAL | line_flags::SWEEP_END) != 0,
     }
 }
 

@@ -3,7 +3,8 @@
 //! A scan is held until the tilt is known past its last beam (the encoder block of the next scan,
 //! or a UDP encoder datagram stamped later), so each beam's tilt is interpolated, not extrapolated;
 //! after three scan periods it goes anyway, flagged. Sweep ids change at tilt reversals (or at the
-//! edges of a configured range), and a line whose beams hold a reversal says so.
+//! edges of a configured range), and a line whose beams hold a reversal says so; so does the line
+//! before a reversal that the next line's first beam counts (the tilt is known there already).
 
 use crate::tilt::{SweepDetector, TickScale, TiltTrack};
 use driver_sick::session::StampedScan;
@@ -26,7 +27,8 @@ pub struct Assembler {
     track: TiltTrack,
     sweep: SweepDetector,
     pending: VecDeque<Pending>,
-    built: u64,
+    /// The sweep of the last line built.
+    last_sweep: Option<u64>,
     lost_before: u32,
     reconnected: bool,
     tilts: Vec<f64>,
@@ -41,7 +43,7 @@ impl Assembler {
             track: TiltTrack::new(4096),
             sweep: SweepDetector::new(tilt),
             pending: VecDeque::new(),
-            built: 0,
+            last_sweep: None,
             lost_before: 0,
             reconnected: false,
             tilts: Vec::new(),
@@ -132,6 +134,24 @@ impl Assembler {
         }
     }
 
+    /// Whether the next line's first beam starts a new sweep, as far as the tilt is known there
+    /// (never by extrapolation). A reversal that falls between two lines is found at the next
+    /// line's first beam, and the tilt already reaches it (a line waits for a sample past its
+    /// last beam): this line then ends its sweep, and a scorer need not wait a line more to know.
+    /// The next line starts where the next scan waiting does, else one period on.
+    fn sweep_ends_before(&self, one_period_on_us: u64) -> bool {
+        let next_us = self
+            .pending
+            .front()
+            .map_or(one_period_on_us, |p| p.scan.timing.device_start_us);
+        if self.track.newest_us().is_none_or(|t| t < next_us) {
+            return false;
+        }
+        self.track
+            .at(next_us)
+            .is_some_and(|a| !a.extrapolated && self.sweep.clone().feed(a.angle))
+    }
+
     fn build(&mut self, p: &Pending, beams: &mut Vec<Beam>) -> Option<ScanLineHeader> {
         let s = &p.scan.scan;
         let t = &p.scan.timing;
@@ -147,7 +167,6 @@ impl Assembler {
         let fixed = self.tilt.fixed_deg.to_radians();
         let mut flags = 0u32;
         self.tilts.clear();
-        let sweep_before = self.sweep.sweep_id;
         let mut line_sweep = None;
         for i in 0..n {
             let us = t.device_start_us + (i as f64 * beam_us) as u64;
@@ -178,8 +197,18 @@ impl Assembler {
             self.tilts.push(angle);
         }
         let sweep_id = line_sweep.unwrap_or(self.sweep.sweep_id);
-        if sweep_id != sweep_before || self.built == 0 {
+        // Against the line before, not the tilt before this line: after a reversal inside a
+        // line, the next line is the first of the new sweep though its beams turned nothing.
+        if self.last_sweep != Some(sweep_id) {
             flags |= line_flags::SWEEP_START;
+        }
+        self.last_sweep = Some(sweep_id);
+        let period_us = (1e6 / s.scan_frequency_hz().max(1.0)) as u64;
+        if flags & line_flags::TILT_REVERSAL == 0
+            && self.tilt.source != TiltSource::None
+            && self.sweep_ends_before(t.device_start_us + period_us)
+        {
+            flags |= line_flags::SWEEP_END;
         }
         if self.lost_before > 0 {
             flags |= line_flags::GAP_BEFORE;
@@ -254,8 +283,108 @@ impl Assembler {
             scan_frequency_hz: s.scan_frequency_hz() as f32,
             reserved: 0,
         };
-        self.built += 1;
         self.lost_before = 0;
         Some(header)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use driver_sick::{Channel, ChannelContent, Dialect, Encoder, ScanData};
+
+    const TICKS_PER_RAD: f64 = 1e6;
+
+    /// Scan `k` of an LMS at 50 Hz: 100 beams over its first 10 ms, the encoder at its start
+    /// reading `tilt_deg`.
+    fn scan(k: u64, tilt_deg: f64) -> StampedScan {
+        let start_us = 1_000_000 + k * 20_000;
+        let ticks = (tilt_deg.to_radians() * TICKS_PER_RAD).round() as i64;
+        StampedScan {
+            scan: ScanData {
+                scan_counter: k as u16,
+                scan_frequency: 5000,
+                measurement_frequency: 100, // × 100 Hz: 10 kHz, a beam every 0.1 ms
+                encoders: vec![Encoder {
+                    position: ticks as u32,
+                    speed: 0,
+                }],
+                channels_16bit: vec![Channel {
+                    content: ChannelContent::Dist(1),
+                    scale: 1.0,
+                    offset: 0.0,
+                    start_angle: 450_000,
+                    step: 10_000,
+                    values: vec![5000; 100],
+                }],
+                ..ScanData::default()
+            },
+            timing: driver_sick::ScanTiming {
+                device_start_us: start_us,
+                device_transmit_us: start_us + 12_000,
+                host_receive_ns: (start_us + 13_000) * 1000,
+                host_start_ns: start_us * 1000,
+                beam_interval_ns: 100_000.0,
+                drift_ppm: 0.0,
+            },
+            order: ScanOrder::Next,
+            dialect: Dialect::B,
+        }
+    }
+
+    /// The lines of a tilt rising 1° a scan to 5° at scan 5, then falling 1° a scan, with the
+    /// reversal counted `hysteresis_deg` back from the top.
+    fn lines(hysteresis_deg: f64) -> Vec<ScanLineHeader> {
+        let tilt = Tilt {
+            ticks_per_rad: TICKS_PER_RAD,
+            reversal_hysteresis_deg: hysteresis_deg,
+            ..Tilt::default()
+        };
+        let mut a = Assembler::new(&tilt);
+        let now = Instant::now();
+        let mut out = Vec::new();
+        let mut beams = Vec::new();
+        for k in 0..10u64 {
+            let deg = if k <= 5 { k as f64 } else { 10.0 - k as f64 };
+            a.push_scan(scan(k, deg), now);
+            while let Some(h) = a.next_line(now, false, &mut beams) {
+                out.push(h);
+            }
+        }
+        out
+    }
+
+    fn with(lines: &[ScanLineHeader], flag: u32) -> Vec<u16> {
+        lines
+            .iter()
+            .filter(|h| h.flags & flag != 0)
+            .map(|h| h.scan_counter)
+            .collect()
+    }
+
+    #[test]
+    fn a_reversal_between_two_lines_ends_the_sweep_on_the_first_of_them() {
+        // Within line 5 the tilt falls 0.5° (towards scan 6's 4°): with 0.7° of hysteresis the
+        // reversal is counted at line 6's first beam, between the lines. Line 5 says it ends
+        // its sweep, as soon as it goes out.
+        let l = lines(0.7);
+        assert_eq!(l.len(), 9, "the last scan waits for a tilt past it");
+        assert_eq!(with(&l, line_flags::SWEEP_END), [5]);
+        assert!(with(&l, line_flags::TILT_REVERSAL).is_empty());
+        assert_eq!(with(&l, line_flags::SWEEP_START), [0, 6]);
+        assert_eq!(
+            (l[5].sweep_id, l[6].sweep_id),
+            (l[0].sweep_id, l[0].sweep_id + 1)
+        );
+        // With 0.2° the reversal falls inside line 5 (0.2° back at its 40th beam): that line
+        // holds it, and no line needs the other flag.
+        let l = lines(0.2);
+        assert_eq!(with(&l, line_flags::TILT_REVERSAL), [5]);
+        assert!(with(&l, line_flags::SWEEP_END).is_empty());
+        assert_eq!(with(&l, line_flags::SWEEP_START), [0, 6]);
+        // Either way the scorer ends the sweep at line 5.
+        for h in [&lines(0.7)[5], &lines(0.2)[5]] {
+            assert!(crate::feed::line_meta(h).ends_sweep);
+        }
     }
 }

@@ -317,6 +317,7 @@ class line_flags:
     SWEEP_START = 16
     AFTER_RECONNECT = 32
     DEVICE_RESTART = 64
+    SWEEP_END = 128
 
 
 class point_class:

@@ -66,6 +66,10 @@ pub mod line_flags {
     /// First line after the device restarted (a power cycle, or a restart under an open
     /// connection): its counters and clock started again.
     pub const DEVICE_RESTART: u32 = 1 << 6;
+    /// The last line of its sweep: the tilt, known past this line, has reversed by the next
+    /// line's first beam (a reversal between two lines, which [`TILT_REVERSAL`] cannot mark). A
+    /// scorer ends the sweep here instead of waiting for the next line.
+    pub const SWEEP_END: u32 = 1 << 7;
 }
 
 /// The user header of every scan-line sample; the payload is `[Beam]` of `beam_count × echo_count`

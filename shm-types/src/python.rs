@@ -163,6 +163,7 @@ import ctypes"
             ("SWEEP_START", line_flags::SWEEP_START.into()),
             ("AFTER_RECONNECT", line_flags::AFTER_RECONNECT.into()),
             ("DEVICE_RESTART", line_flags::DEVICE_RESTART.into()),
+            ("SWEEP_END", line_flags::SWEEP_END.into()),
         ],
     );
     constants(

@@ -99,6 +99,7 @@ fn flag_names(flags: u32) -> String {
         (line_flags::SWEEP_START, "sweep-start"),
         (line_flags::AFTER_RECONNECT, "after-reconnect"),
         (line_flags::DEVICE_RESTART, "device-restart"),
+        (line_flags::SWEEP_END, "sweep-end"),
     ];
     names
         .iter()
