@@ -140,7 +140,7 @@ pub fn sweep(shot: &Shot, params: &Params) -> Result<SweepOutput, String> {
         return Err("the scanner does not nod (sweep speed 0)".into());
     }
     let mut first = None;
-    run(shot, params, None, half, |o| {
+    run(shot, params, None, half, |o, _| {
         if first.is_none() {
             first = Some(o);
         }
@@ -165,7 +165,7 @@ pub fn drive(
     errors.validate()?;
     let mut outs = Vec::new();
     let until = path.end_s() + 2.0 * half;
-    run(shot, params, Some((path, errors)), until, |o| {
+    run(shot, params, Some((path, errors)), until, |o, _| {
         outs.push(o);
         false
     })?;
@@ -175,13 +175,14 @@ pub fn drive(
 /// Poses a second the simulated localisation publishes.
 const POSE_RATE_HZ: f64 = 50.0;
 
-/// The chain over `duration_s` of sim time; `each` takes every scored sweep (true: stop).
+/// The chain over `duration_s` of sim time; `each` takes every scored sweep and the sim time of
+/// the newest scan when it came out, s (true: stop).
 fn run(
     shot: &Shot,
     params: &Params,
     moving: Option<(&VehiclePath, &PoseErrors)>,
     duration_s: f64,
-    mut each: impl FnMut(SweepOutput) -> bool,
+    mut each: impl FnMut(SweepOutput, f64) -> bool,
 ) -> Result<(), String> {
     let mut settings = ScanSettings::defaults(&shot.model);
     if let Some((frequency, resolution)) = shot.mode {
@@ -238,7 +239,7 @@ fn run(
                             translation: q.position,
                         },
                     })
-                    && each(o)
+                    && each(o, t)
                 {
                     return Ok(());
                 }
@@ -282,14 +283,14 @@ fn run(
         while let Some(h) = assembler.next_line(now + Duration::ZERO, force, &mut beams) {
             assembly::feed::echoes(&beams, &mut echoes);
             if let Some(o) = scorer.push_line(&assembly::feed::line_meta(&h), &echoes)
-                && each(o)
+                && each(o, t)
             {
                 return Ok(());
             }
         }
     }
     while let Some(o) = scorer.finish() {
-        if each(o) {
+        if each(o, duration_s) {
             break;
         }
     }
@@ -299,6 +300,42 @@ fn run(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_sweep_of_a_drifting_tilt_is_scored_by_the_scan_after_its_last_line() {
+        // At 20.5°/s the tilt turns every 97.6 lines, so its reversals drift across the lines:
+        // the fourth is counted between two lines (at the next line's first beam), the others
+        // inside one. A line goes out when the scan after it brings the tilt past it, and a
+        // sweep is scored as its last line goes in, whichever way its reversal fell: within a
+        // period of its last beam. Without `SWEEP_END` the fourth sweep waited for the next
+        // line (24.8 ms); before that, for the next chunk (0.5 s).
+        let shot = Shot {
+            model: DeviceModel::parse("lms111").unwrap(),
+            scene: Scene::builtin("cone").unwrap(),
+            scanner: ScannerConfig {
+                sweep_speed_deg_s: 20.5,
+                ..ScannerConfig::default()
+            },
+            seed: 1,
+            mode: None,
+            echoes: 1,
+        };
+        let mut late = Vec::new();
+        run(&shot, &Params::default(), None, 10.0, |o, t| {
+            late.push((o.sweep_id, o.lines, t - o.last_ns as f64 * 1e-9));
+            false
+        })
+        .unwrap();
+        // Five reversals in 10 s; the sixth sweep is cut by the end of the run.
+        assert_eq!(late.len(), 6, "{late:?}");
+        for &(sweep, lines, after_s) in &late[..5] {
+            assert!((97..=100).contains(&lines), "sweep {sweep}: {lines} lines");
+            assert!(
+                (0.0..0.02).contains(&after_s),
+                "sweep {sweep} scored {after_s} s after its last beam: {late:?}"
+            );
+        }
+    }
 
     #[test]
     fn a_sweep_through_the_chain_sees_the_cone() {
