@@ -255,8 +255,7 @@ fn measure(model: DeviceModel, o: &Options, mode: WaitMode) -> Result<BenchResul
         open::scan_lines(&node, iox::limits(&cfg))
     })?;
     let sub = iox::retry("subscriber", &ipc_cfg, || svc.subscriber_builder().create())?;
-    let ev = iox::retry("event", &ipc_cfg, || open::scan_line_event(&node))?;
-    let listener = iox::retry("listener", &ipc_cfg, || ev.listener_builder().create())?;
+    let listener = iox::listener("the scan-line", &ipc_cfg, || open::scan_line_event(&node))?;
     let cand_svc = iox::retry("candidates", &ipc_cfg, || {
         open::candidates(&node, iox::limits(&cfg))
     })?;

@@ -147,12 +147,7 @@ pub fn run(
             .create()
     })?;
     // An event beside the scan lines wakes subscribers that wait instead of polling.
-    let lines_event = iox::retry("the scan-line event", ipc_cfg, || {
-        open::scan_line_event(&node)
-    })?;
-    let lines_notifier = iox::retry("the scan-line notifier", ipc_cfg, || {
-        lines_event.notifier_builder().create()
-    })?;
+    let lines_notifier = iox::notifier("the scan-line", ipc_cfg, || open::scan_line_event(&node))?;
     let status_svc = iox::retry("the status service", ipc_cfg, || {
         open::status(&node, limits)
     })?;

@@ -82,6 +82,44 @@ pub fn retry<T, E: std::fmt::Debug>(
     Err(format!("cannot open {what}: {}", last.unwrap_or_default()))
 }
 
+/// An event service as `shm_types::open` opens it.
+type EventPorts = iceoryx2::service::port_factory::event::PortFactory<ipc::Service>;
+
+/// A port (`create`: a notifier or a listener) of the event `open_event` opens ("`what` event",
+/// then "`what` `port`"), each retried as [`retry`] does. The port keeps the service open.
+fn event_port<P, E: std::fmt::Debug, F: std::fmt::Debug>(
+    what: &str,
+    port: &str,
+    cfg: &Config,
+    open_event: impl FnMut() -> Result<EventPorts, E>,
+    create: impl Fn(&EventPorts) -> Result<P, F>,
+) -> Result<P, String> {
+    let event = retry(&format!("{what} event"), cfg, open_event)?;
+    retry(&format!("{what} {port}"), cfg, || create(&event))
+}
+
+/// The notifier of the event `open_event` opens (a scan line's, the candidates').
+pub fn notifier<E: std::fmt::Debug>(
+    what: &str,
+    cfg: &Config,
+    open_event: impl FnMut() -> Result<EventPorts, E>,
+) -> Result<iceoryx2::port::notifier::Notifier<ipc::Service>, String> {
+    event_port(what, "notifier", cfg, open_event, |e| {
+        e.notifier_builder().create()
+    })
+}
+
+/// The listener of the event `open_event` opens.
+pub fn listener<E: std::fmt::Debug>(
+    what: &str,
+    cfg: &Config,
+    open_event: impl FnMut() -> Result<EventPorts, E>,
+) -> Result<iceoryx2::port::listener::Listener<ipc::Service>, String> {
+    event_port(what, "listener", cfg, open_event, |e| {
+        e.listener_builder().create()
+    })
+}
+
 /// The service limits the `[ipc]` section sets.
 pub fn limits(cfg: &pilepose_config::Config) -> shm_types::open::Limits {
     shm_types::open::Limits {

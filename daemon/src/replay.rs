@@ -127,12 +127,7 @@ pub fn run(
     let candidates = iox::retry("the candidate publisher", &ipc_cfg, || {
         cand_svc.publisher_builder().create()
     })?;
-    let cand_event = iox::retry("the candidate event", &ipc_cfg, || {
-        open::candidates_event(&node)
-    })?;
-    let cand_notifier = iox::retry("the candidate notifier", &ipc_cfg, || {
-        cand_event.notifier_builder().create()
-    })?;
+    let cand_notifier = iox::notifier("the candidate", &ipc_cfg, || open::candidates_event(&node))?;
     let cloud_svc = iox::retry("the scored-cloud service", &ipc_cfg, || {
         open::cloud(&node, limits)
     })?;

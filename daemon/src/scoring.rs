@@ -198,12 +198,7 @@ pub fn run(
     let candidates = iox::retry("the candidate publisher", ipc_cfg, || {
         cand_svc.publisher_builder().create()
     })?;
-    let cand_event = iox::retry("the candidate event", ipc_cfg, || {
-        open::candidates_event(&node)
-    })?;
-    let cand_notifier = iox::retry("the candidate notifier", ipc_cfg, || {
-        cand_event.notifier_builder().create()
-    })?;
+    let cand_notifier = iox::notifier("the candidate", ipc_cfg, || open::candidates_event(&node))?;
     let cloud_svc = iox::retry("the scored-cloud service", ipc_cfg, || {
         open::cloud(&node, limits)
     })?;
@@ -214,12 +209,7 @@ pub fn run(
             .allocation_strategy(iceoryx2::prelude::AllocationStrategy::PowerOfTwo)
             .create()
     })?;
-    let lines_event = iox::retry("the scan-line event", ipc_cfg, || {
-        open::scan_line_event(&node)
-    })?;
-    let wake = iox::retry("the scan-line listener", ipc_cfg, || {
-        lines_event.listener_builder().create()
-    })?;
+    let wake = iox::listener("the scan-line", ipc_cfg, || open::scan_line_event(&node))?;
     endpoints_up.fetch_add(1, Ordering::SeqCst);
     let mut params = cfg.scorer.clone();
     let mut mount_now = cfg.mount.clone();
