@@ -85,7 +85,7 @@ fn a_recorded_approach_replays_to_the_same_candidates_sweep_by_sweep() {
     let mut compared = 0;
     let mut chosen = 0;
     let first_sweep = rec.live.iter().map(|c| c.sweep_id).min();
-    let mut started_over = 0;
+    let mut first_seen = 0;
     for live in &rec.live {
         let Some(again) = replayed.iter().find(|c| c.sweep_id == live.sweep_id) else {
             continue;
@@ -95,13 +95,22 @@ fn a_recorded_approach_replays_to_the_same_candidates_sweep_by_sweep() {
         // the localisation a publish after its line subscriber hears the driver); if it still
         // placed lines unposed (its thread started more than that late, under load), it started
         // over at the first pose, flagging its first sweep, which the replay (every pose from the
-        // start) does not do. Only the first sweep may be so; every later one must agree.
+        // start) does not do. Short of that, the poses the simulator published before the
+        // scorer's pose subscriber existed are in the recording and were never the scorer's:
+        // its first lines took a later first pose than the replay gives them (seen once in a
+        // loaded CI run: the same choice and 0.04 % of volume, near-ties reordered 7 m apart).
+        // Only the first sweep may be so; every later one must agree.
+        let c = replay::compare(again, live);
         if live.flags & (candidate_flags::NO_POSE | candidate_flags::REBASED) != 0 {
             assert_eq!(Some(live.sweep_id), first_sweep, "{:#x}", live.flags);
-            started_over += 1;
+            first_seen += 1;
             continue;
         }
-        let c = replay::compare(again, live);
+        if Some(live.sweep_id) == first_sweep {
+            assert!(c.volume_rel < 1e-2, "first sweep {}: {c:?}", live.sweep_id);
+            first_seen += 1;
+            continue;
+        }
         assert!(c.same_choice, "sweep {}: {c:?}", live.sweep_id);
         assert!(c.max_position_m < 1e-3, "sweep {}: {c:?}", live.sweep_id);
         assert!(c.max_score_rel < 1e-4, "sweep {}: {c:?}", live.sweep_id);
@@ -110,7 +119,7 @@ fn a_recorded_approach_replays_to_the_same_candidates_sweep_by_sweep() {
         chosen += usize::from(live.chosen >= 0);
     }
     assert!(
-        compared + started_over + 1 >= rec.live.len(),
+        compared + first_seen + 1 >= rec.live.len(),
         "{compared} of {}",
         rec.live.len()
     );
@@ -187,11 +196,11 @@ fn a_recorded_approach_replays_to_the_same_candidates_sweep_by_sweep() {
     );
     let s = report.summary_json();
     assert_eq!(s["sweeps"], replayed.len());
-    assert_eq!(s["compared"], compared + started_over);
+    assert_eq!(s["compared"], compared + first_seen);
     for sweep in &report.sweeps {
         let Some(l) = &sweep.live else { continue };
-        if started_over > 0 && Some(sweep.message.sweep_id) == first_sweep {
-            continue; // the live scorer's start-over, above
+        if Some(sweep.message.sweep_id) == first_sweep {
+            continue; // the live scorer's start, above
         }
         assert!(l.same_choice, "sweep {}: {l:?}", sweep.message.sweep_id);
         assert!(
@@ -200,10 +209,8 @@ fn a_recorded_approach_replays_to_the_same_candidates_sweep_by_sweep() {
             sweep.message.sweep_id
         );
     }
-    if started_over == 0 {
-        assert_eq!(s["same_choice"], compared);
-        assert!(s["max_position_m"].as_f64().unwrap() < 1e-3, "{s}");
-    }
+    // The first sweep aside (above), every compared sweep made the live choice.
+    assert!(s["same_choice"].as_u64().unwrap() >= compared as u64, "{s}");
     assert!(report.text().contains(" same"));
     // Each sweep's scoring time (the call that took its last line), and their spread, in order.
     assert!(report.sweeps.iter().all(|s| s.scoring_ms > 0.0));
